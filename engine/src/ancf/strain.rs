@@ -1,0 +1,156 @@
+//! Strain energy densities per unit reference length, as functions of the invariants
+//! `R = r_x·r_x`, `N = r_x·r_xx`, `Q = r_xx·r_xx` (see the module docs of [`super`]).
+//!
+//! Each law returns the density `ψ`, its gradient `(ψ_R, ψ_N, ψ_Q)` and its Hessian; the element
+//! kernel applies the chain rule. The formulas (PHYSICS.md §1):
+//!
+//! | law | `ψ` |
+//! |---|---|
+//! | axial, full | `EA/2 ε²`, `ε = (R-1)/2` |
+//! | axial, slack | `EA/2 max(ε, 0)²` (tension only; its Jacobian is the tension branch) |
+//! | bending, linear | `EI/2 Q` |
+//! | bending, paper | `EI/2 (Q - N²/R)` (the seed's eq. 10: `r_xx` normal to the tangent) |
+//! | bending, exact | `EI/2 (Q/R² - N²/R³) = EI/2 |r_x × r_xx|²/|r_x|⁶` |
+
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+
+/// A density and its first and second derivatives with respect to `(R, N, Q)`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Density {
+    /// `ψ`, energy per unit reference length.
+    pub psi: Real,
+    /// `(∂ψ/∂R, ∂ψ/∂N, ∂ψ/∂Q)`.
+    pub d: [Real; 3],
+    /// The symmetric Hessian with respect to `(R, N, Q)`.
+    pub dd: [[Real; 3]; 3],
+}
+
+/// The axial constitutive law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxialLaw {
+    /// Linear in Green strain, in tension and compression.
+    #[default]
+    Full,
+    /// Tension only (`σ = E max(ε, 0)`): a thread cannot push. Makes a folded net stress-free.
+    Slack,
+}
+
+/// The bending model: how much of the curvature the energy sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BendingLaw {
+    /// No bending stiffness (a string). The bending kernel does not run.
+    None,
+    /// `κ² ≈ r_xx·r_xx`: a constant stiffness matrix, precomputed per element.
+    Linear,
+    /// `κ² = r_xx·r_xx - (r_x·r_xx)²/(r_x·r_x)`: the paper's model.
+    Paper,
+    /// `κ = |r_x × r_xx| / |r_x|³`: the exact curvature of the deformed centre line.
+    #[default]
+    Exact,
+}
+
+impl AxialLaw {
+    /// The axial density for axial stiffness `ea` at `R = r_x·r_x`.
+    pub fn density(self, ea: Real, r: Real) -> Density {
+        let eps = 0.5 * (r - 1.0);
+        if self == AxialLaw::Slack && eps <= 0.0 {
+            return Density::default();
+        }
+        let mut out = Density {
+            psi: 0.5 * ea * eps * eps,
+            ..Density::default()
+        };
+        out.d[0] = 0.5 * ea * eps;
+        out.dd[0][0] = 0.25 * ea;
+        out
+    }
+}
+
+impl BendingLaw {
+    /// The bending density for bending stiffness `ei` at the invariants `(r, n, q)`.
+    pub fn density(self, ei: Real, r: Real, n: Real, q: Real) -> Density {
+        let h = 0.5 * ei;
+        match self {
+            BendingLaw::None => Density::default(),
+            BendingLaw::Linear => Density {
+                psi: h * q,
+                d: [0.0, 0.0, h],
+                dd: [[0.0; 3]; 3],
+            },
+            BendingLaw::Paper => {
+                let t = n / r;
+                Density {
+                    psi: h * (q - n * t),
+                    d: [h * t * t, -ei * t, h],
+                    dd: [
+                        [-ei * t * t / r, ei * t / r, 0.0],
+                        [ei * t / r, -ei / r, 0.0],
+                        [0.0; 3],
+                    ],
+                }
+            }
+            BendingLaw::Exact => {
+                let r2 = r * r;
+                let r3 = r2 * r;
+                let r4 = r3 * r;
+                let r5 = r4 * r;
+                let (q_rr, n_rr) = (6.0 * q / r4 - 12.0 * n * n / r5, 6.0 * n / r4);
+                Density {
+                    psi: h * (q / r2 - n * n / r3),
+                    d: [h * (-2.0 * q / r3 + 3.0 * n * n / r4), -ei * n / r3, h / r2],
+                    dd: [
+                        [h * q_rr, h * n_rr, -ei / r3],
+                        [h * n_rr, -ei / r3, 0.0],
+                        [-ei / r3, 0.0, 0.0],
+                    ],
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_derivatives(f: impl Fn([Real; 3]) -> Density, x: [Real; 3]) {
+        let base = f(x);
+        for i in 0..3 {
+            let h = 1e-6 * (1.0 + x[i].abs());
+            let mut p = x;
+            let mut m = x;
+            p[i] += h;
+            m[i] -= h;
+            let (fp, fm) = (f(p), f(m));
+            let d = (fp.psi - fm.psi) / (2.0 * h);
+            assert!((d - base.d[i]).abs() <= 1e-7 * (1.0 + d.abs()), "d[{i}]");
+            for j in 0..3 {
+                let dd = (fp.d[j] - fm.d[j]) / (2.0 * h);
+                assert!(
+                    (dd - base.dd[i][j]).abs() <= 1e-6 * (1.0 + dd.abs()),
+                    "dd[{i}][{j}]: {dd} vs {}",
+                    base.dd[i][j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn densities_have_consistent_derivatives() {
+        let x = [1.3, 0.4, 2.1];
+        check_derivatives(|v| AxialLaw::Full.density(2.0, v[0]), x);
+        check_derivatives(|v| AxialLaw::Slack.density(2.0, v[0]), x);
+        for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+            check_derivatives(|v| law.density(0.7, v[0], v[1], v[2]), x);
+        }
+    }
+
+    #[test]
+    fn slack_carries_no_compression() {
+        assert_eq!(AxialLaw::Slack.density(5.0, 0.8), Density::default());
+        assert!(AxialLaw::Full.density(5.0, 0.8).psi > 0.0);
+    }
+}

@@ -1,0 +1,69 @@
+//! Scene → hecs world. Threads become node, gradient and element entities; supports and loads
+//! become components on the nodes they name.
+
+use crate::components::*;
+use crate::math::Vec3;
+use crate::scene::{Scene, SupportKind};
+use hecs::World;
+
+/// Spawn the entities of `scene` (assumed validated).
+pub fn build_world(scene: &Scene) -> World {
+    let mut world = World::new();
+    let props = scene.thread.section.properties();
+    let section = CableSection {
+        ea: props.ea,
+        ei: props.ei,
+        rho_a: props.rho_a,
+        radius: props.radius,
+        damping: scene.thread.damping,
+        axial: scene.thread.axial,
+        bending: scene.thread.bending,
+    };
+    let mut threads = Vec::with_capacity(scene.threads.len());
+    for (index, spec) in scene.threads.iter().enumerate() {
+        let n = spec.elements;
+        let span = spec.end - spec.start;
+        let tangent = span.normalize();
+        let nodes: Vec<_> = (0..=n)
+            .map(|k| {
+                let x = spec.start + span * (k as f64 / n as f64);
+                world.spawn((Position(x), Velocity(spec.velocity)))
+            })
+            .collect();
+        let gradients: Vec<_> = (0..=n)
+            .map(|_| world.spawn((Gradient(tangent), GradientRate(Vec3::ZERO))))
+            .collect();
+        let length = span.length() / n as f64;
+        let elements = (0..n)
+            .map(|k| {
+                world.spawn((Cable {
+                    slots: [nodes[k], gradients[k], nodes[k + 1], gradients[k + 1]],
+                    length,
+                    section,
+                },))
+            })
+            .collect();
+        threads.push(Thread {
+            index,
+            nodes,
+            gradients,
+            elements,
+        });
+    }
+    for s in &scene.supports {
+        let th = &threads[s.at.thread];
+        world.insert_one(th.nodes[s.at.node], Fixed).expect("spawned above");
+        if s.kind == SupportKind::Clamped {
+            world.insert_one(th.gradients[s.at.node], Fixed).expect("spawned above");
+        }
+    }
+    for l in &scene.loads {
+        let node = threads[l.at.thread].nodes[l.at.node];
+        let total = world.get::<&PointLoad>(node).map(|p| p.0).unwrap_or(Vec3::ZERO) + l.force;
+        world.insert_one(node, PointLoad(total)).expect("spawned above");
+    }
+    for th in threads {
+        world.spawn((th,));
+    }
+    world
+}

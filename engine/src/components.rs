@@ -1,0 +1,78 @@
+//! hecs components. An entity gets only the components its role needs: a free node carries no
+//! `Fixed`, an unloaded node no `PointLoad`, so systems that query them see only what a scene
+//! asks for.
+//!
+//! *Slots* are the 3-vector coordinate groups the packed state numbers: a node's position, or
+//! one thread's gradient at a node. A knot shared by two threads is one position entity with a
+//! gradient entity per thread.
+
+use crate::ancf::{AxialLaw, BendingLaw};
+use crate::math::{Real, Vec3};
+use hecs::Entity;
+
+/// The position of a node (m): a position slot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Position(pub Vec3);
+
+/// The velocity of a position slot (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Velocity(pub Vec3);
+
+/// The position gradient `∂r/∂x` of one thread at a node (1): a gradient slot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gradient(pub Vec3);
+
+/// The rate of a gradient slot (1/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GradientRate(pub Vec3);
+
+/// A slot held in place (a support).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fixed;
+
+/// A dead load on a position slot (N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointLoad(pub Vec3);
+
+/// Cross-section and constitutive choices of a cable element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CableSection {
+    /// Axial stiffness EA (N).
+    pub ea: Real,
+    /// Bending stiffness EI (N m²).
+    pub ei: Real,
+    /// Line density ρA (kg/m).
+    pub rho_a: Real,
+    /// Thread radius (m), for contact.
+    pub radius: Real,
+    /// Kelvin–Voigt time constant (s).
+    pub damping: Real,
+    /// Axial law.
+    pub axial: AxialLaw,
+    /// Bending law.
+    pub bending: BendingLaw,
+}
+
+/// One ANCF cable element: its four slots `[r_i, r'_i, r_j, r'_j]` and reference length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cable {
+    /// Slot entities in element order.
+    pub slots: [Entity; 4],
+    /// Reference (unstretched) length (m).
+    pub length: Real,
+    /// Section and laws.
+    pub section: CableSection,
+}
+
+/// A thread: its nodes, gradients and elements in order along its arc coordinate `ζ`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Thread {
+    /// Order of threads in the scene (numbering is by this, not by hecs row).
+    pub index: usize,
+    /// Position entities of its nodes, `elements + 1` of them.
+    pub nodes: Vec<Entity>,
+    /// This thread's gradient entities at those nodes.
+    pub gradients: Vec<Entity>,
+    /// Its element entities.
+    pub elements: Vec<Entity>,
+}

@@ -1,0 +1,254 @@
+//! Gravity models (PHYSICS.md §2), each an acceleration field `a(x, t)` with its gradient
+//! `∂a/∂x`. A particle of mass `m` gets `m a`; an element gets `ρA l ∫ Sᵀ a(r(ξ)) dξ` with
+//! Jacobian `ρA l ∫ Sᵀ (∂a/∂x) S dξ` (5-point Gauss, exact for the uniform field).
+
+use crate::ancf::{Coords, Shape};
+use crate::math::{GAUSS5, Mat3, Real, Vec3, outer, scaled_identity};
+use serde::{Deserialize, Serialize};
+
+/// Earth's gravitational parameter μ (m³/s²), the paper's value.
+pub const EARTH_MU: Real = 3.986e14;
+
+/// A gravity model, as a scene names it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Gravity {
+    /// No gravity: the gravity system is not scheduled.
+    #[default]
+    None,
+    /// A uniform field `g` (m/s²).
+    Uniform {
+        /// Acceleration (m/s²).
+        g: Vec3,
+    },
+    /// A point mass at `center`: `a = -μ (x - c)/|x - c|³` (paper eqs. 5, 15, signs repaired).
+    Central {
+        /// Gravitational parameter (m³/s²).
+        #[serde(default = "earth_mu")]
+        mu: Real,
+        /// The attracting centre (m).
+        center: Vec3,
+    },
+    /// Coordinates relative to a point on a circular orbit of radius `radius` in the x–y plane,
+    /// at `(radius, 0, 0)` from the attracting centre at `t = 0` and moving along +y; the frame
+    /// translates with the point and does not rotate, so the mass matrix stays constant and no
+    /// Coriolis term appears: `a = -μ (R+x)/|R+x|³ + μ R/|R|³`, evaluated without cancellation.
+    OrbitRelative {
+        /// Gravitational parameter (m³/s²).
+        #[serde(default = "earth_mu")]
+        mu: Real,
+        /// Orbit radius (m).
+        radius: Real,
+    },
+}
+
+fn earth_mu() -> Real {
+    EARTH_MU
+}
+
+impl Gravity {
+    /// Whether this model exerts any force (if not, the gravity system is not scheduled).
+    pub fn is_active(&self) -> bool {
+        !matches!(self, Gravity::None)
+    }
+
+    /// The acceleration at `x`, time `t`.
+    pub fn acceleration(&self, x: Vec3, t: Real) -> Vec3 {
+        match *self {
+            Gravity::None => Vec3::ZERO,
+            Gravity::Uniform { g } => g,
+            Gravity::Central { mu, center } => {
+                let d = x - center;
+                let r = d.length();
+                -d * (mu / (r * r * r))
+            }
+            Gravity::OrbitRelative { mu, radius } => {
+                let big = orbit_point(mu, radius, t);
+                let y = big + x;
+                let (ry, rb) = (y.length(), radius);
+                // R/|R|³ - y/|y|³ = -x/|R|³ + y (|y|³ - |R|³)/(|R|³|y|³), with
+                // |y|³ - |R|³ = (|y| - |R|)(|y|² + |y||R| + |R|²), |y| - |R| = (2R·x + x·x)/(|y| + |R|).
+                let dr = (2.0 * big.dot(x) + x.dot(x)) / (ry + rb);
+                let dcube = dr * (ry * ry + ry * rb + rb * rb);
+                let (rb3, ry3) = (rb * rb * rb, ry * ry * ry);
+                (-x / rb3 + y * (dcube / (rb3 * ry3))) * mu
+            }
+        }
+    }
+
+    /// `∂a/∂x` at `x`, time `t`.
+    pub fn gradient(&self, x: Vec3, t: Real) -> Mat3 {
+        let point = |mu: Real, d: Vec3| {
+            let r2 = d.dot(d);
+            let r = r2.sqrt();
+            let r3 = r2 * r;
+            (outer(d, d) * (3.0 / (r3 * r2)) - scaled_identity(1.0 / r3)) * mu
+        };
+        match *self {
+            Gravity::None | Gravity::Uniform { .. } => Mat3::ZERO,
+            Gravity::Central { mu, center } => point(mu, x - center),
+            Gravity::OrbitRelative { mu, radius } => point(mu, orbit_point(mu, radius, t) + x),
+        }
+    }
+
+    /// The potential per unit mass `V` with `a = -∇V` (J/kg), for energy audits. For
+    /// `orbit_relative` it is the tidal potential `-μ/|R+x| + μ/|R| - μ R·x/|R|³`, which is
+    /// time dependent: energy is not conserved in that frame.
+    pub fn potential(&self, x: Vec3, t: Real) -> Real {
+        match *self {
+            Gravity::None => 0.0,
+            Gravity::Uniform { g } => -g.dot(x),
+            Gravity::Central { mu, center } => -mu / (x - center).length(),
+            Gravity::OrbitRelative { mu, radius } => {
+                let big = orbit_point(mu, radius, t);
+                let ry = (big + x).length();
+                let s = ry + radius;
+                let dr = (2.0 * big.dot(x) + x.dot(x)) / s;
+                // -μ/|y| + μ/|R| - μ R·x/|R|³ regrouped into two O(|x|²) terms, no cancellation.
+                mu * (x.dot(x) / (ry * radius * s)
+                    - big.dot(x) * dr * (2.0 * radius + ry) / (ry * radius.powi(3) * s))
+            }
+        }
+    }
+
+    /// Potential energy of one element (J): `ρA l ∫ V(r(ξ)) dξ`.
+    pub fn element_potential(&self, rho_a: Real, l: Real, e: &Coords, t: Real) -> Real {
+        GAUSS5
+            .points
+            .iter()
+            .zip(&GAUSS5.weights)
+            .map(|(&xi, &w)| rho_a * l * w * self.potential(Shape::at(xi, l).position(e), t))
+            .sum()
+    }
+
+    /// Whether the field depends on position (so it has a nonzero Jacobian).
+    pub fn has_gradient(&self) -> bool {
+        matches!(self, Gravity::Central { .. } | Gravity::OrbitRelative { .. })
+    }
+
+    /// Generalized gravity force on one element of line density `rho_a` and length `l`, and
+    /// (if `jacobian` is given) its Jacobian `∂F/∂e` added into it.
+    pub fn element_force(
+        &self,
+        rho_a: Real,
+        l: Real,
+        e: &Coords,
+        t: Real,
+        force: &mut [Vec3; 4],
+        mut jacobian: Option<&mut [[Mat3; 4]; 4]>,
+    ) {
+        for (&xi, &w) in GAUSS5.points.iter().zip(&GAUSS5.weights) {
+            let sh = Shape::at(xi, l);
+            let x = sh.position(e);
+            let c = rho_a * l * w;
+            let a = self.acceleration(x, t) * c;
+            for k in 0..4 {
+                force[k] += a * sh.s[k];
+            }
+            if let Some(jac) = jacobian.as_deref_mut() {
+                let g = self.gradient(x, t) * c;
+                for k in 0..4 {
+                    for m in 0..4 {
+                        jac[k][m] += g * (sh.s[k] * sh.s[m]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The orbit point `R(t)` of [`Gravity::OrbitRelative`], relative to the attracting centre.
+pub fn orbit_point(mu: Real, radius: Real, t: Real) -> Vec3 {
+    let omega = (mu / (radius * radius * radius)).sqrt();
+    let (s, c) = (omega * t).sin_cos();
+    Vec3::new(c, s, 0.0) * radius
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_orbit_numbers() {
+        // PHYSICS.md §2: radius 43,164 km → ω = 7.04e-5 rad/s, gravity 0.214 m/s².
+        let r = 43_164e3;
+        let omega = (EARTH_MU / (r * r * r)).sqrt();
+        assert!((omega - 7.04e-5).abs() < 0.01e-5);
+        let g = Gravity::Central {
+            mu: EARTH_MU,
+            center: Vec3::new(-r, 0.0, 0.0),
+        };
+        assert!((g.acceleration(Vec3::ZERO, 0.0).length() - 0.214).abs() < 1e-3);
+    }
+
+    #[test]
+    fn orbit_relative_matches_the_direct_difference_and_is_tidal() {
+        let (mu, r) = (EARTH_MU, 43_164e3);
+        let g = Gravity::OrbitRelative { mu, radius: r };
+        let t = 123.0;
+        let x = Vec3::new(3.0, -2.0, 1.5);
+        let big = orbit_point(mu, r, t);
+        let y = big + x;
+        // The direct difference in higher precision terms: tidal tensor times x (x ≪ R).
+        let tidal = g.gradient(Vec3::ZERO, t) * x;
+        let a = g.acceleration(x, t);
+        assert!((a - tidal).length() < 1e-6 * tidal.length(), "{a} vs {tidal}");
+        let naive = -y * (mu / y.length().powi(3)) + big * (mu / big.length().powi(3));
+        assert!((a - naive).length() < 1e-3 * tidal.length().max(1e-12) + 1e-9);
+        assert_eq!(g.acceleration(Vec3::ZERO, t), Vec3::ZERO);
+    }
+
+    #[test]
+    fn potentials_are_consistent_with_accelerations() {
+        let fields = [
+            Gravity::Uniform {
+                g: Vec3::new(0.0, 0.0, -9.81),
+            },
+            Gravity::Central {
+                mu: 2.0,
+                center: Vec3::new(0.3, -0.2, 0.1),
+            },
+            Gravity::OrbitRelative {
+                mu: EARTH_MU,
+                radius: 7.0e6,
+            },
+        ];
+        for g in fields {
+            let x = Vec3::new(1.1, 0.7, -0.4);
+            let a = g.acceleration(x, 3.0);
+            for i in 0..3 {
+                let h = 1e-4;
+                let mut dx = Vec3::ZERO;
+                dx[i] = h;
+                let fd = -(g.potential(x + dx, 3.0) - g.potential(x - dx, 3.0)) / (2.0 * h);
+                assert!((fd - a[i]).abs() <= 1e-6 * a.length(), "{g:?} component {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let fields = [
+            Gravity::Central {
+                mu: 2.0,
+                center: Vec3::new(0.3, -0.2, 0.1),
+            },
+            Gravity::OrbitRelative {
+                mu: EARTH_MU,
+                radius: 7.0e6,
+            },
+        ];
+        for g in fields {
+            let x = Vec3::new(1.1, 0.7, -0.4);
+            let j = g.gradient(x, 10.0);
+            for i in 0..3 {
+                let h = 1e-5;
+                let mut dx = Vec3::ZERO;
+                dx[i] = h;
+                let fd = (g.acceleration(x + dx, 10.0) - g.acceleration(x - dx, 10.0)) / (2.0 * h);
+                let err = (fd - j.col(i)).length();
+                assert!(err <= 1e-6 * j.col(i).length().max(1e-30) + 1e-20, "{g:?} col {i}");
+            }
+        }
+    }
+}

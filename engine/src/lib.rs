@@ -1,0 +1,28 @@
+//! # snare-engine: the data model
+//!
+//! Everything that describes a simulation and the element math that turns a configuration into
+//! forces, lives here; the order in which that math is applied lives in `snare-systems`.
+//!
+//! Data flows one way (see `ARCHITECTURE.md` of the project):
+//!
+//! ```text
+//! scene.ron ─load+validate─▶ Scene ─build─▶ hecs World ─pack─▶ State (structure of arrays)
+//! ```
+//!
+//! * [`scene`]: the serde schema of a scene file, RON loading with spans, and validation.
+//! * [`components`] and [`build`]: the hecs entities (nodes, gradient slots, cable elements,
+//!   bullets, debris) a scene becomes.
+//! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
+//! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
+//! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
+
+pub mod ancf;
+pub mod build;
+pub mod components;
+pub mod gravity;
+pub mod math;
+pub mod scene;
+pub mod state;
+
+pub use hecs;
+pub use math::{Mat3, Real, Vec3};

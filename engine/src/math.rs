@@ -1,0 +1,77 @@
+//! Scalar and small fixed-size types. The physics is f64 throughout (PHYSICS.md §2: a net on a
+//! 43,000 km orbit needs it even in local coordinates).
+
+/// The physics scalar.
+pub type Real = f64;
+/// A 3-vector of the physics scalar.
+pub type Vec3 = glam::DVec3;
+/// A 3×3 matrix of the physics scalar (column major, as glam stores it).
+pub type Mat3 = glam::DMat3;
+
+/// `a bᵀ`, the outer product of two 3-vectors.
+#[inline]
+pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
+    Mat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// `s I₃`.
+#[inline]
+pub fn scaled_identity(s: Real) -> Mat3 {
+    Mat3::from_diagonal(Vec3::splat(s))
+}
+
+/// Gauss–Legendre points on `[0, 1]` and their weights (summing to 1).
+#[derive(Debug, Clone, Copy)]
+pub struct Gauss<const N: usize> {
+    /// Abscissae in `[0, 1]`.
+    pub points: [Real; N],
+    /// Weights; they sum to 1.
+    pub weights: [Real; N],
+}
+
+/// 4 points: exact for polynomials of degree 7 (the mass matrix, degree 6).
+pub const GAUSS4: Gauss<4> = {
+    let a = 0.339_981_043_584_856_3;
+    let b = 0.861_136_311_594_052_6;
+    let wa = 0.652_145_154_862_546_1;
+    let wb = 0.347_854_845_137_453_9;
+    Gauss {
+        points: [0.5 * (1.0 - b), 0.5 * (1.0 - a), 0.5 * (1.0 + a), 0.5 * (1.0 + b)],
+        weights: [0.5 * wb, 0.5 * wa, 0.5 * wa, 0.5 * wb],
+    }
+};
+
+/// 5 points: exact for polynomials of degree 9 (the axial energy `ε²`, degree 8).
+pub const GAUSS5: Gauss<5> = {
+    let a = 0.538_469_310_105_683_1;
+    let b = 0.906_179_845_938_664;
+    let w0 = 0.568_888_888_888_888_9;
+    let wa = 0.478_628_670_499_366_5;
+    let wb = 0.236_926_885_056_189_1;
+    Gauss {
+        points: [0.5 * (1.0 - b), 0.5 * (1.0 - a), 0.5, 0.5 * (1.0 + a), 0.5 * (1.0 + b)],
+        weights: [0.5 * wb, 0.5 * wa, 0.5 * w0, 0.5 * wa, 0.5 * wb],
+    }
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn integrate<const N: usize>(g: &Gauss<N>, f: impl Fn(Real) -> Real) -> Real {
+        g.points.iter().zip(g.weights).map(|(&x, w)| w * f(x)).sum()
+    }
+
+    #[test]
+    fn gauss_rules_are_exact_to_their_degree() {
+        for k in 0..=9 {
+            let exact = 1.0 / (k as Real + 1.0);
+            let i5 = integrate(&GAUSS5, |x| x.powi(k));
+            assert!((i5 - exact).abs() < 1e-15, "5-point, degree {k}");
+            if k <= 7 {
+                let i4 = integrate(&GAUSS4, |x| x.powi(k));
+                assert!((i4 - exact).abs() < 1e-15, "4-point, degree {k}");
+            }
+        }
+    }
+}

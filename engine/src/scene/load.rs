@@ -1,0 +1,106 @@
+//! Loading a scene from RON text: syntax errors carry file, line, column and the offending line;
+//! meaning errors carry the field path, the value and the allowed range (from [`validate`]).
+
+use super::{Scene, ValidationError, validate};
+use std::fmt;
+use std::path::Path;
+
+/// Why a scene could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// RON syntax or schema (unknown field, unknown variant, wrong type) error.
+    #[error("{file}:{line}:{column}: {message}\n{excerpt}")]
+    Syntax {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser said.
+        message: String,
+        /// The offending line with a caret under the column.
+        excerpt: Excerpt,
+    },
+    /// The scene parsed but means something impossible.
+    #[error("{file}: invalid scene:\n{}", list(.errors))]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Every problem found, not just the first.
+        errors: Vec<ValidationError>,
+    },
+}
+
+fn list(errors: &[ValidationError]) -> String {
+    errors
+        .iter()
+        .map(|e| format!("  - {e}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// A source line with a caret, for syntax errors.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Excerpt {
+    line: String,
+    column: usize,
+}
+
+impl fmt::Display for Excerpt {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let pad: String = self
+            .line
+            .chars()
+            .take(self.column.saturating_sub(1))
+            .map(|c| if c == '\t' { '\t' } else { ' ' })
+            .collect();
+        write!(f, "  | {}\n  | {pad}^", self.line)
+    }
+}
+
+/// Parse and validate a scene from RON `text`; `file` names it in errors.
+pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
+    let scene: Scene = ron::Options::default()
+        .from_str(text)
+        .map_err(|e: ron::error::SpannedError| {
+            let (line, column) = (e.span.start.line.max(1), e.span.start.col.max(1));
+            SceneError::Syntax {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.code.to_string(),
+                excerpt: Excerpt {
+                    line: text.lines().nth(line - 1).unwrap_or("").to_string(),
+                    column,
+                },
+            }
+        })?;
+    let errors = validate(&scene);
+    if errors.is_empty() {
+        Ok(scene)
+    } else {
+        Err(SceneError::Invalid {
+            file: file.to_string(),
+            errors,
+        })
+    }
+}
+
+/// Read, parse and validate a scene file.
+pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    parse_scene(&text, &file)
+}

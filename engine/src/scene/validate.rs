@@ -1,0 +1,157 @@
+//! Meaning checks of a parsed scene. Each error names the field path (as written in the RON
+//! file), the offending value and the allowed range or choices. Ranges are physical: wide enough
+//! for every real thread and debris cloud, narrow enough to reject typos and NaN/inf.
+
+use super::schema::*;
+use crate::gravity::Gravity;
+use crate::math::{Real, Vec3};
+use std::fmt;
+
+/// One meaning error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidationError {
+    /// Field path, e.g. `threads[0].elements`.
+    pub path: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for ValidationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.message)
+    }
+}
+
+#[derive(Default)]
+struct Checker {
+    errors: Vec<ValidationError>,
+}
+
+impl Checker {
+    fn fail(&mut self, path: impl Into<String>, message: impl Into<String>) {
+        self.errors.push(ValidationError {
+            path: path.into(),
+            message: message.into(),
+        });
+    }
+
+    /// `lo < x ≤ hi` (`open_low`) or `lo ≤ x ≤ hi`, and finite.
+    fn real(&mut self, path: &str, x: Real, lo: Real, hi: Real, open_low: bool) {
+        let ok = x.is_finite() && (if open_low { x > lo } else { x >= lo }) && x <= hi;
+        if !ok {
+            let open = if open_low { "(" } else { "[" };
+            self.fail(path, format!("{x} is outside the allowed range {open}{lo:e}, {hi:e}]"));
+        }
+    }
+
+    fn count(&mut self, path: &str, n: usize, lo: usize, hi: usize) {
+        if n < lo || n > hi {
+            self.fail(path, format!("{n} is outside the allowed range [{lo}, {hi}]"));
+        }
+    }
+
+    fn vec(&mut self, path: &str, v: Vec3, bound: Real) {
+        if !v.is_finite() || v.abs().max_element() > bound {
+            self.fail(
+                path,
+                format!("{v} must be finite with every component within ±{bound:e}"),
+            );
+        }
+    }
+}
+
+/// Largest coordinate magnitude accepted (m): far beyond a net, small enough that f64 still
+/// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
+const MAX_COORD: Real = 1e6;
+
+/// All meaning errors of `scene` (empty when valid).
+pub fn validate(scene: &Scene) -> Vec<ValidationError> {
+    let mut c = Checker::default();
+    let t = &scene.thread;
+    match t.section {
+        Section::Circular {
+            young,
+            diameter,
+            density,
+        } => {
+            c.real("thread.section.young", young, 0.0, 1e13, true);
+            c.real("thread.section.diameter", diameter, 0.0, 1.0, true);
+            c.real("thread.section.density", density, 0.0, 1e5, true);
+        }
+        Section::Properties {
+            ea,
+            ei,
+            rho_a,
+            radius,
+        } => {
+            c.real("thread.section.ea", ea, 0.0, 1e15, true);
+            c.real("thread.section.ei", ei, 0.0, 1e15, false);
+            c.real("thread.section.rho_a", rho_a, 0.0, 1e6, true);
+            c.real("thread.section.radius", radius, 0.0, 1.0, false);
+        }
+    }
+    c.real("thread.damping", t.damping, 0.0, 1.0, false);
+    if scene.threads.is_empty() {
+        c.fail("threads", "a scene needs at least one thread");
+    }
+    for (i, th) in scene.threads.iter().enumerate() {
+        let p = format!("threads[{i}]");
+        c.vec(&format!("{p}.start"), th.start, MAX_COORD);
+        c.vec(&format!("{p}.end"), th.end, MAX_COORD);
+        c.vec(&format!("{p}.velocity"), th.velocity, 1e5);
+        c.count(&format!("{p}.elements"), th.elements, 1, 100_000);
+        let len = (th.end - th.start).length();
+        if th.start.is_finite() && th.end.is_finite() && len <= 1e-9 {
+            c.fail(
+                format!("{p}.end"),
+                format!("the thread has length {len:e} m: end must differ from start by more than 1e-9 m"),
+            );
+        }
+    }
+    let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match scene.threads.get(at.thread)
+    {
+        None => c.fail(
+            format!("{path}.thread"),
+            format!("{} names no thread: allowed [0, {}]", at.thread, scene.threads.len().saturating_sub(1)),
+        ),
+        Some(th) => c.count(&format!("{path}.node"), at.node, 0, th.elements),
+    };
+    for (i, s) in scene.supports.iter().enumerate() {
+        node_ref(&mut c, &format!("supports[{i}].at"), &s.at);
+    }
+    for (i, l) in scene.loads.iter().enumerate() {
+        node_ref(&mut c, &format!("loads[{i}].at"), &l.at);
+        c.vec(&format!("loads[{i}].force"), l.force, 1e12);
+    }
+    match scene.gravity {
+        Gravity::None => {}
+        Gravity::Uniform { g } => c.vec("gravity.g", g, 1e4),
+        Gravity::Central { mu, center } => {
+            c.real("gravity.mu", mu, 0.0, 1e22, true);
+            c.vec("gravity.center", center, 1e12);
+            if center.is_finite() && center.length() < 1.0 {
+                c.fail("gravity.center", "the attracting centre must be at least 1 m from the origin");
+            }
+        }
+        Gravity::OrbitRelative { mu, radius } => {
+            c.real("gravity.mu", mu, 0.0, 1e22, true);
+            c.real("gravity.radius", radius, 1.0, 1e12, true);
+        }
+    }
+    match &scene.solver {
+        Solver::Static(s) => {
+            c.count("solver.load_steps", s.load_steps, 1, 100_000);
+            c.real("solver.tolerance", s.tolerance, 0.0, 1e-2, true);
+            c.count("solver.max_iterations", s.max_iterations, 1, 1000);
+        }
+        Solver::Dynamic(d) => {
+            c.real("solver.dt", d.dt, 0.0, 1.0, true);
+            c.real("solver.duration", d.duration, 0.0, 1e6, true);
+            c.count("solver.output_every", d.output_every, 1, 1_000_000_000);
+            if d.dt.is_finite() && d.duration.is_finite() && d.dt > 0.0 && d.duration / d.dt > 1e10 {
+                c.fail("solver.dt", format!("{} s gives more than 1e10 steps over {} s", d.dt, d.duration));
+            }
+        }
+    }
+    c.errors
+}

@@ -1,0 +1,167 @@
+//! The packed structure-of-arrays state the systems run over, built from the hecs world.
+//!
+//! The state owns DOF numbering: hecs rows move on despawn (swap-remove), so nothing here is an
+//! archetype row. Slots are numbered thread by thread along each thread (so the matrices are
+//! banded within a thread), a shared knot once; slot `s` owns DOFs `3s, 3s+1, 3s+2`.
+
+use crate::ancf::CableElement;
+use crate::components::*;
+use crate::math::{Real, Vec3};
+use hecs::{Entity, World};
+use std::collections::HashMap;
+
+/// What a slot is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SlotKind {
+    /// A node position (m).
+    Position,
+    /// A thread's position gradient at a node (1).
+    Gradient,
+}
+
+/// A distinct element parameter set (elements of equal length and section share one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementKind {
+    /// Stiffness parameters and precomputed matrices.
+    pub cable: CableElement,
+    /// Line density ρA (kg/m).
+    pub rho_a: Real,
+    /// Thread radius (m).
+    pub radius: Real,
+}
+
+/// Packed element connectivity.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Elements {
+    /// The four slots `[r_i, r'_i, r_j, r'_j]` of each element.
+    pub slots: Vec<[u32; 4]>,
+    /// Index into [`State::element_kinds`].
+    pub kind: Vec<u32>,
+    /// Which thread each element belongs to.
+    pub thread: Vec<u32>,
+}
+
+/// The packed state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    /// Simulated time (s).
+    pub time: Real,
+    /// Coordinates, 3 per slot.
+    pub q: Vec<Real>,
+    /// Velocities, 3 per slot.
+    pub v: Vec<Real>,
+    /// Whether each DOF is held fixed.
+    pub fixed: Vec<bool>,
+    /// Dead loads per DOF (N).
+    pub load: Vec<Real>,
+    /// Lumped point mass per slot (kg), added to the consistent element masses.
+    pub lumped_mass: Vec<Real>,
+    /// What each slot is.
+    pub slot_kind: Vec<SlotKind>,
+    /// The entity each slot came from (for diagnostics and write-back).
+    pub slot_entity: Vec<Entity>,
+    /// Element connectivity.
+    pub elements: Elements,
+    /// Distinct element parameter sets.
+    pub element_kinds: Vec<ElementKind>,
+    /// For each thread, its position slots in order along it.
+    pub thread_nodes: Vec<Vec<u32>>,
+}
+
+impl State {
+    /// Pack `world` into contiguous buffers.
+    pub fn pack(world: &World) -> State {
+        let mut threads: Vec<Thread> = world.query::<&Thread>().iter().cloned().collect();
+        threads.sort_by_key(|t| t.index);
+        let mut st = State {
+            time: 0.0,
+            q: Vec::new(),
+            v: Vec::new(),
+            fixed: Vec::new(),
+            load: Vec::new(),
+            lumped_mass: Vec::new(),
+            slot_kind: Vec::new(),
+            slot_entity: Vec::new(),
+            elements: Elements::default(),
+            element_kinds: Vec::new(),
+            thread_nodes: Vec::new(),
+        };
+        let mut slot_of: HashMap<Entity, u32> = HashMap::new();
+        let mut slot = |st: &mut State, e: Entity| -> u32 {
+            *slot_of.entry(e).or_insert_with(|| {
+                let (kind, x, v) = if let Ok(p) = world.get::<&Position>(e) {
+                    let v = world.get::<&Velocity>(e).map(|v| v.0).unwrap_or(Vec3::ZERO);
+                    (SlotKind::Position, p.0, v)
+                } else {
+                    let g = world.get::<&Gradient>(e).expect("a slot is a position or a gradient");
+                    let v = world.get::<&GradientRate>(e).map(|v| v.0).unwrap_or(Vec3::ZERO);
+                    (SlotKind::Gradient, g.0, v)
+                };
+                let fixed = world.get::<&Fixed>(e).is_ok();
+                // A held slot does not move, whatever velocity its thread was given.
+                let v = if fixed { Vec3::ZERO } else { v };
+                let load = world.get::<&PointLoad>(e).map(|p| p.0).unwrap_or(Vec3::ZERO);
+                st.q.extend(x.to_array());
+                st.v.extend(v.to_array());
+                st.fixed.extend([fixed; 3]);
+                st.load.extend(load.to_array());
+                st.lumped_mass.push(0.0);
+                st.slot_kind.push(kind);
+                st.slot_entity.push(e);
+                (st.slot_kind.len() - 1) as u32
+            })
+        };
+        for th in &threads {
+            let mut nodes = Vec::with_capacity(th.nodes.len());
+            for (n, g) in th.nodes.iter().zip(&th.gradients) {
+                nodes.push(slot(&mut st, *n));
+                slot(&mut st, *g);
+            }
+            st.thread_nodes.push(nodes);
+            for &el in &th.elements {
+                let cable = *world.get::<&Cable>(el).expect("thread elements are cables");
+                let slots = cable.slots.map(|e| slot(&mut st, e));
+                let s = cable.section;
+                let kind = ElementKind {
+                    cable: CableElement::new(cable.length, s.ea, s.ei, s.damping, s.axial, s.bending),
+                    rho_a: s.rho_a,
+                    radius: s.radius,
+                };
+                let k = match st.element_kinds.iter().position(|x| *x == kind) {
+                    Some(k) => k,
+                    None => {
+                        st.element_kinds.push(kind);
+                        st.element_kinds.len() - 1
+                    }
+                };
+                st.elements.slots.push(slots);
+                st.elements.kind.push(k as u32);
+                st.elements.thread.push(th.index as u32);
+            }
+        }
+        st
+    }
+
+    /// Number of slots.
+    pub fn n_slots(&self) -> usize {
+        self.slot_kind.len()
+    }
+
+    /// Number of DOFs (3 per slot).
+    pub fn n_dofs(&self) -> usize {
+        self.q.len()
+    }
+
+    /// The 3-vector of slot `s` in a DOF-sized buffer.
+    #[inline]
+    pub fn slot(buf: &[Real], s: u32) -> Vec3 {
+        let i = 3 * s as usize;
+        Vec3::new(buf[i], buf[i + 1], buf[i + 2])
+    }
+
+    /// The element coordinates `e` (or rates, from `v`) of element `el` from buffer `buf`.
+    #[inline]
+    pub fn gather(&self, buf: &[Real], el: usize) -> [Vec3; 4] {
+        self.elements.slots[el].map(|s| Self::slot(buf, s))
+    }
+}

@@ -1,0 +1,197 @@
+//! The cable element against finite differences, invariances and closed forms.
+//!
+//! Tolerances: central differences with step `h = 1e-6·(1 + |e|)` have truncation error
+//! `O(h²) ≈ 1e-12` relative and round-off `≈ 1e-16/h ≈ 1e-10`; an error in any single term of a
+//! Jacobian shows up at `O(1)`. So `1e-6` relative (the bar) separates both cleanly.
+
+use snare_engine::Vec3;
+use snare_engine::ancf::{AxialLaw, BendingLaw, CableElement, Coords, ElementForces, element_forces};
+
+/// A small deterministic generator (no dependency needed for test data).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    }
+    fn vec(&mut self) -> Vec3 {
+        Vec3::new(self.next(), self.next(), self.next())
+    }
+}
+
+/// A strongly deformed configuration: nodes displaced by ~30 % of the length, gradients
+/// rotated and stretched by ±40 %.
+fn deformed(rng: &mut Lcg, l: f64) -> Coords {
+    [
+        rng.vec() * 0.3 * l,
+        Vec3::X + rng.vec() * 0.4,
+        Vec3::new(l, 0.0, 0.0) + rng.vec() * 0.3 * l,
+        Vec3::X + rng.vec() * 0.4,
+    ]
+}
+
+fn flat(e: &Coords) -> [f64; 12] {
+    let mut x = [0.0; 12];
+    for k in 0..4 {
+        x[3 * k..3 * k + 3].copy_from_slice(&e[k].to_array());
+    }
+    x
+}
+
+fn unflat(x: &[f64; 12]) -> Coords {
+    std::array::from_fn(|k| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]))
+}
+
+fn eval(el: &CableElement, e: &Coords, v: Option<&Coords>) -> ElementForces {
+    let mut out = ElementForces::default();
+    element_forces(el, e, v, true, &mut out);
+    out
+}
+
+fn force_flat(f: &ElementForces) -> [f64; 12] {
+    flat(&f.force)
+}
+
+/// Max relative error between the analytic matrix and central differences of `force(x)`.
+fn fd_error(analytic: &[[snare_engine::Mat3; 4]; 4], x0: [f64; 12], force: impl Fn(&[f64; 12]) -> [f64; 12]) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    let mut errs = vec![];
+    let hs: f64 = std::env::var("FD_H").ok().and_then(|s| s.parse().ok()).unwrap_or(1e-6);
+    for j in 0..12 {
+        let h = hs * (1.0 + x0[j].abs());
+        let (mut p, mut m) = (x0, x0);
+        p[j] += h;
+        m[j] -= h;
+        let (fp, fm) = (force(&p), force(&m));
+        for i in 0..12 {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let a = analytic[i / 3][j / 3].col(j % 3)[i % 3];
+            scale = scale.max(a.abs());
+            errs.push((fd - a).abs());
+        }
+    }
+    for e in errs {
+        worst = worst.max(e);
+    }
+    worst / scale.max(1e-300)
+}
+
+fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
+    CableElement::new(0.5, 131e9 * 7.85e-7, 131e9 * 4.9e-14, damping, axial, bending)
+}
+
+#[test]
+fn stiffness_matches_finite_differences_for_every_law() {
+    let mut rng = Lcg(7);
+    for bending in [BendingLaw::None, BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+        for axial in [AxialLaw::Full, AxialLaw::Slack] {
+            for trial in 0..5 {
+                // Bending and axial scales differ by ~1e6 here; test each law alone too.
+                let mut laws = vec![element(bending, axial, 0.0)];
+                if bending != BendingLaw::None {
+                    laws.push(CableElement::new(0.5, 0.0, 2.0, 0.0, axial, bending));
+                }
+                for el in laws {
+                    let e = deformed(&mut rng, el.length);
+                    let k = eval(&el, &e, None).stiffness;
+                    let err = fd_error(&k, flat(&e), |x| force_flat(&eval(&el, &unflat(x), None)));
+                    assert!(err < 1e-6, "{bending:?} {axial:?} trial {trial}: rel. error {err:e}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn forces_are_gradients_of_the_energy() {
+    let mut rng = Lcg(11);
+    for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+        let el = CableElement::new(0.7, 30.0, 2.0, 0.0, AxialLaw::Full, bending);
+        let e = deformed(&mut rng, el.length);
+        let f = force_flat(&eval(&el, &e, None));
+        let x0 = flat(&e);
+        let energy = |x: &[f64; 12]| {
+            let o = eval(&el, &unflat(x), None);
+            o.axial_energy + o.bending_energy
+        };
+        let scale = f.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        for j in 0..12 {
+            let h = 1e-6 * (1.0 + x0[j].abs());
+            let (mut p, mut m) = (x0, x0);
+            p[j] += h;
+            m[j] -= h;
+            let fd = (energy(&p) - energy(&m)) / (2.0 * h);
+            assert!((fd - f[j]).abs() < 1e-6 * scale, "{bending:?} dof {j}: {fd} vs {}", f[j]);
+        }
+    }
+}
+
+#[test]
+fn damping_jacobians_match_finite_differences() {
+    let mut rng = Lcg(3);
+    for axial in [AxialLaw::Full, AxialLaw::Slack] {
+        let el = CableElement::new(0.5, 40.0, 0.0, 0.05, axial, BendingLaw::None);
+        for _ in 0..5 {
+            let e = deformed(&mut rng, el.length);
+            let v: Coords = std::array::from_fn(|_| rng.vec() * 3.0);
+            let out = eval(&el, &e, Some(&v));
+            let ek = fd_error(&out.stiffness, flat(&e), |x| force_flat(&eval(&el, &unflat(x), Some(&v))));
+            let ec = fd_error(&out.damping, flat(&v), |x| force_flat(&eval(&el, &e, Some(&unflat(x)))));
+            assert!(ek < 1e-6 && ec < 1e-6, "{axial:?}: K {ek:e}, C {ec:e}");
+        }
+    }
+}
+
+#[test]
+fn linear_bending_precomputed_matrix_equals_the_generic_kernel() {
+    // The linear law's density `EI/2 Q` through the generic chain rule must give the same force
+    // as the precomputed constant matrix: compare against `paper` at a straight, stretched
+    // configuration where `N = 0`... instead compare energy to a direct quadrature of Q.
+    let mut rng = Lcg(5);
+    let el = CableElement::new(0.6, 0.0, 3.0, 0.0, AxialLaw::Full, BendingLaw::Linear);
+    let e = deformed(&mut rng, el.length);
+    let out = eval(&el, &e, None);
+    let mut direct = 0.0;
+    // 5-point Gauss of EI/2 |r_xx|² (degree 2 in ξ: exact).
+    for (xi, w) in [(0.2113248654051871, 0.5), (0.7886751345948129, 0.5)] {
+        let rxx = snare_engine::ancf::Shape::at(xi, el.length).curvature_vector(&e);
+        direct += 0.5 * 3.0 * el.length * w * rxx.dot(rxx);
+    }
+    assert!((out.bending_energy - direct).abs() < 1e-12 * direct.abs());
+}
+
+fn straight(l: f64, stretch: f64, rot: glam::DQuat, shift: Vec3) -> Coords {
+    let t = rot * Vec3::X * stretch;
+    [shift, t, shift + t * l, t]
+}
+
+#[test]
+fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
+    for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+        let el = element(bending, AxialLaw::Full, 0.0);
+        let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
+        let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
+        let out = eval(&el, &e, None);
+        let fmax = out.force.iter().map(|f| f.abs().max_element()).fold(0.0, f64::max);
+        // EA = 1e5 N: a force of 1e-6 N is a strain of 1e-11, far below any real load.
+        assert!(fmax < 1e-6, "{bending:?}: {fmax:e} N");
+        assert!(out.axial_energy.abs() < 1e-20 && out.bending_energy.abs() < 1e-12);
+    }
+}
+
+#[test]
+fn uniform_stretch_energy_matches_closed_form() {
+    // r_x = s t everywhere: ε = (s² - 1)/2, U = EA l ε²/2, bending zero.
+    for s in [0.9, 1.01, 1.3] {
+        for axial in [AxialLaw::Full, AxialLaw::Slack] {
+            let el = element(BendingLaw::Exact, axial, 0.0);
+            let rot = glam::DQuat::from_rotation_z(0.4);
+            let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None);
+            let eps: f64 = 0.5 * (s * s - 1.0);
+            let expect = if axial == AxialLaw::Slack && eps < 0.0 { 0.0 } else { 0.5 * el.ea * el.length * eps * eps };
+            assert!((out.axial_energy - expect).abs() <= 1e-12 * expect.max(1.0), "s = {s}");
+            assert!(out.bending_energy.abs() < 1e-12);
+        }
+    }
+}

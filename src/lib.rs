@@ -1,0 +1,20 @@
+//! # snare
+//!
+//! Tethered-net capture of space debris: threads as ANCF cable elements, penalty contact,
+//! explicit and implicit time stepping. This crate is the facade users embed and the `snare`
+//! command line; the data model is [`engine`] (`snare-engine`) and the ordered systems are
+//! [`systems`] (`snare-systems`).
+//!
+//! ```no_run
+//! let mut sim = snare::Simulation::from_file("scenes/cantilever.ron".as_ref())?;
+//! let summary = sim.run()?;
+//! println!("{}", summary.to_json());
+//! # Ok::<(), anyhow::Error>(())
+//! ```
+
+pub mod output;
+pub mod simulation;
+
+pub use simulation::{RunSummary, Simulation};
+pub use snare_engine as engine;
+pub use snare_systems as systems;

@@ -1,0 +1,225 @@
+//! Global assembly over the packed state (PHYSICS.md §1–2). The equations of motion are
+//!
+//! ```text
+//! M q̈ + r(q, q̇, t) = 0,     r = Q_int(q) + Q_visc(q, q̇) - λ (F_grav(q, t) + F_load)
+//! ```
+//!
+//! and [`Assembler::residual`] returns `r` with, on request, `K = ∂r/∂q` and `C = ∂r/∂q̇` in the
+//! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
+
+use crate::pattern::BlockPattern;
+use crate::schedule::{Schedule, Stage, StageTimers};
+use snare_engine::ancf::{ElementForces, element_forces};
+use snare_engine::gravity::Gravity;
+use snare_engine::state::{SlotKind, State};
+use snare_engine::{Mat3, Real, Vec3};
+
+/// Energies of one evaluation (J), and the largest thread tension (N).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energies {
+    /// Axial strain energy.
+    pub axial: Real,
+    /// Bending strain energy.
+    pub bending: Real,
+    /// Gravitational potential energy.
+    pub gravity: Real,
+    /// Potential of the dead loads, `-λ F·q`.
+    pub load: Real,
+    /// Largest axial tension at any Gauss point.
+    pub max_tension: Real,
+}
+
+impl Energies {
+    /// Strain plus gravity plus load potential.
+    pub fn potential(&self) -> Real {
+        self.axial + self.bending + self.gravity + self.load
+    }
+}
+
+/// The matrices [`Assembler::residual`] may fill (values in pattern order, overwritten).
+pub struct Jacobians<'a> {
+    /// `K = ∂r/∂q`.
+    pub stiffness: &'a mut [Real],
+    /// `C = ∂r/∂q̇`, if wanted.
+    pub damping: Option<&'a mut [Real]>,
+}
+
+/// Assembles global forces and Jacobians for one topology.
+pub struct Assembler {
+    /// The shared pattern of every global matrix.
+    pub pattern: BlockPattern,
+    /// Gravity model.
+    pub gravity: Gravity,
+    /// Which stages run.
+    pub schedule: Schedule,
+    /// Wall time per stage.
+    pub timers: StageTimers,
+    scratch: ElementForces,
+}
+
+impl Assembler {
+    /// An assembler for `state`'s topology.
+    pub fn new(state: &State, gravity: Gravity, schedule: Schedule) -> Self {
+        Assembler {
+            pattern: BlockPattern::new(state),
+            gravity,
+            schedule,
+            timers: StageTimers::default(),
+            scratch: ElementForces::default(),
+        }
+    }
+
+    /// A zeroed value array for a matrix of this pattern.
+    pub fn matrix(&self) -> Vec<Real> {
+        vec![0.0; self.pattern.nnz()]
+    }
+
+    /// The consistent mass matrix (element masses plus lumped masses), fixed DOFs as identity.
+    pub fn mass(&self, st: &State) -> Vec<Real> {
+        let mut m = self.matrix();
+        for el in 0..st.elements.slots.len() {
+            let kind = &st.element_kinds[st.elements.kind[el] as usize];
+            let me = snare_engine::ancf::element_mass(kind.rho_a, kind.cable.length);
+            let blocks = &self.pattern.element_blocks[el];
+            for k in 0..4 {
+                for j in 0..4 {
+                    self.pattern
+                        .add(&mut m, blocks[k][j], &Mat3::from_diagonal(Vec3::splat(me[k][j])));
+                }
+            }
+        }
+        for (s, &mass) in st.lumped_mass.iter().enumerate() {
+            if mass != 0.0 {
+                self.pattern
+                    .add(&mut m, self.pattern.diagonal[s], &Mat3::from_diagonal(Vec3::splat(mass)));
+            }
+        }
+        self.pattern.apply_fixed(&mut m, 1.0);
+        m
+    }
+
+    /// The residual `r(q, q̇, t)` at load factor `lambda` (scaling gravity and loads) into `r`,
+    /// and, if asked, its Jacobians. Returns the energies.
+    pub fn residual(
+        &mut self,
+        st: &State,
+        lambda: Real,
+        r: &mut [Real],
+        mut jac: Option<Jacobians<'_>>,
+    ) -> Energies {
+        r.iter_mut().for_each(|x| *x = 0.0);
+        if let Some(j) = jac.as_mut() {
+            j.stiffness.iter_mut().for_each(|x| *x = 0.0);
+            if let Some(c) = j.damping.as_deref_mut() {
+                c.iter_mut().for_each(|x| *x = 0.0);
+            }
+        }
+        let mut en = Energies::default();
+        let want = jac.is_some();
+        let pattern = &self.pattern;
+        let out = &mut self.scratch;
+        self.timers.time(Stage::ElementForces, || {
+            for el in 0..st.elements.slots.len() {
+                let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                let e = st.gather(&st.q, el);
+                let damped = kind.cable.damping > 0.0;
+                let edot = damped.then(|| st.gather(&st.v, el));
+                element_forces(&kind.cable, &e, edot.as_ref(), want, out);
+                en.axial += out.axial_energy;
+                en.bending += out.bending_energy;
+                en.max_tension = en.max_tension.max(out.max_tension);
+                scatter(r, &st.elements.slots[el], &out.force, 1.0);
+                if let Some(j) = jac.as_mut() {
+                    let blocks = &pattern.element_blocks[el];
+                    add_blocks(pattern, j.stiffness, blocks, &out.stiffness, 1.0);
+                    if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
+                        add_blocks(pattern, c, blocks, &out.damping, 1.0);
+                    }
+                }
+            }
+        });
+        if self.schedule.has(Stage::Gravity) {
+            let g = self.gravity;
+            self.timers.time(Stage::Gravity, || {
+                for el in 0..st.elements.slots.len() {
+                    let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                    let e = st.gather(&st.q, el);
+                    let l = kind.cable.length;
+                    let mut f = [Vec3::ZERO; 4];
+                    let mut k = [[Mat3::ZERO; 4]; 4];
+                    let want_k = want && g.has_gradient();
+                    g.element_force(kind.rho_a, l, &e, st.time, &mut f, want_k.then_some(&mut k));
+                    en.gravity += lambda * g.element_potential(kind.rho_a, l, &e, st.time);
+                    scatter(r, &st.elements.slots[el], &f, -lambda);
+                    if let (true, Some(j)) = (want_k, jac.as_mut()) {
+                        add_blocks(pattern, j.stiffness, &pattern.element_blocks[el], &k, -lambda);
+                    }
+                }
+                for (s, &m) in st.lumped_mass.iter().enumerate() {
+                    if m == 0.0 || st.slot_kind[s] != SlotKind::Position {
+                        continue;
+                    }
+                    let x = State::slot(&st.q, s as u32);
+                    let a = g.acceleration(x, st.time) * (m * lambda);
+                    en.gravity += lambda * m * g.potential(x, st.time);
+                    for i in 0..3 {
+                        r[3 * s + i] -= a[i];
+                    }
+                    if let (true, Some(j)) = (g.has_gradient(), jac.as_mut()) {
+                        let kk = g.gradient(x, st.time) * (-m * lambda);
+                        pattern.add(j.stiffness, pattern.diagonal[s], &kk);
+                    }
+                }
+            });
+        }
+        if self.schedule.has(Stage::Loads) {
+            self.timers.time(Stage::Loads, || {
+                for (i, &f) in st.load.iter().enumerate() {
+                    r[i] -= lambda * f;
+                    en.load -= lambda * f * st.q[i];
+                }
+            });
+        }
+        for (ri, &fixed) in r.iter_mut().zip(&st.fixed) {
+            if fixed {
+                *ri = 0.0;
+            }
+        }
+        if let Some(j) = jac.as_mut() {
+            pattern.apply_fixed(j.stiffness, 1.0);
+            if let Some(c) = j.damping.as_deref_mut() {
+                pattern.apply_fixed(c, 0.0);
+            }
+        }
+        en
+    }
+
+    /// Kinetic energy `½ q̇ᵀ M q̇` for mass values `mass`; `tmp` is scratch of DOF length.
+    pub fn kinetic_energy(&self, mass: &[Real], v: &[Real], tmp: &mut [Real]) -> Real {
+        self.pattern.mul(mass, v, tmp);
+        0.5 * v.iter().zip(tmp.iter()).map(|(a, b)| a * b).sum::<Real>()
+    }
+}
+
+fn scatter(r: &mut [Real], slots: &[u32; 4], f: &[Vec3; 4], scale: Real) {
+    for (s, fk) in slots.iter().zip(f) {
+        let i = 3 * *s as usize;
+        r[i] += scale * fk.x;
+        r[i + 1] += scale * fk.y;
+        r[i + 2] += scale * fk.z;
+    }
+}
+
+fn add_blocks(
+    p: &BlockPattern,
+    values: &mut [Real],
+    blocks: &[[crate::pattern::BlockId; 4]; 4],
+    m: &[[Mat3; 4]; 4],
+    scale: Real,
+) {
+    for k in 0..4 {
+        for j in 0..4 {
+            p.add(values, blocks[k][j], &(m[k][j] * scale));
+        }
+    }
+}

@@ -1,0 +1,22 @@
+//! # snare-systems: the ordered systems
+//!
+//! Systems run over the packed [`State`](snare_engine::state::State) in a fixed order written
+//! once in [`schedule::Stage`]. Each module is one stage or the machinery of one:
+//!
+//! * [`pattern`]: the block-sparse pattern of the global matrices, built once per topology,
+//!   with each element's block positions precomputed so refills are index arithmetic.
+//! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
+//! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
+//! * [`statics`]: static equilibrium by Newton's method with load stepping.
+//! * [`explicit`]: velocity Verlet with the consistent mass matrix factored once.
+//! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
+
+pub mod assembly;
+pub mod explicit;
+pub mod linear;
+pub mod pattern;
+pub mod schedule;
+pub mod statics;
+
+pub use assembly::{Assembler, Energies};
+pub use schedule::{Stage, StageTimers};

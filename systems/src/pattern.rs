@@ -1,0 +1,153 @@
+//! The block-sparse pattern of the global matrices (stiffness, damping, mass): one 3×3 block for
+//! every pair of slots that share an element, plus every diagonal block. Stored as scalar CSC
+//! (what faer factors); a block's entries in one column are contiguous, so an element's 16
+//! blocks are located once ([`BlockId`]) and refilled every step without any search.
+
+use snare_engine::Mat3;
+use snare_engine::Real;
+use snare_engine::state::State;
+
+/// Where one 3×3 block lives: its block column and its rank among that column's blocks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockId {
+    col: u32,
+    rank: u32,
+}
+
+/// Scalar CSC pattern with block structure, and the element → block map.
+#[derive(Debug, Clone)]
+pub struct BlockPattern {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    block_rows: Vec<Vec<u32>>,
+    /// For each element, the block of slot pair `(k, m)` at `[k][m]`.
+    pub element_blocks: Vec<[[BlockId; 4]; 4]>,
+    /// The diagonal block of each slot.
+    pub diagonal: Vec<BlockId>,
+    fixed_entries: Vec<usize>,
+    fixed_diagonal: Vec<usize>,
+}
+
+impl BlockPattern {
+    /// The pattern of `state`'s elements and slots.
+    pub fn new(state: &State) -> Self {
+        let ns = state.n_slots();
+        let mut block_rows: Vec<Vec<u32>> = (0..ns as u32).map(|s| vec![s]).collect();
+        for slots in &state.elements.slots {
+            for &i in slots {
+                for &j in slots {
+                    block_rows[j as usize].push(i);
+                }
+            }
+        }
+        for rows in &mut block_rows {
+            rows.sort_unstable();
+            rows.dedup();
+        }
+        let n = 3 * ns;
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for rows in &block_rows {
+            for _ in 0..3 {
+                for &i in rows {
+                    row_idx.extend([3 * i as usize, 3 * i as usize + 1, 3 * i as usize + 2]);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let mut p = BlockPattern {
+            n,
+            col_ptr,
+            row_idx,
+            block_rows,
+            element_blocks: Vec::new(),
+            diagonal: Vec::new(),
+            fixed_entries: Vec::new(),
+            fixed_diagonal: Vec::new(),
+        };
+        p.element_blocks = state
+            .elements
+            .slots
+            .iter()
+            .map(|s| std::array::from_fn(|k| std::array::from_fn(|m| p.find(s[k], s[m]))))
+            .collect();
+        p.diagonal = (0..ns as u32).map(|s| p.find(s, s)).collect();
+        for col in 0..n {
+            for idx in p.col_ptr[col]..p.col_ptr[col + 1] {
+                let row = p.row_idx[idx];
+                if row == col && state.fixed[col] {
+                    p.fixed_diagonal.push(idx);
+                } else if state.fixed[row] || state.fixed[col] {
+                    p.fixed_entries.push(idx);
+                }
+            }
+        }
+        p
+    }
+
+    /// The block of rows of slot `i` in the columns of slot `j` (must be in the pattern).
+    fn find(&self, i: u32, j: u32) -> BlockId {
+        let rank = self.block_rows[j as usize]
+            .binary_search(&i)
+            .expect("block in pattern");
+        BlockId {
+            col: j,
+            rank: rank as u32,
+        }
+    }
+
+    /// Dimension (scalar DOFs).
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored scalar entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Column pointers of the scalar CSC pattern.
+    pub fn col_ptr(&self) -> &[usize] {
+        &self.col_ptr
+    }
+
+    /// Row indices of the scalar CSC pattern.
+    pub fn row_idx(&self) -> &[usize] {
+        &self.row_idx
+    }
+
+    /// `values[block] += m`.
+    #[inline]
+    pub fn add(&self, values: &mut [Real], b: BlockId, m: &Mat3) {
+        for c in 0..3 {
+            let start = self.col_ptr[3 * b.col as usize + c] + 3 * b.rank as usize;
+            let col = m.col(c);
+            values[start] += col.x;
+            values[start + 1] += col.y;
+            values[start + 2] += col.z;
+        }
+    }
+
+    /// Replace the rows and columns of fixed DOFs by those of the identity (scaled by `diag`),
+    /// so a solve leaves them unchanged.
+    pub fn apply_fixed(&self, values: &mut [Real], diag: Real) {
+        for &i in &self.fixed_entries {
+            values[i] = 0.0;
+        }
+        for &i in &self.fixed_diagonal {
+            values[i] = diag;
+        }
+    }
+
+    /// `y = A x` for a matrix with this pattern.
+    pub fn mul(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (col, &xc) in x.iter().enumerate() {
+            for idx in self.col_ptr[col]..self.col_ptr[col + 1] {
+                y[self.row_idx[idx]] += values[idx] * xc;
+            }
+        }
+    }
+}

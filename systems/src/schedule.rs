@@ -1,0 +1,99 @@
+//! The order of the systems, written once (like avian's schedule), which of them a scene needs,
+//! and per-stage wall-clock timers (like rapier's counters).
+
+use snare_engine::scene::Scene;
+use std::time::{Duration, Instant};
+
+/// The stages of one evaluation of the equations of motion, in execution order. A stage a scene
+/// does not need is not scheduled (see [`Schedule::for_scene`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Stage {
+    /// Internal forces of every cable element: axial, bending (unless `none`), damping (if
+    /// `α > 0`), and their Jacobians when an implicit method asks.
+    ElementForces,
+    /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
+    Gravity,
+    /// Dead point loads; skipped when a scene has none.
+    Loads,
+    /// The linear solves of the integrator or static solver.
+    Solve,
+    /// Metrics, time series and outputs.
+    Observe,
+}
+
+impl Stage {
+    /// All stages in order.
+    pub const ALL: [Stage; 5] = [
+        Stage::ElementForces,
+        Stage::Gravity,
+        Stage::Loads,
+        Stage::Solve,
+        Stage::Observe,
+    ];
+
+    /// A short name for summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::ElementForces => "element_forces",
+            Stage::Gravity => "gravity",
+            Stage::Loads => "loads",
+            Stage::Solve => "solve",
+            Stage::Observe => "observe",
+        }
+    }
+}
+
+/// The stages a scene runs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Schedule {
+    stages: Vec<Stage>,
+}
+
+impl Schedule {
+    /// Only the stages `scene` needs.
+    pub fn for_scene(scene: &Scene) -> Self {
+        let stages = Stage::ALL
+            .into_iter()
+            .filter(|s| match s {
+                Stage::Gravity => scene.gravity.is_active(),
+                Stage::Loads => !scene.loads.is_empty(),
+                _ => true,
+            })
+            .collect();
+        Schedule { stages }
+    }
+
+    /// Whether `stage` runs.
+    pub fn has(&self, stage: Stage) -> bool {
+        self.stages.contains(&stage)
+    }
+
+    /// The scheduled stages in order.
+    pub fn stages(&self) -> &[Stage] {
+        &self.stages
+    }
+}
+
+/// Accumulated wall time per stage.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageTimers {
+    totals: [Duration; Stage::ALL.len()],
+}
+
+impl StageTimers {
+    /// Time `f` as part of `stage`.
+    pub fn time<T>(&mut self, stage: Stage, f: impl FnOnce() -> T) -> T {
+        let start = Instant::now();
+        let out = f();
+        self.totals[stage as usize] += start.elapsed();
+        out
+    }
+
+    /// Seconds spent in each stage so far.
+    pub fn seconds(&self) -> Vec<(Stage, f64)> {
+        Stage::ALL
+            .iter()
+            .map(|&s| (s, self.totals[s as usize].as_secs_f64()))
+            .collect()
+    }
+}

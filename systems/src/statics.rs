@@ -1,0 +1,157 @@
+//! Static equilibrium `r(q) = Q_int(q) - λ F_ext(q) = 0` by Newton's method on the analytic
+//! tangent `K = ∂r/∂q`, with the load applied in equal increments `λ = k/n` and a backtracking
+//! line search on `|r|`. The symbolic LU is computed once and reused by every iteration.
+
+use crate::assembly::{Assembler, Energies, Jacobians};
+use crate::linear::LuSolver;
+use crate::schedule::Stage;
+use snare_engine::Real;
+use snare_engine::scene::StaticSolver;
+use snare_engine::state::State;
+
+/// The outcome of a converged static solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticReport {
+    /// Load increments taken.
+    pub increments: usize,
+    /// Newton iterations over all increments.
+    pub iterations: usize,
+    /// Final residual norm relative to the load scale.
+    pub relative_residual: Real,
+    /// Energies at equilibrium.
+    pub energies: Energies,
+}
+
+/// Why a static solve failed.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum StaticError {
+    /// Newton did not converge within the iteration limit.
+    #[error(
+        "static Newton did not converge at load factor {lambda:.4} (increment {increment}): \
+         relative residual {residual:.3e} after {iterations} iterations; use more load_steps"
+    )]
+    NoConvergence {
+        /// Load factor of the failing increment.
+        lambda: Real,
+        /// Its index (1-based).
+        increment: usize,
+        /// Relative residual reached.
+        residual: Real,
+        /// Iterations spent.
+        iterations: usize,
+    },
+    /// The tangent could not be factored.
+    #[error("static tangent is singular at load factor {lambda:.4}: {reason}")]
+    Singular {
+        /// Load factor.
+        lambda: Real,
+        /// faer's message.
+        reason: String,
+    },
+}
+
+fn norm(x: &[Real]) -> Real {
+    x.iter().map(|v| v * v).sum::<Real>().sqrt()
+}
+
+/// Solve for equilibrium, updating `st.q` in place.
+pub fn solve_static(
+    st: &mut State,
+    asm: &mut Assembler,
+    params: &StaticSolver,
+) -> Result<StaticReport, StaticError> {
+    let n = st.n_dofs();
+    let (mut r, mut r0) = (vec![0.0; n], vec![0.0; n]);
+    asm.residual(st, 1.0, &mut r, None);
+    asm.residual(st, 0.0, &mut r0, None);
+    let scale = r
+        .iter()
+        .zip(&r0)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<Real>()
+        .sqrt()
+        .max(Real::MIN_POSITIVE);
+    let mut k = asm.matrix();
+    let mut lu = LuSolver::new(&asm.pattern);
+    let mut dq = vec![0.0; n];
+    let mut trial = st.q.clone();
+    let mut iterations = 0;
+    let mut rel = 0.0;
+    let mut energies = Energies::default();
+    for inc in 1..=params.load_steps {
+        let lambda = inc as Real / params.load_steps as Real;
+        let mut it = 0;
+        loop {
+            energies = asm.residual(
+                st,
+                lambda,
+                &mut r,
+                Some(Jacobians {
+                    stiffness: &mut k,
+                    damping: None,
+                }),
+            );
+            rel = norm(&r) / scale;
+            if rel <= params.tolerance {
+                break;
+            }
+            if it == params.max_iterations {
+                return Err(StaticError::NoConvergence {
+                    lambda,
+                    increment: inc,
+                    residual: rel,
+                    iterations: it,
+                });
+            }
+            it += 1;
+            asm.timers
+                .time(Stage::Solve, || lu.factor(&k))
+                .map_err(|e| StaticError::Singular {
+                    lambda,
+                    reason: e.to_string(),
+                })?;
+            dq.iter_mut().zip(&r).for_each(|(d, ri)| *d = -ri);
+            asm.timers.time(Stage::Solve, || lu.solve(&mut dq));
+            line_search(st, asm, lambda, &dq, &mut trial, &mut r, energies.potential());
+        }
+        iterations += it;
+    }
+    Ok(StaticReport {
+        increments: params.load_steps,
+        iterations,
+        relative_residual: rel,
+        energies,
+    })
+}
+
+/// Take the Newton step `dq`, backtracking on the total potential `Π = U - λ F·q` (whose
+/// gradient is `r`, so `rᵀdq < 0` makes `dq` a descent direction): accept the first `α = 2⁻ᵏ`
+/// with `Π(α) ≤ Π(0) + 10⁻⁴ α rᵀdq` (Armijo). A residual-norm search stalls here: the stiff
+/// axial terms dominate `|r|` while the soft bending ones set the path. If `dq` is not a
+/// descent direction (an indefinite tangent) the full step is taken.
+fn line_search(
+    st: &mut State,
+    asm: &mut Assembler,
+    lambda: Real,
+    dq: &[Real],
+    trial: &mut Vec<Real>,
+    r: &mut [Real],
+    pi0: Real,
+) {
+    let slope: Real = r.iter().zip(dq).map(|(a, b)| a * b).sum();
+    let base = st.q.clone();
+    let mut alpha = 1.0;
+    if slope < 0.0 {
+        for _ in 0..20 {
+            trial.iter_mut().zip(base.iter().zip(dq)).for_each(|(t, (q, d))| *t = q + alpha * d);
+            std::mem::swap(&mut st.q, trial);
+            let pi = asm.residual(st, lambda, r, None).potential();
+            std::mem::swap(&mut st.q, trial);
+            if pi <= pi0 + 1e-4 * alpha * slope {
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+    st.q.iter_mut().zip(base.iter().zip(dq)).for_each(|(q, (b, d))| *q = b + alpha * d);
+}
