@@ -9,7 +9,11 @@ use std::process::ExitCode;
 const DEFAULT_SCENE: &str = "scenes/cantilever.ron";
 
 #[derive(Parser)]
-#[command(name = "snare", version, about = "Tethered-net capture of space debris")]
+#[command(
+    name = "snare",
+    version,
+    about = "Tethered-net capture of space debris"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

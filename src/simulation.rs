@@ -115,7 +115,12 @@ impl Simulation {
         let (integrator, steps, kinetic, energies) = match self.scene.solver.clone() {
             Solver::Static(params) => {
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params)?;
-                ("static_newton".to_string(), rep.iterations, 0.0, rep.energies)
+                (
+                    "static_newton".to_string(),
+                    rep.iterations,
+                    0.0,
+                    rep.energies,
+                )
             }
             Solver::Dynamic(d) => match d.integrator {
                 Integrator::VelocityVerlet => {
@@ -145,8 +150,18 @@ impl Simulation {
             steps,
             sim_time_s: self.state.time,
             wall_time_s: start.elapsed().as_secs_f64(),
-            systems: asm.schedule.stages().iter().map(|s| s.name().to_string()).collect(),
-            stage_time_s: asm.timers.seconds().into_iter().map(|(s, t)| (s.name().to_string(), t)).collect(),
+            systems: asm
+                .schedule
+                .stages()
+                .iter()
+                .map(|s| s.name().to_string())
+                .collect(),
+            stage_time_s: asm
+                .timers
+                .seconds()
+                .into_iter()
+                .map(|(s, t)| (s.name().to_string(), t))
+                .collect(),
             dofs: self.state.n_dofs(),
             elements: self.state.elements.slots.len(),
             axial_energy_j: energies.axial,

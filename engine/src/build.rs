@@ -4,11 +4,18 @@
 use crate::components::*;
 use crate::math::Vec3;
 use crate::scene::{Scene, SupportKind};
-use hecs::World;
+use hecs::{Entity, World};
+use std::collections::HashMap;
 
-/// Spawn the entities of `scene` (assumed validated).
+/// Grid (m) on which node positions of different threads are matched into knots.
+const KNOT_GRID: f64 = 1e-9;
+
+/// Spawn the entities of `scene` (assumed validated). Nodes of different threads at the same
+/// position (to [`KNOT_GRID`]) become one knot: one position entity shared by the threads, each
+/// thread keeping its own gradient there (PHYSICS.md §1).
 pub fn build_world(scene: &Scene) -> World {
     let mut world = World::new();
+    let mut knots: HashMap<[i64; 3], (usize, Entity)> = HashMap::new();
     let props = scene.thread.section.properties();
     let section = CableSection {
         ea: props.ea,
@@ -27,7 +34,15 @@ pub fn build_world(scene: &Scene) -> World {
         let nodes: Vec<_> = (0..=n)
             .map(|k| {
                 let x = spec.start + span * (k as f64 / n as f64);
-                world.spawn((Position(x), Velocity(spec.velocity)))
+                let key = (x / KNOT_GRID).round().as_i64vec3().to_array();
+                match knots.get(&key) {
+                    Some(&(owner, e)) if owner != index => e,
+                    _ => {
+                        let e = world.spawn((Position(x), Velocity(spec.velocity)));
+                        knots.insert(key, (index, e));
+                        e
+                    }
+                }
             })
             .collect();
         let gradients: Vec<_> = (0..=n)
@@ -52,15 +67,25 @@ pub fn build_world(scene: &Scene) -> World {
     }
     for s in &scene.supports {
         let th = &threads[s.at.thread];
-        world.insert_one(th.nodes[s.at.node], Fixed).expect("spawned above");
+        world
+            .insert_one(th.nodes[s.at.node], Fixed)
+            .expect("spawned above");
         if s.kind == SupportKind::Clamped {
-            world.insert_one(th.gradients[s.at.node], Fixed).expect("spawned above");
+            world
+                .insert_one(th.gradients[s.at.node], Fixed)
+                .expect("spawned above");
         }
     }
     for l in &scene.loads {
         let node = threads[l.at.thread].nodes[l.at.node];
-        let total = world.get::<&PointLoad>(node).map(|p| p.0).unwrap_or(Vec3::ZERO) + l.force;
-        world.insert_one(node, PointLoad(total)).expect("spawned above");
+        let total = world
+            .get::<&PointLoad>(node)
+            .map(|p| p.0)
+            .unwrap_or(Vec3::ZERO)
+            + l.force;
+        world
+            .insert_one(node, PointLoad(total))
+            .expect("spawned above");
     }
     for th in threads {
         world.spawn((th,));

@@ -123,7 +123,10 @@ impl Gravity {
 
     /// Whether the field depends on position (so it has a nonzero Jacobian).
     pub fn has_gradient(&self) -> bool {
-        matches!(self, Gravity::Central { .. } | Gravity::OrbitRelative { .. })
+        matches!(
+            self,
+            Gravity::Central { .. } | Gravity::OrbitRelative { .. }
+        )
     }
 
     /// Generalized gravity force on one element of line density `rho_a` and length `l`, and
@@ -192,7 +195,10 @@ mod tests {
         // The direct difference in higher precision terms: tidal tensor times x (x ≪ R).
         let tidal = g.gradient(Vec3::ZERO, t) * x;
         let a = g.acceleration(x, t);
-        assert!((a - tidal).length() < 1e-6 * tidal.length(), "{a} vs {tidal}");
+        assert!(
+            (a - tidal).length() < 1e-6 * tidal.length(),
+            "{a} vs {tidal}"
+        );
         let naive = -y * (mu / y.length().powi(3)) + big * (mu / big.length().powi(3));
         assert!((a - naive).length() < 1e-3 * tidal.length().max(1e-12) + 1e-9);
         assert_eq!(g.acceleration(Vec3::ZERO, t), Vec3::ZERO);
@@ -221,9 +227,70 @@ mod tests {
                 let mut dx = Vec3::ZERO;
                 dx[i] = h;
                 let fd = -(g.potential(x + dx, 3.0) - g.potential(x - dx, 3.0)) / (2.0 * h);
-                assert!((fd - a[i]).abs() <= 1e-6 * a.length(), "{g:?} component {i}");
+                assert!(
+                    (fd - a[i]).abs() <= 1e-6 * a.length(),
+                    "{g:?} component {i}"
+                );
             }
         }
+    }
+
+    #[test]
+    fn element_force_jacobian_matches_finite_differences() {
+        let g = Gravity::Central {
+            mu: 5.0,
+            center: Vec3::new(0.2, -1.0, 0.3),
+        };
+        let e: Coords = [
+            Vec3::new(0.0, 0.1, 0.0),
+            Vec3::new(1.0, 0.3, -0.2),
+            Vec3::new(0.6, 0.2, 0.4),
+            Vec3::new(0.7, -0.5, 0.1),
+        ];
+        let force = |e: &Coords| {
+            let mut f = [Vec3::ZERO; 4];
+            g.element_force(1.3, 0.6, e, 0.0, &mut f, None);
+            f
+        };
+        let mut f = [Vec3::ZERO; 4];
+        let mut jac = [[Mat3::ZERO; 4]; 4];
+        g.element_force(1.3, 0.6, &e, 0.0, &mut f, Some(&mut jac));
+        let scale = jac
+            .iter()
+            .flatten()
+            .map(|m| {
+                m.abs()
+                    .to_cols_array()
+                    .iter()
+                    .fold(0.0f64, |a, b| a.max(*b))
+            })
+            .fold(0.0, f64::max);
+        for m in 0..4 {
+            for c in 0..3 {
+                let h = 1e-6;
+                let (mut ep, mut em) = (e, e);
+                ep[m][c] += h;
+                em[m][c] -= h;
+                let (fp, fm) = (force(&ep), force(&em));
+                for k in 0..4 {
+                    let fd = (fp[k] - fm[k]) / (2.0 * h);
+                    let err = (fd - jac[k][m].col(c)).abs().max_element();
+                    assert!(err < 1e-6 * scale, "block ({k},{m}) col {c}: {err:e}");
+                }
+            }
+        }
+        // A uniform field: position slots carry ρA l g / 2 each, gradients ±ρA l² g / 12.
+        let u = Gravity::Uniform {
+            g: Vec3::new(0.0, 0.0, -9.81),
+        };
+        let mut fu = [Vec3::ZERO; 4];
+        u.element_force(1.3, 0.6, &e, 0.0, &mut fu, None);
+        let w = 1.3 * 0.6 * -9.81;
+        assert!((fu[0].z - w / 2.0).abs() < 1e-14 && (fu[2].z - w / 2.0).abs() < 1e-14);
+        assert!(
+            (fu[1].z - w * 0.6 / 12.0).abs() < 1e-14 && (fu[3].z + w * 0.6 / 12.0).abs() < 1e-14
+        );
+        assert!(f.iter().all(|v| v.is_finite()));
     }
 
     #[test]
@@ -247,7 +314,10 @@ mod tests {
                 dx[i] = h;
                 let fd = (g.acceleration(x + dx, 10.0) - g.acceleration(x - dx, 10.0)) / (2.0 * h);
                 let err = (fd - j.col(i)).length();
-                assert!(err <= 1e-6 * j.col(i).length().max(1e-30) + 1e-20, "{g:?} col {i}");
+                assert!(
+                    err <= 1e-6 * j.col(i).length().max(1e-30) + 1e-20,
+                    "{g:?} col {i}"
+                );
             }
         }
     }

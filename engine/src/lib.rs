@@ -16,6 +16,10 @@
 //! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
 
+// Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
+// iterator rewrites of those 4×4 loops hide the indices the doc comments cite.
+#![allow(clippy::needless_range_loop)]
+
 pub mod ancf;
 pub mod build;
 pub mod components;

@@ -93,14 +93,22 @@ impl State {
                     let v = world.get::<&Velocity>(e).map(|v| v.0).unwrap_or(Vec3::ZERO);
                     (SlotKind::Position, p.0, v)
                 } else {
-                    let g = world.get::<&Gradient>(e).expect("a slot is a position or a gradient");
-                    let v = world.get::<&GradientRate>(e).map(|v| v.0).unwrap_or(Vec3::ZERO);
+                    let g = world
+                        .get::<&Gradient>(e)
+                        .expect("a slot is a position or a gradient");
+                    let v = world
+                        .get::<&GradientRate>(e)
+                        .map(|v| v.0)
+                        .unwrap_or(Vec3::ZERO);
                     (SlotKind::Gradient, g.0, v)
                 };
                 let fixed = world.get::<&Fixed>(e).is_ok();
                 // A held slot does not move, whatever velocity its thread was given.
                 let v = if fixed { Vec3::ZERO } else { v };
-                let load = world.get::<&PointLoad>(e).map(|p| p.0).unwrap_or(Vec3::ZERO);
+                let load = world
+                    .get::<&PointLoad>(e)
+                    .map(|p| p.0)
+                    .unwrap_or(Vec3::ZERO);
                 st.q.extend(x.to_array());
                 st.v.extend(v.to_array());
                 st.fixed.extend([fixed; 3]);
@@ -123,7 +131,14 @@ impl State {
                 let slots = cable.slots.map(|e| slot(&mut st, e));
                 let s = cable.section;
                 let kind = ElementKind {
-                    cable: CableElement::new(cable.length, s.ea, s.ei, s.damping, s.axial, s.bending),
+                    cable: CableElement::new(
+                        cable.length,
+                        s.ea,
+                        s.ei,
+                        s.damping,
+                        s.axial,
+                        s.bending,
+                    ),
                     rho_a: s.rho_a,
                     radius: s.radius,
                 };

@@ -5,13 +5,18 @@
 //! Jacobian shows up at `O(1)`. So `1e-6` relative (the bar) separates both cleanly.
 
 use snare_engine::Vec3;
-use snare_engine::ancf::{AxialLaw, BendingLaw, CableElement, Coords, ElementForces, element_forces};
+use snare_engine::ancf::{
+    AxialLaw, BendingLaw, CableElement, Coords, ElementForces, element_forces,
+};
 
 /// A small deterministic generator (no dependency needed for test data).
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
     }
     fn vec(&mut self) -> Vec3 {
@@ -53,11 +58,18 @@ fn force_flat(f: &ElementForces) -> [f64; 12] {
 }
 
 /// Max relative error between the analytic matrix and central differences of `force(x)`.
-fn fd_error(analytic: &[[snare_engine::Mat3; 4]; 4], x0: [f64; 12], force: impl Fn(&[f64; 12]) -> [f64; 12]) -> f64 {
+fn fd_error(
+    analytic: &[[snare_engine::Mat3; 4]; 4],
+    x0: [f64; 12],
+    force: impl Fn(&[f64; 12]) -> [f64; 12],
+) -> f64 {
     let mut worst: f64 = 0.0;
     let mut scale: f64 = 0.0;
     let mut errs = vec![];
-    let hs: f64 = std::env::var("FD_H").ok().and_then(|s| s.parse().ok()).unwrap_or(1e-6);
+    let hs: f64 = std::env::var("FD_H")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1e-6);
     for j in 0..12 {
         let h = hs * (1.0 + x0[j].abs());
         let (mut p, mut m) = (x0, x0);
@@ -78,13 +90,25 @@ fn fd_error(analytic: &[[snare_engine::Mat3; 4]; 4], x0: [f64; 12], force: impl 
 }
 
 fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
-    CableElement::new(0.5, 131e9 * 7.85e-7, 131e9 * 4.9e-14, damping, axial, bending)
+    CableElement::new(
+        0.5,
+        131e9 * 7.85e-7,
+        131e9 * 4.9e-14,
+        damping,
+        axial,
+        bending,
+    )
 }
 
 #[test]
 fn stiffness_matches_finite_differences_for_every_law() {
     let mut rng = Lcg(7);
-    for bending in [BendingLaw::None, BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+    for bending in [
+        BendingLaw::None,
+        BendingLaw::Linear,
+        BendingLaw::Paper,
+        BendingLaw::Exact,
+    ] {
         for axial in [AxialLaw::Full, AxialLaw::Slack] {
             for trial in 0..5 {
                 // Bending and axial scales differ by ~1e6 here; test each law alone too.
@@ -96,7 +120,10 @@ fn stiffness_matches_finite_differences_for_every_law() {
                     let e = deformed(&mut rng, el.length);
                     let k = eval(&el, &e, None).stiffness;
                     let err = fd_error(&k, flat(&e), |x| force_flat(&eval(&el, &unflat(x), None)));
-                    assert!(err < 1e-6, "{bending:?} {axial:?} trial {trial}: rel. error {err:e}");
+                    assert!(
+                        err < 1e-6,
+                        "{bending:?} {axial:?} trial {trial}: rel. error {err:e}"
+                    );
                 }
             }
         }
@@ -122,7 +149,11 @@ fn forces_are_gradients_of_the_energy() {
             p[j] += h;
             m[j] -= h;
             let fd = (energy(&p) - energy(&m)) / (2.0 * h);
-            assert!((fd - f[j]).abs() < 1e-6 * scale, "{bending:?} dof {j}: {fd} vs {}", f[j]);
+            assert!(
+                (fd - f[j]).abs() < 1e-6 * scale,
+                "{bending:?} dof {j}: {fd} vs {}",
+                f[j]
+            );
         }
     }
 }
@@ -136,8 +167,12 @@ fn damping_jacobians_match_finite_differences() {
             let e = deformed(&mut rng, el.length);
             let v: Coords = std::array::from_fn(|_| rng.vec() * 3.0);
             let out = eval(&el, &e, Some(&v));
-            let ek = fd_error(&out.stiffness, flat(&e), |x| force_flat(&eval(&el, &unflat(x), Some(&v))));
-            let ec = fd_error(&out.damping, flat(&v), |x| force_flat(&eval(&el, &e, Some(&unflat(x)))));
+            let ek = fd_error(&out.stiffness, flat(&e), |x| {
+                force_flat(&eval(&el, &unflat(x), Some(&v)))
+            });
+            let ec = fd_error(&out.damping, flat(&v), |x| {
+                force_flat(&eval(&el, &e, Some(&unflat(x))))
+            });
             assert!(ek < 1e-6 && ec < 1e-6, "{axial:?}: K {ek:e}, C {ec:e}");
         }
     }
@@ -173,7 +208,11 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
         let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
         let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
         let out = eval(&el, &e, None);
-        let fmax = out.force.iter().map(|f| f.abs().max_element()).fold(0.0, f64::max);
+        let fmax = out
+            .force
+            .iter()
+            .map(|f| f.abs().max_element())
+            .fold(0.0, f64::max);
         // EA = 1e5 N: a force of 1e-6 N is a strain of 1e-11, far below any real load.
         assert!(fmax < 1e-6, "{bending:?}: {fmax:e} N");
         assert!(out.axial_energy.abs() < 1e-20 && out.bending_energy.abs() < 1e-12);
@@ -189,8 +228,15 @@ fn uniform_stretch_energy_matches_closed_form() {
             let rot = glam::DQuat::from_rotation_z(0.4);
             let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None);
             let eps: f64 = 0.5 * (s * s - 1.0);
-            let expect = if axial == AxialLaw::Slack && eps < 0.0 { 0.0 } else { 0.5 * el.ea * el.length * eps * eps };
-            assert!((out.axial_energy - expect).abs() <= 1e-12 * expect.max(1.0), "s = {s}");
+            let expect = if axial == AxialLaw::Slack && eps < 0.0 {
+                0.0
+            } else {
+                0.5 * el.ea * el.length * eps * eps
+            };
+            assert!(
+                (out.axial_energy - expect).abs() <= 1e-12 * expect.max(1.0),
+                "s = {s}"
+            );
             assert!(out.bending_energy.abs() < 1e-12);
         }
     }

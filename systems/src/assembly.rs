@@ -83,15 +83,21 @@ impl Assembler {
             let blocks = &self.pattern.element_blocks[el];
             for k in 0..4 {
                 for j in 0..4 {
-                    self.pattern
-                        .add(&mut m, blocks[k][j], &Mat3::from_diagonal(Vec3::splat(me[k][j])));
+                    self.pattern.add(
+                        &mut m,
+                        blocks[k][j],
+                        &Mat3::from_diagonal(Vec3::splat(me[k][j])),
+                    );
                 }
             }
         }
         for (s, &mass) in st.lumped_mass.iter().enumerate() {
             if mass != 0.0 {
-                self.pattern
-                    .add(&mut m, self.pattern.diagonal[s], &Mat3::from_diagonal(Vec3::splat(mass)));
+                self.pattern.add(
+                    &mut m,
+                    self.pattern.diagonal[s],
+                    &Mat3::from_diagonal(Vec3::splat(mass)),
+                );
             }
         }
         self.pattern.apply_fixed(&mut m, 1.0);
@@ -152,7 +158,13 @@ impl Assembler {
                     en.gravity += lambda * g.element_potential(kind.rho_a, l, &e, st.time);
                     scatter(r, &st.elements.slots[el], &f, -lambda);
                     if let (true, Some(j)) = (want_k, jac.as_mut()) {
-                        add_blocks(pattern, j.stiffness, &pattern.element_blocks[el], &k, -lambda);
+                        add_blocks(
+                            pattern,
+                            j.stiffness,
+                            &pattern.element_blocks[el],
+                            &k,
+                            -lambda,
+                        );
                     }
                 }
                 for (s, &m) in st.lumped_mass.iter().enumerate() {

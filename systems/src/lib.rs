@@ -11,6 +11,10 @@
 //! * [`explicit`]: velocity Verlet with the consistent mass matrix factored once.
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
+// Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
+// iterator rewrites of those 4×4 loops hide the indices the doc comments cite.
+#![allow(clippy::needless_range_loop)]
+
 pub mod assembly;
 pub mod explicit;
 pub mod linear;

@@ -1,6 +1,10 @@
 //! Static equilibrium `r(q) = Q_int(q) - λ F_ext(q) = 0` by Newton's method on the analytic
 //! tangent `K = ∂r/∂q`, with the load applied in equal increments `λ = k/n` and a backtracking
-//! line search on `|r|`. The symbolic LU is computed once and reused by every iteration.
+//! line search. The symbolic LU is computed once and reused by every iteration.
+//!
+//! Convergence: `|r| ≤ tol |F_ext|`, or — once round-off floors the residual (stiff axial terms
+//! `EA ε` cancel to `~EA·1e-16` per element) — a Newton increment below
+//! [`INCREMENT_TOLERANCE`] of the coordinate scale with `|r| ≤ 1e-6 |F_ext|`.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
 use crate::linear::LuSolver;
@@ -50,6 +54,9 @@ pub enum StaticError {
     },
 }
 
+/// Newton increments below this fraction of `1 + max|q|` count as converged (1 pm on 1 m).
+pub const INCREMENT_TOLERANCE: Real = 1e-12;
+
 fn norm(x: &[Real]) -> Real {
     x.iter().map(|v| v * v).sum::<Real>().sqrt()
 }
@@ -74,13 +81,13 @@ pub fn solve_static(
     let mut k = asm.matrix();
     let mut lu = LuSolver::new(&asm.pattern);
     let mut dq = vec![0.0; n];
-    let mut trial = st.q.clone();
     let mut iterations = 0;
     let mut rel = 0.0;
     let mut energies = Energies::default();
     for inc in 1..=params.load_steps {
         let lambda = inc as Real / params.load_steps as Real;
         let mut it = 0;
+        let mut last_step = Real::INFINITY;
         loop {
             energies = asm.residual(
                 st,
@@ -92,7 +99,10 @@ pub fn solve_static(
                 }),
             );
             rel = norm(&r) / scale;
-            if rel <= params.tolerance {
+            let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
+            if rel <= params.tolerance
+                || (last_step <= INCREMENT_TOLERANCE * q_scale && rel <= 1e-6)
+            {
                 break;
             }
             if it == params.max_iterations {
@@ -112,7 +122,16 @@ pub fn solve_static(
                 })?;
             dq.iter_mut().zip(&r).for_each(|(d, ri)| *d = -ri);
             asm.timers.time(Stage::Solve, || lu.solve(&mut dq));
-            line_search(st, asm, lambda, &dq, &mut trial, &mut r, energies.potential());
+            last_step = dq.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
+            line_search(
+                st,
+                asm,
+                lambda,
+                &dq,
+                &mut r,
+                energies.potential(),
+                rel * scale,
+            );
         }
         iterations += it;
     }
@@ -126,32 +145,40 @@ pub fn solve_static(
 
 /// Take the Newton step `dq`, backtracking on the total potential `Π = U - λ F·q` (whose
 /// gradient is `r`, so `rᵀdq < 0` makes `dq` a descent direction): accept the first `α = 2⁻ᵏ`
-/// with `Π(α) ≤ Π(0) + 10⁻⁴ α rᵀdq` (Armijo). A residual-norm search stalls here: the stiff
-/// axial terms dominate `|r|` while the soft bending ones set the path. If `dq` is not a
-/// descent direction (an indefinite tangent) the full step is taken.
+/// with `Π(α) ≤ Π(0) + 10⁻⁴ α rᵀdq` (Armijo) or with a smaller `|r|`. A residual-norm search
+/// alone stalls far from equilibrium (the stiff axial terms dominate `|r|` while the soft
+/// bending ones set the path); the energy test alone stalls near it (the decrease `~|r|²`
+/// falls below the round-off of `Π`). If `dq` is not a descent direction (an indefinite
+/// tangent) the full step is taken.
 fn line_search(
     st: &mut State,
     asm: &mut Assembler,
     lambda: Real,
     dq: &[Real],
-    trial: &mut Vec<Real>,
     r: &mut [Real],
     pi0: Real,
+    r0: Real,
 ) {
     let slope: Real = r.iter().zip(dq).map(|(a, b)| a * b).sum();
     let base = st.q.clone();
+    let mut trial = base.clone();
     let mut alpha = 1.0;
     if slope < 0.0 {
         for _ in 0..20 {
-            trial.iter_mut().zip(base.iter().zip(dq)).for_each(|(t, (q, d))| *t = q + alpha * d);
-            std::mem::swap(&mut st.q, trial);
+            trial
+                .iter_mut()
+                .zip(base.iter().zip(dq))
+                .for_each(|(t, (q, d))| *t = q + alpha * d);
+            std::mem::swap(&mut st.q, &mut trial);
             let pi = asm.residual(st, lambda, r, None).potential();
-            std::mem::swap(&mut st.q, trial);
-            if pi <= pi0 + 1e-4 * alpha * slope {
+            std::mem::swap(&mut st.q, &mut trial);
+            if pi <= pi0 + 1e-4 * alpha * slope || norm(r) < r0 {
                 break;
             }
             alpha *= 0.5;
         }
     }
-    st.q.iter_mut().zip(base.iter().zip(dq)).for_each(|(q, (b, d))| *q = b + alpha * d);
+    st.q.iter_mut()
+        .zip(base.iter().zip(dq))
+        .for_each(|(q, (b, d))| *q = b + alpha * d);
 }

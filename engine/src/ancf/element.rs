@@ -158,20 +158,26 @@ pub fn element_forces(
                     }
                 }
             }
-            add_hessian(&mut out.stiffness, &sh, scale, h11, h12, h12.transpose(), h22);
+            add_hessian(
+                &mut out.stiffness,
+                &sh,
+                scale,
+                h11,
+                h12,
+                h12.transpose(),
+                h22,
+            );
         }
-        if el.damping > 0.0 && taut {
-            if let Some(v) = edot {
-                let vx = sh.gradient(v);
-                let c = el.ea * el.damping;
-                let rate = rx.dot(vx);
-                add_gradient(&mut out.force, &sh, scale, rx * (c * rate), Vec3::ZERO);
-                if jacobian {
-                    let z = Mat3::ZERO;
-                    let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-                    add_hessian(&mut out.stiffness, &sh, scale, hk, z, z, z);
-                    add_hessian(&mut out.damping, &sh, scale, outer(rx, rx) * c, z, z, z);
-                }
+        if let (true, Some(v)) = (el.damping > 0.0 && taut, edot) {
+            let vx = sh.gradient(v);
+            let c = el.ea * el.damping;
+            let rate = rx.dot(vx);
+            add_gradient(&mut out.force, &sh, scale, rx * (c * rate), Vec3::ZERO);
+            if jacobian {
+                let z = Mat3::ZERO;
+                let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
+                add_hessian(&mut out.stiffness, &sh, scale, hk, z, z, z);
+                add_hessian(&mut out.damping, &sh, scale, outer(rx, rx) * c, z, z, z);
             }
         }
     }

@@ -34,6 +34,7 @@ pub enum AxialLaw {
     #[default]
     Full,
     /// Tension only (`σ = E max(ε, 0)`): a thread cannot push. Makes a folded net stress-free.
+    /// At `ε = 0` exactly the tangent is the tension branch (so Newton can start from rest).
     Slack,
 }
 
@@ -56,7 +57,7 @@ impl AxialLaw {
     /// The axial density for axial stiffness `ea` at `R = r_x·r_x`.
     pub fn density(self, ea: Real, r: Real) -> Density {
         let eps = 0.5 * (r - 1.0);
-        if self == AxialLaw::Slack && eps <= 0.0 {
+        if self == AxialLaw::Slack && eps < 0.0 {
             return Density::default();
         }
         let mut out = Density {

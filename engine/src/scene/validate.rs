@@ -40,13 +40,19 @@ impl Checker {
         let ok = x.is_finite() && (if open_low { x > lo } else { x >= lo }) && x <= hi;
         if !ok {
             let open = if open_low { "(" } else { "[" };
-            self.fail(path, format!("{x} is outside the allowed range {open}{lo:e}, {hi:e}]"));
+            self.fail(
+                path,
+                format!("{x} is outside the allowed range {open}{lo:e}, {hi:e}]"),
+            );
         }
     }
 
     fn count(&mut self, path: &str, n: usize, lo: usize, hi: usize) {
         if n < lo || n > hi {
-            self.fail(path, format!("{n} is outside the allowed range [{lo}, {hi}]"));
+            self.fail(
+                path,
+                format!("{n} is outside the allowed range [{lo}, {hi}]"),
+            );
         }
     }
 
@@ -108,11 +114,14 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             );
         }
     }
-    let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match scene.threads.get(at.thread)
-    {
+    let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match scene.threads.get(at.thread) {
         None => c.fail(
             format!("{path}.thread"),
-            format!("{} names no thread: allowed [0, {}]", at.thread, scene.threads.len().saturating_sub(1)),
+            format!(
+                "{} names no thread: allowed [0, {}]",
+                at.thread,
+                scene.threads.len().saturating_sub(1)
+            ),
         ),
         Some(th) => c.count(&format!("{path}.node"), at.node, 0, th.elements),
     };
@@ -130,7 +139,10 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             c.real("gravity.mu", mu, 0.0, 1e22, true);
             c.vec("gravity.center", center, 1e12);
             if center.is_finite() && center.length() < 1.0 {
-                c.fail("gravity.center", "the attracting centre must be at least 1 m from the origin");
+                c.fail(
+                    "gravity.center",
+                    "the attracting centre must be at least 1 m from the origin",
+                );
             }
         }
         Gravity::OrbitRelative { mu, radius } => {
@@ -148,8 +160,15 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             c.real("solver.dt", d.dt, 0.0, 1.0, true);
             c.real("solver.duration", d.duration, 0.0, 1e6, true);
             c.count("solver.output_every", d.output_every, 1, 1_000_000_000);
-            if d.dt.is_finite() && d.duration.is_finite() && d.dt > 0.0 && d.duration / d.dt > 1e10 {
-                c.fail("solver.dt", format!("{} s gives more than 1e10 steps over {} s", d.dt, d.duration));
+            if d.dt.is_finite() && d.duration.is_finite() && d.dt > 0.0 && d.duration / d.dt > 1e10
+            {
+                c.fail(
+                    "solver.dt",
+                    format!(
+                        "{} s gives more than 1e10 steps over {} s",
+                        d.dt, d.duration
+                    ),
+                );
             }
         }
     }

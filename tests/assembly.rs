@@ -1,0 +1,102 @@
+//! The assembled global residual and its Jacobians against finite differences, on two threads
+//! crossing at a shared knot, with central gravity, Kelvin–Voigt damping, a dead load and a
+//! support: every force the engine has in this issue, through the sparse assembly.
+
+use snare::Simulation;
+
+const SCENE: &str = r#"Scene(
+    name: "cross",
+    thread: ThreadModel(
+        section: circular(young: 1e9, diameter: 0.01, density: 1440.0),
+        axial: full, bending: exact, damping: 0.01,
+    ),
+    threads: [
+        ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 2),
+        ThreadSpec(start: (0.0, -1.0, 0.0), end: (0.0, 1.0, 0.0), elements: 4),
+    ],
+    supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+    loads: [PointLoad(at: NodeRef(thread: 1, node: 4), force: (0.0, 0.0, -3.0))],
+    gravity: central(mu: 3.986e14, center: (0.0, 0.0, -6.4e6)),
+    solver: static(StaticSolver()),
+)"#;
+
+#[test]
+fn crossing_threads_share_the_knot_position_but_not_its_gradients() {
+    let sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
+    // Thread 0: 3 nodes, thread 1: 5 nodes, one shared: 7 positions; 8 gradients.
+    assert_eq!(sim.state.n_slots(), 7 + 8);
+    assert_eq!(sim.state.thread_nodes[0][1], sim.state.thread_nodes[1][2]);
+}
+
+#[test]
+fn global_jacobians_match_finite_differences() {
+    let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
+    // A strongly deformed, moving state.
+    let n = sim.state.n_dofs();
+    for i in 0..n {
+        let x = (i as f64 * 0.7).sin();
+        if !sim.state.fixed[i] {
+            sim.state.q[i] += 0.2 * x;
+            sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
+        }
+    }
+    let asm = &mut sim.assembler;
+    let mut k = asm.matrix();
+    let mut c = asm.matrix();
+    let mut r = vec![0.0; n];
+    asm.residual(
+        &sim.state,
+        1.0,
+        &mut r,
+        Some(snare::systems::assembly::Jacobians {
+            stiffness: &mut k,
+            damping: Some(&mut c),
+        }),
+    );
+    let dense = |vals: &[f64]| {
+        let mut m = vec![vec![0.0; n]; n];
+        let p = &asm.pattern;
+        for (col, span) in p.col_ptr().windows(2).enumerate() {
+            for idx in span[0]..span[1] {
+                m[p.row_idx()[idx]][col] = vals[idx];
+            }
+        }
+        m
+    };
+    let (kd, cd) = (dense(&k), dense(&c));
+    let mut st = sim.state.clone();
+    let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+    let (mut worst_k, mut worst_c, mut scale_k, mut scale_c) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for j in (0..n).filter(|&j| !sim.state.fixed[j]) {
+        for (buf, worst, scale, m) in [
+            (0, &mut worst_k, &mut scale_k, &kd),
+            (1, &mut worst_c, &mut scale_c, &cd),
+        ] {
+            let x0 = if buf == 0 { st.q[j] } else { st.v[j] };
+            let h = 1e-6 * (1.0 + x0.abs());
+            let set = |st: &mut snare::engine::state::State, x: f64| {
+                if buf == 0 { st.q[j] = x } else { st.v[j] = x }
+            };
+            set(&mut st, x0 + h);
+            asm.residual(&st, 1.0, &mut rp, None);
+            set(&mut st, x0 - h);
+            asm.residual(&st, 1.0, &mut rm, None);
+            set(&mut st, x0);
+            for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
+                let fd = (rp[i] - rm[i]) / (2.0 * h);
+                *worst = worst.max((fd - m[i][j]).abs());
+                *scale = scale.max(m[i][j].abs());
+            }
+        }
+    }
+    assert!(
+        worst_k / scale_k < 1e-6,
+        "K: relative error {:e}",
+        worst_k / scale_k
+    );
+    assert!(
+        worst_c / scale_c < 1e-6,
+        "C: relative error {:e}",
+        worst_c / scale_c
+    );
+}

@@ -1,0 +1,175 @@
+//! Bad scenes give clear errors: syntax errors name file, line and column and show the line;
+//! meaning errors name the field path, the value and the allowed range; `snare check` exits 2.
+
+use snare::engine::scene::{SceneError, parse_scene};
+use std::process::Command;
+
+const GOOD: &str = include_str!("../scenes/cantilever.ron");
+
+fn err(text: &str) -> SceneError {
+    parse_scene(text, "bad.ron").expect_err("scene should be rejected")
+}
+
+#[test]
+fn the_shipped_scene_is_valid() {
+    parse_scene(GOOD, "scenes/cantilever.ron").unwrap();
+}
+
+#[test]
+fn syntax_error_names_file_line_and_column() {
+    let text = GOOD.replace("elements: 16)", "elements: 16,,)");
+    let line = text.lines().position(|l| l.contains(",,)")).unwrap() + 1;
+    match err(&text) {
+        SceneError::Syntax {
+            file,
+            line: l,
+            column,
+            ..
+        } => {
+            assert_eq!(file, "bad.ron");
+            assert_eq!(l, line);
+            assert!(column > 1);
+        }
+        e => panic!("expected a syntax error, got {e}"),
+    }
+    let msg = err(&text).to_string();
+    assert!(msg.starts_with(&format!("bad.ron:{line}:")), "{msg}");
+    assert!(
+        msg.contains(",,)") && msg.contains('^'),
+        "the line and a caret are shown: {msg}"
+    );
+}
+
+#[test]
+fn unknown_field_and_unknown_variant_are_errors() {
+    let msg = err(&GOOD.replace("elements: 16)", "elements: 16, colour: 3)")).to_string();
+    assert!(msg.contains("colour"), "{msg}");
+    let msg = err(&GOOD.replace("bending: exact", "bending: wobbly")).to_string();
+    assert!(
+        msg.contains("wobbly") && msg.contains("exact"),
+        "names the choices: {msg}"
+    );
+}
+
+#[test]
+fn meaning_errors_name_path_value_and_range() {
+    let cases = [
+        (
+            GOOD.replace("elements: 16)", "elements: 0)"),
+            "threads[0].elements",
+            "[1, 100000]",
+        ),
+        (
+            GOOD.replace("ei: 1.0", "ei: -1.0"),
+            "thread.section.ei",
+            "[0e0, 1e15]",
+        ),
+        (
+            GOOD.replace("ea: 1e6", "ea: NaN"),
+            "thread.section.ea",
+            "NaN",
+        ),
+        (
+            GOOD.replace("node: 16)", "node: 17)"),
+            "loads[0].at.node",
+            "[0, 16]",
+        ),
+        (
+            GOOD.replace("thread: 0, node: 0", "thread: 3, node: 0"),
+            "supports[0].at.thread",
+            "names no thread",
+        ),
+        (
+            GOOD.replace("end: (1.0, 0.0, 0.0)", "end: (0.0, 0.0, 0.0)"),
+            "threads[0].end",
+            "length",
+        ),
+        (
+            GOOD.replace("load_steps: 20", "load_steps: 0"),
+            "solver.load_steps",
+            "[1, 100000]",
+        ),
+        (
+            GOOD.replace("(0.0, 0.0, -10.0)", "(0.0, 0.0, inf)"),
+            "loads[0].force",
+            "finite",
+        ),
+    ];
+    for (text, path, range) in cases {
+        let msg = err(&text).to_string();
+        assert!(
+            msg.contains(path) && msg.contains(range),
+            "expected `{path}` and `{range}` in: {msg}"
+        );
+    }
+}
+
+#[test]
+fn every_problem_is_reported_at_once() {
+    let text = GOOD
+        .replace("elements: 16)", "elements: 0)")
+        .replace("ei: 1.0", "ei: -1.0");
+    match err(&text) {
+        SceneError::Invalid { errors, .. } => assert!(errors.len() >= 2),
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn check_command_exits_2_on_an_invalid_scene_and_0_on_a_valid_one() {
+    let dir = std::env::temp_dir().join(format!("snare-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.ron");
+    std::fs::write(&bad, GOOD.replace("elements: 16)", "elements: 0)")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["check"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.ron") && stderr.contains("threads[0].elements"),
+        "{stderr}"
+    );
+    let ok = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["check", "scenes/cantilever.ron"])
+        .output()
+        .unwrap();
+    assert_eq!(ok.status.code(), Some(0));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn run_command_writes_summary_and_timeseries() {
+    let dir = std::env::temp_dir().join(format!("snare-run-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["run", "scenes/cantilever.ron", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "scene",
+        "integrator",
+        "steps",
+        "sim_time_s",
+        "wall_time_s",
+        "systems",
+        "loaded_nodes",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    let w = -summary["loaded_nodes"][0]["displacement"][2]
+        .as_f64()
+        .unwrap();
+    assert!((w - 0.81061).abs() < 5e-3 * 0.81061, "tip w/L {w}");
+    assert!(dir.join("timeseries.csv").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

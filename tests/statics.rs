@@ -1,0 +1,79 @@
+//! Static closed forms: a cable under an axial tip load (Green strain), and the mass matrix's
+//! total mass and first moment.
+
+use snare::Simulation;
+use snare::engine::scene::parse_scene;
+
+fn axial_scene(ea: f64, p: f64, n: usize, law: &str) -> String {
+    format!(
+        "Scene(name: \"axial\", thread: ThreadModel(section: properties(ea: {ea}, ei: 0.01, rho_a: 2.0), axial: {law}, bending: exact),
+          threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (2.0, 0.0, 0.0), elements: {n})],
+          supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+          loads: [PointLoad(at: NodeRef(thread: 0, node: {n}), force: ({p}, 0.0, 0.0))],
+          solver: static(StaticSolver(load_steps: 4, tolerance: 1e-12)))"
+    )
+}
+
+/// Uniform stretch `s`: the tip equilibrium `EA ε s = P`, `ε = (s² - 1)/2`, gives the cubic
+/// `EA (s³ - s)/2 = P`; the elongation is `(s - 1) L`. Exact for any mesh (uniform strain is
+/// in the cubic Hermite space), so the tolerance is round-off: 1e-10 of the elongation.
+#[test]
+fn axial_tip_load_matches_green_strain_closed_form() {
+    let (ea, p, length) = (100.0, 15.0, 2.0);
+    let mut s: f64 = 1.0;
+    for _ in 0..50 {
+        s -= (0.5 * ea * (s * s * s - s) - p) / (0.5 * ea * (3.0 * s * s - 1.0));
+    }
+    let exact = (s - 1.0) * length;
+    for n in [1, 3, 8] {
+        let mut sim = Simulation::from_ron_str(&axial_scene(ea, p, n, "full"), "axial").unwrap();
+        let sum = sim.run().unwrap();
+        let d = sum.loaded_nodes[0].displacement;
+        assert!(
+            (d[0] - exact).abs() < 1e-10 * exact,
+            "{n} elements: {} vs {exact}",
+            d[0]
+        );
+        assert!(d[1].abs() < 1e-12 && d[2].abs() < 1e-12);
+        // Tension EA ε equals the Green-strain second Piola–Kirchhoff force P/s.
+        assert!((sum.max_tension_n - p / s).abs() < 1e-9 * p);
+    }
+}
+
+#[test]
+fn slack_law_carries_tension_like_the_full_law() {
+    let mut a = Simulation::from_ron_str(&axial_scene(100.0, 15.0, 4, "full"), "a").unwrap();
+    let mut b = Simulation::from_ron_str(&axial_scene(100.0, 15.0, 4, "slack"), "b").unwrap();
+    let (ra, rb) = (a.run().unwrap(), b.run().unwrap());
+    assert!(
+        (ra.loaded_nodes[0].displacement[0] - rb.loaded_nodes[0].displacement[0]).abs() < 1e-12
+    );
+}
+
+/// `1ₓᵀ M 1ₓ = ρA L` (a translation field) and `1ₓᵀ M q = ∫ ρA x dx = ρA L²/2` for a straight
+/// thread along x from the origin: the consistent mass reproduces mass and first moment exactly.
+#[test]
+fn mass_matrix_total_mass_and_first_moment() {
+    let text = axial_scene(100.0, 0.0, 5, "full").replace(
+        "supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],",
+        "",
+    );
+    let scene = parse_scene(&text, "m").unwrap();
+    let sim = Simulation::from_scene(scene).unwrap();
+    let st = &sim.state;
+    let m = sim.assembler.mass(st);
+    let n = st.n_dofs();
+    let mut unit = vec![0.0; n];
+    for (s, kind) in st.slot_kind.iter().enumerate() {
+        if *kind == snare::engine::state::SlotKind::Position {
+            unit[3 * s] = 1.0;
+        }
+    }
+    let mut mu = vec![0.0; n];
+    sim.assembler.pattern.mul(&m, &unit, &mut mu);
+    let total: f64 = mu.iter().zip(&unit).map(|(a, b)| a * b).sum();
+    let first: f64 = mu.iter().zip(&st.q).map(|(a, b)| a * b).sum();
+    let (rho_a, length) = (2.0, 2.0);
+    assert!((total - rho_a * length).abs() < 1e-13);
+    assert!((first - rho_a * length * length / 2.0).abs() < 1e-13);
+}
