@@ -8,7 +8,8 @@ use snare_engine::scene::{Integrator, Scene, Solver, load_scene_file, parse_scen
 use snare_engine::state::State;
 use snare_systems::assembly::Assembler;
 use snare_systems::explicit::VelocityVerlet;
-use snare_systems::schedule::Schedule;
+use snare_systems::implicit::GeneralizedAlpha;
+use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
 use std::path::Path;
 use std::time::Instant;
@@ -122,12 +123,11 @@ impl Simulation {
                     rep.energies,
                 )
             }
-            Solver::Dynamic(d) => match d.integrator {
-                Integrator::VelocityVerlet => {
-                    let (steps, ke, en) = self.run_verlet(d.dt, d.duration, d.output_every)?;
-                    ("velocity_verlet".to_string(), steps, ke, en)
-                }
-            },
+            Solver::Dynamic(d) => {
+                let (steps, ke, en) =
+                    self.run_dynamic(d.integrator, d.dt, d.duration, d.output_every)?;
+                (d.integrator.name().to_string(), steps, ke, en)
+            }
         };
         let loaded_nodes = self
             .scene
@@ -160,6 +160,7 @@ impl Simulation {
                 .timers
                 .seconds()
                 .into_iter()
+                .filter(|(s, _)| asm.schedule.has(*s))
                 .map(|(s, t)| (s.name().to_string(), t))
                 .collect(),
             dofs: self.state.n_dofs(),
@@ -172,13 +173,21 @@ impl Simulation {
         })
     }
 
-    fn run_verlet(
+    fn run_dynamic(
         &mut self,
+        integrator: Integrator,
         dt: f64,
         duration: f64,
         every: usize,
     ) -> Result<(usize, f64, snare_systems::Energies)> {
-        let mut vv = VelocityVerlet::new(&self.state, &mut self.assembler)?;
+        let (st, asm) = (&self.state, &mut self.assembler);
+        let mut vv = match integrator {
+            Integrator::VelocityVerlet => Stepper::Verlet(VelocityVerlet::new(st, asm)?),
+            Integrator::Newmark => Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, 1.0)?)),
+            Integrator::GeneralizedAlpha { rho_inf } => {
+                Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))
+            }
+        };
         self.series = TimeSeries::new(&[
             ("time", "s"),
             ("kinetic_energy", "J"),
@@ -189,9 +198,11 @@ impl Simulation {
             ("max_tension", "N"),
         ]);
         let n = (duration / dt).round().max(1.0) as usize;
-        let record = |sim: &mut Self, vv: &mut VelocityVerlet| {
+        let record = |sim: &mut Self, vv: &mut Stepper| {
+            let start = Instant::now();
             let ke = vv.kinetic_energy(&sim.state, &sim.assembler);
-            let en = vv.energies;
+            let en = vv.energies();
+            sim.assembler.timers.add(Stage::Observe, start.elapsed());
             sim.series.rows.push(vec![
                 sim.state.time,
                 ke,
@@ -205,7 +216,7 @@ impl Simulation {
         };
         let mut ke = record(self, &mut vv);
         for step in 1..=n {
-            vv.step(&mut self.state, &mut self.assembler, dt);
+            vv.step(&mut self.state, &mut self.assembler, dt)?;
             if step % every == 0 || step == n {
                 ke = record(self, &mut vv);
                 if let Some(i) = self.state.q.iter().position(|x| !x.is_finite()) {
@@ -219,7 +230,7 @@ impl Simulation {
                 }
             }
         }
-        Ok((n, ke, vv.energies))
+        Ok((n, ke, vv.energies()))
     }
 
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.
@@ -227,5 +238,37 @@ impl Simulation {
         write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
         write_atomic(&dir.join("timeseries.csv"), self.series.to_csv().as_bytes())?;
         Ok(())
+    }
+}
+
+/// The integrator a dynamic run uses.
+enum Stepper {
+    Verlet(VelocityVerlet),
+    Alpha(Box<GeneralizedAlpha>),
+}
+
+impl Stepper {
+    fn step(&mut self, st: &mut State, asm: &mut Assembler, h: f64) -> Result<()> {
+        match self {
+            Stepper::Verlet(v) => v.step(st, asm, h),
+            Stepper::Alpha(a) => {
+                a.step(st, asm, h)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> f64 {
+        match self {
+            Stepper::Verlet(v) => v.kinetic_energy(st, asm),
+            Stepper::Alpha(a) => a.kinetic_energy(st, asm),
+        }
+    }
+
+    fn energies(&self) -> snare_systems::Energies {
+        match self {
+            Stepper::Verlet(v) => v.energies,
+            Stepper::Alpha(a) => a.energies,
+        }
     }
 }

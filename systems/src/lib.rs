@@ -9,6 +9,7 @@
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
 //! * [`explicit`]: velocity Verlet with the consistent mass matrix factored once.
+//! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with Newton, step rejection and regrowth.
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
@@ -17,6 +18,7 @@
 
 pub mod assembly;
 pub mod explicit;
+pub mod implicit;
 pub mod linear;
 pub mod pattern;
 pub mod schedule;

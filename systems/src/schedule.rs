@@ -89,6 +89,11 @@ impl StageTimers {
         out
     }
 
+    /// Add an externally measured duration to `stage`.
+    pub fn add(&mut self, stage: Stage, d: Duration) {
+        self.totals[stage as usize] += d;
+    }
+
     /// Seconds spent in each stage so far.
     pub fn seconds(&self) -> Vec<(Stage, f64)> {
         Stage::ALL

@@ -245,9 +245,28 @@ fn default_output_every() -> usize {
 }
 
 /// Time integrators.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Integrator {
     /// Velocity Verlet (leapfrog) with the consistent mass matrix, factored once.
     VelocityVerlet,
+    /// Newmark average acceleration (generalized-α with ρ∞ = 1), Newton on the Jacobian.
+    Newmark,
+    /// Generalized-α (Chung–Hulbert) with Newton on the Jacobian.
+    GeneralizedAlpha {
+        /// Spectral radius at infinite frequency, `[0, 1]`: 1 keeps every mode, 0 damps the
+        /// highest ones out in one step.
+        rho_inf: Real,
+    },
+}
+
+impl Integrator {
+    /// A short name for summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::VelocityVerlet => "velocity_verlet",
+            Integrator::Newmark => "newmark",
+            Integrator::GeneralizedAlpha { .. } => "generalized_alpha",
+        }
+    }
 }

@@ -160,6 +160,9 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             c.real("solver.dt", d.dt, 0.0, 1.0, true);
             c.real("solver.duration", d.duration, 0.0, 1e6, true);
             c.count("solver.output_every", d.output_every, 1, 1_000_000_000);
+            if let Integrator::GeneralizedAlpha { rho_inf } = d.integrator {
+                c.real("solver.integrator.rho_inf", rho_inf, 0.0, 1.0, false);
+            }
             if d.dt.is_finite() && d.duration.is_finite() && d.dt > 0.0 && d.duration / d.dt > 1e10
             {
                 c.fail(

@@ -1,0 +1,265 @@
+//! Generalized-α (Chung & Hulbert 1993, in the Arnold & Brüls 2007 form for `M q̈ + r = 0`)
+//! with full Newton on the analytic Jacobian. Newmark's average-acceleration rule is the
+//! special case `ρ∞ = 1`; `ρ∞ < 1` damps the highest (spurious axial) modes, `ρ∞ = 0` most.
+//!
+//! ```text
+//! αm = (2ρ∞ - 1)/(ρ∞ + 1),  αf = ρ∞/(ρ∞ + 1),  γ = 1/2 + αf - αm,  β = (γ + 1/2)²/4
+//! (1-αm) a' + αm a = (1-αf) q̈' + αf q̈
+//! q' = q + h v + h² (1/2 - β) a + h² β a'        v' = v + h (1-γ) a + h γ a'
+//! M q̈' + r(q', v', t+h) = 0                      (solved for q̈' by Newton)
+//! ```
+//!
+//! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
+//! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
+//! Convergence needs both `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|)` and `|Δq|∞ ≤ 1e-10 (1 + |q|∞)`
+//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`). A step that
+//! does not converge in `max_iterations` is **rejected**: the state is restored and the step
+//! halved; after 4 accepted steps it doubles again, up to the nominal step. Below `min_step` the
+//! run stops with an error. On a step-size change the pseudo-acceleration `a` is reset to `q̈`
+//! (first order for that one step).
+
+use crate::assembly::{Assembler, Energies, Jacobians};
+use crate::linear::{LuSolver, SolveError};
+use crate::schedule::Stage;
+use snare_engine::Real;
+use snare_engine::state::State;
+
+/// Why an implicit step failed for good.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum ImplicitError {
+    /// Newton failed even at the smallest step allowed.
+    #[error(
+        "Newton did not converge at t = {time:.6e} s even with the step cut to {step:.3e} s \
+         (residual {residual:.3e} after {iterations} iterations); the scene is probably \
+         unstable or far too stiff: check loads, supports and material values"
+    )]
+    NoConvergence {
+        /// Time at the start of the failing step (s).
+        time: Real,
+        /// Step size tried last (s).
+        step: Real,
+        /// Relative residual reached.
+        residual: Real,
+        /// Iterations used.
+        iterations: usize,
+    },
+    /// A linear solve failed.
+    #[error("Newton matrix could not be factored at t = {time:.6e} s: {source}")]
+    Factor {
+        /// Time (s).
+        time: Real,
+        /// faer's error.
+        source: SolveError,
+    },
+}
+
+fn norm(x: &[Real]) -> Real {
+    x.iter().map(|v| v * v).sum::<Real>().sqrt()
+}
+
+/// Generalized-α stepping over a packed state.
+pub struct GeneralizedAlpha {
+    alpha_m: Real,
+    alpha_f: Real,
+    gamma: Real,
+    beta: Real,
+    /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
+    pub residual_tolerance: Real,
+    /// Newton tolerance on the position increment relative to `1 + |q|∞`.
+    pub increment_tolerance: Real,
+    /// Newton iterations before a step is rejected.
+    pub max_iterations: usize,
+    /// The smallest step tried before giving up (s).
+    pub min_step: Real,
+    mass: Vec<Real>,
+    lu: LuSolver,
+    k: Vec<Real>,
+    c: Vec<Real>,
+    s: Vec<Real>,
+    acc: Vec<Real>,
+    pseudo: Vec<Real>,
+    r: Vec<Real>,
+    tmp: Vec<Real>,
+    last_residual: Real,
+    /// Energies at the current state.
+    pub energies: Energies,
+    /// Newton iterations of the last accepted step.
+    pub last_iterations: usize,
+    /// Steps rejected so far.
+    pub rejected: usize,
+    successes: usize,
+}
+
+impl GeneralizedAlpha {
+    /// Set up for spectral radius `rho_inf ∈ [0, 1]` and compute the initial acceleration.
+    pub fn new(st: &State, asm: &mut Assembler, rho_inf: Real) -> Result<Self, ImplicitError> {
+        let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+        let alpha_f = rho_inf / (rho_inf + 1.0);
+        let gamma = 0.5 + alpha_f - alpha_m;
+        let beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
+        let n = st.n_dofs();
+        let mass = asm.mass(st);
+        let mut lu = LuSolver::new(&asm.pattern);
+        let factor = |e| ImplicitError::Factor {
+            time: st.time,
+            source: e,
+        };
+        lu.factor(&mass).map_err(factor)?;
+        let mut r = vec![0.0; n];
+        let energies = asm.residual(st, 1.0, &mut r, None);
+        let mut acc: Vec<Real> = r.iter().map(|x| -x).collect();
+        lu.solve(&mut acc);
+        Ok(GeneralizedAlpha {
+            alpha_m,
+            alpha_f,
+            gamma,
+            beta,
+            residual_tolerance: 1e-6,
+            increment_tolerance: 1e-10,
+            max_iterations: 12,
+            min_step: 1e-12,
+            k: asm.matrix(),
+            c: asm.matrix(),
+            s: asm.matrix(),
+            pseudo: acc.clone(),
+            acc,
+            mass,
+            lu,
+            r,
+            tmp: vec![0.0; n],
+            last_residual: 0.0,
+            energies,
+            last_iterations: 0,
+            rejected: 0,
+            successes: 0,
+        })
+    }
+
+    /// Advance by `h` (or by smaller sub-steps if Newton needs them), ending exactly at
+    /// `st.time + h`. Returns the number of sub-steps taken.
+    pub fn step(
+        &mut self,
+        st: &mut State,
+        asm: &mut Assembler,
+        h: Real,
+    ) -> Result<usize, ImplicitError> {
+        let target = st.time + h;
+        let mut sub = h;
+        let mut taken = 0;
+        while st.time < target - 1e-12 * h {
+            let trial = sub.min(target - st.time);
+            match self.try_step(st, asm, trial)? {
+                true => {
+                    taken += 1;
+                    self.successes += 1;
+                    if self.successes >= 4 && sub < h {
+                        sub = (2.0 * sub).min(h);
+                        self.successes = 0;
+                        self.pseudo.copy_from_slice(&self.acc);
+                    }
+                }
+                false => {
+                    self.rejected += 1;
+                    self.successes = 0;
+                    sub *= 0.5;
+                    self.pseudo.copy_from_slice(&self.acc);
+                    if sub < self.min_step {
+                        return Err(ImplicitError::NoConvergence {
+                            time: st.time,
+                            step: sub,
+                            residual: self.last_residual,
+                            iterations: self.max_iterations,
+                        });
+                    }
+                }
+            }
+        }
+        st.time = target;
+        Ok(taken)
+    }
+
+    /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
+    fn try_step(
+        &mut self,
+        st: &mut State,
+        asm: &mut Assembler,
+        h: Real,
+    ) -> Result<bool, ImplicitError> {
+        let (am, af, g, b) = (self.alpha_m, self.alpha_f, self.gamma, self.beta);
+        let n = st.n_dofs();
+        let (q0, v0, t0) = (st.q.clone(), st.v.clone(), st.time);
+        let ratio = (1.0 - af) / (1.0 - am);
+        let (bp, gp) = (h * h * b * ratio, h * g * ratio);
+        // Predictor: q̈' = q̈; the pseudo-acceleration follows from it.
+        let mut x = self.acc.clone();
+        let pseudo0 = self.pseudo.clone();
+        let update = |st: &mut State, x: &[Real]| {
+            for i in 0..n {
+                let a1 = ((1.0 - af) * x[i] + af * self.acc[i] - am * pseudo0[i]) / (1.0 - am);
+                st.q[i] = q0[i] + h * v0[i] + h * h * ((0.5 - b) * pseudo0[i] + b * a1);
+                st.v[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * a1);
+            }
+        };
+        st.time = t0 + h;
+        let mut dx = vec![0.0; n];
+        for it in 1..=self.max_iterations {
+            update(st, &x);
+            self.energies = asm.residual(
+                st,
+                1.0,
+                &mut self.r,
+                Some(Jacobians {
+                    stiffness: &mut self.k,
+                    damping: Some(&mut self.c),
+                }),
+            );
+            asm.pattern.mul(&self.mass, &x, &mut self.tmp);
+            let scale = norm(&self.r).max(norm(&self.tmp)).max(Real::MIN_POSITIVE);
+            for i in 0..n {
+                self.r[i] += self.tmp[i];
+            }
+            let res = norm(&self.r) / scale;
+            self.last_residual = res;
+            for i in 0..self.s.len() {
+                self.s[i] = self.mass[i] / bp + self.c[i] * (gp / bp) + self.k[i];
+            }
+            asm.pattern.apply_fixed(&mut self.s, 1.0);
+            let (lu, s) = (&mut self.lu, &self.s);
+            asm.timers
+                .time(Stage::Solve, || lu.factor(s))
+                .map_err(|e| ImplicitError::Factor {
+                    time: t0,
+                    source: e,
+                })?;
+            dx.iter_mut().zip(&self.r).for_each(|(d, r)| *d = -r / bp);
+            let lu = &self.lu;
+            asm.timers.time(Stage::Solve, || lu.solve(&mut dx));
+            let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+            let dq = bp * dx.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+            x.iter_mut().zip(&dx).for_each(|(x, d)| *x += d);
+            if !dq.is_finite() || !res.is_finite() {
+                break;
+            }
+            if res <= self.residual_tolerance && dq <= self.increment_tolerance * q_scale {
+                update(st, &x);
+                self.energies = asm.residual(st, 1.0, &mut self.r, None);
+                for i in 0..n {
+                    self.pseudo[i] =
+                        ((1.0 - af) * x[i] + af * self.acc[i] - am * pseudo0[i]) / (1.0 - am);
+                }
+                self.acc = x;
+                self.last_iterations = it;
+                return Ok(true);
+            }
+        }
+        st.q = q0;
+        st.v = v0;
+        st.time = t0;
+        Ok(false)
+    }
+
+    /// Kinetic energy of `st`.
+    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
+        asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp)
+    }
+}

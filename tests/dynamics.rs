@@ -1,0 +1,222 @@
+//! Time integration: energy and momentum balance, the fixed–free bar's first frequency, and the
+//! explicit and implicit integrators agreeing on the cable pendulum.
+
+use snare::Simulation;
+use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
+use snare::engine::state::SlotKind;
+
+fn pendulum(integrator: Integrator, dt: f64) -> Scene {
+    let text = std::fs::read_to_string("scenes/pendulum.ron").unwrap();
+    let mut s = parse_scene(&text, "scenes/pendulum.ron").unwrap();
+    if let Solver::Dynamic(d) = &mut s.solver {
+        d.integrator = integrator;
+        d.dt = dt;
+        d.duration = 0.6;
+        d.output_every = 1;
+    }
+    s
+}
+
+fn column(sim: &Simulation, name: &str) -> Vec<f64> {
+    let i = sim
+        .series
+        .header
+        .iter()
+        .position(|h| h.starts_with(name))
+        .unwrap();
+    sim.series.rows.iter().map(|r| r[i]).collect()
+}
+
+/// Velocity Verlet is symplectic: the energy error stays bounded at O(h²) without drift. The
+/// pendulum swings 0.14 J through kinetic and potential energy; at h = 2e-5 s the bound is
+/// 1e-6 of that, an order above what it reaches (~1e-8) and far below any force bug.
+#[test]
+fn verlet_conserves_the_pendulum_energy() {
+    let mut sim = Simulation::from_scene(pendulum(Integrator::VelocityVerlet, 2e-5)).unwrap();
+    sim.run().unwrap();
+    let total = column(&sim, "total_energy");
+    let swing = column(&sim, "kinetic_energy")
+        .iter()
+        .fold(0.0f64, |a, b| a.max(*b));
+    assert!(swing > 0.1, "the pendulum swings: {swing}");
+    let worst = total.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(
+        worst < 1e-6 * swing,
+        "energy error {worst:e} J of {swing} J"
+    );
+}
+
+/// Newmark (average acceleration) conserves energy of linear systems exactly and of this one to
+/// O(h²); generalized-α with ρ∞ < 1 only dissipates. At 50× the explicit step they track the
+/// explicit reference.
+#[test]
+fn implicit_integrators_track_the_explicit_pendulum_at_large_steps() {
+    let mut reference = Simulation::from_scene(pendulum(Integrator::VelocityVerlet, 2e-5)).unwrap();
+    reference.run().unwrap();
+    let ke_ref = *column(&reference, "kinetic_energy").last().unwrap();
+    for (integrator, tol) in [
+        (Integrator::Newmark, 1e-3),
+        (Integrator::GeneralizedAlpha { rho_inf: 0.9 }, 1e-2),
+    ] {
+        let mut sim = Simulation::from_scene(pendulum(integrator, 1e-3)).unwrap();
+        sim.run().unwrap();
+        let ke = *column(&sim, "kinetic_energy").last().unwrap();
+        assert!(
+            (ke - ke_ref).abs() < tol * ke_ref,
+            "{integrator:?}: KE {ke} vs {ke_ref}"
+        );
+        let total = column(&sim, "total_energy");
+        let last = *total.last().unwrap();
+        assert!(
+            last < 1e-4 * ke_ref,
+            "{integrator:?} must not gain energy: {last:e}"
+        );
+        assert!(
+            last.abs() < tol * ke_ref,
+            "{integrator:?} energy error {last:e}"
+        );
+    }
+}
+
+const BAR: &str = r#"Scene(
+    name: "bar",
+    thread: ThreadModel(section: properties(ea: 1e6, ei: 0.0, rho_a: 1.0), bending: none),
+    threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 20)],
+    supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 2e-6, duration: 0.0125)),
+)"#;
+
+/// Fixed–free bar, c = √(EA/ρA) = 1000 m/s, L = 1 m: first frequency c/(4L) = 250 Hz. Started
+/// in its first mode shape (velocity v₀ sin(πx/2L), tiny, so the response is linear), the tip
+/// crosses zero every half period. Tolerance 1 % (the issue's); 20 cubic elements are within
+/// 1e-4 of it, a wrong mass or stiffness term is off by far more.
+#[test]
+fn fixed_free_bar_first_frequency_is_c_over_4l() {
+    for (integrator, dt) in [
+        (Integrator::VelocityVerlet, 2e-6),
+        (Integrator::Newmark, 2e-5),
+    ] {
+        let mut scene = parse_scene(BAR, "bar").unwrap();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+            d.dt = dt;
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        let v0 = 1e-3;
+        let k = std::f64::consts::FRAC_PI_2;
+        let st = &mut sim.state;
+        for s in 0..st.n_slots() {
+            let x = st.q[3 * s];
+            if st.fixed[3 * s] {
+                continue;
+            }
+            match st.slot_kind[s] {
+                SlotKind::Position => st.v[3 * s] = v0 * (k * x).sin(),
+                SlotKind::Gradient => {}
+            }
+        }
+        // Gradient rates from the mode shape's derivative at each node.
+        let nodes = st.thread_nodes[0].clone();
+        for (i, &n) in nodes.iter().enumerate() {
+            let x = i as f64 / 20.0;
+            st.v[3 * (n as usize + 1)] = v0 * k * (k * x).cos();
+        }
+        let tip = *nodes.last().unwrap() as usize;
+        let mut crossings = vec![];
+        let mut stepper = snare_test_stepper(&mut sim, integrator);
+        let mut prev = (0.0, 0.0);
+        for step in 1..=(0.0125 / dt).round() as usize {
+            stepper(&mut sim);
+            let (t, u) = (step as f64 * dt, sim.state.q[3 * tip] - 1.0);
+            if step > 1 && (prev.1 > 0.0 && u <= 0.0 || prev.1 < 0.0 && u >= 0.0) {
+                crossings.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - u));
+            }
+            prev = (t, u);
+        }
+        assert!(
+            crossings.len() >= 4,
+            "{integrator:?}: {} crossings",
+            crossings.len()
+        );
+        let period =
+            2.0 * (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64;
+        let f = 1.0 / period;
+        println!("{integrator:?}: {f} Hz");
+        assert!((f - 250.0).abs() < 0.01 * 250.0, "{integrator:?}: {f} Hz");
+    }
+}
+
+/// A stepping closure for the bar test (the public API runs whole scenes; here we need the tip
+/// after every step).
+fn snare_test_stepper(
+    sim: &mut Simulation,
+    integrator: Integrator,
+) -> Box<dyn FnMut(&mut Simulation)> {
+    use snare::systems::explicit::VelocityVerlet;
+    use snare::systems::implicit::GeneralizedAlpha;
+    let dt = match &sim.scene.solver {
+        Solver::Dynamic(d) => d.dt,
+        Solver::Static(_) => unreachable!(),
+    };
+    match integrator {
+        Integrator::VelocityVerlet => {
+            let mut vv = VelocityVerlet::new(&sim.state, &mut sim.assembler).unwrap();
+            Box::new(move |s: &mut Simulation| vv.step(&mut s.state, &mut s.assembler, dt))
+        }
+        _ => {
+            let mut ga = GeneralizedAlpha::new(&sim.state, &mut sim.assembler, 1.0).unwrap();
+            Box::new(move |s: &mut Simulation| {
+                ga.step(&mut s.state, &mut s.assembler, dt).unwrap();
+            })
+        }
+    }
+}
+
+/// No external force: total linear momentum `Σ 1ₜᵀ M v` is conserved to round-off by both the
+/// explicit and the implicit scheme, for a thread thrown spinning and stretched.
+#[test]
+fn free_flying_thread_conserves_linear_momentum() {
+    let text = r#"Scene(
+        name: "free",
+        thread: ThreadModel(section: circular(young: 1e8, diameter: 0.002, density: 1440.0), damping: 0.001),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 6, velocity: (1.0, 2.0, 0.0))],
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.02)),
+    )"#;
+    for integrator in [Integrator::VelocityVerlet, Integrator::Newmark] {
+        let mut scene = parse_scene(text, "free").unwrap();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        // Spin and stretch: transverse velocity varying along the thread, end pulled out.
+        let nodes = sim.state.thread_nodes[0].clone();
+        for (i, &n) in nodes.iter().enumerate() {
+            let s = n as usize;
+            sim.state.v[3 * s + 1] += 5.0 * (i as f64 - 3.0);
+            sim.state.q[3 * s] *= 1.01;
+        }
+        let momentum = |sim: &Simulation| {
+            let m = sim.assembler.mass(&sim.state);
+            let mut mv = vec![0.0; sim.state.n_dofs()];
+            sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
+            let mut p = [0.0; 3];
+            for (s, k) in sim.state.slot_kind.iter().enumerate() {
+                if *k == SlotKind::Position {
+                    for d in 0..3 {
+                        p[d] += mv[3 * s + d];
+                    }
+                }
+            }
+            p
+        };
+        let p0 = momentum(&sim);
+        sim.run().unwrap();
+        let p1 = momentum(&sim);
+        for d in 0..3 {
+            assert!(
+                (p1[d] - p0[d]).abs() < 1e-12 * (1.0 + p0[d].abs()),
+                "{integrator:?} axis {d}: {p0:?} -> {p1:?}"
+            );
+        }
+    }
+}
