@@ -204,9 +204,9 @@ mod tests {
         assert_eq!(g.acceleration(Vec3::ZERO, t), Vec3::ZERO);
     }
 
-    #[test]
-    fn potentials_are_consistent_with_accelerations() {
-        let fields = [
+    /// One field of each kind, at strengths where each term matters.
+    fn test_fields() -> [Gravity; 3] {
+        [
             Gravity::Uniform {
                 g: Vec3::new(0.0, 0.0, -9.81),
             },
@@ -218,8 +218,12 @@ mod tests {
                 mu: EARTH_MU,
                 radius: 7.0e6,
             },
-        ];
-        for g in fields {
+        ]
+    }
+
+    #[test]
+    fn potentials_are_consistent_with_accelerations() {
+        for g in test_fields() {
             let x = Vec3::new(1.1, 0.7, -0.4);
             let a = g.acceleration(x, 3.0);
             for i in 0..3 {
@@ -295,17 +299,7 @@ mod tests {
 
     #[test]
     fn gradients_match_finite_differences() {
-        let fields = [
-            Gravity::Central {
-                mu: 2.0,
-                center: Vec3::new(0.3, -0.2, 0.1),
-            },
-            Gravity::OrbitRelative {
-                mu: EARTH_MU,
-                radius: 7.0e6,
-            },
-        ];
-        for g in fields {
+        for g in test_fields().into_iter().filter(Gravity::has_gradient) {
             let x = Vec3::new(1.1, 0.7, -0.4);
             let j = g.gradient(x, 10.0);
             for i in 0..3 {
