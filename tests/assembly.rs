@@ -1,6 +1,7 @@
 //! The assembled global residual and its Jacobians against finite differences, on two threads
-//! crossing at a shared knot, with central gravity, Kelvin–Voigt damping, a dead load and a
-//! support: every force the engine has in this issue, through the sparse assembly.
+//! crossing at a shared knot, with a bullet (lumped mass), a strong central gravity field (its
+//! Jacobian is comparable to the stiffness here, so an error in it shows), Kelvin–Voigt
+//! damping, a dead load and a clamp: every force the engine has, through the sparse assembly.
 
 use snare::Simulation;
 
@@ -16,7 +17,8 @@ const SCENE: &str = r#"Scene(
     ],
     supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
     loads: [PointLoad(at: NodeRef(thread: 1, node: 4), force: (0.0, 0.0, -3.0))],
-    gravity: central(mu: 3.986e14, center: (0.0, 0.0, -6.4e6)),
+    bullets: [BulletSpec(at: NodeRef(thread: 0, node: 2), mass: 0.5)],
+    gravity: central(mu: 20.0, center: (0.0, 0.3, -1.5)),
     solver: static(StaticSolver()),
 )"#;
 

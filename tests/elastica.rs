@@ -68,3 +68,24 @@ fn convergence_table() {
         }
     }
 }
+
+/// The same cantilever loaded by a bullet of mass m under uniform gravity g (massless thread):
+/// the lumped-mass gravity path must reproduce the dead-load elastica, m g = P (λ = 10).
+#[test]
+fn tip_bullet_under_uniform_gravity_equals_the_dead_load() {
+    let text = std::fs::read_to_string("scenes/cantilever.ron")
+        .unwrap()
+        .replace("rho_a: 1.0", "rho_a: 1e-12")
+        .replace(
+            "loads: [",
+            "bullets: [BulletSpec(at: NodeRef(thread: 0, node: 16), mass: 2.0)],\n    gravity: uniform(g: (0.0, 0.0, -5.0)),\n    loads: [",
+        )
+        .replace("(0.0, 0.0, -10.0)", "(0.0, 0.0, 0.0)");
+    let mut sim = Simulation::from_scene(parse_scene(&text, "bullet").unwrap()).unwrap();
+    let d = sim.run().unwrap().loaded_nodes[0].displacement;
+    let (w, u) = (-d[2], -d[0]);
+    assert!(
+        (w - 0.81061).abs() < 5e-3 * 0.81061 && (u - 0.55500).abs() < 5e-3 * 0.555,
+        "w/L {w}, u/L {u}"
+    );
+}

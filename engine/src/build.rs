@@ -1,5 +1,5 @@
 //! Scene → hecs world. Threads become node, gradient and element entities; supports and loads
-//! become components on the nodes they name.
+//! become components on the nodes they name, and so do bullets (lumped masses).
 
 use crate::components::*;
 use crate::math::Vec3;
@@ -85,6 +85,13 @@ pub fn build_world(scene: &Scene) -> World {
             + l.force;
         world
             .insert_one(node, PointLoad(total))
+            .expect("spawned above");
+    }
+    for b in &scene.bullets {
+        let node = threads[b.at.thread].nodes[b.at.node];
+        let mass = world.get::<&Bullet>(node).map(|x| x.mass).unwrap_or(0.0) + b.mass;
+        world
+            .insert_one(node, Bullet { mass })
             .expect("spawned above");
     }
     for th in threads {

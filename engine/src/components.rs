@@ -34,6 +34,13 @@ pub struct Fixed;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointLoad(pub Vec3);
 
+/// A bullet: a lumped mass (kg) on the position slot of the node entity it is attached to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bullet {
+    /// Mass (kg).
+    pub mass: Real,
+}
+
 /// Cross-section and constitutive choices of a cable element.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableSection {

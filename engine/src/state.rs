@@ -113,7 +113,8 @@ impl State {
                 st.v.extend(v.to_array());
                 st.fixed.extend([fixed; 3]);
                 st.load.extend(load.to_array());
-                st.lumped_mass.push(0.0);
+                st.lumped_mass
+                    .push(world.get::<&Bullet>(e).map(|b| b.mass).unwrap_or(0.0));
                 st.slot_kind.push(kind);
                 st.slot_entity.push(e);
                 (st.slot_kind.len() - 1) as u32

@@ -23,6 +23,9 @@ pub struct Scene {
     /// Dead point loads on thread nodes. Default: none.
     #[serde(default)]
     pub loads: Vec<PointLoad>,
+    /// Bullets: lumped masses at thread nodes (PHYSICS.md §3). Default: none.
+    #[serde(default)]
+    pub bullets: Vec<BulletSpec>,
     /// Gravity model. Default: `none`.
     #[serde(default)]
     pub gravity: Gravity,
@@ -177,6 +180,16 @@ pub struct PointLoad {
     pub at: NodeRef,
     /// Force (N).
     pub force: Vec3,
+}
+
+/// A bullet: a lumped mass added to a node's position DOFs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BulletSpec {
+    /// Where.
+    pub at: NodeRef,
+    /// Mass (kg), `(0, 1e6]`.
+    pub mass: Real,
 }
 
 /// How a scene is solved.

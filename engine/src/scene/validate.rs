@@ -132,6 +132,10 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         node_ref(&mut c, &format!("loads[{i}].at"), &l.at);
         c.vec(&format!("loads[{i}].force"), l.force, 1e12);
     }
+    for (i, b) in scene.bullets.iter().enumerate() {
+        node_ref(&mut c, &format!("bullets[{i}].at"), &b.at);
+        c.real(&format!("bullets[{i}].mass"), b.mass, 0.0, 1e6, true);
+    }
     match scene.gravity {
         Gravity::None => {}
         Gravity::Uniform { g } => c.vec("gravity.g", g, 1e4),
