@@ -53,16 +53,39 @@ pub enum ImplicitError {
     },
 }
 
+/// Per-step work buffers (DOF-sized).
+struct Scratch {
+    q0: Vec<Real>,
+    v0: Vec<Real>,
+    pseudo0: Vec<Real>,
+    x: Vec<Real>,
+    dx: Vec<Real>,
+}
+
+/// The generalized-α parameters `αm, αf, γ, β`.
+#[derive(Clone, Copy)]
+struct Coefficients {
+    am: Real,
+    af: Real,
+    gamma: Real,
+    beta: Real,
+}
+
+impl Coefficients {
+    /// `a'` from `(1-αm) a' + αm a = (1-αf) q̈' + αf q̈`.
+    #[inline]
+    fn pseudo(&self, acc_new: Real, acc: Real, pseudo: Real) -> Real {
+        ((1.0 - self.af) * acc_new + self.af * acc - self.am * pseudo) / (1.0 - self.am)
+    }
+}
+
 fn norm(x: &[Real]) -> Real {
     x.iter().map(|v| v * v).sum::<Real>().sqrt()
 }
 
 /// Generalized-α stepping over a packed state.
 pub struct GeneralizedAlpha {
-    alpha_m: Real,
-    alpha_f: Real,
-    gamma: Real,
-    beta: Real,
+    co: Coefficients,
     /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
     pub residual_tolerance: Real,
     /// Newton tolerance on the position increment relative to `1 + |q|∞`.
@@ -80,6 +103,8 @@ pub struct GeneralizedAlpha {
     pseudo: Vec<Real>,
     r: Vec<Real>,
     tmp: Vec<Real>,
+    /// Step-start copies and Newton unknowns, kept so a step allocates nothing.
+    scratch: Scratch,
     last_residual: Real,
     /// Energies at the current state.
     pub energies: Energies,
@@ -110,10 +135,12 @@ impl GeneralizedAlpha {
         let mut acc: Vec<Real> = r.iter().map(|x| -x).collect();
         lu.solve(&mut acc);
         Ok(GeneralizedAlpha {
-            alpha_m,
-            alpha_f,
-            gamma,
-            beta,
+            co: Coefficients {
+                am: alpha_m,
+                af: alpha_f,
+                gamma,
+                beta,
+            },
             residual_tolerance: 1e-6,
             increment_tolerance: 1e-10,
             max_iterations: 12,
@@ -127,6 +154,13 @@ impl GeneralizedAlpha {
             lu,
             r,
             tmp: vec![0.0; n],
+            scratch: Scratch {
+                q0: vec![0.0; n],
+                v0: vec![0.0; n],
+                pseudo0: vec![0.0; n],
+                x: vec![0.0; n],
+                dx: vec![0.0; n],
+            },
             last_residual: 0.0,
             energies,
             last_iterations: 0,
@@ -185,25 +219,35 @@ impl GeneralizedAlpha {
         asm: &mut Assembler,
         h: Real,
     ) -> Result<bool, ImplicitError> {
-        let (am, af, g, b) = (self.alpha_m, self.alpha_f, self.gamma, self.beta);
+        let co = self.co;
+        let (g, b) = (co.gamma, co.beta);
         let n = st.n_dofs();
-        let (q0, v0, t0) = (st.q.clone(), st.v.clone(), st.time);
-        let ratio = (1.0 - af) / (1.0 - am);
+        let t0 = st.time;
+        let Scratch {
+            q0,
+            v0,
+            pseudo0,
+            x,
+            dx,
+        } = &mut self.scratch;
+        q0.copy_from_slice(&st.q);
+        v0.copy_from_slice(&st.v);
+        pseudo0.copy_from_slice(&self.pseudo);
+        // Predictor: q̈' = q̈.
+        x.copy_from_slice(&self.acc);
+        let ratio = (1.0 - co.af) / (1.0 - co.am);
         let (bp, gp) = (h * h * b * ratio, h * g * ratio);
-        // Predictor: q̈' = q̈; the pseudo-acceleration follows from it.
-        let mut x = self.acc.clone();
-        let pseudo0 = self.pseudo.clone();
+        let acc = &self.acc;
         let update = |st: &mut State, x: &[Real]| {
             for i in 0..n {
-                let a1 = ((1.0 - af) * x[i] + af * self.acc[i] - am * pseudo0[i]) / (1.0 - am);
+                let a1 = co.pseudo(x[i], acc[i], pseudo0[i]);
                 st.q[i] = q0[i] + h * v0[i] + h * h * ((0.5 - b) * pseudo0[i] + b * a1);
                 st.v[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * a1);
             }
         };
         st.time = t0 + h;
-        let mut dx = vec![0.0; n];
         for it in 1..=self.max_iterations {
-            update(st, &x);
+            update(st, x);
             self.energies = asm.residual(
                 st,
                 1.0,
@@ -213,7 +257,7 @@ impl GeneralizedAlpha {
                     damping: Some(&mut self.c),
                 }),
             );
-            asm.pattern.mul(&self.mass, &x, &mut self.tmp);
+            asm.pattern.mul(&self.mass, x, &mut self.tmp);
             let scale = norm(&self.r).max(norm(&self.tmp)).max(Real::MIN_POSITIVE);
             for i in 0..n {
                 self.r[i] += self.tmp[i];
@@ -233,27 +277,26 @@ impl GeneralizedAlpha {
                 })?;
             dx.iter_mut().zip(&self.r).for_each(|(d, r)| *d = -r / bp);
             let lu = &self.lu;
-            asm.timers.time(Stage::Solve, || lu.solve(&mut dx));
+            asm.timers.time(Stage::Solve, || lu.solve(dx));
             let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
             let dq = bp * dx.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
-            x.iter_mut().zip(&dx).for_each(|(x, d)| *x += d);
+            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             if !dq.is_finite() || !res.is_finite() {
                 break;
             }
             if res <= self.residual_tolerance && dq <= self.increment_tolerance * q_scale {
-                update(st, &x);
+                update(st, x);
                 self.energies = asm.residual(st, 1.0, &mut self.r, None);
                 for i in 0..n {
-                    self.pseudo[i] =
-                        ((1.0 - af) * x[i] + af * self.acc[i] - am * pseudo0[i]) / (1.0 - am);
+                    self.pseudo[i] = co.pseudo(x[i], acc[i], pseudo0[i]);
                 }
-                self.acc = x;
+                self.acc.copy_from_slice(x);
                 self.last_iterations = it;
                 return Ok(true);
             }
         }
-        st.q = q0;
-        st.v = v0;
+        st.q.copy_from_slice(q0);
+        st.v.copy_from_slice(v0);
         st.time = t0;
         Ok(false)
     }
