@@ -7,10 +7,9 @@ use snare_engine::build::build_world;
 use snare_engine::scene::{Integrator, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::State;
 use snare_systems::assembly::Assembler;
-use snare_systems::explicit::VelocityVerlet;
-use snare_systems::implicit::GeneralizedAlpha;
 use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
+use snare_systems::stepper::Stepper;
 use std::path::Path;
 use std::time::Instant;
 
@@ -180,14 +179,7 @@ impl Simulation {
         duration: f64,
         every: usize,
     ) -> Result<(usize, f64, snare_systems::Energies)> {
-        let (st, asm) = (&self.state, &mut self.assembler);
-        let mut vv = match integrator {
-            Integrator::VelocityVerlet => Stepper::Verlet(VelocityVerlet::new(st, asm)?),
-            Integrator::Newmark => Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, 1.0)?)),
-            Integrator::GeneralizedAlpha { rho_inf } => {
-                Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))
-            }
-        };
+        let mut vv = Stepper::new(integrator, &self.state, &mut self.assembler)?;
         self.series = TimeSeries::new(&[
             ("time", "s"),
             ("kinetic_energy", "J"),
@@ -238,37 +230,5 @@ impl Simulation {
         write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
         write_atomic(&dir.join("timeseries.csv"), self.series.to_csv().as_bytes())?;
         Ok(())
-    }
-}
-
-/// The integrator a dynamic run uses.
-enum Stepper {
-    Verlet(VelocityVerlet),
-    Alpha(Box<GeneralizedAlpha>),
-}
-
-impl Stepper {
-    fn step(&mut self, st: &mut State, asm: &mut Assembler, h: f64) -> Result<()> {
-        match self {
-            Stepper::Verlet(v) => v.step(st, asm, h),
-            Stepper::Alpha(a) => {
-                a.step(st, asm, h)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> f64 {
-        match self {
-            Stepper::Verlet(v) => v.kinetic_energy(st, asm),
-            Stepper::Alpha(a) => a.kinetic_energy(st, asm),
-        }
-    }
-
-    fn energies(&self) -> snare_systems::Energies {
-        match self {
-            Stepper::Verlet(v) => v.energies,
-            Stepper::Alpha(a) => a.energies,
-        }
     }
 }

@@ -4,6 +4,7 @@
 use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
 use snare::engine::state::SlotKind;
+use snare::systems::stepper::Stepper;
 
 fn pendulum(integrator: Integrator, dt: f64) -> Scene {
     let text = std::fs::read_to_string("scenes/pendulum.ron").unwrap();
@@ -123,10 +124,13 @@ fn fixed_free_bar_first_frequency_is_c_over_4l() {
         }
         let tip = *nodes.last().unwrap() as usize;
         let mut crossings = vec![];
-        let mut stepper = snare_test_stepper(&mut sim, integrator);
+        // Stepped by hand: the tip is needed after every step.
+        let mut stepper = Stepper::new(integrator, &sim.state, &mut sim.assembler).unwrap();
         let mut prev = (0.0, 0.0);
         for step in 1..=(0.0125 / dt).round() as usize {
-            stepper(&mut sim);
+            stepper
+                .step(&mut sim.state, &mut sim.assembler, dt)
+                .unwrap();
             let (t, u) = (step as f64 * dt, sim.state.q[3 * tip] - 1.0);
             if step > 1 && (prev.1 > 0.0 && u <= 0.0 || prev.1 < 0.0 && u >= 0.0) {
                 crossings.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - u));
@@ -143,32 +147,6 @@ fn fixed_free_bar_first_frequency_is_c_over_4l() {
         let f = 1.0 / period;
         println!("{integrator:?}: {f} Hz");
         assert!((f - 250.0).abs() < 0.01 * 250.0, "{integrator:?}: {f} Hz");
-    }
-}
-
-/// A stepping closure for the bar test (the public API runs whole scenes; here we need the tip
-/// after every step).
-fn snare_test_stepper(
-    sim: &mut Simulation,
-    integrator: Integrator,
-) -> Box<dyn FnMut(&mut Simulation)> {
-    use snare::systems::explicit::VelocityVerlet;
-    use snare::systems::implicit::GeneralizedAlpha;
-    let dt = match &sim.scene.solver {
-        Solver::Dynamic(d) => d.dt,
-        Solver::Static(_) => unreachable!(),
-    };
-    match integrator {
-        Integrator::VelocityVerlet => {
-            let mut vv = VelocityVerlet::new(&sim.state, &mut sim.assembler).unwrap();
-            Box::new(move |s: &mut Simulation| vv.step(&mut s.state, &mut s.assembler, dt))
-        }
-        _ => {
-            let mut ga = GeneralizedAlpha::new(&sim.state, &mut sim.assembler, 1.0).unwrap();
-            Box::new(move |s: &mut Simulation| {
-                ga.step(&mut s.state, &mut s.assembler, dt).unwrap();
-            })
-        }
     }
 }
 

@@ -10,6 +10,7 @@
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
 //! * [`explicit`]: velocity Verlet with the consistent mass matrix factored once.
 //! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with Newton, step rejection and regrowth.
+//! * [`stepper`]: the integrator a scene names, behind one interface.
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
@@ -23,6 +24,7 @@ pub mod linear;
 pub mod pattern;
 pub mod schedule;
 pub mod statics;
+pub mod stepper;
 
 pub use assembly::{Assembler, Energies};
 pub use schedule::{Stage, StageTimers};

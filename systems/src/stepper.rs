@@ -1,0 +1,69 @@
+//! The integrator a scene names, behind one interface: the run loop (and anyone embedding the
+//! engine) steps, reads energies and kinetic energy without matching on the scheme.
+
+use crate::assembly::{Assembler, Energies};
+use crate::explicit::VelocityVerlet;
+use crate::implicit::{GeneralizedAlpha, ImplicitError};
+use crate::linear::SolveError;
+use snare_engine::Real;
+use snare_engine::scene::Integrator;
+use snare_engine::state::State;
+
+/// Why an integrator could not be set up or step.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum StepError {
+    /// The mass matrix could not be factored.
+    #[error(transparent)]
+    Mass(#[from] SolveError),
+    /// An implicit step failed for good.
+    #[error(transparent)]
+    Implicit(#[from] ImplicitError),
+}
+
+/// A time integrator over a packed state.
+pub enum Stepper {
+    /// Velocity Verlet.
+    Verlet(VelocityVerlet),
+    /// Generalized-α (Newmark at ρ∞ = 1).
+    Alpha(Box<GeneralizedAlpha>),
+}
+
+impl Stepper {
+    /// Set up `integrator` for `st` (factors the mass matrix, computes the initial acceleration).
+    pub fn new(integrator: Integrator, st: &State, asm: &mut Assembler) -> Result<Self, StepError> {
+        Ok(match integrator {
+            Integrator::VelocityVerlet => Stepper::Verlet(VelocityVerlet::new(st, asm)?),
+            Integrator::Newmark => Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, 1.0)?)),
+            Integrator::GeneralizedAlpha { rho_inf } => {
+                Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))
+            }
+        })
+    }
+
+    /// Advance `st` by `h`.
+    pub fn step(&mut self, st: &mut State, asm: &mut Assembler, h: Real) -> Result<(), StepError> {
+        match self {
+            Stepper::Verlet(v) => v.step(st, asm, h),
+            Stepper::Alpha(a) => {
+                a.step(st, asm, h)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy of `st`.
+    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
+        match self {
+            Stepper::Verlet(v) => v.kinetic_energy(st, asm),
+            Stepper::Alpha(a) => a.kinetic_energy(st, asm),
+        }
+    }
+
+    /// Energies at the current state.
+    pub fn energies(&self) -> Energies {
+        match self {
+            Stepper::Verlet(v) => v.energies,
+            Stepper::Alpha(a) => a.energies,
+        }
+    }
+}
