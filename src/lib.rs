@@ -13,7 +13,9 @@
 //! ```
 
 pub mod output;
+pub mod plot;
 pub mod simulation;
+pub mod tradeoff;
 
 pub use simulation::{RunSummary, Simulation};
 pub use snare_engine as engine;

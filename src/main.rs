@@ -30,6 +30,16 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Measure the speed–accuracy trade of a dynamic scene: every integrator at a ladder of
+    /// steps; writes tradeoff.csv and tradeoff.png (error against wall time).
+    Tradeoff {
+        /// The scene file (RON), dynamic.
+        #[arg(default_value = "scenes/pendulum.ron")]
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Validate a scene; exit 2 with the reason if it is invalid.
     Check {
         /// The scene file (RON).
@@ -39,10 +49,32 @@ enum Command {
 
 fn run(scene: PathBuf, out: PathBuf) -> Result<()> {
     let mut sim = snare::Simulation::from_file(&scene)?;
-    let summary = sim.run()?;
-    sim.write_outputs(&out, &summary)?;
-    println!("{}", summary.to_json());
-    eprintln!("wrote {}", out.display());
+    match sim.run() {
+        Ok(summary) => {
+            sim.write_outputs(&out, &summary)?;
+            println!("{}", summary.to_json());
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
+        Err(e) => {
+            // A blow-up still leaves valid outputs for the part that ran.
+            if let Some(failed) = e.downcast_ref::<snare::simulation::RunFailed>() {
+                sim.write_outputs(&out, &failed.summary)?;
+                eprintln!("wrote {} (up to the failure)", out.display());
+            }
+            Err(e)
+        }
+    }
+}
+
+fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<()> {
+    let parsed = snare::engine::scene::load_scene_file(&scene)?;
+    let rows = snare::tradeoff::study(&parsed)?;
+    let csv = snare::tradeoff::to_csv(&rows);
+    snare::output::write_atomic(&out.join("tradeoff.csv"), csv.as_bytes())?;
+    snare::tradeoff::plot(&rows, &parsed.name).write_png(&out.join("tradeoff.png"))?;
+    print!("{csv}");
+    eprintln!("wrote {}/tradeoff.csv and tradeoff.png", out.display());
     Ok(())
 }
 
@@ -60,13 +92,30 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        Command::Check { scene } => match snare::engine::scene::load_scene_file(&scene) {
-            Ok(s) => {
-                println!("{}: ok ({} threads)", scene.display(), s.threads.len());
+        Command::Tradeoff { scene, out } => match tradeoff(scene, out) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::FAILURE
+            }
+        },
+        Command::Check { scene } => match snare::Simulation::from_file(&scene) {
+            Ok(sim) => {
+                print!(
+                    "{}: ok ({} threads, {} elements, {} DOFs)",
+                    scene.display(),
+                    sim.scene.threads.len(),
+                    sim.state.elements.slots.len(),
+                    sim.state.n_dofs()
+                );
+                match sim.critical {
+                    Some(c) => println!(", explicit critical step {:.3e} s", c.dt),
+                    None => println!(),
+                }
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("error: {e}");
+                eprintln!("error: {e:#}");
                 ExitCode::from(2)
             }
         },

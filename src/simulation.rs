@@ -1,12 +1,14 @@
 //! A simulation: scene → world → packed state → systems, with the run loop and its observers.
 
 use crate::output::{TimeSeries, write_atomic};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use snare_engine::build::build_world;
-use snare_engine::scene::{Integrator, Scene, Solver, load_scene_file, parse_scene};
+use snare_engine::scene::{DynamicSolver, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::State;
-use snare_systems::assembly::Assembler;
+use snare_systems::assembly::{Assembler, Energies};
+use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
+use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
 use snare_systems::stepper::Stepper;
@@ -25,6 +27,9 @@ pub struct Simulation {
     pub assembler: Assembler,
     /// Time series recorded by the last run.
     pub series: TimeSeries,
+    /// The explicit critical step estimated at the initial state (dynamic scenes).
+    pub critical: Option<CriticalStep>,
+    estimator: Option<CriticalStepEstimator>,
 }
 
 /// Displacement of a loaded node, reported by static solves.
@@ -45,6 +50,8 @@ pub struct RunSummary {
     pub scene: String,
     /// `static_newton` or the integrator's name.
     pub integrator: String,
+    /// Why the run stopped early, if it did (`null` for a complete run).
+    pub failure: Option<String>,
     /// Time steps (dynamic) or Newton iterations (static).
     pub steps: usize,
     /// Simulated time (s); 0 for a static solve.
@@ -59,6 +66,16 @@ pub struct RunSummary {
     pub dofs: usize,
     /// Number of cable elements.
     pub elements: usize,
+    /// Explicit critical step at the initial state (s), dynamic runs.
+    pub critical_step_s: Option<f64>,
+    /// Smallest critical step seen during an explicit run (s), refreshed 20 times a run.
+    pub critical_step_min_s: Option<f64>,
+    /// Highest eigenfrequency at the initial state (rad/s), dynamic runs.
+    pub omega_max_rad_s: Option<f64>,
+    /// Newton iterations in all (implicit runs).
+    pub newton_iterations: Option<usize>,
+    /// Rejected (and retried) implicit steps.
+    pub rejected_steps: Option<usize>,
     /// Final axial strain energy (J).
     pub axial_energy_j: f64,
     /// Final bending strain energy (J).
@@ -78,8 +95,31 @@ impl RunSummary {
     }
 }
 
+/// A run that stopped before its end (blow-up, Newton failure): why, and the summary of the
+/// part that ran, so the caller can still write the outputs (they stay valid up to the failure).
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct RunFailed {
+    /// What happened, when and where, and what to change.
+    pub message: String,
+    /// The summary up to the failure (its `failure` field holds `message`).
+    pub summary: Box<RunSummary>,
+}
+
+/// What the dynamic loop hands back to [`Simulation::run`].
+struct DynamicReport {
+    steps: usize,
+    kinetic: f64,
+    energies: Energies,
+    critical_min: Option<f64>,
+    newton: Option<(usize, usize)>,
+    failure: Option<String>,
+}
+
 impl Simulation {
-    /// Build from a validated scene.
+    /// Build from a validated scene. For a dynamic scene the explicit critical step is estimated
+    /// here; an explicit integrator asked to step above it is refused (unless
+    /// `solver.force_step`), with the estimate in the message.
     pub fn from_scene(scene: Scene) -> Result<Self> {
         let errors = snare_engine::scene::validate(&scene);
         if !errors.is_empty() {
@@ -88,45 +128,73 @@ impl Simulation {
         }
         let world = build_world(&scene);
         let state = State::pack(&world);
-        let assembler = Assembler::new(&state, scene.gravity, Schedule::for_scene(&scene));
+        let mut assembler = Assembler::new(&state, scene.gravity, Schedule::for_scene(&scene));
+        let (mut estimator, mut critical) = (None, None);
+        if let Solver::Dynamic(d) = &scene.solver {
+            let mut est = CriticalStepEstimator::new(&state, &assembler)?;
+            let c = est.estimate(&state, &mut assembler);
+            if d.integrator.is_explicit() && d.dt > c.dt && !d.force_step {
+                bail!(
+                    "solver.dt = {:e} s is above the explicit stability limit of this scene: the \
+                     critical step is about {:.3e} s (highest eigenfrequency {:.4e} rad/s, damping \
+                     ratio {:.2e}). Use solver.dt <= {:.2e} s (0.9x the estimate), or an implicit \
+                     integrator (newmark, generalized_alpha), or set solver.force_step: true to run \
+                     anyway (the run is then stopped with a diagnosis when it blows up)",
+                    d.dt,
+                    c.dt,
+                    c.omega_max,
+                    c.damping_ratio,
+                    0.9 * c.dt
+                );
+            }
+            estimator = Some(est);
+            critical = Some(c);
+        }
         Ok(Simulation {
             scene,
             world,
             state,
             assembler,
             series: TimeSeries::default(),
+            critical,
+            estimator,
         })
     }
 
     /// Parse, validate and build from RON text; `name` labels errors.
     pub fn from_ron_str(text: &str, name: &str) -> Result<Self> {
-        Self::from_scene(parse_scene(text, name)?)
+        Self::from_scene(parse_scene(text, name)?).with_context(|| format!("scene {name}"))
     }
 
     /// Load, validate and build from a RON file.
     pub fn from_file(path: &Path) -> Result<Self> {
         Self::from_scene(load_scene_file(path)?)
+            .with_context(|| format!("scene {}", path.display()))
     }
 
-    /// Run the scene's solver to the end.
+    /// Run the scene's solver to the end. A dynamic run that blows up (non-finite state, energy
+    /// growth, Newton failure at the smallest step) returns [`RunFailed`], which carries the
+    /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows.
     pub fn run(&mut self) -> Result<RunSummary> {
         let start = Instant::now();
         let q0 = self.state.q.clone();
-        let (integrator, steps, kinetic, energies) = match self.scene.solver.clone() {
+        let report = match self.scene.solver.clone() {
             Solver::Static(params) => {
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params)?;
-                (
-                    "static_newton".to_string(),
-                    rep.iterations,
-                    0.0,
-                    rep.energies,
-                )
+                DynamicReport {
+                    steps: rep.iterations,
+                    kinetic: 0.0,
+                    energies: rep.energies,
+                    critical_min: None,
+                    newton: None,
+                    failure: None,
+                }
             }
-            Solver::Dynamic(d) => {
-                let (steps, ke, en) =
-                    self.run_dynamic(d.integrator, d.dt, d.duration, d.output_every)?;
-                (d.integrator.name().to_string(), steps, ke, en)
-            }
+            Solver::Dynamic(d) => self.run_dynamic(&d)?,
+        };
+        let integrator = match &self.scene.solver {
+            Solver::Static(_) => "static_newton",
+            Solver::Dynamic(d) => d.integrator.name(),
         };
         let loaded_nodes = self
             .scene
@@ -143,10 +211,12 @@ impl Simulation {
             })
             .collect();
         let asm = &self.assembler;
-        Ok(RunSummary {
+        let energies = report.energies;
+        let summary = RunSummary {
             scene: self.scene.name.clone(),
-            integrator,
-            steps,
+            integrator: integrator.to_string(),
+            failure: report.failure.clone(),
+            steps: report.steps,
             sim_time_s: self.state.time,
             wall_time_s: start.elapsed().as_secs_f64(),
             systems: asm
@@ -164,22 +234,30 @@ impl Simulation {
                 .collect(),
             dofs: self.state.n_dofs(),
             elements: self.state.elements.slots.len(),
+            critical_step_s: self.critical.map(|c| c.dt),
+            critical_step_min_s: report.critical_min,
+            omega_max_rad_s: self.critical.map(|c| c.omega_max),
+            newton_iterations: report.newton.map(|n| n.0),
+            rejected_steps: report.newton.map(|n| n.1),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
-            kinetic_energy_j: kinetic,
+            kinetic_energy_j: report.kinetic,
             max_tension_n: energies.max_tension,
             loaded_nodes,
-        })
+        };
+        match report.failure {
+            Some(message) => Err(RunFailed {
+                message,
+                summary: Box::new(summary),
+            }
+            .into()),
+            None => Ok(summary),
+        }
     }
 
-    fn run_dynamic(
-        &mut self,
-        integrator: Integrator,
-        dt: f64,
-        duration: f64,
-        every: usize,
-    ) -> Result<(usize, f64, snare_systems::Energies)> {
-        let mut vv = Stepper::new(integrator, &self.state, &mut self.assembler)?;
+    fn run_dynamic(&mut self, d: &DynamicSolver) -> Result<DynamicReport> {
+        let (dt, every) = (d.dt, d.output_every);
+        let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
         self.series = TimeSeries::new(&[
             ("time", "s"),
             ("kinetic_energy", "J"),
@@ -189,40 +267,109 @@ impl Simulation {
             ("total_energy", "J"),
             ("max_tension", "N"),
         ]);
-        let n = (duration / dt).round().max(1.0) as usize;
-        let record = |sim: &mut Self, vv: &mut Stepper| {
-            let start = Instant::now();
-            let ke = vv.kinetic_energy(&sim.state, &sim.assembler);
-            let en = vv.energies();
-            sim.assembler.timers.add(Stage::Observe, start.elapsed());
-            sim.series.rows.push(vec![
-                sim.state.time,
-                ke,
-                en.axial,
-                en.bending,
-                en.potential(),
-                ke + en.potential(),
-                en.max_tension,
-            ]);
-            ke
+        let n = (d.duration / dt).round().max(1.0) as usize;
+        let ke = self.observe(&mut stepper);
+        let mut guard = EnergyGuard::new(ke, &stepper.energies());
+        self.record(ke, &stepper.energies());
+        // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
+        let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
+        let mut critical_min = self.critical.map(|c| c.dt);
+        // Energy checks cost one mass product: every 10 steps for explicit schemes (a blow-up
+        // needs dozens of steps to matter), every step for implicit ones (cheap beside Newton).
+        let check_every = if d.integrator.is_explicit() {
+            every.min(10)
+        } else {
+            1
         };
-        let mut ke = record(self, &mut vv);
+        let mut report = DynamicReport {
+            steps: 0,
+            kinetic: ke,
+            energies: stepper.energies(),
+            critical_min: None,
+            newton: None,
+            failure: None,
+        };
         for step in 1..=n {
-            vv.step(&mut self.state, &mut self.assembler, dt)?;
-            if step % every == 0 || step == n {
-                ke = record(self, &mut vv);
-                if let Some(i) = self.state.q.iter().position(|x| !x.is_finite()) {
-                    bail!(
-                        "the state became non-finite at t = {:.6e} s (step {step}, dt = {dt:e} s) \
-                         in slot {} ; the step is probably above the explicit stability limit: \
-                         reduce solver.dt",
-                        self.state.time,
-                        i / 3
-                    );
+            let t0 = self.state.time;
+            if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
+                report.failure = Some(format!(
+                    "run stopped in step {step} of {n} (from t = {t0:.6e} s, dt = {dt:e} s): {e}; {}",
+                    hotspot(&self.state)
+                ));
+                break;
+            }
+            report.steps = step;
+            let en = stepper.energies();
+            let output = step % every == 0 || step == n;
+            if output || step % check_every == 0 || !en.potential().is_finite() {
+                let ke = self.observe(&mut stepper);
+                if let Err(why) = guard.check(ke, &en) {
+                    report.failure = Some(self.diagnose(&why, step, n, dt, critical_min));
+                    break;
                 }
+                if output {
+                    self.record(ke, &en);
+                }
+                report.kinetic = ke;
+            }
+            if let (Some(r), Some(est)) = (refresh, self.estimator.as_mut())
+                && step % r == 0
+            {
+                let c = est.estimate(&self.state, &mut self.assembler);
+                critical_min = critical_min.map(|m| m.min(c.dt));
             }
         }
-        Ok((n, ke, vv.energies()))
+        report.energies = stepper.energies();
+        report.critical_min = critical_min;
+        report.newton = stepper.newton_stats();
+        Ok(report)
+    }
+
+    /// Kinetic energy now, timed as observation.
+    fn observe(&mut self, stepper: &mut Stepper) -> f64 {
+        let start = Instant::now();
+        let ke = stepper.kinetic_energy(&self.state, &self.assembler);
+        self.assembler.timers.add(Stage::Observe, start.elapsed());
+        ke
+    }
+
+    fn record(&mut self, ke: f64, en: &Energies) {
+        self.series.rows.push(vec![
+            self.state.time,
+            ke,
+            en.axial,
+            en.bending,
+            en.potential(),
+            ke + en.potential(),
+            en.max_tension,
+        ]);
+    }
+
+    /// The message of a blow-up: when, where, why, and what to change.
+    fn diagnose(
+        &self,
+        why: &BlowUp,
+        step: usize,
+        n: usize,
+        dt: f64,
+        critical: Option<f64>,
+    ) -> String {
+        let advice = match (&self.scene.solver, critical) {
+            (Solver::Dynamic(d), Some(c)) if d.integrator.is_explicit() => format!(
+                "the explicit critical step is about {c:.3e} s (dt/critical = {:.2}): reduce \
+                 solver.dt below {:.2e} s or use an implicit integrator",
+                dt / c,
+                0.9 * c
+            ),
+            _ => "reduce solver.dt, add damping, or check loads, supports and material values"
+                .to_string(),
+        };
+        format!(
+            "run stopped at t = {:.6e} s (step {step} of {n}, dt = {dt:e} s): {why}; {}; {advice}. \
+             The outputs hold the run up to the last finite sample",
+            self.state.time,
+            hotspot(&self.state)
+        )
     }
 
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.

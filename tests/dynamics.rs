@@ -158,7 +158,7 @@ fn free_flying_thread_conserves_linear_momentum() {
         name: "free",
         thread: ThreadModel(section: circular(young: 1e8, diameter: 0.002, density: 1440.0), damping: 0.001),
         threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 6, velocity: (1.0, 2.0, 0.0))],
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.02)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 5e-6, duration: 0.02)),
     )"#;
     for integrator in [Integrator::VelocityVerlet, Integrator::Newmark] {
         let mut scene = parse_scene(text, "free").unwrap();
@@ -195,6 +195,43 @@ fn free_flying_thread_conserves_linear_momentum() {
                 (p1[d] - p0[d]).abs() < 1e-12 * (1.0 + p0[d].abs()),
                 "{integrator:?} axis {d}: {p0:?} -> {p1:?}"
             );
+        }
+    }
+}
+
+/// Convergence under step refinement, from the work–precision study (`snare tradeoff`): the
+/// observed order between successive steps of the ladder, `log(e₁/e₂)/log(h₁/h₂)`. Velocity
+/// Verlet is second order and symplectic Euler first (within ±0.25 at every rung); Newmark and
+/// generalized-α are second order (±0.3) once the steps come near the axial modes (the rungs
+/// from 8× to 0.5× the critical step, measured 2.1–2.2; the coarsest rung is pre-asymptotic,
+/// dominated by the phase of the unresolved axial vibration: 1.45).
+#[test]
+fn each_integrator_converges_at_its_order_on_the_pendulum() {
+    let mut scene = pendulum(Integrator::VelocityVerlet, 2e-5);
+    if let Solver::Dynamic(d) = &mut scene.solver {
+        d.duration = 0.3;
+    }
+    let rows = snare::tradeoff::study(&scene).unwrap();
+    let order = |name: &str| -> Vec<f64> {
+        let r: Vec<_> = rows
+            .iter()
+            .filter(|r| r.integrator == name && r.failure.is_none())
+            .collect();
+        r.windows(2)
+            .map(|w| (w[0].error_m / w[1].error_m).ln() / (w[0].dt_s / w[1].dt_s).ln())
+            .collect()
+    };
+    for (name, expected, tol, all) in [
+        ("velocity_verlet", 2.0, 0.25, true),
+        ("symplectic_euler", 1.0, 0.25, true),
+        ("newmark", 2.0, 0.3, false),
+        ("generalized_alpha(rho_inf=0.8)", 2.0, 0.3, false),
+    ] {
+        let o = order(name);
+        println!("{name}: observed orders {o:.2?}");
+        let checked = if all { &o[..] } else { &o[1..] };
+        for p in checked {
+            assert!((p - expected).abs() < tol, "{name}: order {p} (all {o:?})");
         }
     }
 }

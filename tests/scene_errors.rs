@@ -173,3 +173,62 @@ fn run_command_writes_summary_and_timeseries() {
     assert!(dir.join("timeseries.csv").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// An explicit step above the critical estimate is a meaning error `snare check` reports (exit
+/// 2, naming the field and the estimate); forced with `force_step: true`, `snare run` stops at
+/// the blow-up with a diagnosis, exits 1, and leaves a summary with the failure and a finite
+/// time series of the part that ran.
+#[test]
+fn explicit_step_above_critical_is_refused_and_forced_blow_up_leaves_valid_outputs() {
+    let dir = std::env::temp_dir().join(format!("snare-crit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let pendulum = std::fs::read_to_string("scenes/pendulum.ron").unwrap();
+    let fast = pendulum.replace("dt: 2e-5", "dt: 1e-3");
+    let scene = dir.join("fast.ron");
+    std::fs::write(&scene, &fast).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .arg("check")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for needle in [
+        "fast.ron",
+        "solver.dt = 1e-3 s",
+        "critical step is about 3.1",
+        "force_step",
+    ] {
+        assert!(stderr.contains(needle), "missing {needle:?} in {stderr}");
+    }
+
+    std::fs::write(
+        &scene,
+        fast.replace("output_every: 500", "output_every: 1, force_step: true"),
+    )
+    .unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("run stopped at t = "), "{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let failure = summary["failure"].as_str().expect("failure recorded");
+    assert!(failure.contains("worst element"), "{failure}");
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(!rows.is_empty());
+    for row in rows {
+        for cell in row.split(',') {
+            let v: f64 = cell.parse().unwrap();
+            assert!(v.is_finite(), "{row}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,12 +1,17 @@
-//! Velocity Verlet (leapfrog) with the consistent mass matrix. `M` is constant (the reason to
-//! use ANCF), so it is factored once by sparse Cholesky and every step costs one residual and
-//! one pair of triangular solves:
+//! Explicit stepping with the consistent mass matrix: velocity Verlet (leapfrog) and symplectic
+//! Euler. `M` is constant (the reason to use ANCF), so it is factored once by sparse Cholesky
+//! and every step costs one residual and one pair of triangular solves:
 //!
 //! ```text
-//! v½ = v + h/2 a(q, v),   q' = q + h v½,   a' = -M⁻¹ r(q', v½, t+h),   v' = v½ + h/2 a'
+//! Verlet:            v½ = v + h/2 a(q, v),  q' = q + h v½,  a' = -M⁻¹ r(q', v½, t+h),  v' = v½ + h/2 a'
+//! symplectic Euler:  v' = v + h a(q, v),    q' = q + h v',  a' = -M⁻¹ r(q', v', t+h)
 //! ```
 //!
-//! (the viscous force is evaluated at `v½`, the usual explicit treatment of damping).
+//! (the viscous force is evaluated at the latest velocity, the usual explicit treatment of
+//! damping). Both are symplectic and conserve linear and angular momentum exactly for the
+//! rotation-invariant cable forces; Verlet is second order, symplectic Euler first order (its
+//! velocities are offset by half a step). Both are stable for `h ≤ 2/ω_max` (see
+//! [`crate::critical`]).
 
 use crate::assembly::{Assembler, Energies};
 use crate::linear::{CholeskySolver, SolveError};
@@ -14,8 +19,18 @@ use crate::schedule::Stage;
 use snare_engine::Real;
 use snare_engine::state::State;
 
-/// Velocity Verlet over a packed state.
-pub struct VelocityVerlet {
+/// Which explicit scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExplicitScheme {
+    /// Velocity Verlet (second order).
+    Verlet,
+    /// Symplectic Euler (first order).
+    SymplecticEuler,
+}
+
+/// Explicit stepping over a packed state.
+pub struct Explicit {
+    scheme: ExplicitScheme,
     mass: Vec<Real>,
     factor: CholeskySolver,
     acc: Vec<Real>,
@@ -25,13 +40,18 @@ pub struct VelocityVerlet {
     pub energies: Energies,
 }
 
-impl VelocityVerlet {
+impl Explicit {
     /// Factor the mass matrix and evaluate the initial acceleration.
-    pub fn new(st: &State, asm: &mut Assembler) -> Result<Self, SolveError> {
+    pub fn new(
+        scheme: ExplicitScheme,
+        st: &State,
+        asm: &mut Assembler,
+    ) -> Result<Self, SolveError> {
         let mass = asm.mass(st);
         let factor = CholeskySolver::new(&asm.pattern, &mass)?;
         let n = st.n_dofs();
-        let mut vv = VelocityVerlet {
+        let mut vv = Explicit {
+            scheme,
             mass,
             factor,
             acc: vec![0.0; n],
@@ -52,14 +72,20 @@ impl VelocityVerlet {
 
     /// Advance `st` by one step `h`.
     pub fn step(&mut self, st: &mut State, asm: &mut Assembler, h: Real) {
+        let kick = match self.scheme {
+            ExplicitScheme::Verlet => 0.5 * h,
+            ExplicitScheme::SymplecticEuler => h,
+        };
         for i in 0..st.q.len() {
-            st.v[i] += 0.5 * h * self.acc[i];
+            st.v[i] += kick * self.acc[i];
             st.q[i] += h * st.v[i];
         }
         st.time += h;
         self.accelerate(st, asm);
-        for (v, a) in st.v.iter_mut().zip(&self.acc) {
-            *v += 0.5 * h * a;
+        if self.scheme == ExplicitScheme::Verlet {
+            for (v, a) in st.v.iter_mut().zip(&self.acc) {
+                *v += 0.5 * h * a;
+            }
         }
     }
 

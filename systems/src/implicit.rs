@@ -11,8 +11,11 @@
 //!
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
 //! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
-//! Convergence needs both `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|)` and `|Δq|∞ ≤ 1e-10 (1 + |q|∞)`
-//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`). A step that
+//! Convergence needs both `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
+//! `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (the defaults of [`GeneralizedAlpha::residual_tolerance`] and
+//! `increment_tolerance`), where `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
+//! of `q` alone leaves: for stiff threads on fine meshes (the paper's Kevlar at 0.05 m elements)
+//! `1e-6` of the inertia/gravity scale is below it, and Newton would stagnate there. A step that
 //! does not converge in `max_iterations` is **rejected**: the state is restored and the step
 //! halved; after 4 accepted steps it doubles again, up to the nominal step. Below `min_step` the
 //! run stops with an error. On a step-size change the pseudo-acceleration `a` is reset to `q̈`
@@ -79,6 +82,10 @@ impl Coefficients {
     }
 }
 
+/// The round-off floor of the residual is `ROUND_OFF_FACTOR · ε · (1 + |q|∞) · max|S| · √n`:
+/// the force error of representing `q` to working precision, with a margin of 10.
+const ROUND_OFF_FACTOR: Real = 10.0;
+
 fn norm(x: &[Real]) -> Real {
     x.iter().map(|v| v * v).sum::<Real>().sqrt()
 }
@@ -112,6 +119,8 @@ pub struct GeneralizedAlpha {
     pub last_iterations: usize,
     /// Steps rejected so far.
     pub rejected: usize,
+    /// Newton iterations so far (accepted and rejected steps).
+    pub total_iterations: usize,
     successes: usize,
 }
 
@@ -165,6 +174,7 @@ impl GeneralizedAlpha {
             energies,
             last_iterations: 0,
             rejected: 0,
+            total_iterations: 0,
             successes: 0,
         })
     }
@@ -247,6 +257,7 @@ impl GeneralizedAlpha {
         };
         st.time = t0 + h;
         for it in 1..=self.max_iterations {
+            self.total_iterations += 1;
             update(st, x);
             self.energies = asm.residual(
                 st,
@@ -262,11 +273,16 @@ impl GeneralizedAlpha {
             for i in 0..n {
                 self.r[i] += self.tmp[i];
             }
-            let res = norm(&self.r) / scale;
-            self.last_residual = res;
+            let mut s_max: Real = 0.0;
             for i in 0..self.s.len() {
                 self.s[i] = self.mass[i] / bp + self.c[i] * (gp / bp) + self.k[i];
+                s_max = s_max.max(self.s[i].abs());
             }
+            let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+            // The residual cannot fall below what round-off of q alone produces.
+            let floor = ROUND_OFF_FACTOR * Real::EPSILON * q_scale * s_max * (n as Real).sqrt();
+            let res = norm(&self.r) / (scale + floor / self.residual_tolerance);
+            self.last_residual = res;
             asm.pattern.apply_fixed(&mut self.s, 1.0);
             let (lu, s) = (&mut self.lu, &self.s);
             asm.timers
@@ -278,7 +294,6 @@ impl GeneralizedAlpha {
             dx.iter_mut().zip(&self.r).for_each(|(d, r)| *d = -r / bp);
             let lu = &self.lu;
             asm.timers.time(Stage::Solve, || lu.solve(dx));
-            let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
             let dq = bp * dx.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
             x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             if !dq.is_finite() || !res.is_finite() {

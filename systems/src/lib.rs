@@ -8,7 +8,10 @@
 //! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
-//! * [`explicit`]: velocity Verlet with the consistent mass matrix factored once.
+//! * [`explicit`]: velocity Verlet and symplectic Euler with the consistent mass matrix factored
+//!   once.
+//! * [`guard`]: blow-up detection (non-finite state, energy growth) and where it is worst.
+//! * [`critical`]: the explicit critical step from the highest eigenfrequency (power iteration).
 //! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with Newton, step rejection and regrowth.
 //! * [`stepper`]: the integrator a scene names, behind one interface.
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
@@ -18,7 +21,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
+pub mod critical;
 pub mod explicit;
+pub mod guard;
 pub mod implicit;
 pub mod linear;
 pub mod pattern;

@@ -2,7 +2,7 @@
 //! engine) steps, reads energies and kinetic energy without matching on the scheme.
 
 use crate::assembly::{Assembler, Energies};
-use crate::explicit::VelocityVerlet;
+use crate::explicit::{Explicit, ExplicitScheme};
 use crate::implicit::{GeneralizedAlpha, ImplicitError};
 use crate::linear::SolveError;
 use snare_engine::Real;
@@ -22,8 +22,8 @@ pub enum StepError {
 
 /// A time integrator over a packed state.
 pub enum Stepper {
-    /// Velocity Verlet.
-    Verlet(VelocityVerlet),
+    /// Velocity Verlet or symplectic Euler.
+    Explicit(Explicit),
     /// Generalized-α (Newmark at ρ∞ = 1).
     Alpha(Box<GeneralizedAlpha>),
 }
@@ -32,7 +32,12 @@ impl Stepper {
     /// Set up `integrator` for `st` (factors the mass matrix, computes the initial acceleration).
     pub fn new(integrator: Integrator, st: &State, asm: &mut Assembler) -> Result<Self, StepError> {
         Ok(match integrator {
-            Integrator::VelocityVerlet => Stepper::Verlet(VelocityVerlet::new(st, asm)?),
+            Integrator::VelocityVerlet => {
+                Stepper::Explicit(Explicit::new(ExplicitScheme::Verlet, st, asm)?)
+            }
+            Integrator::SymplecticEuler => {
+                Stepper::Explicit(Explicit::new(ExplicitScheme::SymplecticEuler, st, asm)?)
+            }
             Integrator::Newmark => Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, 1.0)?)),
             Integrator::GeneralizedAlpha { rho_inf } => {
                 Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))
@@ -43,7 +48,7 @@ impl Stepper {
     /// Advance `st` by `h`.
     pub fn step(&mut self, st: &mut State, asm: &mut Assembler, h: Real) -> Result<(), StepError> {
         match self {
-            Stepper::Verlet(v) => v.step(st, asm, h),
+            Stepper::Explicit(v) => v.step(st, asm, h),
             Stepper::Alpha(a) => {
                 a.step(st, asm, h)?;
             }
@@ -54,15 +59,23 @@ impl Stepper {
     /// Kinetic energy of `st`.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
         match self {
-            Stepper::Verlet(v) => v.kinetic_energy(st, asm),
+            Stepper::Explicit(v) => v.kinetic_energy(st, asm),
             Stepper::Alpha(a) => a.kinetic_energy(st, asm),
+        }
+    }
+
+    /// Newton iterations and rejected steps so far (implicit schemes only).
+    pub fn newton_stats(&self) -> Option<(usize, usize)> {
+        match self {
+            Stepper::Explicit(_) => None,
+            Stepper::Alpha(a) => Some((a.total_iterations, a.rejected)),
         }
     }
 
     /// Energies at the current state.
     pub fn energies(&self) -> Energies {
         match self {
-            Stepper::Verlet(v) => v.energies,
+            Stepper::Explicit(v) => v.energies,
             Stepper::Alpha(a) => a.energies,
         }
     }

@@ -251,6 +251,11 @@ pub struct DynamicSolver {
     /// Write one time-series row every this many steps, `[1, 1e9]`. Default: 1.
     #[serde(default = "default_output_every")]
     pub output_every: usize,
+    /// Run an explicit integrator even when `dt` is above the estimated critical step (the run
+    /// is then watched for blow-up and stopped with a diagnosis). Default: false, such a scene
+    /// is refused.
+    #[serde(default)]
+    pub force_step: bool,
 }
 
 fn default_output_every() -> usize {
@@ -263,6 +268,8 @@ fn default_output_every() -> usize {
 pub enum Integrator {
     /// Velocity Verlet (leapfrog) with the consistent mass matrix, factored once.
     VelocityVerlet,
+    /// Symplectic (semi-implicit) Euler, first order, same cost as Verlet.
+    SymplecticEuler,
     /// Newmark average acceleration (generalized-α with ρ∞ = 1), Newton on the Jacobian.
     Newmark,
     /// Generalized-α (Chung–Hulbert) with Newton on the Jacobian.
@@ -274,10 +281,19 @@ pub enum Integrator {
 }
 
 impl Integrator {
+    /// Whether the scheme is explicit (conditionally stable).
+    pub fn is_explicit(&self) -> bool {
+        matches!(
+            self,
+            Integrator::VelocityVerlet | Integrator::SymplecticEuler
+        )
+    }
+
     /// A short name for summaries.
     pub fn name(&self) -> &'static str {
         match self {
             Integrator::VelocityVerlet => "velocity_verlet",
+            Integrator::SymplecticEuler => "symplectic_euler",
             Integrator::Newmark => "newmark",
             Integrator::GeneralizedAlpha { .. } => "generalized_alpha",
         }

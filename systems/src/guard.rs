@@ -1,0 +1,163 @@
+//! Blow-up detection: a run that goes non-finite or gains energy it cannot have is stopped with a
+//! diagnosis (when, where, why) instead of writing garbage.
+//!
+//! Without contact the only energy sources are the potentials the assembler reports, so the total
+//! `E = T + U` of an undamped run is conserved up to the integrator's error and a damped run only
+//! loses energy. An explicit step above `2/ω_max` amplifies round-off in the highest mode by
+//! `|λ| > 1` per step: within a few dozen steps that noise dominates `T + U_strain`. The guard
+//! therefore stops a run once `E − E₀` exceeds [`EnergyGuard::growth_limit`] (default 0.5) times the
+//! largest mechanical energy `T + U_strain` seen so far, with a floor of 1e-6 times the largest
+//! potential magnitude so round-off of a large gravity potential never trips it. A healthy run
+//! stays orders of magnitude below the limit (its integrator error is O(h²) relative).
+
+use crate::assembly::Energies;
+use snare_engine::ancf::{ElementForces, element_forces};
+use snare_engine::state::{SlotKind, State};
+use snare_engine::{Real, Vec3};
+
+/// Why a run was stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BlowUp {
+    /// An energy (hence the state) is NaN or infinite.
+    NonFinite,
+    /// The total energy rose beyond the bound.
+    EnergyGrowth {
+        /// Initial total energy (J).
+        initial: Real,
+        /// Total energy now (J).
+        now: Real,
+        /// The mechanical energy scale it is compared with (J).
+        scale: Real,
+    },
+}
+
+impl std::fmt::Display for BlowUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BlowUp::NonFinite => write!(f, "the state became non-finite"),
+            BlowUp::EnergyGrowth {
+                initial,
+                now,
+                scale,
+            } => write!(
+                f,
+                "the total energy grew from {initial:.6e} J to {now:.6e} J, more than half the \
+                 mechanical energy scale {scale:.3e} J (nothing in the scene supplies energy)"
+            ),
+        }
+    }
+}
+
+/// Watches the energy balance of a run.
+#[derive(Debug, Clone)]
+pub struct EnergyGuard {
+    initial: Real,
+    scale: Real,
+    magnitude: Real,
+    /// Allowed gain of total energy relative to the mechanical energy scale.
+    pub growth_limit: Real,
+}
+
+fn mechanical(ke: Real, en: &Energies) -> Real {
+    ke + en.axial + en.bending
+}
+
+fn magnitude(ke: Real, en: &Energies) -> Real {
+    mechanical(ke, en) + en.gravity.abs() + en.load.abs()
+}
+
+impl EnergyGuard {
+    /// Start from the initial kinetic energy and energies.
+    pub fn new(ke: Real, en: &Energies) -> Self {
+        EnergyGuard {
+            initial: ke + en.potential(),
+            scale: mechanical(ke, en),
+            magnitude: magnitude(ke, en),
+            growth_limit: 0.5,
+        }
+    }
+
+    /// Check the state with kinetic energy `ke` and energies `en`.
+    pub fn check(&mut self, ke: Real, en: &Energies) -> Result<(), BlowUp> {
+        let now = ke + en.potential();
+        if !now.is_finite() || !en.max_tension.is_finite() {
+            return Err(BlowUp::NonFinite);
+        }
+        self.scale = self.scale.max(mechanical(ke, en));
+        self.magnitude = self.magnitude.max(magnitude(ke, en));
+        let bound = self.growth_limit * self.scale.max(1e-6 * self.magnitude);
+        if now - self.initial > bound {
+            return Err(BlowUp::EnergyGrowth {
+                initial: self.initial,
+                now,
+                scale: self.scale,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where a failing state is worst: the element with the largest (or a non-finite) strain energy
+/// and the position slot with the largest (or a non-finite) speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hotspot {
+    /// Thread, element index along it, and that element's strain energy (J).
+    pub element: Option<(usize, usize, Real)>,
+    /// Thread, node index along it, position (m) and speed (m/s) of the fastest node.
+    pub node: Option<(usize, usize, Vec3, Real)>,
+}
+
+impl std::fmt::Display for Hotspot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut parts = vec![];
+        if let Some((t, e, u)) = self.element {
+            parts.push(format!(
+                "worst element: thread {t} element {e} (strain energy {u:.3e} J)"
+            ));
+        }
+        if let Some((t, n, x, s)) = self.node {
+            parts.push(format!(
+                "fastest node: thread {t} node {n} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
+                x.x, x.y, x.z
+            ));
+        }
+        if parts.is_empty() {
+            return write!(f, "no element or node to blame");
+        }
+        write!(f, "{}", parts.join("; "))
+    }
+}
+
+/// `a` is worse than `b`: NaN beats everything, then larger.
+fn worse(a: Real, b: Real) -> bool {
+    (a.is_nan() && !b.is_nan()) || a > b
+}
+
+/// Find the [`Hotspot`] of `st` (allocates: call it once, on failure).
+pub fn hotspot(st: &State) -> Hotspot {
+    let mut out = ElementForces::default();
+    let mut element: Option<(usize, usize, Real)> = None;
+    let mut along = vec![0usize; st.thread_nodes.len()];
+    for el in 0..st.elements.slots.len() {
+        let kind = &st.element_kinds[st.elements.kind[el] as usize];
+        let e = st.gather(&st.q, el);
+        element_forces(&kind.cable, &e, None, false, &mut out);
+        let u = out.axial_energy + out.bending_energy;
+        let t = st.elements.thread[el] as usize;
+        if element.is_none_or(|(_, _, w)| worse(u, w)) {
+            element = Some((t, along[t], u));
+        }
+        along[t] += 1;
+    }
+    let mut node: Option<(usize, usize, Vec3, Real)> = None;
+    for (t, nodes) in st.thread_nodes.iter().enumerate() {
+        for (i, &s) in nodes.iter().enumerate() {
+            debug_assert_eq!(st.slot_kind[s as usize], SlotKind::Position);
+            let speed = State::slot(&st.v, s).length();
+            if node.is_none_or(|(_, _, _, w)| worse(speed, w)) {
+                node = Some((t, i, State::slot(&st.q, s), speed));
+            }
+        }
+    }
+    Hotspot { element, node }
+}

@@ -1,0 +1,309 @@
+//! Stability at the extremes (issue 3) with the paper's thread (E = 131 GPa, d = 1 mm,
+//! ρ = 1440 kg/m³, c = √(E/ρ) ≈ 9,540 m/s), and the conservation laws of the free thread.
+
+use snare::Simulation;
+use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
+use snare::engine::state::State;
+use snare::simulation::RunFailed;
+use snare::systems::stepper::Stepper;
+
+/// A 4 m paper thread pinned at one end, released horizontally under gravity: the axial modes
+/// are ~10⁴ times faster than the swing, the case that makes explicit steps tiny.
+fn paper_thread(elements: usize, integrator: &str, dt: f64, duration: f64, force: bool) -> Scene {
+    let text = format!(
+        r#"Scene(
+        name: "paper_thread",
+        thread: ThreadModel(section: circular(young: 131e9, diameter: 0.001, density: 1440.0)),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (4.0, 0.0, 0.0), elements: {elements})],
+        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: dynamic(DynamicSolver(integrator: {integrator}, dt: {dt:e}, duration: {duration:e},
+                                      output_every: 1000000000, force_step: {force})),
+    )"#
+    );
+    parse_scene(&text, "paper_thread").unwrap()
+}
+
+fn critical_step(elements: usize) -> f64 {
+    let sim = Simulation::from_scene(paper_thread(elements, "newmark", 1e-3, 1e-3, false)).unwrap();
+    sim.critical.unwrap().dt
+}
+
+/// The estimate against PHYSICS.md §4: `dt_crit ≈ 0.2 l/c` for a chain of cubic elements with
+/// the consistent mass (ω_max ≈ 9.6 c/l). Within 25 %, the spread of that rule of thumb; the
+/// estimate itself is checked by stepping just below and above it.
+#[test]
+fn critical_step_matches_the_chain_estimate() {
+    let c = (131e9f64 / 1440.0).sqrt();
+    for (elements, l) in [(8, 0.5), (80, 0.05)] {
+        let dt = critical_step(elements);
+        let rule = 2.0 / (9.6 * c / l);
+        println!(
+            "{elements} elements of {l} m: critical step {dt:.4e} s, 2/(9.6 c/l) = {rule:.4e}"
+        );
+        assert!(
+            (dt / rule - 1.0).abs() < 0.25,
+            "{elements} elements: {dt:e} vs {rule:e}"
+        );
+    }
+}
+
+/// Explicit at 0.9× the estimate stays bounded (energy error below 1e-3 of the swing's energy);
+/// at 1.5× the scene is refused, and forced, the blow-up is caught with a diagnosis.
+#[test]
+fn explicit_just_below_the_estimate_is_stable_and_above_it_is_refused_or_caught() {
+    for (elements, duration) in [(8usize, 0.05), (80, 0.01)] {
+        let crit = critical_step(elements);
+        let mut sim = Simulation::from_scene(paper_thread(
+            elements,
+            "velocity_verlet",
+            0.9 * crit,
+            duration,
+            false,
+        ))
+        .unwrap();
+        let summary = sim.run().unwrap();
+        let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
+        let swing = sim.series.rows.iter().map(|r| r[1]).fold(0.0, f64::max);
+        assert!(swing > 0.0 && summary.failure.is_none());
+        let worst = total.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        println!("{elements} elements at 0.9x: energy error {worst:.3e} J of {swing:.3e} J");
+        assert!(worst < 1e-3 * swing, "{elements}: {worst:e} vs {swing:e}");
+
+        let refused = Simulation::from_scene(paper_thread(
+            elements,
+            "velocity_verlet",
+            1.5 * crit,
+            duration,
+            false,
+        ));
+        let message = format!("{:#}", refused.err().expect("1.5x must be refused"));
+        assert!(
+            message.contains("above the explicit stability limit") && message.contains("solver.dt"),
+            "{message}"
+        );
+
+        let mut forced = Simulation::from_scene(paper_thread(
+            elements,
+            "velocity_verlet",
+            1.5 * crit,
+            duration,
+            true,
+        ))
+        .unwrap();
+        let err = forced.run().expect_err("1.5x must blow up");
+        let failed = err.downcast_ref::<RunFailed>().expect("a RunFailed");
+        println!("{elements} elements at 1.5x: {}", failed.message);
+        for needle in [
+            "t = ",
+            "dt = ",
+            "worst element: thread 0 element",
+            "critical step",
+        ] {
+            assert!(
+                failed.message.contains(needle),
+                "missing {needle:?}: {}",
+                failed.message
+            );
+        }
+        let stopped = failed.summary.steps;
+        assert!(stopped < 2000, "caught late: step {stopped}");
+        assert!(
+            forced.series.rows.iter().flatten().all(|v| v.is_finite()),
+            "outputs stay finite"
+        );
+    }
+}
+
+/// Newmark and generalized-α at 100× the explicit critical step: Newton converges at every step
+/// (none rejected), the energy never grows, and the swing agrees with a 0.5× explicit reference
+/// (kinetic energy within 2 %: the pendulum's own dynamics are resolved, the axial ones not).
+#[test]
+fn implicit_at_a_hundred_times_the_critical_step_is_bounded_and_converges() {
+    for (elements, duration) in [(8usize, 0.2), (80, 0.02)] {
+        let crit = critical_step(elements);
+        let mut reference = Simulation::from_scene(paper_thread(
+            elements,
+            "velocity_verlet",
+            0.5 * crit,
+            duration,
+            false,
+        ))
+        .unwrap();
+        let ke_ref = reference.run().unwrap().kinetic_energy_j;
+        for integrator in ["newmark", "generalized_alpha(rho_inf: 0.8)"] {
+            let mut sim = Simulation::from_scene(paper_thread(
+                elements,
+                integrator,
+                100.0 * crit,
+                duration,
+                false,
+            ))
+            .unwrap();
+            let s = sim.run().unwrap();
+            let total = sim.series.rows.last().unwrap()[5];
+            println!(
+                "{elements} elements {integrator} at 100x: KE {:.5e} vs {ke_ref:.5e}, energy {total:.2e} J, \
+                 {} Newton iterations over {} steps, {} rejected",
+                s.kinetic_energy_j,
+                s.newton_iterations.unwrap(),
+                s.steps,
+                s.rejected_steps.unwrap()
+            );
+            assert_eq!(s.rejected_steps, Some(0), "{integrator}");
+            assert!(
+                total < 1e-3 * ke_ref,
+                "{integrator} gained energy: {total:e}"
+            );
+            assert!(
+                (s.kinetic_energy_j - ke_ref).abs() < 0.02 * ke_ref,
+                "{integrator}: {} vs {ke_ref}",
+                s.kinetic_energy_j
+            );
+        }
+    }
+}
+
+/// Generalized-α with ρ∞ = 0 annihilates the unresolved axial modes; Newmark (ρ∞ = 1) keeps
+/// them. A free thread is given a node-to-node alternating axial velocity (the highest axial
+/// mode) and stepped at 100× the critical step: after 10 steps ρ∞ = 0 keeps < 1 % of the
+/// energy, Newmark > 90 %.
+#[test]
+fn rho_infinity_zero_damps_the_spurious_axial_modes() {
+    let crit = critical_step(8);
+    for (integrator, keep) in [
+        (Integrator::GeneralizedAlpha { rho_inf: 0.0 }, false),
+        (Integrator::Newmark, true),
+    ] {
+        let mut scene = paper_thread(8, "newmark", 100.0 * crit, 10.0 * 100.0 * crit, false);
+        scene.supports.clear();
+        scene.gravity = Default::default();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        for (i, &s) in sim.state.thread_nodes[0].clone().iter().enumerate() {
+            sim.state.v[3 * s as usize] = if i % 2 == 0 { 0.01 } else { -0.01 };
+        }
+        let mut stepper = Stepper::new(integrator, &sim.state, &mut sim.assembler).unwrap();
+        let e0 = stepper.kinetic_energy(&sim.state, &sim.assembler);
+        for _ in 0..10 {
+            stepper
+                .step(&mut sim.state, &mut sim.assembler, 100.0 * crit)
+                .unwrap();
+        }
+        let e = stepper.kinetic_energy(&sim.state, &sim.assembler) + stepper.energies().potential();
+        println!("{integrator:?}: energy {e:.3e} of {e0:.3e}");
+        if keep {
+            assert!(e > 0.9 * e0, "{integrator:?} kept {e:e} of {e0:e}");
+        } else {
+            assert!(e < 0.01 * e0, "{integrator:?} kept {e:e} of {e0:e}");
+        }
+    }
+}
+
+/// A free thread, folded into a V and spinning, with no force but its own: linear and angular
+/// momentum conserved. Angular momentum of the cable `∫ r × ṙ ρA dx = Σ_k e_k × (M ė)_k` (M is a
+/// scalar matrix times I₃). The internal forces depend only on dot products of `r_x`, `r_xx`, so
+/// they exert no net torque; velocity Verlet and symplectic Euler conserve it to round-off
+/// (measured 3e-15 relative). The trapezoidal rule (Newmark) conserves it only to the order of
+/// its Newton tolerance (measured 1.4e-9 relative; bound 1e-8).
+#[test]
+fn free_folded_thread_conserves_linear_and_angular_momentum() {
+    let text = r#"Scene(
+        name: "free_v",
+        thread: ThreadModel(section: circular(young: 1e8, diameter: 0.002, density: 1440.0)),
+        threads: [
+            ThreadSpec(start: (0.0, 0.0, 0.0), end: (0.5, 0.3, 0.0), elements: 4),
+            ThreadSpec(start: (0.5, 0.3, 0.0), end: (1.0, 0.0, 0.1), elements: 4),
+        ],
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.02, force_step: true)),
+    )"#;
+    for (integrator, tol) in [
+        (Integrator::VelocityVerlet, 1e-13),
+        (Integrator::SymplecticEuler, 1e-13),
+        (Integrator::Newmark, 1e-8),
+    ] {
+        let mut scene = parse_scene(text, "free_v").unwrap();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        // Spin about z plus a stretch: velocity ω × r + 0.5 r on positions, ω × r' on gradients.
+        let w = snare::engine::Vec3::new(0.3, -1.0, 4.0);
+        for s in 0..sim.state.n_slots() {
+            let e = State::slot(&sim.state.q, s as u32);
+            let v = w.cross(e)
+                + match sim.state.slot_kind[s] {
+                    snare::engine::state::SlotKind::Position => 0.5 * e,
+                    snare::engine::state::SlotKind::Gradient => snare::engine::Vec3::ZERO,
+                };
+            sim.state.v[3 * s..3 * s + 3].copy_from_slice(&v.to_array());
+        }
+        let momenta = |sim: &Simulation| {
+            let m = sim.assembler.mass(&sim.state);
+            let mut mv = vec![0.0; sim.state.n_dofs()];
+            sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
+            let (mut p, mut l) = (snare::engine::Vec3::ZERO, snare::engine::Vec3::ZERO);
+            for s in 0..sim.state.n_slots() {
+                let f = State::slot(&mv, s as u32);
+                if sim.state.slot_kind[s] == snare::engine::state::SlotKind::Position {
+                    p += f;
+                }
+                l += State::slot(&sim.state.q, s as u32).cross(f);
+            }
+            (p, l)
+        };
+        let (p0, l0) = momenta(&sim);
+        sim.run().unwrap();
+        let (p1, l1) = momenta(&sim);
+        let (dp, dl) = ((p1 - p0).length(), (l1 - l0).length());
+        println!(
+            "{integrator:?}: |Δp| = {dp:.2e} of {:.3e}, |ΔL| = {dl:.2e} of {:.3e}",
+            p0.length(),
+            l0.length()
+        );
+        assert!(dp < 1e-13 * (1.0 + p0.length()), "{integrator:?} p: {dp:e}");
+        assert!(
+            dl < tol * l0.length(),
+            "{integrator:?} L: {dl:e} of {}",
+            l0.length()
+        );
+    }
+}
+
+/// 10⁵ steps of velocity Verlet on the free spinning, stretched thread: the energy error
+/// oscillates at O(h²) and does not drift. Bound: the worst error over the run stays below
+/// 3e-5 of the initial energy (measured 1.1e-5), and the mean error of the last tenth differs from that of the
+/// first tenth by less than 1e-6 (a first-order or non-symplectic scheme fails both by orders).
+#[test]
+fn verlet_energy_does_not_drift_over_a_hundred_thousand_steps() {
+    let text = r#"Scene(
+        name: "free_drift",
+        thread: ThreadModel(section: circular(young: 1e8, diameter: 0.002, density: 1440.0)),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 6, velocity: (0.0, 0.0, 1.0))],
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1.0, output_every: 100)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "free_drift").unwrap();
+    let crit = sim.critical.unwrap().dt;
+    for (i, &s) in sim.state.thread_nodes[0].clone().iter().enumerate() {
+        let s = s as usize;
+        sim.state.v[3 * s + 1] += 2.0 * (i as f64 - 3.0);
+        sim.state.q[3 * s] *= 1.002;
+    }
+    let summary = sim.run().unwrap();
+    assert_eq!(summary.steps, 100_000);
+    let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
+    let e0 = total[0];
+    let err: Vec<f64> = total.iter().map(|e| (e - e0) / e0).collect();
+    let worst = err.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let tenth = err.len() / 10;
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let drift = mean(&err[err.len() - tenth..]) - mean(&err[..tenth]);
+    println!(
+        "dt/critical = {:.2}: worst relative error {worst:.2e}, drift {drift:.2e}",
+        1e-5 / crit
+    );
+    assert!(worst < 3e-5, "{worst:e}");
+    assert!(drift.abs() < 1e-6, "{drift:e}");
+}
