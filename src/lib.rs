@@ -15,6 +15,8 @@
 pub mod output;
 pub mod plot;
 pub mod simulation;
+pub mod snapshot;
+pub mod sweep;
 pub mod tradeoff;
 
 pub use simulation::{RunSummary, Simulation};

@@ -40,6 +40,15 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Run a parameter study (cases in parallel); writes sweep.csv, cases/NNN/, area plots and
+    /// snapshots.
+    Sweep {
+        /// The study file (RON).
+        study: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Validate a scene; exit 2 with the reason if it is invalid.
     Check {
         /// The scene file (RON).
@@ -78,6 +87,25 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<()> {
     Ok(())
 }
 
+fn sweep(study: PathBuf, out: PathBuf) -> Result<()> {
+    let (parsed, base) = snare::sweep::load(&study)?;
+    let results = snare::sweep::run(&parsed, &base, &out)?;
+    print!("{}", snare::sweep::table(&parsed, &results));
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Exit 0, or print the error chain and exit 1.
+fn report(result: Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let command = cli.command.unwrap_or(Command::Run {
@@ -85,26 +113,15 @@ fn main() -> ExitCode {
         out: "out".into(),
     });
     match command {
-        Command::Run { scene, out } => match run(scene, out) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::FAILURE
-            }
-        },
-        Command::Tradeoff { scene, out } => match tradeoff(scene, out) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::FAILURE
-            }
-        },
+        Command::Run { scene, out } => report(run(scene, out)),
+        Command::Tradeoff { scene, out } => report(tradeoff(scene, out)),
+        Command::Sweep { study, out } => report(sweep(study, out)),
         Command::Check { scene } => match snare::Simulation::from_file(&scene) {
             Ok(sim) => {
                 print!(
                     "{}: ok ({} threads, {} elements, {} DOFs)",
                     scene.display(),
-                    sim.scene.threads.len(),
+                    sim.state.thread_nodes.len(),
                     sim.state.elements.slots.len(),
                     sim.state.n_dofs()
                 );

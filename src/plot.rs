@@ -34,7 +34,8 @@ pub struct LinePlot {
     pub curves: Vec<Curve>,
 }
 
-fn register_font() {
+/// Make the embedded DejaVu Sans the `sans-serif` family (once per process).
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // Only fails on malformed font bytes, which the crate does not ship.
@@ -73,6 +74,11 @@ const COLORS: [RGBColor; 8] = [
 ];
 
 impl LinePlot {
+    /// The same plot with `title`.
+    pub fn titled(self, title: String) -> Self {
+        LinePlot { title, ..self }
+    }
+
     /// Draw into `path` (PNG, 900×600).
     pub fn write_png(&self, path: &Path) -> Result<()> {
         register_font();
@@ -102,7 +108,9 @@ impl LinePlot {
             if v.abs() >= 1e4 || (v.abs() < 1e-2 && *v != 0.0) {
                 format!("{v:.0e}")
             } else {
-                format!("{v}")
+                // Six decimals at most, trailing zeros dropped (0.30000000000000004 → 0.3).
+                let s = format!("{v:.6}");
+                s.trim_end_matches('0').trim_end_matches('.').to_string()
             }
         };
         macro_rules! finish {

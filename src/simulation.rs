@@ -1,13 +1,16 @@
 //! A simulation: scene → world → packed state → systems, with the run loop and its observers.
 
 use crate::output::{TimeSeries, write_atomic};
+use crate::snapshot::SnapshotSchedule;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use snare_engine::build::build_world;
+use snare_engine::net::net_layout;
 use snare_engine::scene::{DynamicSolver, Scene, Solver, load_scene_file, parse_scene};
-use snare_engine::state::State;
+use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
+use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
@@ -30,6 +33,10 @@ pub struct Simulation {
     /// The explicit critical step estimated at the initial state (dynamic scenes).
     pub critical: Option<CriticalStep>,
     estimator: Option<CriticalStepEstimator>,
+    /// The net's deployment observer (scenes with a net).
+    pub deployment: Option<DeploymentObserver>,
+    /// Snapshots to take during a dynamic run (set before [`Simulation::run`]).
+    pub snapshots: Option<SnapshotSchedule>,
 }
 
 /// Displacement of a loaded node, reported by static solves.
@@ -76,6 +83,12 @@ pub struct RunSummary {
     pub newton_iterations: Option<usize>,
     /// Rejected (and retried) implicit steps.
     pub rejected_steps: Option<usize>,
+    /// Axial strain energy of the initial configuration (J): ≈ 0 for a stress-free fold.
+    pub initial_axial_energy_j: f64,
+    /// Bending energy of the initial configuration (J): the curvature a fold puts in.
+    pub initial_bending_energy_j: f64,
+    /// Deployment metrics (scenes with a net; PHYSICS.md §5).
+    pub deployment: Option<DeploymentMetrics>,
     /// Final axial strain energy (J).
     pub axial_energy_j: f64,
     /// Final bending strain energy (J).
@@ -132,7 +145,24 @@ impl Simulation {
         let (mut estimator, mut critical) = (None, None);
         if let Solver::Dynamic(d) = &scene.solver {
             let mut est = CriticalStepEstimator::new(&state, &assembler)?;
-            let c = est.estimate(&state, &mut assembler);
+            let mut c = est.estimate(&state, &mut assembler);
+            // Slack or folded threads are soft now and taut later: also estimate at the design
+            // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch.
+            if state.q_reference != state.q {
+                let mut taut = state.clone();
+                taut.q.copy_from_slice(&taut.q_reference);
+                for (s, kind) in taut.slot_kind.iter().enumerate() {
+                    if *kind == SlotKind::Gradient {
+                        taut.q[3 * s..3 * s + 3]
+                            .iter_mut()
+                            .for_each(|g| *g *= 1.0 + 1e-6);
+                    }
+                }
+                let at_design = est.estimate(&taut, &mut assembler);
+                if at_design.dt < c.dt {
+                    c = at_design;
+                }
+            }
             if d.integrator.is_explicit() && d.dt > c.dt && !d.force_step {
                 bail!(
                     "solver.dt = {:e} s is above the explicit stability limit of this scene: the \
@@ -150,6 +180,19 @@ impl Simulation {
             estimator = Some(est);
             critical = Some(c);
         }
+        let deployment = scene.net.as_ref().map(|net| {
+            let layout = net_layout(net, scene.threads.len());
+            let corners = layout.corners.map(|r| state.thread_nodes[r.thread][r.node]);
+            let mass = assembler.mass(&state);
+            DeploymentObserver::new(
+                &state,
+                &assembler.pattern,
+                &mass,
+                corners,
+                layout.axes,
+                net.size.0 * net.size.1,
+            )
+        });
         Ok(Simulation {
             scene,
             world,
@@ -158,6 +201,8 @@ impl Simulation {
             series: TimeSeries::default(),
             critical,
             estimator,
+            deployment,
+            snapshots: None,
         })
     }
 
@@ -178,6 +223,10 @@ impl Simulation {
     pub fn run(&mut self) -> Result<RunSummary> {
         let start = Instant::now();
         let q0 = self.state.q.clone();
+        let mut scratch = vec![0.0; self.state.n_dofs()];
+        let initial = self
+            .assembler
+            .residual(&self.state, 1.0, &mut scratch, None);
         let report = match self.scene.solver.clone() {
             Solver::Static(params) => {
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params)?;
@@ -239,6 +288,9 @@ impl Simulation {
             omega_max_rad_s: self.critical.map(|c| c.omega_max),
             newton_iterations: report.newton.map(|n| n.0),
             rejected_steps: report.newton.map(|n| n.1),
+            initial_axial_energy_j: initial.axial,
+            initial_bending_energy_j: initial.bending,
+            deployment: self.deployment.as_ref().map(|d| d.metrics()),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,
@@ -258,7 +310,7 @@ impl Simulation {
     fn run_dynamic(&mut self, d: &DynamicSolver) -> Result<DynamicReport> {
         let (dt, every) = (d.dt, d.output_every);
         let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
-        self.series = TimeSeries::new(&[
+        let mut columns = vec![
             ("time", "s"),
             ("kinetic_energy", "J"),
             ("axial_energy", "J"),
@@ -266,10 +318,17 @@ impl Simulation {
             ("potential_energy", "J"),
             ("total_energy", "J"),
             ("max_tension", "N"),
-        ]);
+        ];
+        if self.deployment.is_some() {
+            columns.extend([("area_ratio", "1"), ("travel", "m")]);
+        }
+        self.series = TimeSeries::new(&columns);
         let n = (d.duration / dt).round().max(1.0) as usize;
         let ke = self.observe(&mut stepper);
         let mut guard = EnergyGuard::new(ke, &stepper.energies());
+        if let Some(s) = self.snapshots.as_mut() {
+            s.observe(&self.state, dt);
+        }
         self.record(ke, &stepper.energies());
         // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
         let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
@@ -299,6 +358,9 @@ impl Simulation {
                 break;
             }
             report.steps = step;
+            if let Some(s) = self.snapshots.as_mut() {
+                s.observe(&self.state, dt);
+            }
             let en = stepper.energies();
             let output = step % every == 0 || step == n;
             if output || step % check_every == 0 || !en.potential().is_finite() {
@@ -334,7 +396,7 @@ impl Simulation {
     }
 
     fn record(&mut self, ke: f64, en: &Energies) {
-        self.series.rows.push(vec![
+        let mut row = vec![
             self.state.time,
             ke,
             en.axial,
@@ -342,7 +404,12 @@ impl Simulation {
             en.potential(),
             ke + en.potential(),
             en.max_tension,
-        ]);
+        ];
+        if let Some(d) = self.deployment.as_mut() {
+            let (ratio, travel) = d.observe(&self.state);
+            row.extend([ratio, travel]);
+        }
+        self.series.rows.push(row);
     }
 
     /// The message of a blow-up: when, where, why, and what to change.

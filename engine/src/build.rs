@@ -1,9 +1,11 @@
-//! Scene → hecs world. Threads become node, gradient and element entities; supports and loads
-//! become components on the nodes they name, and so do bullets (lumped masses).
+//! Scene → hecs world. Threads (straight ones and a net's, as [`ThreadLayout`]s) become node,
+//! gradient and element entities; supports and loads become components on the nodes they name,
+//! and so do bullets (lumped masses).
 
 use crate::components::*;
 use crate::math::Vec3;
-use crate::scene::{Scene, SupportKind};
+use crate::net::{ThreadLayout, net_layout};
+use crate::scene::{BulletSpec, Scene, SupportKind};
 use hecs::{Entity, World};
 use std::collections::HashMap;
 
@@ -11,7 +13,7 @@ use std::collections::HashMap;
 const KNOT_GRID: f64 = 1e-9;
 
 /// Spawn the entities of `scene` (assumed validated). Nodes of different threads at the same
-/// position (to [`KNOT_GRID`]) become one knot: one position entity shared by the threads, each
+/// *reference* point (to [`KNOT_GRID`]) become one knot: one position entity shared by the threads, each
 /// thread keeping its own gradient there (PHYSICS.md §1).
 pub fn build_world(scene: &Scene) -> World {
     let mut world = World::new();
@@ -26,34 +28,44 @@ pub fn build_world(scene: &Scene) -> World {
         axial: scene.thread.axial,
         bending: scene.thread.bending,
     };
-    let mut threads = Vec::with_capacity(scene.threads.len());
-    for (index, spec) in scene.threads.iter().enumerate() {
-        let n = spec.elements;
-        let span = spec.end - spec.start;
-        let tangent = span.normalize();
-        let nodes: Vec<_> = (0..=n)
-            .map(|k| {
-                let x = spec.start + span * (k as f64 / n as f64);
-                let key = (x / KNOT_GRID).round().as_i64vec3().to_array();
+    let (layouts, net_bullets) = layouts(scene);
+    let mut threads = Vec::with_capacity(layouts.len());
+    for (index, layout) in layouts.iter().enumerate() {
+        let nodes: Vec<_> = layout
+            .nodes
+            .iter()
+            .map(|n| {
+                let key = (n.reference / KNOT_GRID).round().as_i64vec3().to_array();
                 match knots.get(&key) {
                     Some(&(owner, e)) if owner != index => e,
                     _ => {
-                        let e = world.spawn((Position(x), Velocity(spec.velocity)));
+                        let e = world.spawn((
+                            Position(n.position),
+                            Velocity(n.velocity),
+                            Reference(n.reference),
+                        ));
                         knots.insert(key, (index, e));
                         e
                     }
                 }
             })
             .collect();
-        let gradients: Vec<_> = (0..=n)
-            .map(|_| world.spawn((Gradient(tangent), GradientRate(Vec3::ZERO))))
+        let gradients: Vec<_> = layout
+            .nodes
+            .iter()
+            .map(|n| {
+                world.spawn((
+                    Gradient(n.gradient),
+                    GradientRate(Vec3::ZERO),
+                    Reference(n.tangent),
+                ))
+            })
             .collect();
-        let length = span.length() / n as f64;
-        let elements = (0..n)
+        let elements = (0..nodes.len() - 1)
             .map(|k| {
                 world.spawn((Cable {
                     slots: [nodes[k], gradients[k], nodes[k + 1], gradients[k + 1]],
-                    length,
+                    length: layout.rest_length,
                     section,
                 },))
             })
@@ -87,7 +99,7 @@ pub fn build_world(scene: &Scene) -> World {
             .insert_one(node, PointLoad(total))
             .expect("spawned above");
     }
-    for b in &scene.bullets {
+    for b in scene.bullets.iter().chain(&net_bullets) {
         let node = threads[b.at.thread].nodes[b.at.node];
         let mass = world.get::<&Bullet>(node).map(|x| x.mass).unwrap_or(0.0) + b.mass;
         world
@@ -98,4 +110,23 @@ pub fn build_world(scene: &Scene) -> World {
         world.spawn((th,));
     }
     world
+}
+
+/// Every thread of `scene` as a layout (the straight threads, then the net's), and the net's
+/// corner bullets.
+pub fn layouts(scene: &Scene) -> (Vec<ThreadLayout>, Vec<BulletSpec>) {
+    let mut out: Vec<ThreadLayout> = scene.threads.iter().map(ThreadLayout::straight).collect();
+    let mut bullets = vec![];
+    if let Some(spec) = &scene.net {
+        let net = net_layout(spec, out.len());
+        if let Some(b) = spec.bullets {
+            bullets = net
+                .corners
+                .iter()
+                .map(|&at| BulletSpec { at, mass: b.mass })
+                .collect();
+        }
+        out.extend(net.threads);
+    }
+    (out, bullets)
 }

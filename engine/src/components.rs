@@ -26,6 +26,12 @@ pub struct Gradient(pub Vec3);
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GradientRate(pub Vec3);
 
+/// The design (unfolded, unstretched) value of a slot: a node's design point or a thread's
+/// design tangent. A folded net starts away from it; the explicit critical step is also
+/// estimated there, where slack threads are taut.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference(pub Vec3);
+
 /// A slot held in place (a support).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Fixed;

@@ -12,6 +12,7 @@
 //! * [`scene`]: the serde schema of a scene file, RON loading with spans, and validation.
 //! * [`components`] and [`build`]: the hecs entities (nodes, gradient slots, cable elements,
 //!   bullets, debris) a scene becomes.
+//! * [`net`]: thread layouts: straight threads and the net generator with its folds.
 //! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
 //! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
@@ -25,6 +26,7 @@ pub mod build;
 pub mod components;
 pub mod gravity;
 pub mod math;
+pub mod net;
 pub mod scene;
 pub mod state;
 

@@ -48,6 +48,8 @@ pub struct State {
     pub time: Real,
     /// Coordinates, 3 per slot.
     pub q: Vec<Real>,
+    /// Design coordinates, 3 per slot (see [`Reference`]).
+    pub q_reference: Vec<Real>,
     /// Velocities, 3 per slot.
     pub v: Vec<Real>,
     /// Whether each DOF is held fixed.
@@ -76,6 +78,7 @@ impl State {
         let mut st = State {
             time: 0.0,
             q: Vec::new(),
+            q_reference: Vec::new(),
             v: Vec::new(),
             fixed: Vec::new(),
             load: Vec::new(),
@@ -109,7 +112,9 @@ impl State {
                     .get::<&PointLoad>(e)
                     .map(|p| p.0)
                     .unwrap_or(Vec3::ZERO);
+                let reference = world.get::<&Reference>(e).map(|r| r.0).unwrap_or(x);
                 st.q.extend(x.to_array());
+                st.q_reference.extend(reference.to_array());
                 st.v.extend(v.to_array());
                 st.fixed.extend([fixed; 3]);
                 st.load.extend(load.to_array());

@@ -10,6 +10,7 @@
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
 //! * [`explicit`]: velocity Verlet and symplectic Euler with the consistent mass matrix factored
 //!   once.
+//! * [`deployment`]: the net's deployment metrics (area ratio, travel, effective period).
 //! * [`guard`]: blow-up detection (non-finite state, energy growth) and where it is worst.
 //! * [`critical`]: the explicit critical step from the highest eigenfrequency (power iteration).
 //! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with Newton, step rejection and regrowth.
@@ -22,6 +23,7 @@
 
 pub mod assembly;
 pub mod critical;
+pub mod deployment;
 pub mod explicit;
 pub mod guard;
 pub mod implicit;

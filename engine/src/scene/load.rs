@@ -67,24 +67,29 @@ impl fmt::Display for Excerpt {
     }
 }
 
+/// Parse RON `text` into any schema type; a syntax or shape error names `file`, line and column
+/// and shows the line (used for scenes and for study files).
+pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, SceneError> {
+    ron::Options::default()
+        .from_str(text)
+        .map_err(|e: ron::error::SpannedError| {
+            let (line, column) = (e.span.start.line.max(1), e.span.start.col.max(1));
+            SceneError::Syntax {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.code.to_string(),
+                excerpt: Excerpt {
+                    line: text.lines().nth(line - 1).unwrap_or("").to_string(),
+                    column,
+                },
+            }
+        })
+}
+
 /// Parse and validate a scene from RON `text`; `file` names it in errors.
 pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
-    let scene: Scene =
-        ron::Options::default()
-            .from_str(text)
-            .map_err(|e: ron::error::SpannedError| {
-                let (line, column) = (e.span.start.line.max(1), e.span.start.col.max(1));
-                SceneError::Syntax {
-                    file: file.to_string(),
-                    line,
-                    column,
-                    message: e.code.to_string(),
-                    excerpt: Excerpt {
-                        line: text.lines().nth(line - 1).unwrap_or("").to_string(),
-                        column,
-                    },
-                }
-            })?;
+    let scene: Scene = parse_ron(text, file)?;
     let errors = validate(&scene);
     if errors.is_empty() {
         Ok(scene)

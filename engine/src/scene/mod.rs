@@ -5,6 +5,6 @@ pub mod load;
 pub mod schema;
 pub mod validate;
 
-pub use load::{SceneError, load_scene_file, parse_scene};
+pub use load::{SceneError, load_scene_file, parse_ron, parse_scene};
 pub use schema::*;
 pub use validate::{ValidationError, validate};

@@ -15,8 +15,14 @@ pub struct Scene {
     pub name: String,
     /// The thread model shared by every thread of the scene.
     pub thread: ThreadModel,
-    /// Straight threads, each meshed into equal elements. At least one.
+    /// Straight threads, each meshed into equal elements. Default: none (a scene needs a thread
+    /// or a net).
+    #[serde(default)]
     pub threads: Vec<ThreadSpec>,
+    /// A square-mesh net (PHYSICS.md §3, §6). Its threads are numbered after `threads`: first
+    /// the ones along the net's first axis, then those along its second. Default: none.
+    #[serde(default)]
+    pub net: Option<NetSpec>,
     /// Nodes held in place. Default: none.
     #[serde(default)]
     pub supports: Vec<Support>,
@@ -140,6 +146,85 @@ pub struct ThreadSpec {
     /// Initial velocity of every node (m/s). Default: zero.
     #[serde(default)]
     pub velocity: Vec3,
+}
+
+/// A rectangular net of straight threads on a square mesh, woven at every crossing (knots),
+/// with optional corner bullets, in the plane normal to its travel direction.
+///
+/// The net's axes: `e₁` is the unit vector of `x̂` (or `ŷ` when the travel is within 25° of
+/// `x̂`) normal to the travel direction `d`, and `e₂ = d × e₁`. Threads along `e₁` come first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetSpec {
+    /// Side lengths `(a, b)` along `e₁`, `e₂` (m), each `(0, 1000]` and a whole number of meshes.
+    pub size: (Real, Real),
+    /// Mesh size: the spacing of parallel threads (m), `(0, min(a, b)]`.
+    pub mesh: Real,
+    /// Elements per mesh cell along each thread, `[1, 1000]`. Default: 1 (8 elements per 4 m
+    /// thread at a 0.5 m mesh, the paper's net).
+    #[serde(default = "default_one")]
+    pub elements_per_cell: usize,
+    /// Centre of the net (m). Default: origin.
+    #[serde(default)]
+    pub center: Vec3,
+    /// Travel direction (normalized; non-zero). Default: `+z`.
+    #[serde(default = "default_travel")]
+    pub travel: Vec3,
+    /// The initial (folded) configuration. Default: `flat`.
+    #[serde(default)]
+    pub fold: Fold,
+    /// Bullets at the four corners. Default: none.
+    #[serde(default)]
+    pub bullets: Option<NetBullets>,
+}
+
+fn default_one() -> usize {
+    1
+}
+fn default_travel() -> Vec3 {
+    Vec3::Z
+}
+
+/// The initial configuration of a net (docs/folding.md has pictures).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Fold {
+    /// The design configuration: a flat, unstretched net.
+    #[default]
+    Flat,
+    /// The net scaled down in its plane about its centre by `scale`: every thread straight and
+    /// shorter than its rest length, i.e. slack. Needs `thread.axial: slack` (under the full law
+    /// it would start in compression).
+    Compact {
+        /// In-plane scale factor, `(0, 1)`.
+        scale: Real,
+    },
+    /// Accordion pleats along both axes: every thread follows the unit-speed wave whose tangent
+    /// angle to the net plane is `angle · cos(2π s / wavelength)` (s the arc length from the
+    /// centre), the e₁ threads in the (e₁, d) plane and the e₂ threads in the (e₂, d) plane;
+    /// heights add. Arc length is kept exactly, so the threads start at their rest length to the
+    /// accuracy of the cubic elements (the summary reports the initial strain energy). In-plane
+    /// shrink factor: `J₀(angle)`.
+    Accordion {
+        /// Largest tangent angle to the net plane (degrees), `(0, 135]`.
+        angle_deg: Real,
+        /// Pleat wavelength along the thread (m), `(0, max(a, b)]`. Resolve it: at 60°, 8
+        /// elements per wavelength leave an rms strain of 3e-3, 16 of 4e-4.
+        wavelength: Real,
+    },
+}
+
+/// Corner bullets of a net (PHYSICS.md §3): lumped masses shot at `speed` at `angle_deg` from
+/// the travel direction, outward along each corner's diagonal; the rest of the net at rest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetBullets {
+    /// Mass of each bullet (kg), `(0, 1e3]`.
+    pub mass: Real,
+    /// Shooting speed (m/s), `[0, 1e4]`.
+    pub speed: Real,
+    /// Shooting angle from the travel direction (degrees), `[0, 90]`.
+    pub angle_deg: Real,
 }
 
 /// A node of a thread: `node` counts from 0 at `start` to `elements` at `end`.

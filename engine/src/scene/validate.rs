@@ -3,8 +3,10 @@
 //! for every real thread and debris cloud, narrow enough to reject typos and NaN/inf.
 
 use super::schema::*;
+use crate::ancf::AxialLaw;
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
+use crate::net::cells;
 use std::fmt;
 
 /// One meaning error.
@@ -70,6 +72,72 @@ impl Checker {
 /// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
 const MAX_COORD: Real = 1e6;
 
+/// Check the net; true if it is valid enough to count its threads.
+fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
+    let before = c.errors.len();
+    let (a, b) = net.size;
+    c.real("net.size.0", a, 0.0, 1e3, true);
+    c.real("net.size.1", b, 0.0, 1e3, true);
+    c.real("net.mesh", net.mesh, 0.0, a.min(b).max(0.0), true);
+    c.count("net.elements_per_cell", net.elements_per_cell, 1, 1000);
+    c.vec("net.center", net.center, MAX_COORD);
+    c.vec("net.travel", net.travel, 1e12);
+    if net.travel.is_finite() && net.travel.length() < 1e-12 {
+        c.fail(
+            "net.travel",
+            "the travel direction must be a non-zero vector",
+        );
+    }
+    if c.errors.len() > before {
+        return false;
+    }
+    for (path, side) in [("net.size.0", a), ("net.size.1", b)] {
+        let n = side / net.mesh;
+        if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+            c.fail(
+                path,
+                format!(
+                    "{side} m is not a whole number of meshes of {} m ({n:.6} cells)",
+                    net.mesh
+                ),
+            );
+        } else if n.round() > 10_000.0 {
+            c.fail(path, format!("{n} cells: at most 10000 per side"));
+        }
+    }
+    match net.fold {
+        Fold::Flat => {}
+        Fold::Compact { scale } => {
+            if !(scale.is_finite() && scale > 0.0 && scale < 1.0) {
+                c.fail(
+                    "net.fold.scale",
+                    format!("{scale} is outside the allowed range (0, 1)"),
+                );
+            }
+            if axial != AxialLaw::Slack {
+                c.fail(
+                    "net.fold",
+                    "compact folding shortens every thread below its rest length: it needs \
+                     thread.axial: slack (under the full law the net would start in compression)",
+                );
+            }
+        }
+        Fold::Accordion {
+            angle_deg,
+            wavelength,
+        } => {
+            c.real("net.fold.angle_deg", angle_deg, 0.0, 135.0, true);
+            c.real("net.fold.wavelength", wavelength, 0.0, a.max(b), true);
+        }
+    }
+    if let Some(bl) = net.bullets {
+        c.real("net.bullets.mass", bl.mass, 0.0, 1e3, true);
+        c.real("net.bullets.speed", bl.speed, 0.0, 1e4, false);
+        c.real("net.bullets.angle_deg", bl.angle_deg, 0.0, 90.0, false);
+    }
+    c.errors.len() == before
+}
+
 /// All meaning errors of `scene` (empty when valid).
 pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     let mut c = Checker::default();
@@ -97,8 +165,8 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         }
     }
     c.real("thread.damping", t.damping, 0.0, 1.0, false);
-    if scene.threads.is_empty() {
-        c.fail("threads", "a scene needs at least one thread");
+    if scene.threads.is_empty() && scene.net.is_none() {
+        c.fail("threads", "a scene needs at least one thread or a net");
     }
     for (i, th) in scene.threads.iter().enumerate() {
         let p = format!("threads[{i}]");
@@ -114,16 +182,26 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             );
         }
     }
-    let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match scene.threads.get(at.thread) {
+    // Elements of every thread, the net's after the straight ones (if the net is valid).
+    let mut elements: Vec<usize> = scene.threads.iter().map(|t| t.elements).collect();
+    if let Some(net) = &scene.net
+        && check_net(&mut c, net, scene.thread.axial)
+    {
+        let (na, nb) = (cells(net.size.0, net.mesh), cells(net.size.1, net.mesh));
+        let per = net.elements_per_cell;
+        elements.extend(std::iter::repeat_n(na * per, nb + 1));
+        elements.extend(std::iter::repeat_n(nb * per, na + 1));
+    }
+    let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match elements.get(at.thread) {
         None => c.fail(
             format!("{path}.thread"),
             format!(
-                "{} names no thread: allowed [0, {}]",
+                "{} names no thread: allowed [0, {}] (net threads follow the straight ones)",
                 at.thread,
-                scene.threads.len().saturating_sub(1)
+                elements.len().saturating_sub(1)
             ),
         ),
-        Some(th) => c.count(&format!("{path}.node"), at.node, 0, th.elements),
+        Some(&n) => c.count(&format!("{path}.node"), at.node, 0, n),
     };
     for (i, s) in scene.supports.iter().enumerate() {
         node_ref(&mut c, &format!("supports[{i}].at"), &s.at);

@@ -1,0 +1,281 @@
+//! Thread layouts: what the world builder spawns, from straight threads or from a net.
+//!
+//! A layout gives every node of a thread its *reference* point (where it is in the design, used
+//! to match knots), its initial position and gradient (the folded configuration) and its
+//! velocity. Keeping the two apart is what lets a folded net keep its rest lengths: elements
+//! take the design length `mesh / elements_per_cell`, whatever the fold does to the positions.
+//!
+//! The net (PHYSICS.md §3, §6): `a/mesh + 1` threads along `e₁` then `b/mesh + 1` along `e₂`,
+//! crossing at knots; the fold maps the design point `(u, w)` to space:
+//!
+//! ```text
+//! flat:       x = c + u e₁ + w e₂
+//! compact:    x = c + s (u e₁ + w e₂)
+//! accordion:  x = c + P(u) e₁ + P(w) e₂ + (H(u) + H(w)) d,
+//!             P(s) = ∫₀ˢ cos φ,  H(s) = ∫₀ˢ sin φ,  φ(s) = φ₀ cos(2π s / λ)
+//! ```
+//!
+//! and a thread's gradient is the derivative of that map along it (`∂x/∂u` for the e₁ threads,
+//! `∂x/∂w` for the e₂ threads): unit length for `flat` and `accordion` (arc length kept), `s`
+//! for `compact` (slack).
+
+use crate::math::{GAUSS5, Real, Vec3};
+use crate::scene::{Fold, NetSpec, NodeRef, ThreadSpec};
+
+/// The initial state of one node of a thread.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeInit {
+    /// Design point (m): nodes of different threads with the same one are one knot.
+    pub reference: Vec3,
+    /// Initial position (m).
+    pub position: Vec3,
+    /// Initial gradient of this thread at the node.
+    pub gradient: Vec3,
+    /// Design (unit) tangent of this thread at the node.
+    pub tangent: Vec3,
+    /// Initial velocity (m/s).
+    pub velocity: Vec3,
+}
+
+/// One thread: equal elements of `rest_length` between consecutive nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThreadLayout {
+    /// Reference length of each element (m).
+    pub rest_length: Real,
+    /// Nodes in order, `elements + 1` of them.
+    pub nodes: Vec<NodeInit>,
+}
+
+impl ThreadLayout {
+    /// A straight, unstretched thread, every node at the thread's velocity.
+    pub fn straight(spec: &ThreadSpec) -> Self {
+        let span = spec.end - spec.start;
+        let tangent = span.normalize();
+        let n = spec.elements;
+        let nodes = (0..=n)
+            .map(|k| {
+                let x = spec.start + span * (k as Real / n as Real);
+                NodeInit {
+                    reference: x,
+                    position: x,
+                    gradient: tangent,
+                    tangent,
+                    velocity: spec.velocity,
+                }
+            })
+            .collect();
+        ThreadLayout {
+            rest_length: span.length() / n as Real,
+            nodes,
+        }
+    }
+}
+
+/// A net's threads and the four corners (counter-clockwise about `d`, from `(−a/2, −b/2)`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetLayout {
+    /// The threads, e₁ ones first.
+    pub threads: Vec<ThreadLayout>,
+    /// Corner nodes, thread indices counted from `first_thread`.
+    pub corners: [NodeRef; 4],
+    /// The net's axes `(e₁, e₂, d)`.
+    pub axes: (Vec3, Vec3, Vec3),
+}
+
+/// The in-plane axes of a net travelling along `travel` (see [`NetSpec`]).
+pub fn net_axes(travel: Vec3) -> (Vec3, Vec3, Vec3) {
+    let d = travel.normalize();
+    let seed = if d.x.abs() > 0.9 { Vec3::Y } else { Vec3::X };
+    let e1 = (seed - d * seed.dot(d)).normalize();
+    (e1, d.cross(e1), d)
+}
+
+/// Number of mesh cells along a side (the validator checks it is whole).
+pub fn cells(side: Real, mesh: Real) -> usize {
+    (side / mesh).round() as usize
+}
+
+/// The accordion wave: `(P(s), H(s), φ(s))`, integrated with 5-point Gauss on 64 panels per
+/// wavelength (error ~1e-15 relative).
+fn accordion(s: Real, phi0: Real, wavelength: Real) -> (Real, Real, Real) {
+    let phi = |t: Real| phi0 * (std::f64::consts::TAU * t / wavelength).cos();
+    let panels = ((s.abs() / wavelength * 64.0).ceil() as usize).max(1);
+    let h = s / panels as Real;
+    let (mut p, mut z) = (0.0, 0.0);
+    for i in 0..panels {
+        for (&xi, &w) in GAUSS5.points.iter().zip(&GAUSS5.weights) {
+            let f = phi((i as Real + xi) * h);
+            p += w * h * f.cos();
+            z += w * h * f.sin();
+        }
+    }
+    (p, z, phi(s))
+}
+
+/// Lay out the net `spec`, numbering its threads from `first_thread`.
+pub fn net_layout(spec: &NetSpec, first_thread: usize) -> NetLayout {
+    let (a, b) = spec.size;
+    let (e1, e2, d) = net_axes(spec.travel);
+    let (na, nb) = (cells(a, spec.mesh), cells(b, spec.mesh));
+    let per = spec.elements_per_cell;
+    let l = spec.mesh / per as Real;
+    // Position and the derivative along u (dir = 0) or w (dir = 1) of the fold map.
+    let map = |u: Real, w: Real, along_w: bool| -> (Vec3, Vec3) {
+        let c = spec.center;
+        match spec.fold {
+            Fold::Flat => (c + u * e1 + w * e2, if along_w { e2 } else { e1 }),
+            Fold::Compact { scale } => (
+                c + scale * (u * e1 + w * e2),
+                scale * if along_w { e2 } else { e1 },
+            ),
+            Fold::Accordion {
+                angle_deg,
+                wavelength,
+            } => {
+                let phi0 = angle_deg.to_radians();
+                let (pu, hu, fu) = accordion(u, phi0, wavelength);
+                let (pw, hw, fw) = accordion(w, phi0, wavelength);
+                let x = c + pu * e1 + pw * e2 + (hu + hw) * d;
+                let g = if along_w {
+                    fw.cos() * e2 + fw.sin() * d
+                } else {
+                    fu.cos() * e1 + fu.sin() * d
+                };
+                (x, g)
+            }
+        }
+    };
+    let bullet_velocity = |u: Real, w: Real| -> Vec3 {
+        match spec.bullets {
+            Some(bl) if u.abs() == 0.5 * a && w.abs() == 0.5 * b => {
+                let th = bl.angle_deg.to_radians();
+                let diag = (u * e1 + w * e2).normalize();
+                bl.speed * (th.cos() * d + th.sin() * diag)
+            }
+            _ => Vec3::ZERO,
+        }
+    };
+    let thread = |fixed: Real, cells_along: usize, side: Real, along_w: bool| {
+        let nodes = (0..=cells_along * per)
+            .map(|k| {
+                let s = -0.5 * side + k as Real * l;
+                // Exact ends, so corner tests and knot keys are not off by round-off.
+                let s = if k == cells_along * per {
+                    0.5 * side
+                } else {
+                    s
+                };
+                let (u, w) = if along_w { (fixed, s) } else { (s, fixed) };
+                let (position, gradient) = map(u, w, along_w);
+                NodeInit {
+                    reference: spec.center + u * e1 + w * e2,
+                    position,
+                    gradient,
+                    tangent: if along_w { e2 } else { e1 },
+                    velocity: bullet_velocity(u, w),
+                }
+            })
+            .collect();
+        ThreadLayout {
+            rest_length: l,
+            nodes,
+        }
+    };
+    let mut threads = Vec::with_capacity(na + nb + 2);
+    for j in 0..=nb {
+        let w = if j == nb {
+            0.5 * b
+        } else {
+            -0.5 * b + j as Real * spec.mesh
+        };
+        threads.push(thread(w, na, a, false));
+    }
+    for i in 0..=na {
+        let u = if i == na {
+            0.5 * a
+        } else {
+            -0.5 * a + i as Real * spec.mesh
+        };
+        threads.push(thread(u, nb, b, true));
+    }
+    let last = na * per;
+    let at = |t: usize, node: usize| NodeRef {
+        thread: first_thread + t,
+        node,
+    };
+    NetLayout {
+        threads,
+        corners: [at(0, 0), at(0, last), at(nb, last), at(nb, 0)],
+        axes: (e1, e2, d),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::NetBullets;
+
+    fn spec(fold: Fold) -> NetSpec {
+        NetSpec {
+            size: (4.0, 2.0),
+            mesh: 0.5,
+            elements_per_cell: 2,
+            center: Vec3::new(1.0, 2.0, 3.0),
+            travel: Vec3::Z,
+            fold,
+            bullets: Some(NetBullets {
+                mass: 0.1,
+                speed: 20.0,
+                angle_deg: 30.0,
+            }),
+        }
+    }
+
+    #[test]
+    fn net_counts_corners_and_bullet_velocities() {
+        let net = net_layout(&spec(Fold::Flat), 0);
+        assert_eq!(net.threads.len(), 5 + 9);
+        assert_eq!(net.threads[0].nodes.len(), 17);
+        assert_eq!(net.threads[5].nodes.len(), 9);
+        let corner = |r: NodeRef| net.threads[r.thread].nodes[r.node];
+        let c0 = corner(net.corners[0]);
+        assert_eq!(c0.position, Vec3::new(-1.0, 1.0, 3.0));
+        assert_eq!(corner(net.corners[2]).position, Vec3::new(3.0, 3.0, 3.0));
+        // 20 m/s at 30°: 17.32 along travel, 10 outward along the diagonal (−2, −1)/√5.
+        let v = c0.velocity;
+        assert!((v.z - 20.0 * 30f64.to_radians().cos()).abs() < 1e-12);
+        let out = Vec3::new(-2.0, -1.0, 0.0).normalize() * 10.0;
+        assert!((Vec3::new(v.x, v.y, 0.0) - out).length() < 1e-12);
+        // Interior nodes start at rest.
+        assert_eq!(net.threads[2].nodes[5].velocity, Vec3::ZERO);
+    }
+
+    #[test]
+    fn accordion_keeps_arc_length_and_unit_gradients() {
+        let net = net_layout(
+            &spec(Fold::Accordion {
+                angle_deg: 60.0,
+                wavelength: 1.0,
+            }),
+            0,
+        );
+        for th in &net.threads {
+            for n in &th.nodes {
+                assert!((n.gradient.length() - 1.0).abs() < 1e-14);
+            }
+        }
+        // The end-to-end in-plane span shrinks by J₀(π/3) = 0.744 07 (the wave is whole-period).
+        let th = &net.threads[0];
+        let span = (th.nodes.last().unwrap().position - th.nodes[0].position).x;
+        assert!((span / 4.0 - 0.744_07).abs() < 1e-5, "{span}");
+    }
+
+    #[test]
+    fn axes_are_right_handed_and_normal_to_travel() {
+        for t in [Vec3::Z, Vec3::X, Vec3::new(1.0, 2.0, -0.5)] {
+            let (e1, e2, d) = net_axes(t);
+            assert!(e1.dot(d).abs() < 1e-15 && e2.dot(d).abs() < 1e-15);
+            assert!((e1.cross(e2) - d).length() < 1e-15);
+        }
+    }
+}

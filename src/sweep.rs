@@ -1,0 +1,305 @@
+//! Parameter studies: `snare sweep STUDY.ron` runs a base scene over the Cartesian product of
+//! parameter axes, cases in parallel across cores (each case is one deterministic run, so the
+//! results do not depend on the thread count), and writes one table, the per-case outputs, and
+//! plots of the deployment curves (the paper's Figs. 4–7) and snapshots (Fig. 8).
+//!
+//! ```ron
+//! Study(
+//!     name: "paper_deploy_speeds",
+//!     scene: "../scenes/paper_deploy.ron",      // relative to the study file
+//!     axes: [bullet_speed([15.0, 18.0, 21.0, 24.0, 27.0])],
+//!     snapshots: [0.01, 0.1, 0.2, 0.3, 0.341, 0.4],   // of the first case
+//! )
+//! ```
+
+use crate::output::write_atomic;
+use crate::plot::{Curve, LinePlot};
+use crate::simulation::{RunFailed, RunSummary, Simulation};
+use crate::snapshot::{SnapshotSchedule, render};
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use snare_engine::gravity::Gravity;
+use snare_engine::net::net_axes;
+use snare_engine::scene::{Fold, Scene, Solver, load_scene_file, parse_ron};
+use std::path::{Path, PathBuf};
+
+/// A study file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Name for outputs.
+    pub name: String,
+    /// The base scene file, relative to the study file.
+    pub scene: String,
+    /// Parameter axes; the cases are their Cartesian product (last axis fastest).
+    pub axes: Vec<Axis>,
+    /// Snapshot times (s) rendered for the first case. Default: none.
+    #[serde(default)]
+    pub snapshots: Vec<f64>,
+}
+
+/// A gravity model with a label for tables and legends.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+pub struct NamedGravity(pub String, pub Gravity);
+
+/// One parameter axis and its values.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    /// `net.bullets.speed` (m/s).
+    BulletSpeed(Vec<f64>),
+    /// `net.bullets.mass` (kg).
+    BulletMass(Vec<f64>),
+    /// `net.bullets.angle_deg` (degrees).
+    ShootingAngleDeg(Vec<f64>),
+    /// `net.fold.scale` of a compact fold.
+    FoldScale(Vec<f64>),
+    /// `gravity`.
+    Gravity(Vec<NamedGravity>),
+    /// `solver.dt` (s).
+    Dt(Vec<f64>),
+}
+
+impl Axis {
+    fn name(&self) -> &'static str {
+        match self {
+            Axis::BulletSpeed(_) => "bullet_speed",
+            Axis::BulletMass(_) => "bullet_mass",
+            Axis::ShootingAngleDeg(_) => "shooting_angle_deg",
+            Axis::FoldScale(_) => "fold_scale",
+            Axis::Gravity(_) => "gravity",
+            Axis::Dt(_) => "dt",
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Axis::Gravity(g) => g.len(),
+            Axis::BulletSpeed(v)
+            | Axis::BulletMass(v)
+            | Axis::ShootingAngleDeg(v)
+            | Axis::FoldScale(v)
+            | Axis::Dt(v) => v.len(),
+        }
+    }
+
+    /// Set value `i` of this axis on `scene`; returns its label.
+    fn apply(&self, i: usize, scene: &mut Scene) -> Result<String> {
+        fn bullets(scene: &mut Scene) -> Result<&mut snare_engine::scene::NetBullets> {
+            scene
+                .net
+                .as_mut()
+                .and_then(|n| n.bullets.as_mut())
+                .context("this axis needs a scene with net bullets (net.bullets)")
+        }
+        Ok(match self {
+            Axis::BulletSpeed(v) => {
+                bullets(scene)?.speed = v[i];
+                format!("{}", v[i])
+            }
+            Axis::BulletMass(v) => {
+                bullets(scene)?.mass = v[i];
+                format!("{}", v[i])
+            }
+            Axis::ShootingAngleDeg(v) => {
+                bullets(scene)?.angle_deg = v[i];
+                format!("{}", v[i])
+            }
+            Axis::FoldScale(v) => {
+                let net = scene.net.as_mut().context("fold_scale needs a net")?;
+                net.fold = Fold::Compact { scale: v[i] };
+                format!("{}", v[i])
+            }
+            Axis::Gravity(g) => {
+                scene.gravity = g[i].1;
+                g[i].0.clone()
+            }
+            Axis::Dt(v) => {
+                let Solver::Dynamic(d) = &mut scene.solver else {
+                    bail!("dt needs a dynamic scene");
+                };
+                d.dt = v[i];
+                format!("{}", v[i])
+            }
+        })
+    }
+}
+
+/// One case: its parameter labels and its run.
+pub struct CaseResult {
+    /// `(axis, value)` labels.
+    pub params: Params,
+    /// The summary (of the part that ran, if it failed).
+    pub summary: RunSummary,
+    /// Why it stopped early, if it did.
+    pub failure: Option<String>,
+    /// Its time series.
+    pub series: crate::output::TimeSeries,
+}
+
+impl CaseResult {
+    /// `axis=value,…`.
+    pub fn label(&self) -> String {
+        let p: Vec<String> = self
+            .params
+            .iter()
+            .map(|(a, v)| format!("{a}={v}"))
+            .collect();
+        p.join(",")
+    }
+}
+
+/// Load a study file and its base scene.
+pub fn load(path: &Path) -> Result<(Study, Scene)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let study: Study = parse_ron(&text, &path.display().to_string())?;
+    let base: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
+    let scene = load_scene_file(&base).with_context(|| format!("study {}", path.display()))?;
+    for (k, axis) in study.axes.iter().enumerate() {
+        if axis.len() == 0 {
+            bail!(
+                "{}: axes[{k}] ({}) has no values",
+                path.display(),
+                axis.name()
+            );
+        }
+    }
+    Ok((study, scene))
+}
+
+/// `(axis, value)` labels of one case.
+pub type Params = Vec<(String, String)>;
+
+/// The scenes of every case, in order (last axis fastest).
+pub fn cases(study: &Study, base: &Scene) -> Result<Vec<(Params, Scene)>> {
+    let total: usize = study.axes.iter().map(Axis::len).product();
+    (0..total)
+        .map(|mut c| {
+            let mut scene = base.clone();
+            let mut index = vec![0; study.axes.len()];
+            for (k, axis) in study.axes.iter().enumerate().rev() {
+                index[k] = c % axis.len();
+                c /= axis.len();
+            }
+            let mut params = vec![];
+            for (axis, &i) in study.axes.iter().zip(&index) {
+                params.push((axis.name().to_string(), axis.apply(i, &mut scene)?));
+            }
+            Ok((params, scene))
+        })
+        .collect()
+}
+
+/// Run every case (in parallel) and write `DIR/sweep.csv`, `DIR/cases/*/`, the plots and the
+/// snapshots.
+pub fn run(study: &Study, base: &Scene, out: &Path) -> Result<Vec<CaseResult>> {
+    let cases = cases(study, base)?;
+    let results: Vec<Result<CaseResult>> = cases
+        .into_par_iter()
+        .enumerate()
+        .map(|(k, (params, scene))| {
+            let mut sim = Simulation::from_scene(scene)
+                .with_context(|| format!("study {} case {k}", study.name))?;
+            if k == 0 && !study.snapshots.is_empty() {
+                sim.snapshots = Some(SnapshotSchedule::new(study.snapshots.clone()));
+            }
+            let (summary, failure) = match sim.run() {
+                Ok(s) => (s, None),
+                Err(e) => match e.downcast::<RunFailed>() {
+                    Ok(f) => (*f.summary, Some(f.message)),
+                    Err(e) => return Err(e),
+                },
+            };
+            if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene.net) {
+                render(
+                    &shots.taken,
+                    net_axes(net.travel),
+                    &format!("{}: the net at {} moments", study.name, shots.taken.len()),
+                    &out.join("snapshots.png"),
+                )?;
+            }
+            Ok(CaseResult {
+                params,
+                summary,
+                failure,
+                series: sim.series,
+            })
+        })
+        .collect();
+    let results: Vec<CaseResult> = results.into_iter().collect::<Result<_>>()?;
+    for (k, r) in results.iter().enumerate() {
+        let dir = out.join("cases").join(format!("{k:03}"));
+        write_atomic(&dir.join("summary.json"), r.summary.to_json().as_bytes())?;
+        write_atomic(&dir.join("timeseries.csv"), r.series.to_csv().as_bytes())?;
+    }
+    write_atomic(&out.join("sweep.csv"), table(study, &results).as_bytes())?;
+    if results.iter().any(|r| r.summary.deployment.is_some()) {
+        curves(&results, "time", "time [s]")
+            .titled(format!("{}: area ratio against time", study.name))
+            .write_png(&out.join("area_vs_time.png"))?;
+        curves(&results, "travel", "travel of the centre of mass [m]")
+            .titled(format!("{}: area ratio against travel", study.name))
+            .write_png(&out.join("area_vs_travel.png"))?;
+    }
+    Ok(results)
+}
+
+/// One row per case: parameters, deployment metrics, run facts.
+pub fn table(study: &Study, results: &[CaseResult]) -> String {
+    let mut s = String::from("case");
+    for a in &study.axes {
+        s.push(',');
+        s.push_str(a.name());
+    }
+    s.push_str(
+        ",max_area_ratio [1],deployment_time [s],traveling_distance [m],effective_period [s],\
+         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],steps [1],wall [s],status\n",
+    );
+    for (k, r) in results.iter().enumerate() {
+        let d = r.summary.deployment.unwrap_or_default();
+        s.push_str(&format!("{k}"));
+        for (_, v) in &r.params {
+            s.push_str(&format!(",{v}"));
+        }
+        s.push_str(&format!(
+            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{:.3},{}\n",
+            d.max_area_ratio,
+            d.deployment_time_s,
+            d.traveling_distance_m,
+            d.effective_period_s,
+            d.effective_distance_m,
+            r.summary.initial_axial_energy_j,
+            r.summary.initial_bending_energy_j,
+            r.summary.steps,
+            r.summary.wall_time_s,
+            if r.failure.is_some() { "failed" } else { "ok" }
+        ));
+    }
+    s
+}
+
+/// Area ratio against the column `x` of each case's series.
+fn curves(results: &[CaseResult], x: &str, x_label: &str) -> LinePlot {
+    let col = |r: &CaseResult, name: &str| r.series.header.iter().position(|h| h.starts_with(name));
+    let curves = results
+        .iter()
+        .filter_map(|r| {
+            let (ix, iy) = (col(r, x)?, col(r, "area_ratio")?);
+            Some(Curve {
+                label: r.label(),
+                points: r.series.rows.iter().map(|row| (row[ix], row[iy])).collect(),
+                markers: false,
+            })
+        })
+        .collect();
+    LinePlot {
+        title: String::new(),
+        x_label: x_label.into(),
+        y_label: "area ratio [1]".into(),
+        log_x: false,
+        log_y: false,
+        curves,
+    }
+}
