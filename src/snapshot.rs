@@ -16,6 +16,8 @@ use std::path::Path;
 pub struct Snapshot {
     /// Time (s).
     pub time: f64,
+    /// Panel caption; `t = …` when empty.
+    pub label: String,
     /// Thread polylines (m).
     pub threads: Vec<Vec<Vec3>>,
     /// Bullet positions (m).
@@ -28,6 +30,7 @@ const SAMPLES: usize = 8;
 impl Snapshot {
     /// Sample `st` now.
     pub fn take(st: &State) -> Self {
+        // Cable threads are sampled on their cubics; mass–spring threads are their polylines.
         let mut threads: Vec<Vec<Vec3>> = vec![vec![]; st.thread_nodes.len()];
         for el in 0..st.elements.slots.len() {
             let kind = &st.element_kinds[st.elements.kind[el] as usize];
@@ -39,12 +42,15 @@ impl Snapshot {
                 line.push(sh.position(&e));
             }
         }
-        let bullets = (0..st.n_slots())
-            .filter(|&s| st.lumped_mass[s] > 0.0)
-            .map(|s| State::slot(&st.q, s as u32))
-            .collect();
+        for (line, nodes) in threads.iter_mut().zip(&st.thread_nodes) {
+            if line.is_empty() {
+                line.extend(nodes.iter().map(|&s| State::slot(&st.q, s)));
+            }
+        }
+        let bullets = st.bullets.iter().map(|&s| State::slot(&st.q, s)).collect();
         Snapshot {
             time: st.time,
+            label: String::new(),
             threads,
             bullets,
         }
@@ -133,7 +139,14 @@ fn draw(
     let panels = body.split_evenly((rows, cols));
     for (shot, panel) in shots.iter().zip(panels) {
         let mut chart = ChartBuilder::on(&panel)
-            .caption(format!("t = {:.3} s", shot.time), ("sans-serif", 18))
+            .caption(
+                if shot.label.is_empty() {
+                    format!("t = {:.3} s", shot.time)
+                } else {
+                    shot.label.clone()
+                },
+                ("sans-serif", 18),
+            )
             .margin(8)
             .build_cartesian_2d(
                 0.5 * (x0 + x1) - half..0.5 * (x0 + x1) + half,

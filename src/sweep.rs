@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
-use snare_engine::scene::{Fold, Scene, Solver, load_scene_file, parse_ron};
+use snare_engine::scene::{Fold, Scene, Solver, ThreadKind, load_scene_file, parse_ron};
 use std::path::{Path, PathBuf};
 
 /// A study file.
@@ -59,6 +59,8 @@ pub enum Axis {
     Gravity(Vec<NamedGravity>),
     /// `solver.dt` (s).
     Dt(Vec<f64>),
+    /// `thread.model`.
+    ThreadModel(Vec<ThreadKind>),
 }
 
 impl Axis {
@@ -70,12 +72,14 @@ impl Axis {
             Axis::FoldScale(_) => "fold_scale",
             Axis::Gravity(_) => "gravity",
             Axis::Dt(_) => "dt",
+            Axis::ThreadModel(_) => "thread_model",
         }
     }
 
     fn len(&self) -> usize {
         match self {
             Axis::Gravity(g) => g.len(),
+            Axis::ThreadModel(m) => m.len(),
             Axis::BulletSpeed(v)
             | Axis::BulletMass(v)
             | Axis::ShootingAngleDeg(v)
@@ -114,6 +118,14 @@ impl Axis {
             Axis::Gravity(g) => {
                 scene.gravity = g[i].1;
                 g[i].0.clone()
+            }
+            Axis::ThreadModel(m) => {
+                scene.thread.model = m[i];
+                match m[i] {
+                    ThreadKind::Ancf => "ancf",
+                    ThreadKind::MassSpring => "mass_spring",
+                }
+                .to_string()
             }
             Axis::Dt(v) => {
                 let Solver::Dynamic(d) = &mut scene.solver else {

@@ -32,7 +32,23 @@ fn crossing_threads_share_the_knot_position_but_not_its_gradients() {
 
 #[test]
 fn global_jacobians_match_finite_differences() {
-    let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
+    check_jacobians(SCENE);
+}
+
+/// The same through the mass–spring model (springs, lumped masses, pinned instead of clamped).
+#[test]
+fn mass_spring_global_jacobians_match_finite_differences() {
+    let scene = SCENE
+        .replace("damping: 0.01,", "damping: 0.01, model: mass_spring,")
+        .replace("kind: clamped", "kind: pinned");
+    let sim = Simulation::from_ron_str(&scene, "cross").unwrap();
+    assert_eq!(sim.state.n_slots(), 7, "positions only");
+    assert_eq!(sim.state.springs.slots.len(), 6);
+    check_jacobians(&scene);
+}
+
+fn check_jacobians(scene: &str) {
+    let mut sim = Simulation::from_ron_str(scene, "cross").unwrap();
     // A strongly deformed, moving state.
     let n = sim.state.n_dofs();
     for i in 0..n {

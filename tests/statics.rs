@@ -77,3 +77,30 @@ fn mass_matrix_total_mass_and_first_moment() {
     assert!((total - rho_a * length).abs() < 1e-13);
     assert!((first - rho_a * length * length / 2.0).abs() < 1e-13);
 }
+
+/// A mass–spring thread hanging from a pin under uniform gravity: each spring carries the
+/// weight of the nodes below it, so the top spring's tension is `g ρA (L − l/2)` (the pinned
+/// node's half-element mass rests on the pin), to the solver tolerance. (Unstretched and
+/// straight, a string has no transverse stiffness and Newton's matrix is singular, so the chain
+/// starts 0.1 % stretched.)
+#[test]
+fn hanging_mass_spring_thread_carries_the_weight_below() {
+    let text = r#"Scene(
+        name: "hanging_chain",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 0.0, rho_a: 0.2), model: mass_spring),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (0.0, 0.0, -2.0), elements: 10)],
+        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: static(StaticSolver(load_steps: 2)),
+    )"#;
+    let mut sim = snare::Simulation::from_ron_str(text, "hanging_chain").unwrap();
+    // Start pre-stretched: a straight string without tension has no transverse stiffness.
+    sim.state.q.iter_mut().for_each(|x| *x *= 1.001);
+    let s = sim.run().unwrap();
+    let expected = 9.81 * 0.2 * (2.0 - 0.1);
+    assert!(
+        (s.max_tension_n - expected).abs() < 1e-8 * expected,
+        "{} vs {expected}",
+        s.max_tension_n
+    );
+}

@@ -5,7 +5,8 @@
 use crate::components::*;
 use crate::math::Vec3;
 use crate::net::{ThreadLayout, net_layout};
-use crate::scene::{BulletSpec, Scene, SupportKind};
+use crate::scene::{BulletSpec, Scene, SupportKind, ThreadKind};
+use crate::spring::Spring;
 use hecs::{Entity, World};
 use std::collections::HashMap;
 
@@ -50,26 +51,50 @@ pub fn build_world(scene: &Scene) -> World {
                 }
             })
             .collect();
-        let gradients: Vec<_> = layout
-            .nodes
-            .iter()
-            .map(|n| {
-                world.spawn((
-                    Gradient(n.gradient),
-                    GradientRate(Vec3::ZERO),
-                    Reference(n.tangent),
-                ))
-            })
-            .collect();
-        let elements = (0..nodes.len() - 1)
-            .map(|k| {
-                world.spawn((Cable {
-                    slots: [nodes[k], gradients[k], nodes[k + 1], gradients[k + 1]],
-                    length: layout.rest_length,
-                    section,
-                },))
-            })
-            .collect();
+        let (gradients, elements) = match scene.thread.model {
+            ThreadKind::Ancf => {
+                let gradients: Vec<_> = layout
+                    .nodes
+                    .iter()
+                    .map(|n| {
+                        world.spawn((
+                            Gradient(n.gradient),
+                            GradientRate(Vec3::ZERO),
+                            Reference(n.tangent),
+                        ))
+                    })
+                    .collect();
+                let elements = (0..nodes.len() - 1)
+                    .map(|k| {
+                        world.spawn((Cable {
+                            slots: [nodes[k], gradients[k], nodes[k + 1], gradients[k + 1]],
+                            length: layout.rest_length,
+                            section,
+                        },))
+                    })
+                    .collect();
+                (gradients, elements)
+            }
+            ThreadKind::MassSpring => {
+                let spring = Spring {
+                    rest: layout.rest_length,
+                    ea: section.ea,
+                    damping: section.damping,
+                    axial: section.axial,
+                };
+                let elements = nodes
+                    .windows(2)
+                    .map(|w| {
+                        world.spawn((SpringLink {
+                            ends: [w[0], w[1]],
+                            spring,
+                            rho_a: section.rho_a,
+                        },))
+                    })
+                    .collect();
+                (vec![], elements)
+            }
+        };
         threads.push(Thread {
             index,
             nodes,
@@ -82,7 +107,7 @@ pub fn build_world(scene: &Scene) -> World {
         world
             .insert_one(th.nodes[s.at.node], Fixed)
             .expect("spawned above");
-        if s.kind == SupportKind::Clamped {
+        if s.kind == SupportKind::Clamped && !th.gradients.is_empty() {
             world
                 .insert_one(th.gradients[s.at.node], Fixed)
                 .expect("spawned above");

@@ -8,6 +8,7 @@
 
 use crate::ancf::{AxialLaw, BendingLaw};
 use crate::math::{Real, Vec3};
+use crate::spring::Spring;
 use hecs::Entity;
 
 /// The position of a node (m): a position slot.
@@ -77,6 +78,17 @@ pub struct Cable {
     pub section: CableSection,
 }
 
+/// One spring of the mass–spring thread model between two node entities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpringLink {
+    /// The node entities `[i, j]`.
+    pub ends: [Entity; 2],
+    /// Its parameters.
+    pub spring: Spring,
+    /// Line density ρA (kg/m): half the spring's mass goes to each end.
+    pub rho_a: Real,
+}
+
 /// A thread: its nodes, gradients and elements in order along its arc coordinate `ζ`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thread {
@@ -84,8 +96,8 @@ pub struct Thread {
     pub index: usize,
     /// Position entities of its nodes, `elements + 1` of them.
     pub nodes: Vec<Entity>,
-    /// This thread's gradient entities at those nodes.
+    /// This thread's gradient entities at those nodes (none for mass–spring threads).
     pub gradients: Vec<Entity>,
-    /// Its element entities.
+    /// Its element (cable or spring) entities.
     pub elements: Vec<Entity>,
 }

@@ -15,6 +15,7 @@
 //! * [`net`]: thread layouts: straight threads and the net generator with its folds.
 //! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
 //! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
+//! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
 
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
@@ -28,6 +29,7 @@ pub mod gravity;
 pub mod math;
 pub mod net;
 pub mod scene;
+pub mod spring;
 pub mod state;
 
 pub use hecs;

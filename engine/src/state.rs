@@ -7,6 +7,7 @@
 use crate::ancf::CableElement;
 use crate::components::*;
 use crate::math::{Real, Vec3};
+use crate::spring::Spring;
 use hecs::{Entity, World};
 use std::collections::HashMap;
 
@@ -41,6 +42,17 @@ pub struct Elements {
     pub thread: Vec<u32>,
 }
 
+/// Packed springs of mass–spring threads.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Springs {
+    /// The two position slots of each spring.
+    pub slots: Vec<[u32; 2]>,
+    /// Parameters of each spring.
+    pub spring: Vec<Spring>,
+    /// Which thread each spring belongs to.
+    pub thread: Vec<u32>,
+}
+
 /// The packed state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
@@ -66,6 +78,10 @@ pub struct State {
     pub elements: Elements,
     /// Distinct element parameter sets.
     pub element_kinds: Vec<ElementKind>,
+    /// Springs (mass–spring threads).
+    pub springs: Springs,
+    /// The position slots carrying bullets.
+    pub bullets: Vec<u32>,
     /// For each thread, its position slots in order along it.
     pub thread_nodes: Vec<Vec<u32>>,
 }
@@ -87,6 +103,8 @@ impl State {
             slot_entity: Vec::new(),
             elements: Elements::default(),
             element_kinds: Vec::new(),
+            springs: Springs::default(),
+            bullets: Vec::new(),
             thread_nodes: Vec::new(),
         };
         let mut slot_of: HashMap<Entity, u32> = HashMap::new();
@@ -118,8 +136,11 @@ impl State {
                 st.v.extend(v.to_array());
                 st.fixed.extend([fixed; 3]);
                 st.load.extend(load.to_array());
-                st.lumped_mass
-                    .push(world.get::<&Bullet>(e).map(|b| b.mass).unwrap_or(0.0));
+                let bullet = world.get::<&Bullet>(e).map(|b| b.mass).ok();
+                if bullet.is_some() {
+                    st.bullets.push((st.slot_kind.len()) as u32);
+                }
+                st.lumped_mass.push(bullet.unwrap_or(0.0));
                 st.slot_kind.push(kind);
                 st.slot_entity.push(e);
                 (st.slot_kind.len() - 1) as u32
@@ -127,12 +148,26 @@ impl State {
         };
         for th in &threads {
             let mut nodes = Vec::with_capacity(th.nodes.len());
-            for (n, g) in th.nodes.iter().zip(&th.gradients) {
+            for (k, n) in th.nodes.iter().enumerate() {
                 nodes.push(slot(&mut st, *n));
-                slot(&mut st, *g);
+                if let Some(g) = th.gradients.get(k) {
+                    slot(&mut st, *g);
+                }
             }
             st.thread_nodes.push(nodes);
             for &el in &th.elements {
+                if let Ok(link) = world.get::<&SpringLink>(el) {
+                    let ends = link.ends.map(|e| slot(&mut st, e));
+                    // Half the spring's mass to each end node.
+                    let half = 0.5 * link.rho_a * link.spring.rest;
+                    for s in ends {
+                        st.lumped_mass[s as usize] += half;
+                    }
+                    st.springs.slots.push(ends);
+                    st.springs.spring.push(link.spring);
+                    st.springs.thread.push(th.index as u32);
+                    continue;
+                }
                 let cable = *world.get::<&Cable>(el).expect("thread elements are cables");
                 let slots = cable.slots.map(|e| slot(&mut st, e));
                 let s = cable.section;

@@ -124,8 +124,9 @@ impl Assembler {
         let want = jac.is_some();
         let pattern = &self.pattern;
         let out = &mut self.scratch;
+        let cables = self.schedule.has(Stage::ElementForces);
         self.timers.time(Stage::ElementForces, || {
-            for el in 0..st.elements.slots.len() {
+            for el in 0..st.elements.slots.len() * cables as usize {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
                 let e = st.gather(&st.q, el);
                 let damped = kind.cable.damping > 0.0;
@@ -144,6 +145,30 @@ impl Assembler {
                 }
             }
         });
+        if self.schedule.has(Stage::SpringForces) {
+            let springs = &st.springs;
+            self.timers.time(Stage::SpringForces, || {
+                for (k, ends) in springs.slots.iter().enumerate() {
+                    let [i, j] = *ends;
+                    let f = springs.spring[k].forces(
+                        State::slot(&st.q, i),
+                        State::slot(&st.q, j),
+                        State::slot(&st.v, i),
+                        State::slot(&st.v, j),
+                    );
+                    en.axial += f.energy;
+                    en.max_tension = en.max_tension.max(f.tension);
+                    scatter(r, &[j, i], &[f.force, -f.force], 1.0);
+                    if let Some(jac) = jac.as_mut() {
+                        let b = &pattern.spring_blocks[k];
+                        add_pair(pattern, jac.stiffness, b, &f.stiffness);
+                        if let Some(c) = jac.damping.as_deref_mut() {
+                            add_pair(pattern, c, b, &f.damping);
+                        }
+                    }
+                }
+            });
+        }
         if self.schedule.has(Stage::Gravity) {
             let g = self.gravity;
             self.timers.time(Stage::Gravity, || {
@@ -213,13 +238,26 @@ impl Assembler {
     }
 }
 
-fn scatter(r: &mut [Real], slots: &[u32; 4], f: &[Vec3; 4], scale: Real) {
+fn scatter(r: &mut [Real], slots: &[u32], f: &[Vec3], scale: Real) {
     for (s, fk) in slots.iter().zip(f) {
         let i = 3 * *s as usize;
         r[i] += scale * fk.x;
         r[i + 1] += scale * fk.y;
         r[i + 2] += scale * fk.z;
     }
+}
+
+/// `K_ii += m, K_jj += m, K_ij −= m, K_ji −= m`: the pattern of a two-node spring.
+fn add_pair(
+    p: &BlockPattern,
+    values: &mut [Real],
+    b: &[[crate::pattern::BlockId; 2]; 2],
+    m: &Mat3,
+) {
+    p.add(values, b[0][0], m);
+    p.add(values, b[1][1], m);
+    p.add(values, b[0][1], &-*m);
+    p.add(values, b[1][0], &-*m);
 }
 
 fn add_blocks(

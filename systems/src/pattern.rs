@@ -1,5 +1,5 @@
 //! The block-sparse pattern of the global matrices (stiffness, damping, mass): one 3×3 block for
-//! every pair of slots that share an element, plus every diagonal block. Stored as scalar CSC
+//! every pair of slots that share an element or a spring, plus every diagonal block. Stored as scalar CSC
 //! (what faer factors); a block's entries in one column are contiguous, so an element's 16
 //! blocks are located once ([`BlockId`]) and refilled every step without any search.
 
@@ -23,6 +23,8 @@ pub struct BlockPattern {
     block_rows: Vec<Vec<u32>>,
     /// For each element, the block of slot pair `(k, m)` at `[k][m]`.
     pub element_blocks: Vec<[[BlockId; 4]; 4]>,
+    /// For each spring, the block of end pair `(k, m)` at `[k][m]`.
+    pub spring_blocks: Vec<[[BlockId; 2]; 2]>,
     /// The diagonal block of each slot.
     pub diagonal: Vec<BlockId>,
     fixed_entries: Vec<usize>,
@@ -34,7 +36,13 @@ impl BlockPattern {
     pub fn new(state: &State) -> Self {
         let ns = state.n_slots();
         let mut block_rows: Vec<Vec<u32>> = (0..ns as u32).map(|s| vec![s]).collect();
-        for slots in &state.elements.slots {
+        let couplings = state
+            .elements
+            .slots
+            .iter()
+            .map(|s| &s[..])
+            .chain(state.springs.slots.iter().map(|s| &s[..]));
+        for slots in couplings {
             for &i in slots {
                 for &j in slots {
                     block_rows[j as usize].push(i);
@@ -63,12 +71,19 @@ impl BlockPattern {
             row_idx,
             block_rows,
             element_blocks: Vec::new(),
+            spring_blocks: Vec::new(),
             diagonal: Vec::new(),
             fixed_entries: Vec::new(),
             fixed_diagonal: Vec::new(),
         };
         p.element_blocks = state
             .elements
+            .slots
+            .iter()
+            .map(|s| std::array::from_fn(|k| std::array::from_fn(|m| p.find(s[k], s[m]))))
+            .collect();
+        p.spring_blocks = state
+            .springs
             .slots
             .iter()
             .map(|s| std::array::from_fn(|k| std::array::from_fn(|m| p.find(s[k], s[m]))))

@@ -1,7 +1,7 @@
 //! The order of the systems, written once (like avian's schedule), which of them a scene needs,
 //! and per-stage wall-clock timers (like rapier's counters).
 
-use snare_engine::scene::Scene;
+use snare_engine::scene::{Scene, ThreadKind};
 use std::time::{Duration, Instant};
 
 /// The stages of one evaluation of the equations of motion, in execution order. A stage a scene
@@ -11,6 +11,8 @@ pub enum Stage {
     /// Internal forces of every cable element: axial, bending (unless `none`), damping (if
     /// `α > 0`), and their Jacobians when an implicit method asks.
     ElementForces,
+    /// Forces of the springs of mass–spring threads (and their Jacobians).
+    SpringForces,
     /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
     Gravity,
     /// Dead point loads; skipped when a scene has none.
@@ -23,8 +25,9 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 5] = [
+    pub const ALL: [Stage; 6] = [
         Stage::ElementForces,
+        Stage::SpringForces,
         Stage::Gravity,
         Stage::Loads,
         Stage::Solve,
@@ -35,6 +38,7 @@ impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::ElementForces => "element_forces",
+            Stage::SpringForces => "spring_forces",
             Stage::Gravity => "gravity",
             Stage::Loads => "loads",
             Stage::Solve => "solve",
@@ -55,6 +59,8 @@ impl Schedule {
         let stages = Stage::ALL
             .into_iter()
             .filter(|s| match s {
+                Stage::ElementForces => scene.thread.model == ThreadKind::Ancf,
+                Stage::SpringForces => scene.thread.model == ThreadKind::MassSpring,
                 Stage::Gravity => scene.gravity.is_active(),
                 Stage::Loads => !scene.loads.is_empty(),
                 _ => true,

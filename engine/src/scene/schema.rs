@@ -58,6 +58,21 @@ pub struct ThreadModel {
     /// Kelvin–Voigt time constant `α` in `σ = E (ε + α ε̇)` (s), `[0, 1]`. Default: 0.
     #[serde(default)]
     pub damping: Real,
+    /// How threads are discretized. Default: `ancf`.
+    #[serde(default)]
+    pub model: ThreadKind,
+}
+
+/// The thread discretization.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThreadKind {
+    /// ANCF cable elements (positions and gradients at nodes; axial and bending stiffness).
+    #[default]
+    Ancf,
+    /// Point masses at the nodes joined by axial springs (`k = EA/l`, tension-only under the
+    /// slack law); no bending, no gradients. The model the paper compares against.
+    MassSpring,
 }
 
 /// A thread cross-section.

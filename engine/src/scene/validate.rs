@@ -205,6 +205,12 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     };
     for (i, s) in scene.supports.iter().enumerate() {
         node_ref(&mut c, &format!("supports[{i}].at"), &s.at);
+        if s.kind == SupportKind::Clamped && t.model == ThreadKind::MassSpring {
+            c.fail(
+                format!("supports[{i}].kind"),
+                "clamped holds a gradient, and mass_spring threads have none: use pinned",
+            );
+        }
     }
     for (i, l) in scene.loads.iter().enumerate() {
         node_ref(&mut c, &format!("loads[{i}].at"), &l.at);
