@@ -5,10 +5,12 @@ use crate::snapshot::SnapshotSchedule;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use snare_engine::build::build_world;
-use snare_engine::net::net_layout;
+use snare_engine::net::{cells, net_layout};
 use snare_engine::scene::{DynamicSolver, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
+use snare_systems::capture::{CaptureMetrics, CaptureObserver};
+use snare_systems::contact::ContactSystem;
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
@@ -37,6 +39,8 @@ pub struct Simulation {
     pub deployment: Option<DeploymentObserver>,
     /// Snapshots to take during a dynamic run (set before [`Simulation::run`]).
     pub snapshots: Option<SnapshotSchedule>,
+    /// The captured-count observer (scenes with a net and debris).
+    pub capture: Option<CaptureObserver>,
 }
 
 /// Displacement of a loaded node, reported by static solves.
@@ -89,6 +93,8 @@ pub struct RunSummary {
     pub initial_bending_energy_j: f64,
     /// Deployment metrics (scenes with a net; PHYSICS.md §5).
     pub deployment: Option<DeploymentMetrics>,
+    /// Capture metrics (scenes with a net and debris; PHYSICS.md §5).
+    pub capture: Option<CaptureMetrics>,
     /// Final axial strain energy (J).
     pub axial_energy_j: f64,
     /// Final bending strain energy (J).
@@ -142,6 +148,13 @@ impl Simulation {
         let world = build_world(&scene);
         let state = State::pack(&world);
         let mut assembler = Assembler::new(&state, scene.gravity, Schedule::for_scene(&scene));
+        if scene.debris.is_some() {
+            assembler.contact = Some(ContactSystem::new(
+                &state,
+                scene.contact.penalty,
+                scene.contact.margin,
+            ));
+        }
         let (mut estimator, mut critical) = (None, None);
         if let Solver::Dynamic(d) = &scene.solver {
             let mut est = CriticalStepEstimator::new(&state, &assembler)?;
@@ -193,7 +206,27 @@ impl Simulation {
                 net.size.0 * net.size.1,
             )
         });
+        let capture = match (&scene.net, &scene.debris) {
+            (Some(net), Some(_)) => {
+                let first = scene.threads.len();
+                let (na, nb) = (cells(net.size.0, net.mesh), cells(net.size.1, net.mesh));
+                let per = net.elements_per_cell;
+                let grid = (0..=nb)
+                    .map(|j| {
+                        (0..=na)
+                            .map(|i| state.thread_nodes[first + j][i * per])
+                            .collect()
+                    })
+                    .collect();
+                let corners = net_layout(net, first)
+                    .corners
+                    .map(|r| state.thread_nodes[r.thread][r.node]);
+                Some(CaptureObserver::new(grid, corners))
+            }
+            _ => None,
+        };
         Ok(Simulation {
+            capture,
             scene,
             world,
             state,
@@ -291,6 +324,7 @@ impl Simulation {
             initial_axial_energy_j: initial.axial,
             initial_bending_energy_j: initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
+            capture: self.capture.as_ref().map(|c| c.metrics()),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,
@@ -321,6 +355,9 @@ impl Simulation {
         ];
         if self.deployment.is_some() {
             columns.extend([("area_ratio", "1"), ("travel", "m")]);
+        }
+        if self.capture.is_some() {
+            columns.push(("captured", "1"));
         }
         self.series = TimeSeries::new(&columns);
         let n = (d.duration / dt).round().max(1.0) as usize;
@@ -408,6 +445,9 @@ impl Simulation {
         if let Some(d) = self.deployment.as_mut() {
             let (ratio, travel) = d.observe(&self.state);
             row.extend([ratio, travel]);
+        }
+        if let Some(c) = self.capture.as_mut() {
+            row.push(c.observe(&self.state) as f64);
         }
         self.series.rows.push(row);
     }

@@ -22,6 +22,8 @@ pub struct Snapshot {
     pub threads: Vec<Vec<Vec3>>,
     /// Bullet positions (m).
     pub bullets: Vec<Vec3>,
+    /// Debris centres and radii (m).
+    pub debris: Vec<(Vec3, f64)>,
 }
 
 /// Points sampled per element on the cubic.
@@ -48,11 +50,19 @@ impl Snapshot {
             }
         }
         let bullets = st.bullets.iter().map(|&s| State::slot(&st.q, s)).collect();
+        let debris = st
+            .particles
+            .slots
+            .iter()
+            .zip(&st.particles.radius)
+            .map(|(&s, &r)| (State::slot(&st.q, s), r))
+            .collect();
         Snapshot {
             time: st.time,
             label: String::new(),
             threads,
             bullets,
+            debris,
         }
     }
 }
@@ -123,7 +133,13 @@ fn draw(
     // One common scale for every panel, so the panels compare.
     let pts = shots
         .iter()
-        .flat_map(|s| s.threads.iter().flatten().chain(&s.bullets))
+        .flat_map(|s| {
+            s.threads
+                .iter()
+                .flatten()
+                .chain(&s.bullets)
+                .chain(s.debris.iter().map(|(x, _)| x))
+        })
         .map(|x| project(*x, axes));
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (x, y) in pts {
@@ -152,6 +168,15 @@ fn draw(
                 0.5 * (x0 + x1) - half..0.5 * (x0 + x1) + half,
                 0.5 * (y0 + y1) - half..0.5 * (y0 + y1) + half,
             )?;
+        // Spheres first (behind the net), to scale: the panel is ~400 px across 2·half metres.
+        let px = 400.0 / (2.0 * half);
+        chart.draw_series(shot.debris.iter().map(|(x, r)| {
+            Circle::new(
+                project(*x, axes),
+                ((r * px) as i32).max(1),
+                RGBColor(120, 120, 120).stroke_width(1),
+            )
+        }))?;
         for line in &shot.threads {
             chart.draw_series(LineSeries::new(
                 line.iter().map(|x| project(*x, axes)),

@@ -69,6 +69,7 @@ fn check_jacobians(scene: &str) {
         Some(snare::systems::assembly::Jacobians {
             stiffness: &mut k,
             damping: Some(&mut c),
+            contact: false,
         }),
     );
     let dense = |vals: &[f64]| {

@@ -134,6 +134,19 @@ pub fn build_world(scene: &Scene) -> World {
     for th in threads {
         world.spawn((th,));
     }
+    let cloud = crate::debris::particles(scene).expect("validated: the cloud fits");
+    for (index, p) in cloud.into_iter().enumerate() {
+        world.spawn((
+            Position(p.position),
+            Velocity(p.velocity),
+            Reference(p.position),
+            Particle {
+                index,
+                radius: p.radius,
+                mass: p.mass,
+            },
+        ));
+    }
     world
 }
 

@@ -48,6 +48,17 @@ pub struct Bullet {
     pub mass: Real,
 }
 
+/// A debris sphere on the position entity it is (PHYSICS.md §3: 3 DOFs, `M = m I₃`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Particle {
+    /// Order in the cloud (numbering is by this, not by hecs row).
+    pub index: usize,
+    /// Radius (m).
+    pub radius: Real,
+    /// Mass (kg).
+    pub mass: Real,
+}
+
 /// Cross-section and constitutive choices of a cable element.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableSection {

@@ -15,6 +15,7 @@
 //! * [`net`]: thread layouts: straight threads and the net generator with its folds.
 //! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
 //! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
+//! * [`debris`]: the debris cloud generators (lattice, seeded random).
 //! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
 
@@ -25,6 +26,7 @@
 pub mod ancf;
 pub mod build;
 pub mod components;
+pub mod debris;
 pub mod gravity;
 pub mod math;
 pub mod net;

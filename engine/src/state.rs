@@ -53,6 +53,15 @@ pub struct Springs {
     pub thread: Vec<u32>,
 }
 
+/// Packed debris spheres.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Particles {
+    /// The position slot of each sphere.
+    pub slots: Vec<u32>,
+    /// Radius of each sphere (m).
+    pub radius: Vec<Real>,
+}
+
 /// The packed state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
@@ -82,6 +91,8 @@ pub struct State {
     pub springs: Springs,
     /// The position slots carrying bullets.
     pub bullets: Vec<u32>,
+    /// Debris spheres, after every thread slot.
+    pub particles: Particles,
     /// For each thread, its position slots in order along it.
     pub thread_nodes: Vec<Vec<u32>>,
 }
@@ -105,6 +116,7 @@ impl State {
             element_kinds: Vec::new(),
             springs: Springs::default(),
             bullets: Vec::new(),
+            particles: Particles::default(),
             thread_nodes: Vec::new(),
         };
         let mut slot_of: HashMap<Entity, u32> = HashMap::new();
@@ -194,6 +206,18 @@ impl State {
                 st.elements.kind.push(k as u32);
                 st.elements.thread.push(th.index as u32);
             }
+        }
+        let mut cloud: Vec<(Entity, Particle)> = world
+            .query::<(Entity, &Particle)>()
+            .iter()
+            .map(|(e, p)| (e, *p))
+            .collect();
+        cloud.sort_by_key(|(_, p)| p.index);
+        for (e, p) in cloud {
+            let s = slot(&mut st, e);
+            st.lumped_mass[s as usize] += p.mass;
+            st.particles.slots.push(s);
+            st.particles.radius.push(p.radius);
         }
         st
     }

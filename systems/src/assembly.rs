@@ -7,6 +7,7 @@
 //! and [`Assembler::residual`] returns `r` with, on request, `K = ∂r/∂q` and `C = ∂r/∂q̇` in the
 //! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
 
+use crate::contact::{ContactSystem, ContactTerms};
 use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use snare_engine::ancf::{ElementForces, element_forces};
@@ -25,14 +26,16 @@ pub struct Energies {
     pub gravity: Real,
     /// Potential of the dead loads, `-λ F·q`.
     pub load: Real,
+    /// Penalty energy of the contacts.
+    pub contact: Real,
     /// Largest axial tension at any Gauss point.
     pub max_tension: Real,
 }
 
 impl Energies {
-    /// Strain plus gravity plus load potential.
+    /// Strain plus gravity plus load plus contact potential.
     pub fn potential(&self) -> Real {
-        self.axial + self.bending + self.gravity + self.load
+        self.axial + self.bending + self.gravity + self.load + self.contact
     }
 }
 
@@ -42,6 +45,9 @@ pub struct Jacobians<'a> {
     pub stiffness: &'a mut [Real],
     /// `C = ∂r/∂q̇`, if wanted.
     pub damping: Option<&'a mut [Real]>,
+    /// Add the contact stiffness to `K` (its blocks must be in the pattern: see
+    /// [`Assembler::ensure_contact_pattern`]); without it `K` omits contact.
+    pub contact: bool,
 }
 
 /// Assembles global forces and Jacobians for one topology.
@@ -54,6 +60,10 @@ pub struct Assembler {
     pub schedule: Schedule,
     /// Wall time per stage.
     pub timers: StageTimers,
+    /// Contact detection and forces (scenes with debris).
+    pub contact: Option<ContactSystem>,
+    /// Contact slot pairs added to the pattern so far.
+    couplings: Vec<(u32, u32)>,
     scratch: ElementForces,
 }
 
@@ -65,8 +75,50 @@ impl Assembler {
             gravity,
             schedule,
             timers: StageTimers::default(),
+            contact: None,
+            couplings: vec![],
             scratch: ElementForces::default(),
         }
+    }
+
+    /// Make sure the pattern holds the contact blocks of every candidate pair the broadphase
+    /// finds at `st` (each element's four slots with the sphere's, sphere with sphere), so the
+    /// Newton matrix can take the contact stiffness. Pairs are only added, never dropped, so
+    /// the pattern settles and is rebuilt only when contact reaches new slot pairs. Returns
+    /// true if it was rebuilt: every value array in the old order is then invalid (integrators
+    /// rebuild their matrices and their symbolic factorization).
+    pub fn ensure_contact_pattern(&mut self, st: &State) -> bool {
+        let Some(contact) = self.contact.as_mut() else {
+            return false;
+        };
+        contact.broadphase.update(st);
+        let b = &contact.broadphase;
+        let needed = b
+            .element_sphere
+            .iter()
+            .flat_map(|&(el, p)| {
+                let ps = st.particles.slots[p as usize];
+                st.elements.slots[el as usize].map(|s| (s, ps))
+            })
+            .chain(b.sphere_sphere.iter().map(|&(a, c)| {
+                (
+                    st.particles.slots[a as usize],
+                    st.particles.slots[c as usize],
+                )
+            }));
+        let before = self.couplings.len();
+        for (i, j) in needed {
+            if self.pattern.block(i, j).is_none() {
+                self.couplings.push((i, j));
+            }
+        }
+        if self.couplings.len() == before {
+            return false;
+        }
+        self.couplings.sort_unstable();
+        self.couplings.dedup();
+        self.pattern = BlockPattern::with_couplings(st, &self.couplings);
+        true
     }
 
     /// A zeroed value array for a matrix of this pattern.
@@ -207,6 +259,40 @@ impl Assembler {
                         pattern.add(j.stiffness, pattern.diagonal[s], &kk);
                     }
                 }
+            });
+        }
+        if let (true, Some(contact)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
+            self.timers.time(Stage::Contact, || {
+                contact.detect(st);
+                let mut add_force = |s: u32, f: Vec3| {
+                    let i = 3 * s as usize;
+                    r[i] += f.x;
+                    r[i + 1] += f.y;
+                    r[i + 2] += f.z;
+                };
+                // Contact stiffness only where asked (the implicit Newton matrix, whose
+                // pattern the integrator has extended to the contacts first).
+                let mut stiffness = jac
+                    .as_mut()
+                    .filter(|j| j.contact)
+                    .map(|j| &mut *j.stiffness);
+                let with_blocks = stiffness.is_some();
+                let mut add_block = |i: u32, k: u32, m: Mat3| {
+                    if let Some(v) = stiffness.as_deref_mut() {
+                        let b = pattern
+                            .block(i, k)
+                            .expect("the contact blocks were added to the pattern");
+                        pattern.add(v, b, &m);
+                    }
+                };
+                en.contact = contact.apply(
+                    st,
+                    ContactTerms {
+                        forces: &mut add_force,
+                        blocks: with_blocks
+                            .then_some(&mut add_block as &mut dyn FnMut(u32, u32, Mat3)),
+                    },
+                );
             });
         }
         if self.schedule.has(Stage::Loads) {

@@ -86,6 +86,7 @@ impl CriticalStepEstimator {
             Some(Jacobians {
                 stiffness: &mut self.k,
                 damping: Some(&mut self.c),
+                contact: false,
             }),
         );
         // Fixed DOFs carry identity rows in K and M (eigenvalue 1): keep them out of the iterate.

@@ -58,14 +58,25 @@ impl DeploymentObserver {
         design_area: Real,
     ) -> Self {
         let n = st.n_dofs();
+        // The net only (threads and bullets): the debris slots come after every thread slot.
+        let first_particle = st
+            .particles
+            .slots
+            .first()
+            .map_or(st.n_slots(), |&s| s as usize);
+        let net = |s: usize| s < first_particle;
+        let position = |s: usize| st.slot_kind[s] == SlotKind::Position;
         let ones: Vec<Real> = (0..n)
-            .map(|i| (i % 3 == 0 && st.slot_kind[i / 3] == SlotKind::Position) as u8 as Real)
+            .map(|i| (i % 3 == 0 && net(i / 3) && position(i / 3)) as u8 as Real)
             .collect();
         let mut w = vec![0.0; n];
         pattern.mul(mass, &ones, &mut w);
         let weights: Vec<Real> = (0..st.n_slots()).map(|s| w[3 * s]).collect();
+        let weights: Vec<Real> = (0..st.n_slots())
+            .map(|s| if net(s) { weights[s] } else { 0.0 })
+            .collect();
         let total_mass = (0..st.n_slots())
-            .filter(|&s| st.slot_kind[s] == SlotKind::Position)
+            .filter(|&s| position(s))
             .map(|s| weights[s])
             .sum();
         DeploymentObserver {

@@ -121,6 +121,8 @@ pub struct GeneralizedAlpha {
     pub rejected: usize,
     /// Newton iterations so far (accepted and rejected steps).
     pub total_iterations: usize,
+    /// Times contact forced a new sparsity pattern (and a new symbolic factorization).
+    pub pattern_rebuilds: usize,
     successes: usize,
 }
 
@@ -175,6 +177,7 @@ impl GeneralizedAlpha {
             last_iterations: 0,
             rejected: 0,
             total_iterations: 0,
+            pattern_rebuilds: 0,
             successes: 0,
         })
     }
@@ -259,6 +262,15 @@ impl GeneralizedAlpha {
         for it in 1..=self.max_iterations {
             self.total_iterations += 1;
             update(st, x);
+            if asm.ensure_contact_pattern(st) {
+                // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
+                self.mass = asm.mass(st);
+                self.lu = LuSolver::new(&asm.pattern);
+                self.k = asm.matrix();
+                self.c = asm.matrix();
+                self.s = asm.matrix();
+                self.pattern_rebuilds += 1;
+            }
             self.energies = asm.residual(
                 st,
                 1.0,
@@ -266,6 +278,7 @@ impl GeneralizedAlpha {
                 Some(Jacobians {
                     stiffness: &mut self.k,
                     damping: Some(&mut self.c),
+                    contact: true,
                 }),
             );
             asm.pattern.mul(&self.mass, x, &mut self.tmp);

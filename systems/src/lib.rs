@@ -6,6 +6,9 @@
 //! * [`pattern`]: the block-sparse pattern of the global matrices, built once per topology,
 //!   with each element's block positions precomputed so refills are index arithmetic.
 //! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
+//! * [`broadphase`]: parry BVHs over thread elements and spheres, refitted every step.
+//! * [`capture`]: the captured count by the generalized winding number of the closed net.
+//! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
 //! * [`explicit`]: velocity Verlet and symplectic Euler with the consistent mass matrix factored
@@ -22,6 +25,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
+pub mod broadphase;
+pub mod capture;
+pub mod contact;
 pub mod critical;
 pub mod deployment;
 pub mod explicit;

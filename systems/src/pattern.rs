@@ -32,8 +32,14 @@ pub struct BlockPattern {
 }
 
 impl BlockPattern {
-    /// The pattern of `state`'s elements and slots.
+    /// The pattern of `state`'s elements, springs and slots.
     pub fn new(state: &State) -> Self {
+        Self::with_couplings(state, &[])
+    }
+
+    /// The pattern of `state` plus blocks coupling each slot pair in `extra` (both ways):
+    /// contacts, which come and go.
+    pub fn with_couplings(state: &State, extra: &[(u32, u32)]) -> Self {
         let ns = state.n_slots();
         let mut block_rows: Vec<Vec<u32>> = (0..ns as u32).map(|s| vec![s]).collect();
         let couplings = state
@@ -48,6 +54,10 @@ impl BlockPattern {
                     block_rows[j as usize].push(i);
                 }
             }
+        }
+        for &(i, j) in extra {
+            block_rows[j as usize].push(i);
+            block_rows[i as usize].push(j);
         }
         for rows in &mut block_rows {
             rows.sort_unstable();
@@ -100,6 +110,15 @@ impl BlockPattern {
             }
         }
         p
+    }
+
+    /// The block of rows of slot `i` in the columns of slot `j`, if it is in the pattern.
+    pub fn block(&self, i: u32, j: u32) -> Option<BlockId> {
+        let rank = self.block_rows[j as usize].binary_search(&i).ok()?;
+        Some(BlockId {
+            col: j,
+            rank: rank as u32,
+        })
     }
 
     /// The block of rows of slot `i` in the columns of slot `j` (must be in the pattern).

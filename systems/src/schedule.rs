@@ -13,6 +13,8 @@ pub enum Stage {
     ElementForces,
     /// Forces of the springs of mass–spring threads (and their Jacobians).
     SpringForces,
+    /// Contact: broadphase refit, narrowphase, penalty forces (scenes with debris).
+    Contact,
     /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
     Gravity,
     /// Dead point loads; skipped when a scene has none.
@@ -25,9 +27,10 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::ElementForces,
         Stage::SpringForces,
+        Stage::Contact,
         Stage::Gravity,
         Stage::Loads,
         Stage::Solve,
@@ -39,6 +42,7 @@ impl Stage {
         match self {
             Stage::ElementForces => "element_forces",
             Stage::SpringForces => "spring_forces",
+            Stage::Contact => "contact",
             Stage::Gravity => "gravity",
             Stage::Loads => "loads",
             Stage::Solve => "solve",
@@ -61,6 +65,7 @@ impl Schedule {
             .filter(|s| match s {
                 Stage::ElementForces => scene.thread.model == ThreadKind::Ancf,
                 Stage::SpringForces => scene.thread.model == ThreadKind::MassSpring,
+                Stage::Contact => scene.debris.is_some(),
                 Stage::Gravity => scene.gravity.is_active(),
                 Stage::Loads => !scene.loads.is_empty(),
                 _ => true,

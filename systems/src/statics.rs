@@ -96,6 +96,7 @@ pub fn solve_static(
                 Some(Jacobians {
                     stiffness: &mut k,
                     damping: None,
+                    contact: false,
                 }),
             );
             rel = norm(&r) / scale;

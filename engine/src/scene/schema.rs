@@ -32,6 +32,12 @@ pub struct Scene {
     /// Bullets: lumped masses at thread nodes (PHYSICS.md §3). Default: none.
     #[serde(default)]
     pub bullets: Vec<BulletSpec>,
+    /// A cloud of debris spheres (PHYSICS.md §3). Default: none (no contact systems run).
+    #[serde(default)]
+    pub debris: Option<DebrisSpec>,
+    /// Penalty contact parameters (PHYSICS.md §4). Default: the paper's.
+    #[serde(default)]
+    pub contact: ContactSpec,
     /// Gravity model. Default: `none`.
     #[serde(default)]
     pub gravity: Gravity,
@@ -240,6 +246,98 @@ pub struct NetBullets {
     pub speed: Real,
     /// Shooting angle from the travel direction (degrees), `[0, 90]`.
     pub angle_deg: Real,
+}
+
+/// A debris cloud: spheres of one radius and mass (or per-particle values), placed by a
+/// generator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DebrisSpec {
+    /// Where the spheres are.
+    pub cloud: Cloud,
+    /// Sphere radius (m), `(0, 100]` (the lattice's; a random cloud draws its own).
+    #[serde(default = "default_radius")]
+    pub radius: Real,
+    /// Sphere mass (kg), `(0, 1e9]` (the lattice's; a random cloud derives it from `density`).
+    #[serde(default = "default_particle_mass")]
+    pub mass: Real,
+    /// Initial velocity of every sphere (m/s). Default: at rest.
+    #[serde(default)]
+    pub velocity: Vec3,
+}
+
+fn default_radius() -> Real {
+    0.15
+}
+fn default_particle_mass() -> Real {
+    0.1
+}
+
+/// Debris cloud generators.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Cloud {
+    /// The paper's lattice: `layers` of `rows × columns` spheres `spacing` apart, layers
+    /// `layer_spacing` apart along the net's travel direction, centred on the net's axis, the
+    /// first layer `distance` from the net's centre (origin and `+z` without a net).
+    Lattice {
+        /// Layers, `[1, 10000]`.
+        layers: usize,
+        /// Rows (along e₂), `[1, 10000]`.
+        rows: usize,
+        /// Columns (along e₁), `[1, 10000]`.
+        columns: usize,
+        /// In-layer spacing (m), `(0, 1e3]`; at least the diameter.
+        spacing: Real,
+        /// Layer spacing (m), `(0, 1e3]`; at least the diameter.
+        layer_spacing: Real,
+        /// Distance from the net's centre to the first layer along the travel (m), `[0, 1e6]`.
+        distance: Real,
+    },
+    /// `count` non-overlapping spheres drawn uniformly in a box (seeded, reproducible).
+    Random {
+        /// Number of spheres, `[1, 10000000]`.
+        count: usize,
+        /// Seed of the PCG generator.
+        seed: u64,
+        /// Box centre (m).
+        center: Vec3,
+        /// Box half sizes (m), each `(0, 1e6]`.
+        half_extent: Vec3,
+        /// Radius range (m): uniform in `[min, max]`, `0 < min ≤ max ≤ 100`.
+        radius_range: (Real, Real),
+        /// Density (kg/m³), `(0, 1e5]`: mass `ρ 4/3 π r³`.
+        density: Real,
+    },
+}
+
+/// Penalty contact (PHYSICS.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// Penalty stiffness `p` (N/m), `(0, 1e13]`. Default: 1e6 (the paper's).
+    #[serde(default = "default_penalty")]
+    pub penalty: Real,
+    /// Broadphase margin (m), `[0, 10]`: boxes are inflated by it so the pair list survives
+    /// small motions. Default: 0.05.
+    #[serde(default = "default_margin")]
+    pub margin: Real,
+}
+
+fn default_penalty() -> Real {
+    1e6
+}
+fn default_margin() -> Real {
+    0.05
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            penalty: default_penalty(),
+            margin: default_margin(),
+        }
+    }
 }
 
 /// A node of a thread: `node` counts from 0 at `start` to `elements` at `end`.

@@ -72,6 +72,117 @@ impl Checker {
 /// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
 const MAX_COORD: Real = 1e6;
 
+const TRIES_NOTE: &str = "1000 random tries per sphere";
+
+/// Check the debris spec; true if it is valid enough to generate.
+fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
+    let before = c.errors.len();
+    c.vec("debris.velocity", d.velocity, 1e5);
+    match d.cloud {
+        Cloud::Lattice {
+            layers,
+            rows,
+            columns,
+            spacing,
+            layer_spacing,
+            distance,
+        } => {
+            c.real("debris.radius", d.radius, 0.0, 100.0, true);
+            c.real("debris.mass", d.mass, 0.0, 1e9, true);
+            c.count("debris.cloud.layers", layers, 1, 10_000);
+            c.count("debris.cloud.rows", rows, 1, 10_000);
+            c.count("debris.cloud.columns", columns, 1, 10_000);
+            if layers.saturating_mul(rows).saturating_mul(columns) > 10_000_000 {
+                c.fail("debris.cloud", "more than 1e7 spheres");
+            }
+            c.real("debris.cloud.spacing", spacing, 0.0, 1e3, true);
+            c.real("debris.cloud.layer_spacing", layer_spacing, 0.0, 1e3, true);
+            c.real("debris.cloud.distance", distance, 0.0, 1e6, false);
+            for (path, gap, many) in [
+                ("debris.cloud.spacing", spacing, rows.max(columns) > 1),
+                ("debris.cloud.layer_spacing", layer_spacing, layers > 1),
+            ] {
+                if many && gap.is_finite() && d.radius.is_finite() && gap < 2.0 * d.radius {
+                    c.fail(
+                        path,
+                        format!(
+                            "{gap} m is less than the sphere diameter {} m: the spheres would start overlapping",
+                            2.0 * d.radius
+                        ),
+                    );
+                }
+            }
+        }
+        Cloud::Random {
+            count,
+            center,
+            half_extent,
+            radius_range: (lo, hi),
+            density,
+            ..
+        } => {
+            c.count("debris.cloud.count", count, 1, 10_000_000);
+            c.vec("debris.cloud.center", center, MAX_COORD);
+            c.vec("debris.cloud.half_extent", half_extent, 1e6);
+            if half_extent.is_finite() && half_extent.min_element() <= 0.0 {
+                c.fail(
+                    "debris.cloud.half_extent",
+                    "every half size must be positive",
+                );
+            }
+            c.real("debris.cloud.radius_range.0", lo, 0.0, 100.0, true);
+            c.real("debris.cloud.radius_range.1", hi, 0.0, 100.0, true);
+            if lo.is_finite() && hi.is_finite() && lo > hi {
+                c.fail(
+                    "debris.cloud.radius_range",
+                    format!("({lo}, {hi}): the minimum exceeds the maximum"),
+                );
+            }
+            c.real("debris.cloud.density", density, 0.0, 1e5, true);
+        }
+    }
+    c.errors.len() == before
+}
+
+/// No sphere may start touching a thread (a particle inside the net): segments between
+/// consecutive initial nodes against the spheres near the net's bounding box.
+fn check_clear_of_threads(c: &mut Checker, scene: &Scene, cloud: &[crate::debris::ParticleInit]) {
+    let (layouts, _) = crate::build::layouts(scene);
+    let thread_radius = scene.thread.section.properties().radius;
+    let points = layouts
+        .iter()
+        .flat_map(|l| l.nodes.iter().map(|n| n.position));
+    let (lo, hi) = points.fold(
+        (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
+        |(a, b), x| (a.min(x), b.max(x)),
+    );
+    for (i, p) in cloud.iter().enumerate() {
+        let reach = p.radius + thread_radius;
+        if (p.position - lo).min_element() < -reach || (hi - p.position).min_element() < -reach {
+            continue;
+        }
+        for (t, l) in layouts.iter().enumerate() {
+            for w in l.nodes.windows(2) {
+                let (a, b) = (w[0].position, w[1].position);
+                let ab = b - a;
+                let f = ((p.position - a).dot(ab) / ab.length_squared().max(Real::MIN_POSITIVE))
+                    .clamp(0.0, 1.0);
+                if (a + f * ab - p.position).length() < reach {
+                    c.fail(
+                        format!("debris.cloud (sphere {i})"),
+                        format!(
+                            "the sphere at {} m (radius {} m) starts touching thread {t}: move the \
+                             cloud away from the net",
+                            p.position, p.radius
+                        ),
+                    );
+                    return;
+                }
+            }
+        }
+    }
+}
+
 /// Check the net; true if it is valid enough to count its threads.
 fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
     let before = c.errors.len();
@@ -165,8 +276,18 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         }
     }
     c.real("thread.damping", t.damping, 0.0, 1.0, false);
-    if scene.threads.is_empty() && scene.net.is_none() {
-        c.fail("threads", "a scene needs at least one thread or a net");
+    if scene.threads.is_empty() && scene.net.is_none() && scene.debris.is_none() {
+        c.fail(
+            "threads",
+            "a scene needs at least one thread, a net or debris",
+        );
+    }
+    if scene.debris.is_some() && matches!(scene.solver, Solver::Static(_)) {
+        c.fail(
+            "solver",
+            "static solves do not take debris (a free sphere has no static equilibrium): use \
+             solver: dynamic(...)",
+        );
     }
     for (i, th) in scene.threads.iter().enumerate() {
         let p = format!("threads[{i}]");
@@ -219,6 +340,24 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     for (i, b) in scene.bullets.iter().enumerate() {
         node_ref(&mut c, &format!("bullets[{i}].at"), &b.at);
         c.real(&format!("bullets[{i}].mass"), b.mass, 0.0, 1e6, true);
+    }
+    let c0 = c.errors.len();
+    c.real("contact.penalty", scene.contact.penalty, 0.0, 1e13, true);
+    c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
+    if let Some(d) = &scene.debris
+        && check_debris(&mut c, d)
+        && c.errors.len() == c0
+    {
+        match crate::debris::particles(scene) {
+            Err(placed) => c.fail(
+                "debris.cloud.count",
+                format!(
+                    "only {placed} spheres fit in the box without overlap ({TRIES_NOTE}): \
+                     enlarge half_extent or lower count"
+                ),
+            ),
+            Ok(cloud) => check_clear_of_threads(&mut c, scene, &cloud),
+        }
     }
     match scene.gravity {
         Gravity::None => {}

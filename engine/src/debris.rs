@@ -1,0 +1,147 @@
+//! Debris cloud generators (PHYSICS.md §3, §6): the paper's lattice and a seeded random cloud.
+
+use crate::math::{Real, Vec3};
+use crate::net::net_axes;
+use crate::scene::{Cloud, DebrisSpec, Scene};
+use rand::{Rng, SeedableRng};
+use std::collections::HashMap;
+
+/// One sphere's initial state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleInit {
+    /// Centre (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+    /// Radius (m).
+    pub radius: Real,
+    /// Mass (kg).
+    pub mass: Real,
+}
+
+/// Tries per sphere before a random cloud gives up.
+const TRIES: usize = 1000;
+
+/// The spheres of `scene`'s debris cloud (none without one). A random cloud that cannot place
+/// every sphere without overlap returns how many it placed.
+pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, usize> {
+    let Some(spec) = &scene.debris else {
+        return Ok(vec![]);
+    };
+    let (center, travel) = scene
+        .net
+        .as_ref()
+        .map_or((Vec3::ZERO, Vec3::Z), |n| (n.center, n.travel));
+    match spec.cloud {
+        Cloud::Lattice {
+            layers,
+            rows,
+            columns,
+            spacing,
+            layer_spacing,
+            distance,
+        } => Ok(lattice(
+            spec,
+            center,
+            travel,
+            [layers, rows, columns],
+            spacing,
+            layer_spacing,
+            distance,
+        )),
+        Cloud::Random {
+            count,
+            seed,
+            center,
+            half_extent,
+            radius_range,
+            density,
+        } => random(
+            spec,
+            count,
+            seed,
+            center,
+            half_extent,
+            radius_range,
+            density,
+        ),
+    }
+}
+
+fn lattice(
+    spec: &DebrisSpec,
+    center: Vec3,
+    travel: Vec3,
+    [layers, rows, columns]: [usize; 3],
+    spacing: Real,
+    layer_spacing: Real,
+    distance: Real,
+) -> Vec<ParticleInit> {
+    let (e1, e2, d) = net_axes(travel);
+    let half = |n: usize| 0.5 * (n as Real - 1.0) * spacing;
+    let mut out = Vec::with_capacity(layers * rows * columns);
+    for k in 0..layers {
+        for j in 0..rows {
+            for i in 0..columns {
+                let position = center
+                    + (distance + k as Real * layer_spacing) * d
+                    + (i as Real * spacing - half(columns)) * e1
+                    + (j as Real * spacing - half(rows)) * e2;
+                out.push(ParticleInit {
+                    position,
+                    velocity: spec.velocity,
+                    radius: spec.radius,
+                    mass: spec.mass,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn random(
+    spec: &DebrisSpec,
+    count: usize,
+    seed: u64,
+    center: Vec3,
+    half_extent: Vec3,
+    (r_min, r_max): (Real, Real),
+    density: Real,
+) -> Result<Vec<ParticleInit>, usize> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    // Overlap checks against a hash grid of cell 2 r_max: only the 27 neighbouring cells.
+    let cell = 2.0 * r_max;
+    let key = |x: Vec3| (x / cell).floor().as_i64vec3().to_array();
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let mut out: Vec<ParticleInit> = Vec::with_capacity(count);
+    for _ in 0..count {
+        let placed = (0..TRIES).find_map(|_| {
+            let u = Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 - Vec3::ONE;
+            let x = center + u * half_extent;
+            let r = r_min + (r_max - r_min) * rng.random::<Real>();
+            let k = key(x);
+            let free = (-1..=1).all(|a| {
+                (-1..=1).all(|b| {
+                    (-1..=1).all(|c| {
+                        grid.get(&[k[0] + a, k[1] + b, k[2] + c]).is_none_or(|ids| {
+                            ids.iter()
+                                .all(|&i| (out[i].position - x).length() >= out[i].radius + r)
+                        })
+                    })
+                })
+            });
+            free.then_some((x, r, k))
+        });
+        let Some((position, radius, k)) = placed else {
+            return Err(out.len());
+        };
+        grid.entry(k).or_default().push(out.len());
+        out.push(ParticleInit {
+            position,
+            velocity: spec.velocity,
+            radius,
+            mass: density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,170 @@
+//! The capture metric (PHYSICS.md §5): a particle is captured when it is inside the envelope
+//! closed by the net surface and a lid over the net's edge.
+//!
+//! The surface is the knot grid, two triangles per mesh cell; the lid is a fan from the centroid
+//! of the four bullets to the boundary knots, traversed the other way round so the two make one
+//! consistently oriented closed surface whatever shape the net takes. Inside is decided by the
+//! generalized winding number `w(p) = Σ Ω_t(p) / 4π` over its triangles (Jacobson et al. 2013),
+//! with the solid angle of a triangle by Van Oosterom & Strackee (1983):
+//!
+//! ```text
+//! tan(Ω/2) = a·(b × c) / (|a||b||c| + (a·b)|c| + (a·c)|b| + (b·c)|a|),   a, b, c = vertices − p
+//! ```
+//!
+//! `|w| ≥ ½` is inside: robust for the non-convex, self-folding envelope of a wrapping net,
+//! where a convex hull would count the particles the net only brushes past.
+
+use snare_engine::state::State;
+use snare_engine::{Real, Vec3};
+
+/// Solid angle of the triangle `(a, b, c)` seen from `p` (signed by orientation).
+pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Real {
+    let (a, b, c) = (a - p, b - p, c - p);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let num = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * num.atan2(den)
+}
+
+/// Counts the captured particles of a net.
+#[derive(Debug, Clone)]
+pub struct CaptureObserver {
+    /// Knot slots, `grid[j][i]` (row j along e₂, column i along e₁).
+    grid: Vec<Vec<u32>>,
+    corners: [u32; 4],
+    triangles: Vec<[Vec3; 3]>,
+    /// Samples `(time, captured count)`.
+    pub samples: Vec<(Real, usize)>,
+}
+
+/// What a capture run reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct CaptureMetrics {
+    /// Captured at the end.
+    pub captured_final: usize,
+    /// Most captured at once.
+    pub captured_max: usize,
+    /// First time the most were captured (s).
+    pub captured_max_time_s: Real,
+}
+
+impl CaptureObserver {
+    /// Observe the net with knot grid `grid[j][i]` and corner bullets `corners`.
+    pub fn new(grid: Vec<Vec<u32>>, corners: [u32; 4]) -> Self {
+        CaptureObserver {
+            grid,
+            corners,
+            triangles: vec![],
+            samples: vec![],
+        }
+    }
+
+    /// The closed surface at `st` (net cells, then the lid).
+    fn close(&mut self, st: &State) {
+        let x = |s: u32| State::slot(&st.q, s);
+        let g = &self.grid;
+        let (rows, cols) = (g.len(), g[0].len());
+        self.triangles.clear();
+        for j in 0..rows - 1 {
+            for i in 0..cols - 1 {
+                let (a, b, c, d) = (
+                    x(g[j][i]),
+                    x(g[j][i + 1]),
+                    x(g[j + 1][i + 1]),
+                    x(g[j + 1][i]),
+                );
+                self.triangles.push([a, b, c]);
+                self.triangles.push([a, c, d]);
+            }
+        }
+        // Boundary, counter-clockwise about the travel (the orientation the cells induce).
+        let mut edge: Vec<u32> = vec![];
+        edge.extend((0..cols - 1).map(|i| g[0][i]));
+        edge.extend((0..rows - 1).map(|j| g[j][cols - 1]));
+        edge.extend((1..cols).rev().map(|i| g[rows - 1][i]));
+        edge.extend((1..rows).rev().map(|j| g[j][0]));
+        let centre = self.corners.iter().map(|&s| x(s)).sum::<Vec3>() / 4.0;
+        for k in 0..edge.len() {
+            let (a, b) = (x(edge[k]), x(edge[(k + 1) % edge.len()]));
+            self.triangles.push([centre, b, a]);
+        }
+    }
+
+    /// Winding number of the closed surface (as last closed) about `p`.
+    pub fn winding(&self, p: Vec3) -> Real {
+        let total: Real = self
+            .triangles
+            .iter()
+            .map(|t| solid_angle(p, t[0], t[1], t[2]))
+            .sum();
+        total / (4.0 * std::f64::consts::PI)
+    }
+
+    /// Count and record the captured particles of `st`.
+    pub fn observe(&mut self, st: &State) -> usize {
+        self.close(st);
+        let n = st
+            .particles
+            .slots
+            .iter()
+            .filter(|&&s| self.winding(State::slot(&st.q, s)).abs() >= 0.5)
+            .count();
+        self.samples.push((st.time, n));
+        n
+    }
+
+    /// The metrics of the samples so far.
+    pub fn metrics(&self) -> CaptureMetrics {
+        let mut m = CaptureMetrics::default();
+        for &(t, n) in &self.samples {
+            if n > m.captured_max {
+                m.captured_max = n;
+                m.captured_max_time_s = t;
+            }
+        }
+        m.captured_final = self.samples.last().map_or(0, |s| s.1);
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A closed unit cube of 12 triangles: winding 1 inside, 0 outside.
+    #[test]
+    fn winding_number_of_a_cube() {
+        let v = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
+        let c = [
+            v(0., 0., 0.),
+            v(1., 0., 0.),
+            v(1., 1., 0.),
+            v(0., 1., 0.),
+            v(0., 0., 1.),
+            v(1., 0., 1.),
+            v(1., 1., 1.),
+            v(0., 1., 1.),
+        ];
+        let faces = [
+            [0, 3, 2, 1],
+            [4, 5, 6, 7],
+            [0, 1, 5, 4],
+            [1, 2, 6, 5],
+            [2, 3, 7, 6],
+            [3, 0, 4, 7],
+        ];
+        let w = |p: Vec3| {
+            faces
+                .iter()
+                .map(|f| {
+                    solid_angle(p, c[f[0]], c[f[1]], c[f[2]])
+                        + solid_angle(p, c[f[0]], c[f[2]], c[f[3]])
+                })
+                .sum::<f64>()
+                / (4.0 * std::f64::consts::PI)
+        };
+        assert!((w(v(0.5, 0.4, 0.3)) - 1.0).abs() < 1e-12);
+        assert!(w(v(1.5, 0.4, 0.3)).abs() < 1e-12);
+        assert!(w(v(0.5, 0.5, -3.0)).abs() < 1e-12);
+    }
+}
