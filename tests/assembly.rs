@@ -32,7 +32,7 @@ fn crossing_threads_share_the_knot_position_but_not_its_gradients() {
 
 #[test]
 fn global_jacobians_match_finite_differences() {
-    check_jacobians(SCENE);
+    check_jacobians(SCENE, |_| {});
 }
 
 /// The same through the mass–spring model (springs, lumped masses, pinned instead of clamped).
@@ -44,11 +44,41 @@ fn mass_spring_global_jacobians_match_finite_differences() {
     let sim = Simulation::from_ron_str(&scene, "cross").unwrap();
     assert_eq!(sim.state.n_slots(), 7, "positions only");
     assert_eq!(sim.state.springs.slots.len(), 6);
-    check_jacobians(&scene);
+    check_jacobians(&scene, |_| {});
 }
 
-fn check_jacobians(scene: &str) {
+/// Contact in the Newton matrix: a sphere pressed into the middle of thread 1's second element
+/// (interior closest point, whose motion the Jacobian must carry), one pressed onto thread 0's
+/// free end node, and a third overlapping the second (sphere–sphere).
+#[test]
+fn contact_jacobians_match_finite_differences() {
+    let scene = SCENE
+        .replace(
+            "solver: static(StaticSolver()),",
+            "solver: dynamic(DynamicSolver(integrator: newmark, dt: 1e-3, duration: 1e-3)),",
+        )
+        .replace(
+            "gravity:",
+            "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.5, \
+         layer_spacing: 1.0, distance: 3.0), radius: 0.15, mass: 0.2)), \
+         contact: ContactSpec(penalty: 1e4), gravity:",
+        );
+    check_jacobians(&scene, |st| {
+        let p = &st.particles.slots;
+        let set = |q: &mut Vec<f64>, s: u32, x: [f64; 3]| {
+            q[3 * s as usize..3 * s as usize + 3].copy_from_slice(&x)
+        };
+        // Thread 1 runs along y from −1 to 1 (4 elements): its second element spans [−0.5, 0].
+        set(&mut st.q, p[0], [0.02, -0.27, 0.12]);
+        // Thread 0's far end (node 2) is at (1, 0, 0).
+        set(&mut st.q, p[1], [1.1, 0.05, 0.08]);
+        set(&mut st.q, p[2], [1.2, 0.25, 0.1]);
+    });
+}
+
+fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::State)) {
     let mut sim = Simulation::from_ron_str(scene, "cross").unwrap();
+    prepare(&mut sim.state);
     // A strongly deformed, moving state.
     let n = sim.state.n_dofs();
     for i in 0..n {
@@ -59,6 +89,7 @@ fn check_jacobians(scene: &str) {
         }
     }
     let asm = &mut sim.assembler;
+    asm.ensure_contact_pattern(&sim.state);
     let mut k = asm.matrix();
     let mut c = asm.matrix();
     let mut r = vec![0.0; n];
@@ -69,7 +100,7 @@ fn check_jacobians(scene: &str) {
         Some(snare::systems::assembly::Jacobians {
             stiffness: &mut k,
             damping: Some(&mut c),
-            contact: false,
+            contact: true,
         }),
     );
     let dense = |vals: &[f64]| {
@@ -82,6 +113,19 @@ fn check_jacobians(scene: &str) {
         }
         m
     };
+    if let Some(contact) = &asm.contact {
+        let (threads, spheres) = (&contact.thread_contacts, &contact.sphere_contacts);
+        assert_eq!(threads.len(), 2, "{threads:?}");
+        assert!(
+            threads.iter().any(|c| c.xi > 0.0 && c.xi < 1.0),
+            "an interior contact"
+        );
+        assert!(
+            threads.iter().any(|c| c.xi == 1.0),
+            "a contact at the end node"
+        );
+        assert_eq!(spheres.len(), 1);
+    }
     let (kd, cd) = (dense(&k), dense(&c));
     let mut st = sim.state.clone();
     let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);

@@ -35,8 +35,8 @@ fn axial_tip_load_matches_green_strain_closed_form() {
             d[0]
         );
         assert!(d[1].abs() < 1e-12 && d[2].abs() < 1e-12);
-        // Tension EA ε equals the Green-strain second Piola–Kirchhoff force P/s.
-        assert!((sum.max_tension_n - p / s).abs() < 1e-9 * p);
+        // The tension EA ε s the stretched thread carries is the load P.
+        assert!((sum.max_tension_n - p).abs() < 1e-9 * p);
     }
 }
 

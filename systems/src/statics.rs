@@ -89,6 +89,10 @@ pub fn solve_static(
         let mut it = 0;
         let mut last_step = Real::INFINITY;
         loop {
+            if asm.ensure_contact_pattern(st) {
+                k = asm.matrix();
+                lu = LuSolver::new(&asm.pattern);
+            }
             energies = asm.residual(
                 st,
                 lambda,
@@ -96,7 +100,7 @@ pub fn solve_static(
                 Some(Jacobians {
                     stiffness: &mut k,
                     damping: None,
-                    contact: false,
+                    contact: true,
                 }),
             );
             rel = norm(&r) / scale;

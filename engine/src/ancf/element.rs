@@ -78,7 +78,8 @@ pub struct ElementForces {
     pub axial_energy: Real,
     /// Bending strain energy (J).
     pub bending_energy: Real,
-    /// Largest axial tension `EA ε` at a Gauss point (N); 0 if all slack or compressed.
+    /// Largest axial tension `EA ε |r_x|` at a Gauss point (N): the force the deformed thread
+    /// carries (`∂U/∂|r_x|` per unit reference length); 0 if all slack or compressed.
     pub max_tension: Real,
     /// `Q = ∂U/∂e` plus the viscous force, per slot.
     pub force: [Vec3; 4],
@@ -130,7 +131,7 @@ pub fn element_forces(
         let axial = el.axial.density(el.ea, r);
         out.axial_energy += scale * axial.psi;
         if taut {
-            out.max_tension = out.max_tension.max(el.ea * eps);
+            out.max_tension = out.max_tension.max(el.ea * eps * r.sqrt());
         }
         let mut dens = axial;
         let mut rxx = Vec3::ZERO;

@@ -13,7 +13,9 @@ pub struct Scene {
     /// A name for outputs (no unit). Default: `"scene"`.
     #[serde(default = "default_name")]
     pub name: String,
-    /// The thread model shared by every thread of the scene.
+    /// The thread model shared by every thread of the scene. Default: the paper's thread
+    /// (131 GPa, 1 mm, 1440 kg/m³, full axial law, exact bending, no damping, ANCF).
+    #[serde(default)]
     pub thread: ThreadModel,
     /// Straight threads, each meshed into equal elements. Default: none (a scene needs a thread
     /// or a net).
@@ -67,6 +69,22 @@ pub struct ThreadModel {
     /// How threads are discretized. Default: `ancf`.
     #[serde(default)]
     pub model: ThreadKind,
+}
+
+impl Default for ThreadModel {
+    fn default() -> Self {
+        ThreadModel {
+            section: Section::Circular {
+                young: 131e9,
+                diameter: 0.001,
+                density: 1440.0,
+            },
+            axial: AxialLaw::default(),
+            bending: BendingLaw::default(),
+            damping: 0.0,
+            model: ThreadKind::default(),
+        }
+    }
 }
 
 /// The thread discretization.

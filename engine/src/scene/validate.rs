@@ -282,13 +282,6 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             "a scene needs at least one thread, a net or debris",
         );
     }
-    if scene.debris.is_some() && matches!(scene.solver, Solver::Static(_)) {
-        c.fail(
-            "solver",
-            "static solves do not take debris (a free sphere has no static equilibrium): use \
-             solver: dynamic(...)",
-        );
-    }
     for (i, th) in scene.threads.iter().enumerate() {
         let p = format!("threads[{i}]");
         c.vec(&format!("{p}.start"), th.start, MAX_COORD);

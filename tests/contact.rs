@@ -1,0 +1,262 @@
+//! Penalty contact against closed forms (PHYSICS.md §4): sphere–sphere impact, a string under a
+//! sphere's weight, a sphere sliding along a thread across element ends, momentum and energy
+//! through contact, and explicit against implicit as the step shrinks.
+
+use snare::Simulation;
+use snare::engine::Vec3;
+use snare::engine::scene::{Integrator, Solver, parse_scene};
+use snare::engine::state::{SlotKind, State};
+use snare::systems::stepper::Stepper;
+
+fn set(st: &mut State, slot: u32, x: Vec3) {
+    st.q[3 * slot as usize..3 * slot as usize + 3].copy_from_slice(&x.to_array());
+}
+
+/// Two 0.1 kg spheres (R = 0.15 m, p = 1e6 N/m) meet head-on at ±1 m/s. A linear penalty on
+/// the reduced mass m/2 makes the contact a half period of `ω = √(2p/m)`: it lasts
+/// `π/ω = 7.025e-4 s` (within 1 %, the issue's bound; velocity Verlet at 1e-6 s resolves it to
+/// 0.15 %), and with no damping they part at the speed they met (restitution 1 within 1e-3).
+#[test]
+fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
+    let text = r#"Scene(
+        name: "impact",
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 2, spacing: 0.35,
+                                            layer_spacing: 1.0, distance: 0.0), radius: 0.15, mass: 0.1)),
+        contact: ContactSpec(penalty: 1e6),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 0.03)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "impact").unwrap();
+    let p = sim.state.particles.slots.clone();
+    sim.state.v[3 * p[0] as usize] = 1.0;
+    sim.state.v[3 * p[1] as usize] = -1.0;
+    let mut stepper =
+        Stepper::new(Integrator::VelocityVerlet, &sim.state, &mut sim.assembler).unwrap();
+    let (dt, mut inside, mut first, mut last) = (1e-6, false, 0.0, 0.0);
+    for step in 1..=30_000 {
+        stepper
+            .step(&mut sim.state, &mut sim.assembler, dt)
+            .unwrap();
+        let d = (State::slot(&sim.state.q, p[0]) - State::slot(&sim.state.q, p[1])).length();
+        let now = d < 0.3;
+        if now && !inside {
+            first = step as f64 * dt;
+        }
+        if !now && inside {
+            last = step as f64 * dt;
+        }
+        inside = now;
+    }
+    let duration = last - first;
+    let expected = std::f64::consts::PI / (2.0 * 1e6 / 0.1f64).sqrt();
+    println!("contact {duration:.4e} s, expected {expected:.4e} s");
+    assert!((duration - expected).abs() < 0.01 * expected);
+    let v = sim.state.v[3 * p[1] as usize];
+    assert!((v - 1.0).abs() < 1e-3, "restitution {v}");
+}
+
+/// A string (EA = 1e4 N, no bending) of two threads of 1 m knotted at the middle (each keeps
+/// its own gradient, so the string may kink there), pinned at x = ±1.01 m, so pre-stretched,
+/// with a 1 kg sphere (R = 0.1 m) resting on the knot under g = 9.81 m/s² (the string itself
+/// nearly massless). A round load touches the V of the string at two points, where the arms are
+/// tangent to the sphere (4.4 mm either side of the knot here): the closed form below. The
+/// solve (Newton through the contact Jacobian) meets its sag and tension; the sphere touches
+/// each thread once, inside its last element. The kink there is what a C¹ cubic cannot carry:
+/// it rounds it over part of the element, which leaves the sphere's sag 3.6e-3, 2.5e-3, 0.9e-3
+/// relative off at 2, 8, 32 elements per half. Tolerances at 8: sag 3e-3, tension 2e-3 (a
+/// penalty force off by its factor would move the sag by the penetration, the tension by %).
+#[test]
+fn string_under_a_sphere_matches_the_closed_form() {
+    let text = r#"Scene(
+        name: "string",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 0.0, rho_a: 1e-9, radius: 0.001), bending: none),
+        threads: [
+            ThreadSpec(start: (-1.0, 0.0, 0.0), end: (0.0, 0.0, 0.0), elements: 8),
+            ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8),
+        ],
+        supports: [
+            Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
+            Support(at: NodeRef(thread: 1, node: 8), kind: pinned),
+        ],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 1.0), radius: 0.1, mass: 1.0)),
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: static(StaticSolver(load_steps: 10)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "string").unwrap();
+    let a = 1.01;
+    let st = &mut sim.state;
+    // Stretch along x: positions and gradients alike.
+    for s in 0..st.n_slots() {
+        st.q[3 * s] *= a;
+    }
+    // The sphere just touching the knot from above.
+    let sphere = st.particles.slots[0];
+    set(st, sphere, Vec3::new(0.0, 0.0, 0.1 + 0.001 - 1e-4));
+    let summary = sim.run().unwrap();
+    // Where the sphere rests: its centre is R cos φ above the contact points.
+    let centre = State::slot(&sim.state.q, sphere).z;
+    let contacts = &sim.assembler.contact.as_ref().unwrap().thread_contacts;
+    assert_eq!(contacts.len(), 2, "{contacts:?}");
+    let (ea, w, reach) = (1e4, 9.81, 0.1 + 0.001 - contacts[0].gap.abs());
+    // The closed form of a round load on a string: the sphere touches the V at ±x_c, where the
+    // arms are tangent to it (x_c = R sin φ); between the contacts the string is straight, and
+    // the tension T is one along it (no friction). For a trial sag δ of the contact points:
+    // sin φ = δ/s₁, s₁ = √((a − x_c)² + δ²), λ = (s₁ + x_c)/l₀, T = EA λ (λ² − 1)/2, and the
+    // sphere balances W = 2 T sin φ.
+    let shape = |d: f64| {
+        let mut xc = 0.0;
+        for _ in 0..100 {
+            let s1 = ((a - xc) * (a - xc) + d * d).sqrt();
+            xc = reach * d / s1;
+        }
+        let s1 = ((a - xc) * (a - xc) + d * d).sqrt();
+        let l = (s1 + xc) / 1.0;
+        (ea * 0.5 * (l * l - 1.0) * l, d / s1)
+    };
+    let (mut lo, mut hi) = (0.0, 0.5);
+    for _ in 0..200 {
+        let d = 0.5 * (lo + hi);
+        let (t, sin) = shape(d);
+        if 2.0 * t * sin < w {
+            lo = d;
+        } else {
+            hi = d;
+        }
+    }
+    let exact = 0.5 * (lo + hi);
+    let tension = |d: f64| shape(d).0;
+    let sin = shape(exact).1;
+    let expected = -exact + reach * (1.0 - sin * sin).sqrt();
+    let sag = reach - centre;
+    println!(
+        "sphere sag {sag:.8} m (closed form {:.8}), T = {} N ({} N)",
+        reach - expected,
+        summary.max_tension_n,
+        tension(exact)
+    );
+    assert!((centre - expected).abs() < 3e-3 * (reach - expected));
+    assert!((summary.max_tension_n - tension(exact)).abs() < 2e-3 * tension(exact));
+}
+
+/// A sphere dragged along a straight thread at a constant 1 cm overlap feels `p · 0.01` at
+/// every point, across the nodes between elements included: no jump, no drop-out, no double
+/// count (which would double it), to 1e-9 relative over 1801 positions.
+#[test]
+fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
+    let text = r#"Scene(
+        name: "slide",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 0.01, radius: 0.001)),
+        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 4)],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 1.0), radius: 0.1, mass: 1.0)),
+        contact: ContactSpec(penalty: 1e5),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "slide").unwrap();
+    let sphere = sim.state.particles.slots[0] as usize;
+    let mut r = vec![0.0; sim.state.n_dofs()];
+    let expected = 1e5 * 0.01;
+    let mut worst: f64 = 0.0;
+    for k in 0..=1800 {
+        let x = -0.9 + 1.8 * k as f64 / 1800.0;
+        let mut st = sim.state.clone();
+        set(
+            &mut st,
+            sphere as u32,
+            Vec3::new(x, 0.0, 0.1 + 0.001 - 0.01),
+        );
+        sim.assembler.residual(&st, 1.0, &mut r, None);
+        // r = ∂V/∂x: the push on the sphere is −r.
+        let f = -Vec3::new(r[3 * sphere], r[3 * sphere + 1], r[3 * sphere + 2]);
+        worst = worst.max((f - Vec3::new(0.0, 0.0, expected)).length() / expected);
+    }
+    assert!(worst < 1e-9, "worst relative deviation {worst:e}");
+}
+
+const THROW: &str = r#"Scene(
+    name: "throw",
+    thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0)),
+    threads: [ThreadSpec(start: (-0.5, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 8, velocity: (0.0, 0.0, 5.0))],
+    debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.35,
+                                        layer_spacing: 1.0, distance: 0.2), radius: 0.15, mass: 0.01)),
+    contact: ContactSpec(penalty: 1e4),
+    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
+)"#;
+
+fn momentum(sim: &Simulation) -> Vec3 {
+    let m = sim.assembler.mass(&sim.state);
+    let mut mv = vec![0.0; sim.state.n_dofs()];
+    sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
+    (0..sim.state.n_slots())
+        .filter(|&s| sim.state.slot_kind[s] == SlotKind::Position)
+        .map(|s| State::slot(&mv, s as u32))
+        .sum()
+}
+
+/// A thread thrown at 5 m/s into three spheres at rest, no other force: contact is internal,
+/// so the total momentum (thread and spheres) is conserved to round-off (1e-12 relative:
+/// action equals reaction in every contact), the spheres take a share of it, and the energy
+/// (kinetic + strain + penalty) is kept to 1e-3 of the kinetic energy by velocity Verlet.
+#[test]
+fn contact_conserves_momentum_and_energy() {
+    let mut sim = parse_scene(THROW, "throw")
+        .map(Simulation::from_scene)
+        .unwrap()
+        .unwrap();
+    let p0 = momentum(&sim);
+    sim.run().unwrap();
+    let p1 = momentum(&sim);
+    assert!((p1 - p0).length() < 1e-12 * p0.length(), "{p0} -> {p1}");
+    let sphere_speed = sim
+        .state
+        .particles
+        .slots
+        .iter()
+        .map(|&s| State::slot(&sim.state.v, s).z)
+        .fold(0.0, f64::max);
+    assert!(sphere_speed > 1.0, "the spheres were hit: {sphere_speed}");
+    let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
+    let ke0 = sim.series.rows[0][1];
+    let worst = total
+        .iter()
+        .map(|e| (e - total[0]).abs())
+        .fold(0.0, f64::max);
+    println!("energy error {worst:.3e} J of {ke0:.3e} J");
+    assert!(worst < 1e-3 * ke0);
+}
+
+/// A softer throw (one heavier sphere, a softer penalty so the contact lasts ~20 ms) with
+/// Newmark, Newton through the contact Jacobian and the pattern extended as contacts appear,
+/// converges to the explicit answer as the step shrinks: the sphere's final velocity along the
+/// throw differs from a Verlet reference (2e-6 s) by less at each halving (measured 1.1e-1,
+/// 4.9e-3, 7.7e-4 m/s at 4e-4, 2e-4, 1e-4 s), and by < 2e-3 m/s (0.04 % of the throw) at the
+/// finest. (The sideways velocity is symmetry-breaking noise of ~5e-4 m/s in every run.)
+#[test]
+fn implicit_contact_converges_to_the_explicit_answer() {
+    let soft = THROW
+        .replace("young: 1e9, diameter: 0.002", "young: 1e8, diameter: 0.005")
+        .replace("columns: 3", "columns: 1")
+        .replace("mass: 0.01", "mass: 0.05")
+        .replace("penalty: 1e4", "penalty: 1e3")
+        .replace("duration: 0.1", "duration: 0.08");
+    let speed = |integrator: Integrator, dt: f64| {
+        let mut scene = parse_scene(&soft, "soft").unwrap();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+            d.dt = dt;
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        sim.run().unwrap();
+        State::slot(&sim.state.v, sim.state.particles.slots[0]).z
+    };
+    let reference = speed(Integrator::VelocityVerlet, 2e-6);
+    assert!(reference > 1.0, "the sphere was hit: {reference}");
+    let mut last = f64::INFINITY;
+    for dt in [4e-4, 2e-4, 1e-4] {
+        let err = (speed(Integrator::Newmark, dt) - reference).abs();
+        println!("Newmark dt = {dt:e}: velocity error {err:.3e} m/s");
+        assert!(err < last, "{err} after {last}");
+        last = err;
+    }
+    assert!(last < 2e-3, "{last}");
+}
