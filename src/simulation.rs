@@ -4,13 +4,14 @@ use crate::output::{TimeSeries, write_atomic};
 use crate::snapshot::SnapshotSchedule;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
+use snare_engine::Vec3;
 use snare_engine::build::build_world;
 use snare_engine::net::{cells, net_layout};
 use snare_engine::scene::{DynamicSolver, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
-use snare_systems::contact::ContactSystem;
+use snare_systems::contact::{ContactSystem, TUNNEL_FRACTION, step_motion};
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
@@ -63,6 +64,8 @@ pub struct RunSummary {
     pub integrator: String,
     /// Why the run stopped early, if it did (`null` for a complete run).
     pub failure: Option<String>,
+    /// What the run noticed but survived (tunnelling risk, …).
+    pub warnings: Vec<String>,
     /// Time steps (dynamic) or Newton iterations (static).
     pub steps: usize,
     /// Simulated time (s); 0 for a static solve.
@@ -133,6 +136,7 @@ struct DynamicReport {
     critical_min: Option<f64>,
     newton: Option<(usize, usize)>,
     failure: Option<String>,
+    warnings: Vec<String>,
 }
 
 impl Simulation {
@@ -270,6 +274,7 @@ impl Simulation {
                     critical_min: None,
                     newton: None,
                     failure: None,
+                    warnings: vec![],
                 }
             }
             Solver::Dynamic(d) => self.run_dynamic(&d)?,
@@ -298,6 +303,7 @@ impl Simulation {
             scene: self.scene.name.clone(),
             integrator: integrator.to_string(),
             failure: report.failure.clone(),
+            warnings: report.warnings.clone(),
             steps: report.steps,
             sim_time_s: self.state.time,
             wall_time_s: start.elapsed().as_secs_f64(),
@@ -384,7 +390,15 @@ impl Simulation {
             critical_min: None,
             newton: None,
             failure: None,
+            warnings: vec![],
         };
+        // Tunnelling watch (scenes with contact): the step's largest motion against the sizes.
+        let mut q_prev = self
+            .assembler
+            .contact
+            .as_ref()
+            .map(|_| self.state.q.clone());
+        let mut tunnel: (usize, f64, f64, u32) = (0, 0.0, 0.0, 0);
         for step in 1..=n {
             let t0 = self.state.time;
             if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
@@ -395,6 +409,16 @@ impl Simulation {
                 break;
             }
             report.steps = step;
+            if let Some(q0) = q_prev.as_mut() {
+                let (ratio, slot) = step_motion(&self.state, q0);
+                if ratio > TUNNEL_FRACTION {
+                    tunnel.0 += 1;
+                    if ratio > tunnel.1 {
+                        tunnel = (tunnel.0, ratio, self.state.time, slot);
+                    }
+                }
+                q0.copy_from_slice(&self.state.q);
+            }
             if let Some(s) = self.snapshots.as_mut() {
                 s.observe(&self.state, dt);
             }
@@ -417,6 +441,13 @@ impl Simulation {
                 let c = est.estimate(&self.state, &mut self.assembler);
                 critical_min = critical_min.map(|m| m.min(c.dt));
             }
+        }
+        if tunnel.0 > 0 {
+            report.warnings.push(format!(
+                "tunnelling risk: in {} steps something moved more than {TUNNEL_FRACTION} of the \
+                 contact size in one step (worst {:.2} at t = {:.6e} s, slot {}): reduce solver.dt",
+                tunnel.0, tunnel.1, tunnel.2, tunnel.3
+            ));
         }
         report.energies = stepper.energies();
         report.critical_min = critical_min;
@@ -477,6 +508,25 @@ impl Simulation {
             self.state.time,
             hotspot(&self.state)
         )
+    }
+
+    /// Linear and angular momentum (about the origin) of everything: `p = Σ_pos (M v)_k` and
+    /// `L = Σ_k e_k × (M v)_k` over all slots. Both hold for the consistent cable mass because it
+    /// is a scalar matrix times I₃ (`∫ r × ṙ ρA dx = Σ_kj M_kj e_k × ė_j`).
+    pub fn momenta(&self) -> (Vec3, Vec3) {
+        let st = &self.state;
+        let m = self.assembler.mass(st);
+        let mut mv = vec![0.0; st.n_dofs()];
+        self.assembler.pattern.mul(&m, &st.v, &mut mv);
+        let (mut p, mut l) = (Vec3::ZERO, Vec3::ZERO);
+        for s in 0..st.n_slots() {
+            let f = State::slot(&mv, s as u32);
+            if st.slot_kind[s] == SlotKind::Position {
+                p += f;
+            }
+            l += State::slot(&st.q, s as u32).cross(f);
+        }
+        (p, l)
     }
 
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
-use snare_engine::scene::{Fold, Scene, Solver, ThreadKind, load_scene_file, parse_ron};
+use snare_engine::scene::{Cloud, Fold, Scene, Solver, ThreadKind, load_scene_file, parse_ron};
 use std::path::{Path, PathBuf};
 
 /// A study file.
@@ -61,6 +61,8 @@ pub enum Axis {
     Dt(Vec<f64>),
     /// `thread.model`.
     ThreadModel(Vec<ThreadKind>),
+    /// `debris.cloud.distance` of a lattice cloud (m).
+    CloudDistance(Vec<f64>),
 }
 
 impl Axis {
@@ -73,6 +75,7 @@ impl Axis {
             Axis::Gravity(_) => "gravity",
             Axis::Dt(_) => "dt",
             Axis::ThreadModel(_) => "thread_model",
+            Axis::CloudDistance(_) => "cloud_distance",
         }
     }
 
@@ -84,7 +87,8 @@ impl Axis {
             | Axis::BulletMass(v)
             | Axis::ShootingAngleDeg(v)
             | Axis::FoldScale(v)
-            | Axis::Dt(v) => v.len(),
+            | Axis::Dt(v)
+            | Axis::CloudDistance(v) => v.len(),
         }
     }
 
@@ -118,6 +122,13 @@ impl Axis {
             Axis::Gravity(g) => {
                 scene.gravity = g[i].1;
                 g[i].0.clone()
+            }
+            Axis::CloudDistance(v) => {
+                match scene.debris.as_mut().map(|d| &mut d.cloud) {
+                    Some(Cloud::Lattice { distance, .. }) => *distance = v[i],
+                    _ => bail!("cloud_distance needs a lattice debris cloud"),
+                }
+                format!("{}", v[i])
             }
             Axis::ThreadModel(m) => {
                 scene.thread.model = m[i];
@@ -247,13 +258,23 @@ pub fn run(study: &Study, base: &Scene, out: &Path) -> Result<Vec<CaseResult>> {
         write_atomic(&dir.join("timeseries.csv"), r.series.to_csv().as_bytes())?;
     }
     write_atomic(&out.join("sweep.csv"), table(study, &results).as_bytes())?;
+    if results.iter().any(|r| r.summary.capture.is_some()) {
+        curves(&results, "time", "time [s]", "captured")
+            .titled(format!("{}: particles captured against time", study.name))
+            .write_png(&out.join("captured_vs_time.png"))?;
+    }
     if results.iter().any(|r| r.summary.deployment.is_some()) {
-        curves(&results, "time", "time [s]")
+        curves(&results, "time", "time [s]", "area_ratio")
             .titled(format!("{}: area ratio against time", study.name))
             .write_png(&out.join("area_vs_time.png"))?;
-        curves(&results, "travel", "travel of the centre of mass [m]")
-            .titled(format!("{}: area ratio against travel", study.name))
-            .write_png(&out.join("area_vs_travel.png"))?;
+        curves(
+            &results,
+            "travel",
+            "travel of the centre of mass [m]",
+            "area_ratio",
+        )
+        .titled(format!("{}: area ratio against travel", study.name))
+        .write_png(&out.join("area_vs_travel.png"))?;
     }
     Ok(results)
 }
@@ -267,16 +288,17 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
     }
     s.push_str(
         ",max_area_ratio [1],deployment_time [s],traveling_distance [m],effective_period [s],\
-         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],steps [1],wall [s],status\n",
+         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],captured_final [1],captured_max [1],captured_max_time [s],steps [1],wall [s],status\n",
     );
     for (k, r) in results.iter().enumerate() {
         let d = r.summary.deployment.unwrap_or_default();
+        let c = r.summary.capture.unwrap_or_default();
         s.push_str(&format!("{k}"));
         for (_, v) in &r.params {
             s.push_str(&format!(",{v}"));
         }
         s.push_str(&format!(
-            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{:.3},{}\n",
+            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{},{:.4},{},{:.3},{}\n",
             d.max_area_ratio,
             d.deployment_time_s,
             d.traveling_distance_m,
@@ -284,6 +306,9 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
             d.effective_distance_m,
             r.summary.initial_axial_energy_j,
             r.summary.initial_bending_energy_j,
+            c.captured_final,
+            c.captured_max,
+            c.captured_max_time_s,
             r.summary.steps,
             r.summary.wall_time_s,
             if r.failure.is_some() { "failed" } else { "ok" }
@@ -292,13 +317,13 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
     s
 }
 
-/// Area ratio against the column `x` of each case's series.
-fn curves(results: &[CaseResult], x: &str, x_label: &str) -> LinePlot {
+/// Column `y` against column `x` of each case's series.
+fn curves(results: &[CaseResult], x: &str, x_label: &str, y: &str) -> LinePlot {
     let col = |r: &CaseResult, name: &str| r.series.header.iter().position(|h| h.starts_with(name));
     let curves = results
         .iter()
         .filter_map(|r| {
-            let (ix, iy) = (col(r, x)?, col(r, "area_ratio")?);
+            let (ix, iy) = (col(r, x)?, col(r, y)?);
             Some(Curve {
                 label: r.label(),
                 points: r.series.rows.iter().map(|row| (row[ix], row[iy])).collect(),
@@ -309,7 +334,7 @@ fn curves(results: &[CaseResult], x: &str, x_label: &str) -> LinePlot {
     LinePlot {
         title: String::new(),
         x_label: x_label.into(),
-        y_label: "area ratio [1]".into(),
+        y_label: format!("{y} [1]"),
         log_x: false,
         log_y: false,
         curves,

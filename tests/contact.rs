@@ -5,7 +5,7 @@
 use snare::Simulation;
 use snare::engine::Vec3;
 use snare::engine::scene::{Integrator, Solver, parse_scene};
-use snare::engine::state::{SlotKind, State};
+use snare::engine::state::State;
 use snare::systems::stepper::Stepper;
 
 fn set(st: &mut State, slot: u32, x: Vec3) {
@@ -183,16 +183,6 @@ const THROW: &str = r#"Scene(
     solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
 )"#;
 
-fn momentum(sim: &Simulation) -> Vec3 {
-    let m = sim.assembler.mass(&sim.state);
-    let mut mv = vec![0.0; sim.state.n_dofs()];
-    sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
-    (0..sim.state.n_slots())
-        .filter(|&s| sim.state.slot_kind[s] == SlotKind::Position)
-        .map(|s| State::slot(&mv, s as u32))
-        .sum()
-}
-
 /// A thread thrown at 5 m/s into three spheres at rest, no other force: contact is internal,
 /// so the total momentum (thread and spheres) is conserved to round-off (1e-12 relative:
 /// action equals reaction in every contact), the spheres take a share of it, and the energy
@@ -203,9 +193,9 @@ fn contact_conserves_momentum_and_energy() {
         .map(Simulation::from_scene)
         .unwrap()
         .unwrap();
-    let p0 = momentum(&sim);
+    let p0 = sim.momenta().0;
     sim.run().unwrap();
-    let p1 = momentum(&sim);
+    let p1 = sim.momenta().0;
     assert!((p1 - p0).length() < 1e-12 * p0.length(), "{p0} -> {p1}");
     let sphere_speed = sim
         .state
@@ -259,4 +249,26 @@ fn implicit_contact_converges_to_the_explicit_answer() {
         last = err;
     }
     assert!(last < 2e-3, "{last}");
+}
+
+/// A thread thrown at 5 km/s moves 5 cm per 1e-5 s step, more than a quarter of the contact
+/// size (thread radius + sphere radius, 0.151 m): the run says so in its summary; the 5 m/s
+/// throw does not.
+#[test]
+fn a_step_that_could_tunnel_is_reported() {
+    let fast = THROW
+        .replace("velocity: (0.0, 0.0, 5.0)", "velocity: (0.0, 0.0, 5000.0)")
+        .replace("duration: 0.1", "duration: 2e-4");
+    let mut sim = Simulation::from_ron_str(&fast, "fast").unwrap();
+    let summary = sim.run().unwrap();
+    assert!(
+        summary
+            .warnings
+            .iter()
+            .any(|w| w.contains("tunnelling risk")),
+        "{:?}",
+        summary.warnings
+    );
+    let mut calm = Simulation::from_ron_str(THROW, "throw").unwrap();
+    assert!(calm.run().unwrap().warnings.is_empty());
 }

@@ -4,7 +4,7 @@
 use snare::Simulation;
 use snare::engine::scene::{Fold, Scene, SceneError, Solver, parse_scene};
 use snare::engine::state::SlotKind;
-use snare::engine::{Vec3, state::State};
+use snare::engine::Vec3;
 
 fn paper(duration: f64) -> Scene {
     let text = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();
@@ -133,22 +133,13 @@ fn accordion_fold_starts_nearly_stress_free_under_the_full_law() {
 #[test]
 fn bullets_set_the_momentum_and_the_travel_is_the_centre_of_mass_motion() {
     let mut sim = Simulation::from_scene(paper(0.05)).unwrap();
-    let momentum = |sim: &Simulation| {
-        let m = sim.assembler.mass(&sim.state);
-        let mut mv = vec![0.0; sim.state.n_dofs()];
-        sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
-        (0..sim.state.n_slots())
-            .filter(|&s| sim.state.slot_kind[s] == SlotKind::Position)
-            .map(|s| State::slot(&mv, s as u32))
-            .sum::<Vec3>()
-    };
     let (mb, v, th) = (0.6, 21.0, 30f64.to_radians());
     let rho_a = sim.scene.thread.section.properties().rho_a;
-    let p0 = momentum(&sim);
+    let p0 = sim.momenta().0;
     let expected = Vec3::new(0.0, 0.0, 4.0 * (mb + rho_a * 0.5) * v * th.cos());
     assert!((p0 - expected).length() < 1e-12 * expected.length(), "{p0}");
     sim.run().unwrap();
-    let p1 = momentum(&sim);
+    let p1 = sim.momenta().0;
     assert!((p1 - p0).length() < 1e-11 * p0.length(), "{p0} -> {p1}");
     let m_net = 18.0 * 4.0 * rho_a;
     let vc = expected.z / (4.0 * mb + m_net);

@@ -173,23 +173,9 @@ fn free_flying_thread_conserves_linear_momentum() {
             sim.state.v[3 * s + 1] += 5.0 * (i as f64 - 3.0);
             sim.state.q[3 * s] *= 1.01;
         }
-        let momentum = |sim: &Simulation| {
-            let m = sim.assembler.mass(&sim.state);
-            let mut mv = vec![0.0; sim.state.n_dofs()];
-            sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
-            let mut p = [0.0; 3];
-            for (s, k) in sim.state.slot_kind.iter().enumerate() {
-                if *k == SlotKind::Position {
-                    for d in 0..3 {
-                        p[d] += mv[3 * s + d];
-                    }
-                }
-            }
-            p
-        };
-        let p0 = momentum(&sim);
+        let p0 = sim.momenta().0.to_array();
         sim.run().unwrap();
-        let p1 = momentum(&sim);
+        let p1 = sim.momenta().0.to_array();
         for d in 0..3 {
             assert!(
                 (p1[d] - p0[d]).abs() < 1e-12 * (1.0 + p0[d].abs()),

@@ -240,23 +240,9 @@ fn free_folded_thread_conserves_linear_and_angular_momentum() {
                 };
             sim.state.v[3 * s..3 * s + 3].copy_from_slice(&v.to_array());
         }
-        let momenta = |sim: &Simulation| {
-            let m = sim.assembler.mass(&sim.state);
-            let mut mv = vec![0.0; sim.state.n_dofs()];
-            sim.assembler.pattern.mul(&m, &sim.state.v, &mut mv);
-            let (mut p, mut l) = (snare::engine::Vec3::ZERO, snare::engine::Vec3::ZERO);
-            for s in 0..sim.state.n_slots() {
-                let f = State::slot(&mv, s as u32);
-                if sim.state.slot_kind[s] == snare::engine::state::SlotKind::Position {
-                    p += f;
-                }
-                l += State::slot(&sim.state.q, s as u32).cross(f);
-            }
-            (p, l)
-        };
-        let (p0, l0) = momenta(&sim);
+        let (p0, l0) = sim.momenta();
         sim.run().unwrap();
-        let (p1, l1) = momenta(&sim);
+        let (p1, l1) = sim.momenta();
         let (dp, dl) = ((p1 - p0).length(), (l1 - l0).length());
         println!(
             "{integrator:?}: |Δp| = {dp:.2e} of {:.3e}, |ΔL| = {dl:.2e} of {:.3e}",

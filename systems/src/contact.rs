@@ -48,6 +48,44 @@ pub struct SphereContact {
     pub gap: Real,
 }
 
+/// Largest motion per step, as a fraction of the contact size, above which a step could let a
+/// thread and a sphere pass through each other unseen (tunnelling).
+pub const TUNNEL_FRACTION: Real = 0.25;
+
+/// The worst per-step motion of a step from `q0` to `st.q` relative to contact sizes: a
+/// sphere's own radius for its centre, `R_T + R_min` (thread radius plus the smallest sphere)
+/// for thread nodes. Returns `(ratio, slot)`.
+pub fn step_motion(st: &State, q0: &[Real]) -> (Real, u32) {
+    let r_min = st
+        .particles
+        .radius
+        .iter()
+        .copied()
+        .fold(Real::INFINITY, Real::min);
+    let thread_radius = st
+        .element_kinds
+        .iter()
+        .map(|k| k.radius)
+        .fold(0.0, Real::max);
+    let moved = |s: u32| (State::slot(&st.q, s) - State::slot(q0, s)).length();
+    let mut worst = (0.0, 0);
+    for (k, &s) in st.particles.slots.iter().enumerate() {
+        let ratio = moved(s) / st.particles.radius[k];
+        if ratio > worst.0 {
+            worst = (ratio, s);
+        }
+    }
+    for nodes in &st.thread_nodes {
+        for &s in nodes {
+            let ratio = moved(s) / (thread_radius + r_min);
+            if ratio > worst.0 {
+                worst = (ratio, s);
+            }
+        }
+    }
+    worst
+}
+
 /// The closest point of an element's cubic to `p`: `(ξ, interior)`.
 pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
     let dist2 = |xi: Real| (Shape::at(xi, l).position(e) - p).length_squared();
