@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// The scene `snare` runs with no arguments.
-const DEFAULT_SCENE: &str = "scenes/paper_deploy.ron";
+const DEFAULT_SCENE: &str = "scenes/paper_capture.ron";
 
 #[derive(Parser)]
 #[command(

@@ -272,3 +272,41 @@ fn a_step_that_could_tunnel_is_reported() {
     let mut calm = Simulation::from_ron_str(THROW, "throw").unwrap();
     assert!(calm.run().unwrap().warnings.is_empty());
 }
+
+/// The capture test on a known envelope: the paper's net bent into a bowl
+/// (`z = 1.5 (ρ²/8 − 1)` over its 4 m × 4 m plane, rim at the corners), closed by the lid over
+/// its edge. Spheres in the bowl are captured, spheres above the rim or outside are not, and a
+/// sphere just under the lid but outside the rim is not either (the lid is a fan to the edge,
+/// not a convex hull).
+#[test]
+fn winding_number_counts_what_the_bent_net_encloses() {
+    let text = std::fs::read_to_string("scenes/paper_capture.ron").unwrap();
+    let mut sim = Simulation::from_ron_str(&text, "scenes/paper_capture.ron").unwrap();
+    let st = &mut sim.state;
+    let first_particle = st.particles.slots[0] as usize;
+    for s in 0..first_particle {
+        if st.slot_kind[s] == snare::engine::state::SlotKind::Position {
+            let x = State::slot(&st.q_reference, s as u32);
+            let rho2 = x.x * x.x + x.y * x.y;
+            set(st, s as u32, Vec3::new(x.x, x.y, 1.5 * (rho2 / 8.0 - 1.0)));
+        }
+    }
+    let spots = [
+        (Vec3::new(0.0, 0.0, -1.0), true),
+        (Vec3::new(0.8, -0.5, -0.9), true),
+        (Vec3::new(1.2, 1.2, -0.5), true),
+        (Vec3::new(0.0, 0.0, 0.5), false),
+        (Vec3::new(0.0, 0.0, -1.8), false),
+        (Vec3::new(2.5, 0.0, -0.2), false),
+    ];
+    let slots = st.particles.slots.clone();
+    for (k, (x, _)) in spots.iter().enumerate() {
+        set(st, slots[k], *x);
+    }
+    for &s in &slots[spots.len()..] {
+        set(st, s, Vec3::new(0.0, 0.0, 10.0));
+    }
+    let expected = spots.iter().filter(|s| s.1).count();
+    let captured = sim.capture.as_mut().unwrap().observe(&sim.state);
+    assert_eq!(captured, expected);
+}
