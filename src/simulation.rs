@@ -258,6 +258,13 @@ impl Simulation {
     /// growth, Newton failure at the smallest step) returns [`RunFailed`], which carries the
     /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows.
     pub fn run(&mut self) -> Result<RunSummary> {
+        self.run_with(&mut |_, _| {})
+    }
+
+    /// [`Simulation::run`] with an observer of one's own: called with the packed state (read
+    /// only) and the time-series row just recorded (columns as in [`Simulation::series`]'s
+    /// header), at every output sample of a dynamic run.
+    pub fn run_with(&mut self, observer: &mut dyn FnMut(&State, &[f64])) -> Result<RunSummary> {
         let start = Instant::now();
         let q0 = self.state.q.clone();
         let mut scratch = vec![0.0; self.state.n_dofs()];
@@ -277,7 +284,7 @@ impl Simulation {
                     warnings: vec![],
                 }
             }
-            Solver::Dynamic(d) => self.run_dynamic(&d)?,
+            Solver::Dynamic(d) => self.run_dynamic(&d, observer)?,
         };
         let integrator = match &self.scene.solver {
             Solver::Static(_) => "static_newton",
@@ -347,7 +354,11 @@ impl Simulation {
         }
     }
 
-    fn run_dynamic(&mut self, d: &DynamicSolver) -> Result<DynamicReport> {
+    fn run_dynamic(
+        &mut self,
+        d: &DynamicSolver,
+        observer: &mut dyn FnMut(&State, &[f64]),
+    ) -> Result<DynamicReport> {
         let (dt, every) = (d.dt, d.output_every);
         let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
         let mut columns = vec![
@@ -372,7 +383,7 @@ impl Simulation {
         if let Some(s) = self.snapshots.as_mut() {
             s.observe(&self.state, dt);
         }
-        self.record(ke, &stepper.energies());
+        self.record(ke, &stepper.energies(), observer);
         // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
         let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
         let mut critical_min = self.critical.map(|c| c.dt);
@@ -431,7 +442,7 @@ impl Simulation {
                     break;
                 }
                 if output {
-                    self.record(ke, &en);
+                    self.record(ke, &en, observer);
                 }
                 report.kinetic = ke;
             }
@@ -463,7 +474,7 @@ impl Simulation {
         ke
     }
 
-    fn record(&mut self, ke: f64, en: &Energies) {
+    fn record(&mut self, ke: f64, en: &Energies, observer: &mut dyn FnMut(&State, &[f64])) {
         let mut row = vec![
             self.state.time,
             ke,
@@ -480,6 +491,7 @@ impl Simulation {
         if let Some(c) = self.capture.as_mut() {
             row.push(c.observe(&self.state) as f64);
         }
+        observer(&self.state, &row);
         self.series.rows.push(row);
     }
 

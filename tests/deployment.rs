@@ -2,9 +2,9 @@
 //! and the paper's deployment trends.
 
 use snare::Simulation;
+use snare::engine::Vec3;
 use snare::engine::scene::{Fold, Scene, SceneError, Solver, parse_scene};
 use snare::engine::state::SlotKind;
-use snare::engine::Vec3;
 
 fn paper(duration: f64) -> Scene {
     let text = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();

@@ -1,0 +1,54 @@
+//! The embedding example runs and checks its own result; determinism of a run does not depend
+//! on the number of rayon threads.
+
+use std::process::Command;
+
+#[test]
+fn the_embedding_example_runs() {
+    let out = Command::new(env!("CARGO"))
+        .args(["run", "--release", "--quiet", "--example", "embed"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("tip lowest z"), "{stdout}");
+}
+
+/// The same scene with 1 and 2 rayon threads gives bit-identical time series (the contact
+/// scene: broadphase, narrowphase and assembly in a fixed order).
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let dir = std::env::temp_dir().join(format!("snare-det-{}", std::process::id()));
+    let scene = dir.join("short.ron");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string("scenes/paper_capture.ron")
+        .unwrap()
+        .replace("duration: 1.2", "duration: 0.3")
+        .replace("distance: 5.0", "distance: 4.0");
+    std::fs::write(&scene, text).unwrap();
+    let run = |threads: &str| {
+        let out = dir.join(format!("out{threads}"));
+        let status = Command::new(env!("CARGO_BIN_EXE_snare"))
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            status.status.success(),
+            "{}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        std::fs::read(out.join("timeseries.csv")).unwrap()
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert!(!one.is_empty());
+    assert!(one == two, "time series differ between 1 and 2 threads");
+    std::fs::remove_dir_all(&dir).ok();
+}
