@@ -7,7 +7,7 @@ use serde::Serialize;
 use snare_engine::Vec3;
 use snare_engine::build::build_world;
 use snare_engine::net::{cells, net_layout};
-use snare_engine::scene::{DynamicSolver, Scene, Solver, load_scene_file, parse_scene};
+use snare_engine::scene::{DynamicSolver, MassMatrix, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
@@ -152,6 +152,8 @@ impl Simulation {
         let world = build_world(&scene);
         let state = State::pack(&world);
         let mut assembler = Assembler::new(&state, scene.gravity, Schedule::for_scene(&scene));
+        assembler.lumped_mass =
+            matches!(&scene.solver, Solver::Dynamic(d) if d.mass == MassMatrix::Lumped);
         if scene.debris.is_some() {
             assembler.contact = Some(ContactSystem::new(
                 &state,

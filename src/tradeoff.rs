@@ -1,7 +1,7 @@
 //! The speed–accuracy trade, measured: a work–precision study of one dynamic scene.
 //!
 //! Every integrator runs the scene at a ladder of steps (explicit ones up to 0.9× the critical
-//! step, implicit ones far beyond it); each run's error is the largest node position difference
+//! step of the consistent mass, 1.8× with the lumped mass, implicit ones far beyond it); each run's error is the largest node position difference
 //! at the final time from a reference run (velocity Verlet at 1/20 of the critical step, or
 //! finer if the ladder needs it), and its work is its wall time. Steps divide the duration
 //! exactly, so every run ends at the same time.
@@ -10,7 +10,7 @@ use crate::plot::{Curve, LinePlot};
 use crate::simulation::{RunFailed, Simulation};
 use anyhow::{Result, bail};
 use serde::Serialize;
-use snare_engine::scene::{Integrator, Scene, Solver};
+use snare_engine::scene::{Integrator, MassMatrix, Scene, Solver};
 use snare_engine::state::{SlotKind, State};
 use std::time::Instant;
 
@@ -37,10 +37,14 @@ pub struct TradeoffRow {
     pub failure: Option<String>,
 }
 
-fn label(i: &Integrator) -> String {
-    match i {
+fn label(i: &Integrator, mass: MassMatrix) -> String {
+    let name = match i {
         Integrator::GeneralizedAlpha { rho_inf } => format!("generalized_alpha(rho_inf={rho_inf})"),
         other => other.name().to_string(),
+    };
+    match mass {
+        MassMatrix::Consistent => name,
+        MassMatrix::Lumped => format!("{name}+lumped"),
     }
 }
 
@@ -49,13 +53,19 @@ struct Outcome {
     row: TradeoffRow,
 }
 
-fn run_once(scene: &Scene, integrator: Integrator, steps: usize, critical: f64) -> Result<Outcome> {
+fn run_once(
+    scene: &Scene,
+    (integrator, mass): (Integrator, MassMatrix),
+    steps: usize,
+    critical: f64,
+) -> Result<Outcome> {
     let mut scene = scene.clone();
     let Solver::Dynamic(d) = &mut scene.solver else {
         bail!("the trade-off study needs a dynamic scene");
     };
     let dt = d.duration / steps as f64;
     d.integrator = integrator;
+    d.mass = mass;
     d.dt = dt;
     d.output_every = 100;
     let mut sim = Simulation::from_scene(scene)?;
@@ -80,7 +90,7 @@ fn run_once(scene: &Scene, integrator: Integrator, steps: usize, critical: f64) 
     Ok(Outcome {
         positions,
         row: TradeoffRow {
-            integrator: label(&integrator),
+            integrator: label(&integrator, mass),
             dt_s: dt,
             dt_over_critical: dt / critical,
             steps,
@@ -113,19 +123,34 @@ pub fn study(scene: &Scene) -> Result<Vec<TradeoffRow>> {
         bail!("the scene has no stiffness: nothing limits the step, no trade to measure");
     }
     let steps_for = |factor: f64| ((duration / (factor * critical)).ceil() as usize).max(1);
-    let reference = run_once(scene, Integrator::VelocityVerlet, steps_for(0.05), critical)?;
+    let reference = run_once(
+        scene,
+        (Integrator::VelocityVerlet, MassMatrix::Consistent),
+        steps_for(0.05),
+        critical,
+    )?;
     if let Some(why) = reference.row.failure {
         bail!("the reference run failed: {why}");
     }
     let mut rows = vec![];
     let explicit = [0.9, 0.45, 0.225, 0.1125];
+    // The lumped mass raises the critical step (about 2× for cable chains): one rung more.
+    let lumped = [1.8, 0.9, 0.45, 0.225];
     let implicit = [512.0, 128.0, 32.0, 8.0, 2.0, 0.5];
-    let plan: [(Integrator, &[f64]); 5] = [
-        (Integrator::VelocityVerlet, &explicit),
-        (Integrator::SymplecticEuler, &explicit),
-        (Integrator::Newmark, &implicit),
-        (Integrator::GeneralizedAlpha { rho_inf: 0.8 }, &implicit),
-        (Integrator::GeneralizedAlpha { rho_inf: 0.0 }, &implicit),
+    use MassMatrix::{Consistent, Lumped};
+    let plan: [((Integrator, MassMatrix), &[f64]); 6] = [
+        ((Integrator::VelocityVerlet, Consistent), &explicit),
+        ((Integrator::VelocityVerlet, Lumped), &lumped),
+        ((Integrator::SymplecticEuler, Consistent), &explicit),
+        ((Integrator::Newmark, Consistent), &implicit),
+        (
+            (Integrator::GeneralizedAlpha { rho_inf: 0.8 }, Consistent),
+            &implicit,
+        ),
+        (
+            (Integrator::GeneralizedAlpha { rho_inf: 0.0 }, Consistent),
+            &implicit,
+        ),
     ];
     for (integrator, factors) in plan {
         for &f in factors {

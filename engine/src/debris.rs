@@ -145,3 +145,53 @@ fn random(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{ContactSpec, Scene};
+
+    fn scene(count: usize, seed: u64, half: f64) -> Scene {
+        let text = format!(
+            "Scene(debris: Some(DebrisSpec(cloud: random(count: {count}, seed: {seed}, center: (1.0, 2.0, 3.0), \
+             half_extent: ({half}, {half}, {half}), radius_range: (0.05, 0.15), density: 2700.0))), \
+             solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-3)))"
+        );
+        let mut s: Scene = crate::scene::parse_ron(&text, "random").unwrap();
+        s.contact = ContactSpec::default();
+        s
+    }
+
+    /// 500 spheres: all in the box, none overlapping, radii in range, masses ρ 4/3 π r³; the
+    /// same seed gives the same cloud, another seed another.
+    #[test]
+    fn random_cloud_is_inside_disjoint_and_reproducible() {
+        let a = particles(&scene(500, 7, 2.0)).unwrap();
+        assert_eq!(a.len(), 500);
+        for (i, p) in a.iter().enumerate() {
+            let rel = (p.position - Vec3::new(1.0, 2.0, 3.0)).abs();
+            assert!(rel.max_element() <= 2.0);
+            assert!((0.05..=0.15).contains(&p.radius));
+            let m = 2700.0 * 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3);
+            assert!((p.mass - m).abs() < 1e-12 * m);
+            for q in &a[..i] {
+                assert!((p.position - q.position).length() >= p.radius + q.radius);
+            }
+        }
+        assert_eq!(a, particles(&scene(500, 7, 2.0)).unwrap());
+        assert_ne!(a, particles(&scene(500, 8, 2.0)).unwrap());
+    }
+
+    /// A box too small for the count is a meaning error naming the field, not a hang.
+    #[test]
+    fn an_overfull_box_is_an_error() {
+        let s = scene(1000, 1, 0.3);
+        let errors = crate::scene::validate(&s);
+        assert!(
+            errors
+                .iter()
+                .any(|e| e.path == "debris.cloud.count" && e.message.contains("fit")),
+            "{errors:?}"
+        );
+    }
+}

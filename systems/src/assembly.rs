@@ -64,6 +64,8 @@ pub struct Assembler {
     pub contact: Option<ContactSystem>,
     /// Contact slot pairs added to the pattern so far.
     couplings: Vec<(u32, u32)>,
+    /// Use the HRZ lumped mass instead of the consistent one (see [`Assembler::mass`]).
+    pub lumped_mass: bool,
     scratch: ElementForces,
 }
 
@@ -77,6 +79,7 @@ impl Assembler {
             timers: StageTimers::default(),
             contact: None,
             couplings: vec![],
+            lumped_mass: false,
             scratch: ElementForces::default(),
         }
     }
@@ -126,13 +129,26 @@ impl Assembler {
         vec![0.0; self.pattern.nnz()]
     }
 
-    /// The consistent mass matrix (element masses plus lumped masses), fixed DOFs as identity.
+    /// The mass matrix: consistent element masses (or their HRZ lumping, if
+    /// [`Assembler::lumped_mass`]) plus the point masses, fixed DOFs as identity.
     pub fn mass(&self, st: &State) -> Vec<Real> {
         let mut m = self.matrix();
         for el in 0..st.elements.slots.len() {
             let kind = &st.element_kinds[st.elements.kind[el] as usize];
-            let me = snare_engine::ancf::element_mass(kind.rho_a, kind.cable.length);
+            let (rho_a, l) = (kind.rho_a, kind.cable.length);
             let blocks = &self.pattern.element_blocks[el];
+            if self.lumped_mass {
+                let d = snare_engine::ancf::mass::element_mass_lumped(rho_a, l);
+                for k in 0..4 {
+                    self.pattern.add(
+                        &mut m,
+                        blocks[k][k],
+                        &Mat3::from_diagonal(Vec3::splat(d[k])),
+                    );
+                }
+                continue;
+            }
+            let me = snare_engine::ancf::element_mass(rho_a, l);
             for k in 0..4 {
                 for j in 0..4 {
                     self.pattern.add(

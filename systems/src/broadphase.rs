@@ -112,6 +112,14 @@ impl Broadphase {
         if position + self.reach * gradient < self.pad {
             return false;
         }
+        self.refit_and_search(st);
+        true
+    }
+
+    /// Refit both trees to the boxes of `st` and search the pairs again (what
+    /// [`Broadphase::update`] does past the skin; `benches/broadphase.rs` measures it against
+    /// a rebuild from scratch, [`Broadphase::new`]).
+    pub fn refit_and_search(&mut self, st: &State) {
         for e in 0..st.elements.slots.len() {
             let fat = element_box(st, e, self.pad);
             self.elements.insert_or_update_partially(fat, e as u32, 0.0);
@@ -128,7 +136,6 @@ impl Broadphase {
         }
         self.anchor.copy_from_slice(&st.q);
         self.collect(st);
-        true
     }
 
     fn collect(&mut self, st: &State) {

@@ -12,7 +12,7 @@
 //! `ζ = xᵀCx / (2 ω xᵀMx)` is measured on the same eigenvector.
 
 use crate::assembly::{Assembler, Jacobians};
-use crate::linear::{CholeskySolver, SolveError};
+use crate::linear::{MassSolver, SolveError};
 use snare_engine::Real;
 use snare_engine::state::State;
 
@@ -32,7 +32,7 @@ pub struct CriticalStep {
 /// Power iteration on `M⁻¹ K` with its buffers; the last eigenvector warm-starts the next call.
 pub struct CriticalStepEstimator {
     mass: Vec<Real>,
-    factor: CholeskySolver,
+    factor: MassSolver,
     k: Vec<Real>,
     c: Vec<Real>,
     x: Vec<Real>,
@@ -53,7 +53,7 @@ impl CriticalStepEstimator {
     /// along every free DOF, so no mode is missed).
     pub fn new(st: &State, asm: &Assembler) -> Result<Self, SolveError> {
         let mass = asm.mass(st);
-        let factor = CholeskySolver::new(&asm.pattern, &mass)?;
+        let factor = MassSolver::new(&asm.pattern, &mass, asm.lumped_mass)?;
         let n = st.n_dofs();
         let x = (0..n)
             .map(|i| {

@@ -14,7 +14,7 @@
 //! [`crate::critical`]).
 
 use crate::assembly::{Assembler, Energies};
-use crate::linear::{CholeskySolver, SolveError};
+use crate::linear::{MassSolver, SolveError};
 use crate::schedule::Stage;
 use snare_engine::Real;
 use snare_engine::state::State;
@@ -32,7 +32,7 @@ pub enum ExplicitScheme {
 pub struct Explicit {
     scheme: ExplicitScheme,
     mass: Vec<Real>,
-    factor: CholeskySolver,
+    factor: MassSolver,
     acc: Vec<Real>,
     r: Vec<Real>,
     tmp: Vec<Real>,
@@ -48,7 +48,7 @@ impl Explicit {
         asm: &mut Assembler,
     ) -> Result<Self, SolveError> {
         let mass = asm.mass(st);
-        let factor = CholeskySolver::new(&asm.pattern, &mass)?;
+        let factor = MassSolver::new(&asm.pattern, &mass, asm.lumped_mass)?;
         let n = st.n_dofs();
         let mut vv = Explicit {
             scheme,

@@ -75,6 +75,48 @@ impl CholeskySolver {
     }
 }
 
+/// `M⁻¹` for the mass matrix: sparse Cholesky of the consistent mass, or a division by the
+/// diagonal of a lumped one (no factorization, O(n) per solve).
+pub enum MassSolver {
+    /// Consistent mass.
+    Cholesky(CholeskySolver),
+    /// Lumped mass: the reciprocal diagonal.
+    Diagonal(Vec<Real>),
+}
+
+impl MassSolver {
+    /// Factor (or invert the diagonal of) the mass with these `values`; `lumped` says the
+    /// matrix is diagonal.
+    pub fn new(pattern: &BlockPattern, values: &[Real], lumped: bool) -> Result<Self, SolveError> {
+        if !lumped {
+            return Ok(MassSolver::Cholesky(CholeskySolver::new(pattern, values)?));
+        }
+        let n = pattern.dim();
+        let mut inv = vec![0.0; n];
+        for (col, span) in pattern.col_ptr().windows(2).enumerate() {
+            for idx in span[0]..span[1] {
+                if pattern.row_idx()[idx] == col {
+                    inv[col] = 1.0 / values[idx];
+                }
+            }
+        }
+        if let Some(i) = inv.iter().position(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(SolveError::Factor(format!(
+                "lumped mass of DOF {i} is not positive"
+            )));
+        }
+        Ok(MassSolver::Diagonal(inv))
+    }
+
+    /// Overwrite `rhs` with `M⁻¹ rhs`.
+    pub fn solve(&self, rhs: &mut [Real]) {
+        match self {
+            MassSolver::Cholesky(c) => c.solve(rhs),
+            MassSolver::Diagonal(inv) => rhs.iter_mut().zip(inv).for_each(|(x, d)| *x *= d),
+        }
+    }
+}
+
 fn symbolic_of(p: &BlockPattern) -> SymbolicSparseColMat<usize> {
     SymbolicSparseColMat::new_checked(
         p.dim(),

@@ -20,9 +20,28 @@ pub fn element_mass(rho_a: Real, l: Real) -> [[Real; 4]; 4] {
     m
 }
 
+/// The HRZ lumped (diagonal) mass (Hinton, Rock & Zienkiewicz 1976): the diagonal of `m`
+/// scaled so the translational masses sum to the element's mass `ρ A l`: `ρAl/2` per node and
+/// `ρAl · l²/78` per gradient slot (`(l²/105) · 35/26`). Diagonal, so an explicit step needs
+/// no factorization; its effect on accuracy is measured in docs/tradeoff.md.
+pub fn element_mass_lumped(rho_a: Real, l: Real) -> [Real; 4] {
+    let m = element_mass(rho_a, l);
+    let scale = rho_a * l / (m[0][0] + m[2][2]);
+    [0, 1, 2, 3].map(|k| m[k][k] * scale)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lumped_mass_keeps_the_total_and_the_hrz_ratios() {
+        let (rho_a, l) = (1.3, 0.8);
+        let d = element_mass_lumped(rho_a, l);
+        assert!((d[0] + d[2] - rho_a * l).abs() < 1e-15);
+        assert!((d[1] - rho_a * l * l * l / 78.0).abs() < 1e-15);
+        assert_eq!(d[1], d[3]);
+    }
 
     /// Closed form of the cubic Hermite consistent mass (e.g. Przemieniecki, or any FE text).
     #[test]

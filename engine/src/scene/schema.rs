@@ -467,6 +467,11 @@ pub struct DynamicSolver {
     /// Write one time-series row every this many steps, `[1, 1e9]`. Default: 1.
     #[serde(default = "default_output_every")]
     pub output_every: usize,
+    /// Mass matrix: `consistent` (exact, constant, factored once) or `lumped` (HRZ diagonal: no
+    /// factorization, a larger critical step, measured in docs/tradeoff.md). Default:
+    /// `consistent`.
+    #[serde(default)]
+    pub mass: MassMatrix,
     /// Run an explicit integrator even when `dt` is above the estimated critical step (the run
     /// is then watched for blow-up and stopped with a diagnosis). Default: false, such a scene
     /// is refused.
@@ -476,6 +481,17 @@ pub struct DynamicSolver {
 
 fn default_output_every() -> usize {
     1
+}
+
+/// Which mass matrix the integrator uses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MassMatrix {
+    /// The consistent cubic-Hermite mass.
+    #[default]
+    Consistent,
+    /// The HRZ lumped (diagonal) mass.
+    Lumped,
 }
 
 /// Time integrators.
