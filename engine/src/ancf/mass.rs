@@ -40,7 +40,7 @@ mod tests {
         let d = element_mass_lumped(rho_a, l);
         assert!((d[0] + d[2] - rho_a * l).abs() < 1e-15);
         assert!((d[1] - rho_a * l * l * l / 78.0).abs() < 1e-15);
-        assert_eq!(d[1], d[3]);
+        assert!((d[1] - d[3]).abs() < 1e-15);
     }
 
     /// Closed form of the cubic Hermite consistent mass (e.g. Przemieniecki, or any FE text).
