@@ -58,9 +58,14 @@ pub struct EnergyGuard {
     pub growth_limit: Real,
 }
 
+/// `T + U_strain`, never below zero (the bending density of the `paper` law can round to
+/// −1e-49 J on a straight thread).
 fn mechanical(ke: Real, en: &Energies) -> Real {
-    ke + en.axial + en.bending
+    (ke + en.axial + en.bending).max(0.0)
 }
+
+/// Energy differences below this are round-off whatever the scene (J).
+const ENERGY_FLOOR: Real = 1e-20;
 
 fn magnitude(ke: Real, en: &Energies) -> Real {
     mechanical(ke, en) + en.gravity.abs() + en.load.abs()
@@ -85,7 +90,7 @@ impl EnergyGuard {
         }
         self.scale = self.scale.max(mechanical(ke, en));
         self.magnitude = self.magnitude.max(magnitude(ke, en));
-        let bound = self.growth_limit * self.scale.max(1e-6 * self.magnitude);
+        let bound = self.growth_limit * self.scale.max(1e-6 * self.magnitude).max(ENERGY_FLOOR);
         if now - self.initial > bound {
             return Err(BlowUp::EnergyGrowth {
                 initial: self.initial,
