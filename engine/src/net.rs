@@ -95,6 +95,16 @@ pub fn cells(side: Real, mesh: Real) -> usize {
     (side / mesh).round() as usize
 }
 
+/// Coordinate `k` of `n` steps of `step` across a side of length `side` centred on 0, the last
+/// one exactly `side/2` (so corner tests and knot keys are not off by round-off).
+fn grid(k: usize, n: usize, side: Real, step: Real) -> Real {
+    if k == n {
+        0.5 * side
+    } else {
+        -0.5 * side + k as Real * step
+    }
+}
+
 /// The accordion wave: `(P(s), H(s), φ(s))`, integrated with 5-point Gauss on 64 panels per
 /// wavelength (error ~1e-15 relative).
 fn accordion(s: Real, phi0: Real, wavelength: Real) -> (Real, Real, Real) {
@@ -158,13 +168,7 @@ pub fn net_layout(spec: &NetSpec, first_thread: usize) -> NetLayout {
     let thread = |fixed: Real, cells_along: usize, side: Real, along_w: bool| {
         let nodes = (0..=cells_along * per)
             .map(|k| {
-                let s = -0.5 * side + k as Real * l;
-                // Exact ends, so corner tests and knot keys are not off by round-off.
-                let s = if k == cells_along * per {
-                    0.5 * side
-                } else {
-                    s
-                };
+                let s = grid(k, cells_along * per, side, l);
                 let (u, w) = if along_w { (fixed, s) } else { (s, fixed) };
                 let (position, gradient) = map(u, w, along_w);
                 NodeInit {
@@ -183,20 +187,10 @@ pub fn net_layout(spec: &NetSpec, first_thread: usize) -> NetLayout {
     };
     let mut threads = Vec::with_capacity(na + nb + 2);
     for j in 0..=nb {
-        let w = if j == nb {
-            0.5 * b
-        } else {
-            -0.5 * b + j as Real * spec.mesh
-        };
-        threads.push(thread(w, na, a, false));
+        threads.push(thread(grid(j, nb, b, spec.mesh), na, a, false));
     }
     for i in 0..=na {
-        let u = if i == na {
-            0.5 * a
-        } else {
-            -0.5 * a + i as Real * spec.mesh
-        };
-        threads.push(thread(u, nb, b, true));
+        threads.push(thread(grid(i, na, a, spec.mesh), nb, b, true));
     }
     let last = na * per;
     let at = |t: usize, node: usize| NodeRef {
