@@ -1,5 +1,5 @@
 //! Loading a scene from RON text: syntax errors carry file, line, column and the offending line;
-//! meaning errors carry the field path, the value and the allowed range (from [`validate`]).
+//! meaning errors carry the field path, the value and the allowed range (from [`validate()`](super::validate())).
 
 use super::{Scene, ValidationError, validate};
 use std::fmt;

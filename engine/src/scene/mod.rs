@@ -1,5 +1,5 @@
 //! Scenes: the serde schema ([`schema`]), RON loading with line/column errors ([`load`]) and the
-//! meaning checks that name a field path and its allowed range ([`validate`]).
+//! meaning checks that name a field path and its allowed range ([`validate()`]).
 
 pub mod load;
 pub mod schema;

@@ -1,5 +1,5 @@
 //! The scene schema. Every struct denies unknown fields; every field documents its unit and
-//! default; [`super::validate`] enforces the allowed ranges written here.
+//! default; [`super::validate()`] enforces the allowed ranges written here.
 
 use crate::ancf::{AxialLaw, BendingLaw};
 use crate::gravity::Gravity;
