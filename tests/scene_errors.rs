@@ -232,3 +232,49 @@ fn explicit_step_above_critical_is_refused_and_forced_blow_up_leaves_valid_outpu
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A debris cloud read from CSV (`id,x,y,z,vx,vy,vz,radius,mass`), the path relative to the
+/// scene file: the spheres come as written; a bad row is an error naming the file and the line.
+#[test]
+fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
+    let dir = std::env::temp_dir().join(format!("snare-csv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("cloud_scene.ron");
+    std::fs::write(
+        &scene,
+        r#"Scene(
+            debris: Some(DebrisSpec(cloud: csv(path: "cloud.csv"))),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-4)),
+        )"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("cloud.csv"),
+        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,1,0,0,0.1,0.2\n2,0.5,0,0,-1,0,0,0.15,0.3\n3,0,2,0,0,0,0,0.05,0.01\n",
+    )
+    .unwrap();
+    let sim = snare::Simulation::from_file(&scene).unwrap();
+    let st = &sim.state;
+    assert_eq!(st.particles.radius, vec![0.1, 0.15, 0.05]);
+    let s1 = st.particles.slots[1] as usize;
+    assert_eq!(&st.q[3 * s1..3 * s1 + 3], &[0.5, 0.0, 0.0]);
+    assert_eq!(st.v[3 * s1], -1.0);
+    assert_eq!(st.lumped_mass[s1], 0.3);
+
+    std::fs::write(
+        dir.join("cloud.csv"),
+        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,0,0,0,0.1,0.2\n2,1,0,0,0,0,0,-0.1,0.2\n",
+    )
+    .unwrap();
+    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    assert!(
+        err.contains("debris.cloud.path")
+            && err.contains("cloud.csv:3")
+            && err.contains("radius -0.1"),
+        "{err}"
+    );
+    std::fs::write(dir.join("cloud.csv"), "id,x,y\n1,0,0\n").unwrap();
+    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    assert!(err.contains("cloud.csv"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

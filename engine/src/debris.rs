@@ -1,4 +1,5 @@
-//! Debris cloud generators (PHYSICS.md §3, §6): the paper's lattice and a seeded random cloud.
+//! Debris cloud generators (PHYSICS.md §3, §6): the paper's lattice, a seeded random cloud, and
+//! a cloud read from a CSV file.
 
 use crate::math::{Real, Vec3};
 use crate::net::net_axes;
@@ -22,9 +23,75 @@ pub struct ParticleInit {
 /// Tries per sphere before a random cloud gives up.
 const TRIES: usize = 1000;
 
-/// The spheres of `scene`'s debris cloud (none without one). A random cloud that cannot place
-/// every sphere without overlap returns how many it placed.
-pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, usize> {
+/// Why a cloud could not be made.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CloudError {
+    /// A random cloud placed only this many spheres without overlap.
+    Overfull(usize),
+    /// A CSV cloud could not be read: the file, line and reason.
+    Csv(String),
+}
+
+/// One row of a CSV cloud.
+#[derive(Debug, serde::Deserialize)]
+struct CsvParticle {
+    #[allow(dead_code)]
+    id: u64,
+    x: Real,
+    y: Real,
+    z: Real,
+    vx: Real,
+    vy: Real,
+    vz: Real,
+    radius: Real,
+    mass: Real,
+}
+
+/// Read a CSV cloud; every value must be finite, radius in (0, 100] m, mass in (0, 1e9] kg.
+fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
+    let fail = |line: u64, why: String| CloudError::Csv(format!("{path}:{line}: {why}"));
+    let mut reader =
+        csv::Reader::from_path(path).map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
+    let mut out = vec![];
+    for row in reader.deserialize::<CsvParticle>() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            fail(line, e.to_string())
+        })?;
+        let line = out.len() as u64 + 2;
+        let values = [
+            row.x, row.y, row.z, row.vx, row.vy, row.vz, row.radius, row.mass,
+        ];
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(fail(line, "every value must be finite".into()));
+        }
+        if !(row.radius > 0.0 && row.radius <= 100.0) {
+            return Err(fail(
+                line,
+                format!("radius {} is outside (0, 100] m", row.radius),
+            ));
+        }
+        if !(row.mass > 0.0 && row.mass <= 1e9) {
+            return Err(fail(
+                line,
+                format!("mass {} is outside (0, 1e9] kg", row.mass),
+            ));
+        }
+        out.push(ParticleInit {
+            position: Vec3::new(row.x, row.y, row.z),
+            velocity: Vec3::new(row.vx, row.vy, row.vz),
+            radius: row.radius,
+            mass: row.mass,
+        });
+    }
+    if out.is_empty() {
+        return Err(CloudError::Csv(format!("{path}: no particles")));
+    }
+    Ok(out)
+}
+
+/// The spheres of `scene`'s debris cloud (none without one).
+pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, CloudError> {
     let Some(spec) = &scene.debris else {
         return Ok(vec![]);
     };
@@ -32,8 +99,8 @@ pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, usize> {
         .net
         .as_ref()
         .map_or((Vec3::ZERO, Vec3::Z), |n| (n.center, n.travel));
-    match spec.cloud {
-        Cloud::Lattice {
+    match &spec.cloud {
+        &Cloud::Lattice {
             layers,
             rows,
             columns,
@@ -49,7 +116,7 @@ pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, usize> {
             layer_spacing,
             distance,
         )),
-        Cloud::Random {
+        &Cloud::Random {
             count,
             seed,
             center,
@@ -64,7 +131,9 @@ pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, usize> {
             half_extent,
             radius_range,
             density,
-        ),
+        )
+        .map_err(CloudError::Overfull),
+        Cloud::Csv { path } => csv_cloud(path),
     }
 }
 

@@ -1,7 +1,7 @@
 //! Loading a scene from RON text: syntax errors carry file, line, column and the offending line;
 //! meaning errors carry the field path, the value and the allowed range (from [`validate()`](super::validate())).
 
-use super::{Scene, ValidationError, validate};
+use super::{Cloud, Scene, ValidationError, validate};
 use std::fmt;
 use std::path::Path;
 
@@ -87,9 +87,13 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Resu
         })
 }
 
-/// Parse and validate a scene from RON `text`; `file` names it in errors.
+/// Parse and validate a scene from RON `text`; `file` names it in errors (relative file names in
+/// the scene are taken from the current folder).
 pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
-    let scene: Scene = parse_ron(text, file)?;
+    check(parse_ron(text, file)?, file)
+}
+
+fn check(scene: Scene, file: &str) -> Result<Scene, SceneError> {
     let errors = validate(&scene);
     if errors.is_empty() {
         Ok(scene)
@@ -108,5 +112,13 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
         file: file.clone(),
         source,
     })?;
-    parse_scene(&text, &file)
+    let mut scene: Scene = parse_ron(&text, &file)?;
+    // Files a scene names are relative to the scene file.
+    if let Some(Cloud::Csv { path: csv }) = scene.debris.as_mut().map(|d| &mut d.cloud)
+        && Path::new(csv.as_str()).is_relative()
+    {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        *csv = dir.join(&*csv).display().to_string();
+    }
+    check(scene, &file)
 }

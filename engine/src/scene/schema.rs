@@ -327,6 +327,13 @@ pub enum Cloud {
         /// Density (kg/m³), `(0, 1e5]`: mass `ρ 4/3 π r³`.
         density: Real,
     },
+    /// Spheres read from a CSV file with the header `id,x,y,z,vx,vy,vz,radius,mass` (SI units;
+    /// `id` is kept for the reader, rows are taken in file order), so clouds made elsewhere can
+    /// be used as they are. A relative path is relative to the scene file.
+    Csv {
+        /// The file.
+        path: String,
+    },
 }
 
 /// Penalty contact (PHYSICS.md §4).

@@ -140,6 +140,7 @@ fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
             }
             c.real("debris.cloud.density", density, 0.0, 1e5, true);
         }
+        Cloud::Csv { .. } => {}
     }
     c.errors.len() == before
 }
@@ -342,13 +343,14 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         && c.errors.len() == c0
     {
         match crate::debris::particles(scene) {
-            Err(placed) => c.fail(
+            Err(crate::debris::CloudError::Overfull(placed)) => c.fail(
                 "debris.cloud.count",
                 format!(
                     "only {placed} spheres fit in the box without overlap ({TRIES_NOTE}): \
                      enlarge half_extent or lower count"
                 ),
             ),
+            Err(crate::debris::CloudError::Csv(why)) => c.fail("debris.cloud.path", why),
             Ok(cloud) => check_clear_of_threads(&mut c, scene, &cloud),
         }
     }
