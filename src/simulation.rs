@@ -11,7 +11,7 @@ use snare_engine::scene::{DynamicSolver, MassMatrix, Scene, Solver, load_scene_f
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
-use snare_systems::contact::{ContactSystem, TUNNEL_FRACTION, step_motion};
+use snare_systems::contact::{ContactSystem, TunnelWatch};
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
@@ -406,12 +406,11 @@ impl Simulation {
             warnings: vec![],
         };
         // Tunnelling watch (scenes with contact): the step's largest motion against the sizes.
-        let mut q_prev = self
+        let mut tunnel = self
             .assembler
             .contact
             .as_ref()
-            .map(|_| self.state.q.clone());
-        let mut tunnel: (usize, f64, f64, u32) = (0, 0.0, 0.0, 0);
+            .map(|_| TunnelWatch::new(&self.state));
         for step in 1..=n {
             let t0 = self.state.time;
             if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
@@ -422,15 +421,8 @@ impl Simulation {
                 break;
             }
             report.steps = step;
-            if let Some(q0) = q_prev.as_mut() {
-                let (ratio, slot) = step_motion(&self.state, q0);
-                if ratio > TUNNEL_FRACTION {
-                    tunnel.0 += 1;
-                    if ratio > tunnel.1 {
-                        tunnel = (tunnel.0, ratio, self.state.time, slot);
-                    }
-                }
-                q0.copy_from_slice(&self.state.q);
+            if let Some(t) = tunnel.as_mut() {
+                t.observe(&self.state);
             }
             if let Some(s) = self.snapshots.as_mut() {
                 s.observe(&self.state, dt);
@@ -455,13 +447,9 @@ impl Simulation {
                 critical_min = critical_min.map(|m| m.min(c.dt));
             }
         }
-        if tunnel.0 > 0 {
-            report.warnings.push(format!(
-                "tunnelling risk: in {} steps something moved more than {TUNNEL_FRACTION} of the \
-                 contact size in one step (worst {:.2} at t = {:.6e} s, slot {}): reduce solver.dt",
-                tunnel.0, tunnel.1, tunnel.2, tunnel.3
-            ));
-        }
+        report
+            .warnings
+            .extend(tunnel.as_ref().and_then(TunnelWatch::warning));
         report.energies = stepper.energies();
         report.critical_min = critical_min;
         report.newton = stepper.newton_stats();

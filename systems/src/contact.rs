@@ -52,38 +52,77 @@ pub struct SphereContact {
 /// thread and a sphere pass through each other unseen (tunnelling).
 pub const TUNNEL_FRACTION: Real = 0.25;
 
-/// The worst per-step motion of a step from `q0` to `st.q` relative to contact sizes: a
-/// sphere's own radius for its centre, `R_T + R_min` (thread radius plus the smallest sphere)
-/// for thread nodes. Returns `(ratio, slot)`.
-pub fn step_motion(st: &State, q0: &[Real]) -> (Real, u32) {
-    let r_min = st
-        .particles
-        .radius
-        .iter()
-        .copied()
-        .fold(Real::INFINITY, Real::min);
-    let thread_radius = st
-        .element_kinds
-        .iter()
-        .map(|k| k.radius)
-        .fold(0.0, Real::max);
-    let moved = |s: u32| (State::slot(&st.q, s) - State::slot(q0, s)).length();
-    let mut worst = (0.0, 0);
-    for (k, &s) in st.particles.slots.iter().enumerate() {
-        let ratio = moved(s) / st.particles.radius[k];
-        if ratio > worst.0 {
-            worst = (ratio, s);
+/// Watches every step for motion that could tunnel: a sphere centre moving more than
+/// [`TUNNEL_FRACTION`] of its own radius, or a thread node more than that fraction of
+/// `R_T + R_min` (thread radius plus the smallest sphere), in one step. The contact sizes are
+/// fixed for a run, so they are taken once, here, not every step.
+pub struct TunnelWatch {
+    q_prev: Vec<Real>,
+    node_size: Real,
+    /// Steps over the bound so far.
+    pub steps: usize,
+    /// The worst `(ratio, time, slot)` seen.
+    pub worst: (Real, Real, u32),
+}
+
+impl TunnelWatch {
+    /// Start watching from the state `st`.
+    pub fn new(st: &State) -> Self {
+        let r_min = st
+            .particles
+            .radius
+            .iter()
+            .copied()
+            .fold(Real::INFINITY, Real::min);
+        let thread_radius = st
+            .element_kinds
+            .iter()
+            .map(|k| k.radius)
+            .fold(0.0, Real::max);
+        TunnelWatch {
+            q_prev: st.q.clone(),
+            node_size: thread_radius + r_min,
+            steps: 0,
+            worst: (0.0, 0.0, 0),
         }
     }
-    for nodes in &st.thread_nodes {
-        for &s in nodes {
-            let ratio = moved(s) / (thread_radius + r_min);
+
+    /// Measure the step that led to `st`.
+    pub fn observe(&mut self, st: &State) {
+        let q0 = &self.q_prev;
+        let moved = |s: u32| (State::slot(&st.q, s) - State::slot(q0, s)).length();
+        let mut worst: (Real, u32) = (0.0, 0);
+        for (k, &s) in st.particles.slots.iter().enumerate() {
+            let ratio = moved(s) / st.particles.radius[k];
             if ratio > worst.0 {
                 worst = (ratio, s);
             }
         }
+        for &s in st.thread_nodes.iter().flatten() {
+            let ratio = moved(s) / self.node_size;
+            if ratio > worst.0 {
+                worst = (ratio, s);
+            }
+        }
+        if worst.0 > TUNNEL_FRACTION {
+            self.steps += 1;
+            if worst.0 > self.worst.0 {
+                self.worst = (worst.0, st.time, worst.1);
+            }
+        }
+        self.q_prev.copy_from_slice(&st.q);
     }
-    worst
+
+    /// The summary's warning, if any step was over the bound.
+    pub fn warning(&self) -> Option<String> {
+        (self.steps > 0).then(|| {
+            format!(
+                "tunnelling risk: in {} steps something moved more than {TUNNEL_FRACTION} of the \
+                 contact size in one step (worst {:.2} at t = {:.6e} s, slot {}): reduce solver.dt",
+                self.steps, self.worst.0, self.worst.1, self.worst.2
+            )
+        })
+    }
 }
 
 /// The closest point of an element's cubic to `p`: `(ξ, interior)`.
