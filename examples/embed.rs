@@ -1,9 +1,10 @@
-//! Embedding snare in another Rust tool: build a simulation from a RON string, run it with an
-//! observer of one's own that sees the packed state, and read the metrics. Run by the tests
-//! (`tests/embed.rs`): `cargo run --release --example embed`.
+//! Embedding snare in another Rust tool: build a simulation from a RON string, run it in two
+//! legs (`run_until` pauses, the next call continues) with an observer of one's own that sees
+//! the packed state, and read the metrics. Run by the tests (`tests/embed.rs`):
+//! `cargo run --release --example embed`.
 
-use snare::Simulation;
 use snare::engine::state::State;
+use snare::simulation::{RunStatus, Sample, Simulation};
 
 const SCENE: &str = r#"Scene(
     name: "embedded_pendulum",
@@ -21,9 +22,21 @@ fn main() -> anyhow::Result<()> {
         .expect("a thread has nodes");
     // Our own observer: the lowest point the tip reaches, from the packed state.
     let mut lowest = f64::INFINITY;
-    let summary = sim.run_with(&mut |st: &State, _row: &[f64]| {
-        lowest = lowest.min(State::slot(&st.q, tip).z);
-    })?;
+    let mut observe = |s: &Sample| lowest = lowest.min(State::slot(&s.state.q, tip).z);
+    // First leg: a quarter swing, then pause (the state can be read or changed here).
+    let half = sim.run_until(0.25, &mut observe)?;
+    anyhow::ensure!(half.status == RunStatus::Paused, "status {:?}", half.status);
+    println!(
+        "paused at t = {:.3} s after {} steps",
+        half.sim_time_s, half.steps
+    );
+    // Second leg: on to the scene's end.
+    let summary = sim.run_with(&mut observe)?;
+    anyhow::ensure!(
+        summary.status == RunStatus::Complete,
+        "status {:?}",
+        summary.status
+    );
     println!(
         "{}: {} steps in {:.3} s wall; tip lowest z = {lowest:.4} m; final kinetic energy {:.4e} J",
         summary.scene, summary.steps, summary.wall_time_s, summary.kinetic_energy_j

@@ -12,12 +12,14 @@
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 
+pub mod checkpoint;
 pub mod output;
 pub mod plot;
 pub mod simulation;
 pub mod snapshot;
 pub mod sweep;
 pub mod tradeoff;
+pub mod vtk;
 
 pub use simulation::{RunSummary, Simulation};
 pub use snare_engine as engine;

@@ -1,9 +1,16 @@
-//! The `snare` command line: `run` a scene (the default), `check` one.
+//! The `snare` command line: `run` a scene (the default), `resume` one from its checkpoint,
+//! `check` one, measure a `tradeoff`, run a `sweep` (or a shard of one) and `merge` shards.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use indicatif::{ProgressBar, ProgressStyle};
+use snare::checkpoint::CheckpointPlan;
+use snare::simulation::RunStatus;
+use snare::vtk::FrameWriter;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
 
 /// The scene `snare` runs with no arguments.
 const DEFAULT_SCENE: &str = "scenes/paper_capture.ron";
@@ -21,14 +28,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Load a scene, run it, write summary.json and timeseries.csv.
+    /// Load a scene, run it, write summary.json and timeseries.csv (and frames, checkpoints).
     Run {
         /// The scene file (RON).
         #[arg(default_value = DEFAULT_SCENE)]
         scene: PathBuf,
-        /// Output folder.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        #[command(flatten)]
+        options: RunOptions,
+    },
+    /// Continue a run from its checkpoint; the results are those of an uninterrupted run.
+    Resume {
+        /// The checkpoint file (`checkpoint.json` in a run's output folder).
+        checkpoint: PathBuf,
+        #[command(flatten)]
+        options: RunOptions,
     },
     /// Measure the speed–accuracy trade of a dynamic scene: every integrator at a ladder of
     /// steps; writes tradeoff.csv and tradeoff.png (error against wall time).
@@ -48,6 +61,19 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Run only shard K of N (1 ≤ K ≤ N): the cases c with c mod N = K − 1, for a
+        /// cluster's job array (`--shard $SLURM_ARRAY_TASK_ID/N`); join with `snare merge`.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<snare::sweep::Shard>,
+    },
+    /// Join the tables of sweep shards (`snare sweep --shard`) into one sweep.csv with plots.
+    Merge {
+        /// The shards' output folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder of the joined study.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
     },
     /// Validate a scene; exit 2 with the reason if it is invalid.
     Check {
@@ -56,14 +82,118 @@ enum Command {
     },
 }
 
-fn run(scene: PathBuf, out: PathBuf) -> Result<()> {
-    let mut sim = snare::Simulation::from_file(&scene)?;
-    match sim.run() {
+/// What `run` and `resume` share.
+#[derive(clap::Args, Default)]
+struct RunOptions {
+    /// Output folder (for `resume`: default the checkpoint's folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar (it is also off when stderr is not a terminal).
+    #[arg(long, short)]
+    quiet: bool,
+    /// Write a restartable checkpoint (OUT/checkpoint.json) every T seconds of simulated time,
+    /// and refresh summary.json and timeseries.csv with it.
+    #[arg(long, value_name = "T", value_parser = positive_seconds)]
+    checkpoint_every: Option<f64>,
+    /// Write ParaView frames (OUT/frames.pvd, OUT/frames/*.vtp) every T seconds of simulated
+    /// time.
+    #[arg(long, value_name = "T", value_parser = positive_seconds)]
+    frames_every: Option<f64>,
+    /// Points per element along the threads in the frames.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
+    frame_samples: u32,
+}
+
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!("{s:?} is not a time in seconds > 0")),
+    }
+}
+
+fn parse_shard(s: &str) -> Result<snare::sweep::Shard, String> {
+    s.parse()
+}
+
+/// Exit code of a run stopped by Ctrl-C (128 + SIGINT, the shell's convention).
+const INTERRUPTED: u8 = 130;
+
+/// A progress bar over the steps of a dynamic run (hidden when quiet or not on a terminal).
+fn progress_bar(quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} steps, {per_sec}, {elapsed} < {eta} | {msg}",
+        )
+        .expect("a valid template"),
+    );
+    bar
+}
+
+fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Result<ExitCode> {
+    if let Some(every_s) = options.checkpoint_every {
+        sim.checkpoints = Some(CheckpointPlan {
+            every_s,
+            path: out.join("checkpoint.json"),
+            outputs: Some(out.clone()),
+        });
+    }
+    if let Some(every) = options.frames_every {
+        match sim.frames.as_mut() {
+            Some(f) => f.every_s = every,
+            None => {
+                sim.frames = Some(FrameWriter::new(
+                    out.clone(),
+                    every,
+                    options.frame_samples as usize,
+                ))
+            }
+        }
+    }
+    // Ctrl-C: the first stops the run after its step (outputs written), a second one exits.
+    let stop = sim.stop.clone();
+    ctrlc::set_handler(move || {
+        if stop.swap(true, Ordering::Relaxed) {
+            std::process::exit(INTERRUPTED.into());
+        }
+    })
+    .context("installing the Ctrl-C handler")?;
+    let bar = progress_bar(options.quiet);
+    let result = sim.run_with(&mut |s| {
+        bar.set_length(s.steps as u64);
+        bar.set_position(s.step as u64);
+        let newton = s
+            .newton_iterations
+            .map(|n| format!(", Newton {n}"))
+            .unwrap_or_default();
+        bar.set_message(format!(
+            "t = {:.4} s, dt = {:.2e} s{newton}",
+            s.row[0], s.dt
+        ));
+    });
+    bar.finish_and_clear();
+    match result {
         Ok(summary) => {
             sim.write_outputs(&out, &summary)?;
             println!("{}", summary.to_json());
+            if summary.status == RunStatus::Interrupted {
+                eprintln!(
+                    "interrupted at t = {:.6e} s; wrote {} (valid up to there{})",
+                    summary.sim_time_s,
+                    out.display(),
+                    if sim.checkpoints.is_some() {
+                        "; continue with `snare resume`"
+                    } else {
+                        ""
+                    }
+                );
+                return Ok(ExitCode::from(INTERRUPTED));
+            }
             eprintln!("wrote {}", out.display());
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Err(e) => {
             // A blow-up still leaves valid outputs for the part that ran.
@@ -76,7 +206,24 @@ fn run(scene: PathBuf, out: PathBuf) -> Result<()> {
     }
 }
 
-fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<()> {
+fn run(scene: PathBuf, options: RunOptions) -> Result<ExitCode> {
+    let sim = snare::Simulation::from_file(&scene)?;
+    let out = options.out.clone().unwrap_or_else(|| "out".into());
+    execute(sim, options, out)
+}
+
+fn resume(checkpoint: PathBuf, options: RunOptions) -> Result<ExitCode> {
+    let sim = snare::Simulation::resume(&checkpoint)?;
+    let out = options.out.clone().unwrap_or_else(|| {
+        checkpoint
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+    });
+    execute(sim, options, out)
+}
+
+fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
     let parsed = snare::engine::scene::load_scene_file(&scene)?;
     let rows = snare::tradeoff::study(&parsed)?;
     let csv = snare::tradeoff::to_csv(&rows);
@@ -84,21 +231,28 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<()> {
     snare::tradeoff::plot(&rows, &parsed.name).write_png(&out.join("tradeoff.png"))?;
     print!("{csv}");
     eprintln!("wrote {}/tradeoff.csv and tradeoff.png", out.display());
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
-fn sweep(study: PathBuf, out: PathBuf) -> Result<()> {
+fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Result<ExitCode> {
     let (parsed, base) = snare::sweep::load(&study)?;
-    let results = snare::sweep::run(&parsed, &base, &out)?;
+    let results = snare::sweep::run(&parsed, &base, &out, shard)?;
     print!("{}", snare::sweep::table(&parsed, &results));
     eprintln!("wrote {}", out.display());
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
-/// Exit 0, or print the error chain and exit 1.
-fn report(result: Result<()>) -> ExitCode {
+fn merge(shards: Vec<PathBuf>, out: PathBuf) -> Result<ExitCode> {
+    let table = snare::sweep::merge(&shards, &out)?;
+    print!("{table}");
+    eprintln!("wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The command's exit code, or print the error chain and exit 1.
+fn report(result: Result<ExitCode>) -> ExitCode {
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -108,14 +262,19 @@ fn report(result: Result<()>) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let command = cli.command.unwrap_or(Command::Run {
-        scene: DEFAULT_SCENE.into(),
-        out: "out".into(),
-    });
+    let Some(command) = cli.command else {
+        // `snare` alone runs the paper's capture scene (no frames, no checkpoints).
+        return report(run(DEFAULT_SCENE.into(), RunOptions::default()));
+    };
     match command {
-        Command::Run { scene, out } => report(run(scene, out)),
+        Command::Run { scene, options } => report(run(scene, options)),
+        Command::Resume {
+            checkpoint,
+            options,
+        } => report(resume(checkpoint, options)),
         Command::Tradeoff { scene, out } => report(tradeoff(scene, out)),
-        Command::Sweep { study, out } => report(sweep(study, out)),
+        Command::Sweep { study, out, shard } => report(sweep(study, out, shard)),
+        Command::Merge { shards, out } => report(merge(shards, out)),
         Command::Check { scene } => match snare::Simulation::from_file(&scene) {
             Ok(sim) => {
                 print!(

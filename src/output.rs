@@ -41,7 +41,7 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
 }
 
 /// A time series: named columns with units, one row per sample.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TimeSeries {
     /// Column headers, `name [unit]`.
     pub header: Vec<String>,
@@ -56,6 +56,29 @@ impl TimeSeries {
             header: columns.iter().map(|(n, u)| format!("{n} [{u}]")).collect(),
             rows: Vec::new(),
         }
+    }
+
+    /// Read back what [`TimeSeries::to_csv`] wrote.
+    pub fn from_csv(text: &str) -> anyhow::Result<Self> {
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .unwrap_or_default()
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        let rows = lines
+            .enumerate()
+            .map(|(n, line)| {
+                line.split(',')
+                    .map(|v| {
+                        v.parse::<f64>()
+                            .map_err(|_| anyhow::anyhow!("line {}: {v:?} is not a number", n + 2))
+                    })
+                    .collect()
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(TimeSeries { header, rows })
     }
 
     /// CSV text (full precision, so results can be compared bit for bit).

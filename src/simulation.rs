@@ -1,8 +1,11 @@
 //! A simulation: scene → world → packed state → systems, with the run loop and its observers.
 
+use crate::checkpoint::{Checkpoint, CheckpointPlan, FORMAT};
 use crate::output::{TimeSeries, write_atomic};
 use crate::snapshot::SnapshotSchedule;
+use crate::vtk::FrameWriter;
 use anyhow::{Context, Result, bail};
+use serde::Deserialize;
 use serde::Serialize;
 use snare_engine::Vec3;
 use snare_engine::build::build_world;
@@ -10,6 +13,7 @@ use snare_engine::net::{cells, net_layout};
 use snare_engine::scene::{DynamicSolver, MassMatrix, Scene, Solver, load_scene_file, parse_scene};
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
+use snare_systems::audit::{AuditState, EnergyAudit};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
 use snare_systems::contact::{ContactSystem, TunnelWatch};
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
@@ -19,6 +23,8 @@ use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
 use snare_systems::stepper::Stepper;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// A built simulation, ready to run.
@@ -42,6 +48,76 @@ pub struct Simulation {
     pub snapshots: Option<SnapshotSchedule>,
     /// The captured-count observer (scenes with a net and debris).
     pub capture: Option<CaptureObserver>,
+    /// ParaView frames to write during a dynamic run (set before [`Simulation::run`]).
+    pub frames: Option<FrameWriter>,
+    /// Checkpoints to write during a dynamic run (set before [`Simulation::run`]).
+    pub checkpoints: Option<CheckpointPlan>,
+    /// Set it (from a signal handler or another thread) to stop a dynamic run cleanly after
+    /// the current step: the run returns with status `interrupted`, its outputs valid, and a
+    /// checkpoint if [`Simulation::checkpoints`] is set.
+    pub stop: Arc<AtomicBool>,
+    /// `q` as built from the scene (loaded-node displacements are measured from it).
+    q_initial: Vec<f64>,
+    /// The checkpoint a resumed run continues from.
+    resume: Option<Box<Checkpoint>>,
+    /// Where [`Simulation::run_until`] pauses.
+    until: Option<f64>,
+}
+
+/// What an observer sees at each output sample of a dynamic run.
+pub struct Sample<'a> {
+    /// The packed state (read only).
+    pub state: &'a State,
+    /// The time-series row just recorded (columns as in [`Simulation::series`]'s header).
+    pub row: &'a [f64],
+    /// Steps taken (0 at the initial sample).
+    pub step: usize,
+    /// Steps of the whole run.
+    pub steps: usize,
+    /// The step size (s).
+    pub dt: f64,
+    /// Newton iterations of the last step (implicit integrators).
+    pub newton_iterations: Option<usize>,
+}
+
+/// The step counters of a [`Sample`].
+#[derive(Clone, Copy)]
+struct SampleInfo {
+    step: usize,
+    steps: usize,
+    dt: f64,
+    newton_iterations: Option<usize>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Ran to the end.
+    Complete,
+    /// Stopped by [`Simulation::stop`] (Ctrl-C): outputs valid up to `sim_time_s`.
+    Interrupted,
+    /// Blew up or Newton failed: see `failure`.
+    Failed,
+    /// Still running: a summary written at a checkpoint.
+    Running,
+    /// Paused by [`Simulation::run_until`]: the next run continues.
+    Paused,
+}
+
+/// What a dynamic run carries from step to step outside the packed state and the systems
+/// (saved by checkpoints).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct RunState {
+    step: usize,
+    initial: Energies,
+    kinetic: f64,
+    guard: EnergyGuard,
+    tunnel: Option<TunnelWatch>,
+    critical_min: Option<f64>,
+    audit: AuditState,
+    /// Wall time of the run before this process took it over (s).
+    wall_s: f64,
 }
 
 /// Displacement of a loaded node, reported by static solves.
@@ -62,6 +138,8 @@ pub struct RunSummary {
     pub scene: String,
     /// `static_newton` or the integrator's name.
     pub integrator: String,
+    /// `complete`, `interrupted`, `failed`, or `running` (a summary written at a checkpoint).
+    pub status: RunStatus,
     /// Why the run stopped early, if it did (`null` for a complete run).
     pub failure: Option<String>,
     /// What the run noticed but survived (tunnelling risk, …).
@@ -106,6 +184,9 @@ pub struct RunSummary {
     pub kinetic_energy_j: f64,
     /// Largest thread tension at the end (N).
     pub max_tension_n: f64,
+    /// Where the energy went and the integrator's error; momentum drift for isolated scenes
+    /// (dynamic runs; `snare_systems::audit`).
+    pub audit: Option<EnergyAudit>,
     /// Displacements of the loaded nodes (static solves).
     pub loaded_nodes: Vec<NodeDisplacement>,
 }
@@ -130,13 +211,17 @@ pub struct RunFailed {
 
 /// What the dynamic loop hands back to [`Simulation::run`].
 struct DynamicReport {
+    status: RunStatus,
     steps: usize,
     kinetic: f64,
+    initial: Energies,
     energies: Energies,
     critical_min: Option<f64>,
     newton: Option<(usize, usize)>,
     failure: Option<String>,
     warnings: Vec<String>,
+    audit: Option<EnergyAudit>,
+    wall_before_s: f64,
 }
 
 impl Simulation {
@@ -233,6 +318,12 @@ impl Simulation {
         };
         Ok(Simulation {
             capture,
+            q_initial: state.q.clone(),
+            frames: None,
+            checkpoints: None,
+            stop: Arc::new(AtomicBool::new(false)),
+            resume: None,
+            until: None,
             scene,
             world,
             state,
@@ -256,49 +347,167 @@ impl Simulation {
             .with_context(|| format!("scene {}", path.display()))
     }
 
-    /// Run the scene's solver to the end. A dynamic run that blows up (non-finite state, energy
+    /// Rebuild the simulation a checkpoint saved, ready to [`Simulation::run`] on from where
+    /// it stopped (frames and snapshots continue too; set [`Simulation::checkpoints`] again to
+    /// keep checkpointing).
+    pub fn resume(path: &Path) -> Result<Self> {
+        let c = Checkpoint::load(path)?;
+        let mut sim = Self::from_scene(c.scene.clone())
+            .with_context(|| format!("checkpoint {}", path.display()))?;
+        if c.q.len() != sim.state.q.len() || c.v.len() != sim.state.v.len() {
+            bail!(
+                "{}: the checkpoint has {} DOFs but its scene builds {}: damaged checkpoint",
+                path.display(),
+                c.q.len(),
+                sim.state.q.len()
+            );
+        }
+        sim.resume = Some(Box::new(c));
+        Ok(sim)
+    }
+
+    /// Put the saved run back: state, stepper, broadphase, estimator, observers, series.
+    fn restore(&mut self, c: Checkpoint, stepper: &mut Stepper) -> RunState {
+        self.state.time = c.time;
+        self.state.q.copy_from_slice(&c.q);
+        self.state.v.copy_from_slice(&c.v);
+        stepper.restore(&c.stepper);
+        if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
+            contact.broadphase.restore_anchor(&self.state, anchor);
+        }
+        if let (Some(est), Some(x)) = (self.estimator.as_mut(), &c.estimator) {
+            est.restore_iterate(x);
+        }
+        self.deployment = c.deployment;
+        self.capture = c.capture;
+        self.snapshots = c.snapshots;
+        self.frames = c.frames;
+        self.series = c.series;
+        c.run
+    }
+
+    /// Save the run at its current step to the planned file, and refresh the outputs beside it.
+    fn write_checkpoint(&self, run: &RunState, stepper: &Stepper, start: Instant) -> Result<()> {
+        let Some(plan) = &self.checkpoints else {
+            return Ok(());
+        };
+        let c = self.checkpoint(run, stepper, start);
+        c.save(&plan.path)?;
+        if let Some(dir) = &plan.outputs {
+            let report = self.report(&c.run, stepper, RunStatus::Running, None);
+            self.write_outputs(dir, &self.summarize(&report, start))?;
+        }
+        Ok(())
+    }
+
+    /// The run at its current step, as a checkpoint.
+    fn checkpoint(&self, run: &RunState, stepper: &Stepper, start: Instant) -> Checkpoint {
+        let mut run = run.clone();
+        run.wall_s += start.elapsed().as_secs_f64();
+        Checkpoint {
+            format: FORMAT,
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            scene: self.scene.clone(),
+            time: self.state.time,
+            q: self.state.q.clone(),
+            v: self.state.v.clone(),
+            stepper: stepper.save(),
+            couplings: self.assembler.couplings().to_vec(),
+            anchor: self
+                .assembler
+                .contact
+                .as_ref()
+                .map(|c| c.broadphase.anchor().to_vec()),
+            estimator: self.estimator.as_ref().map(|e| e.iterate().to_vec()),
+            deployment: self.deployment.clone(),
+            capture: self.capture.clone(),
+            snapshots: self.snapshots.clone(),
+            frames: self.frames.clone(),
+            series: self.series.clone(),
+            run,
+        }
+    }
+
+    /// Run a dynamic scene until simulated time `t` (or its end) and pause there: the next
+    /// `run_until`, [`Simulation::run`] or [`Simulation::run_with`] continues from that step,
+    /// with results identical to an uninterrupted run. The summary's status is `paused` until
+    /// the end is reached.
+    pub fn run_until(
+        &mut self,
+        t: f64,
+        observer: &mut dyn FnMut(&Sample<'_>),
+    ) -> Result<RunSummary> {
+        self.until = Some(t);
+        let result = self.run_with(observer);
+        self.until = None;
+        result
+    }
+
+    /// Run the scene's solver to the end (or on from where a paused or interrupted run
+    /// stopped). A dynamic run that blows up (non-finite state, energy
     /// growth, Newton failure at the smallest step) returns [`RunFailed`], which carries the
     /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows.
     pub fn run(&mut self) -> Result<RunSummary> {
-        self.run_with(&mut |_, _| {})
+        self.run_with(&mut |_| {})
     }
 
-    /// [`Simulation::run`] with an observer of one's own: called with the packed state (read
-    /// only) and the time-series row just recorded (columns as in [`Simulation::series`]'s
-    /// header), at every output sample of a dynamic run.
-    pub fn run_with(&mut self, observer: &mut dyn FnMut(&State, &[f64])) -> Result<RunSummary> {
+    /// [`Simulation::run`] with an observer of one's own, called at every output sample of a
+    /// dynamic run with the packed state (read only), the row just recorded (columns as in
+    /// [`Simulation::series`]'s header) and the step counters.
+    pub fn run_with(&mut self, observer: &mut dyn FnMut(&Sample<'_>)) -> Result<RunSummary> {
         let start = Instant::now();
-        let q0 = self.state.q.clone();
-        let mut scratch = vec![0.0; self.state.n_dofs()];
-        let initial = self
-            .assembler
-            .residual(&self.state, 1.0, &mut scratch, None);
         let report = match self.scene.solver.clone() {
             Solver::Static(params) => {
+                let initial = self.energies_now();
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params)?;
                 DynamicReport {
+                    status: RunStatus::Complete,
                     steps: rep.iterations,
                     kinetic: 0.0,
+                    initial,
                     energies: rep.energies,
                     critical_min: None,
                     newton: None,
                     failure: None,
                     warnings: vec![],
+                    audit: None,
+                    wall_before_s: 0.0,
                 }
             }
-            Solver::Dynamic(d) => self.run_dynamic(&d, observer)?,
+            Solver::Dynamic(d) => self.run_dynamic(&d, observer, start)?,
         };
+        let summary = self.summarize(&report, start);
+        match report.failure {
+            Some(message) => Err(RunFailed {
+                message,
+                summary: Box::new(summary),
+            }
+            .into()),
+            None => Ok(summary),
+        }
+    }
+
+    /// Energies of the current state (one residual evaluation).
+    fn energies_now(&mut self) -> Energies {
+        let mut scratch = vec![0.0; self.state.n_dofs()];
+        self.assembler
+            .residual(&self.state, 1.0, &mut scratch, None)
+    }
+
+    /// The summary of a run (or of the part of it that ran so far).
+    fn summarize(&self, report: &DynamicReport, start: Instant) -> RunSummary {
         let integrator = match &self.scene.solver {
             Solver::Static(_) => "static_newton",
             Solver::Dynamic(d) => d.integrator.name(),
         };
+        let q0 = &self.q_initial;
         let loaded_nodes = self
             .scene
             .loads
             .iter()
             .map(|l| {
                 let s = self.state.thread_nodes[l.at.thread][l.at.node];
-                let d = State::slot(&self.state.q, s) - State::slot(&q0, s);
+                let d = State::slot(&self.state.q, s) - State::slot(q0, s);
                 NodeDisplacement {
                     thread: l.at.thread,
                     node: l.at.node,
@@ -308,14 +517,15 @@ impl Simulation {
             .collect();
         let asm = &self.assembler;
         let energies = report.energies;
-        let summary = RunSummary {
+        RunSummary {
             scene: self.scene.name.clone(),
             integrator: integrator.to_string(),
+            status: report.status,
             failure: report.failure.clone(),
             warnings: report.warnings.clone(),
             steps: report.steps,
             sim_time_s: self.state.time,
-            wall_time_s: start.elapsed().as_secs_f64(),
+            wall_time_s: report.wall_before_s + start.elapsed().as_secs_f64(),
             systems: asm
                 .schedule
                 .stages()
@@ -336,33 +546,130 @@ impl Simulation {
             omega_max_rad_s: self.critical.map(|c| c.omega_max),
             newton_iterations: report.newton.map(|n| n.0),
             rejected_steps: report.newton.map(|n| n.1),
-            initial_axial_energy_j: initial.axial,
-            initial_bending_energy_j: initial.bending,
+            initial_axial_energy_j: report.initial.axial,
+            initial_bending_energy_j: report.initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
             capture: self.capture.as_ref().map(|c| c.metrics()),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,
             max_tension_n: energies.max_tension,
+            audit: report.audit,
             loaded_nodes,
-        };
-        match report.failure {
-            Some(message) => Err(RunFailed {
-                message,
-                summary: Box::new(summary),
-            }
-            .into()),
-            None => Ok(summary),
         }
     }
 
     fn run_dynamic(
         &mut self,
         d: &DynamicSolver,
-        observer: &mut dyn FnMut(&State, &[f64]),
+        observer: &mut dyn FnMut(&Sample<'_>),
+        start: Instant,
     ) -> Result<DynamicReport> {
         let (dt, every) = (d.dt, d.output_every);
+        let resume = self.resume.take();
+        if let Some(c) = &resume {
+            // The pattern the interrupted run had grown to, before the stepper sizes matrices.
+            self.assembler.restore_couplings(&self.state, &c.couplings);
+        }
         let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
+        let n = (d.duration / dt).round().max(1.0) as usize;
+        let mut run = match resume {
+            Some(c) => self.restore(*c, &mut stepper),
+            None => self.start_run(&mut stepper, dt, observer)?,
+        };
+        // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
+        let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
+        // Energy checks cost one mass product: every 10 steps for explicit schemes (a blow-up
+        // needs dozens of steps to matter), every step for implicit ones (cheap beside Newton).
+        let check_every = if d.integrator.is_explicit() {
+            every.min(10)
+        } else {
+            1
+        };
+        let mut next_checkpoint = self
+            .checkpoints
+            .as_ref()
+            .map(|c| c.next_after(self.state.time + 0.5 * dt));
+        let mut status = RunStatus::Complete;
+        let mut failure = None;
+        while run.step < n {
+            let step = run.step + 1;
+            let t0 = self.state.time;
+            if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
+                failure = Some(format!(
+                    "run stopped in step {step} of {n} (from t = {t0:.6e} s, dt = {dt:e} s): {e}; {}",
+                    hotspot(&self.state)
+                ));
+                break;
+            }
+            run.step = step;
+            let en = stepper.energies();
+            run.audit.integrate(&en, self.contact_power(), dt);
+            if let Some(t) = run.tunnel.as_mut() {
+                t.observe(&self.state);
+            }
+            if let Some(s) = self.snapshots.as_mut() {
+                s.observe(&self.state, dt);
+            }
+            let output = step % every == 0 || step == n;
+            if output || step % check_every == 0 || !en.potential().is_finite() {
+                let ke = self.observe(&mut stepper);
+                if let Err(why) = run.guard.check(ke, &en) {
+                    failure = Some(self.diagnose(&why, step, n, dt, run.critical_min));
+                    break;
+                }
+                run.kinetic = ke;
+                if output {
+                    let sample = SampleInfo {
+                        step,
+                        steps: n,
+                        dt,
+                        newton_iterations: stepper.last_iterations(),
+                    };
+                    self.record(ke, &en, sample, observer)?;
+                }
+            }
+            if let (Some(r), Some(est)) = (refresh, self.estimator.as_mut())
+                && step % r == 0
+            {
+                let c = est.estimate(&self.state, &mut self.assembler);
+                run.critical_min = run.critical_min.map(|m| m.min(c.dt));
+            }
+            let stop = self.stop.load(Ordering::Relaxed);
+            if let Some(next) = next_checkpoint
+                && (self.state.time + 0.5 * dt >= next || stop)
+            {
+                self.write_checkpoint(&run, &stepper, start)?;
+                next_checkpoint = self
+                    .checkpoints
+                    .as_ref()
+                    .map(|c| c.next_after(self.state.time + 0.5 * dt));
+            }
+            if stop && run.step < n {
+                status = RunStatus::Interrupted;
+                break;
+            }
+            if self.until.is_some_and(|t| self.state.time + 0.5 * dt >= t) && run.step < n {
+                status = RunStatus::Paused;
+                break;
+            }
+        }
+        if failure.is_some() {
+            status = RunStatus::Failed;
+        } else if status != RunStatus::Complete {
+            // Keep the run in memory so that the next call continues it.
+            self.resume = Some(Box::new(self.checkpoint(&run, &stepper, start)));
+        }
+        Ok(self.report(&run, &stepper, status, failure))
+    }
+
+    /// The first sample of a fresh run: initial energies, guard, audit, the row at t = 0.
+    fn start_run(
+        &mut self,
+        stepper: &mut Stepper,
+        dt: f64,
+        observer: &mut dyn FnMut(&Sample<'_>),
+    ) -> Result<RunState> {
         let mut columns = vec![
             ("time", "s"),
             ("kinetic_energy", "J"),
@@ -379,81 +686,78 @@ impl Simulation {
             columns.push(("captured", "1"));
         }
         self.series = TimeSeries::new(&columns);
-        let n = (d.duration / dt).round().max(1.0) as usize;
-        let ke = self.observe(&mut stepper);
-        let mut guard = EnergyGuard::new(ke, &stepper.energies());
+        let ke = self.observe(stepper);
+        let en = stepper.energies();
         if let Some(s) = self.snapshots.as_mut() {
             s.observe(&self.state, dt);
         }
-        self.record(ke, &stepper.energies(), observer);
-        // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
-        let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
-        let mut critical_min = self.critical.map(|c| c.dt);
-        // Energy checks cost one mass product: every 10 steps for explicit schemes (a blow-up
-        // needs dozens of steps to matter), every step for implicit ones (cheap beside Newton).
-        let check_every = if d.integrator.is_explicit() {
-            every.min(10)
-        } else {
-            1
-        };
-        let mut report = DynamicReport {
+        let momenta = self.isolated().then(|| self.momenta());
+        let sample = SampleInfo {
+            step: 0,
             steps: 0,
-            kinetic: ke,
-            energies: stepper.energies(),
-            critical_min: None,
-            newton: None,
-            failure: None,
-            warnings: vec![],
+            dt,
+            newton_iterations: None,
         };
-        // Tunnelling watch (scenes with contact): the step's largest motion against the sizes.
-        let mut tunnel = self
-            .assembler
+        self.record(ke, &en, sample, observer)?;
+        Ok(RunState {
+            step: 0,
+            initial: en,
+            kinetic: ke,
+            guard: EnergyGuard::new(ke, &en),
+            tunnel: self
+                .assembler
+                .contact
+                .as_ref()
+                .map(|_| TunnelWatch::new(&self.state)),
+            critical_min: self.critical.map(|c| c.dt),
+            audit: AuditState::new(ke, &en, self.contact_power(), momenta),
+            wall_s: 0.0,
+        })
+    }
+
+    /// The power of the contact forces at the current velocities (W).
+    fn contact_power(&self) -> f64 {
+        self.assembler
             .contact
             .as_ref()
-            .map(|_| TunnelWatch::new(&self.state));
-        for step in 1..=n {
-            let t0 = self.state.time;
-            if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
-                report.failure = Some(format!(
-                    "run stopped in step {step} of {n} (from t = {t0:.6e} s, dt = {dt:e} s): {e}; {}",
-                    hotspot(&self.state)
-                ));
-                break;
-            }
-            report.steps = step;
-            if let Some(t) = tunnel.as_mut() {
-                t.observe(&self.state);
-            }
-            if let Some(s) = self.snapshots.as_mut() {
-                s.observe(&self.state, dt);
-            }
-            let en = stepper.energies();
-            let output = step % every == 0 || step == n;
-            if output || step % check_every == 0 || !en.potential().is_finite() {
-                let ke = self.observe(&mut stepper);
-                if let Err(why) = guard.check(ke, &en) {
-                    report.failure = Some(self.diagnose(&why, step, n, dt, critical_min));
-                    break;
-                }
-                if output {
-                    self.record(ke, &en, observer);
-                }
-                report.kinetic = ke;
-            }
-            if let (Some(r), Some(est)) = (refresh, self.estimator.as_mut())
-                && step % r == 0
-            {
-                let c = est.estimate(&self.state, &mut self.assembler);
-                critical_min = critical_min.map(|m| m.min(c.dt));
-            }
+            .map_or(0.0, |c| c.power(&self.state.v))
+    }
+
+    /// Whether nothing outside acts on the scene (no supports, gravity or loads), so its
+    /// momenta are conserved and audited.
+    fn isolated(&self) -> bool {
+        !self.state.fixed.iter().any(|f| *f)
+            && matches!(self.scene.gravity, snare_engine::gravity::Gravity::None)
+            && self.scene.loads.is_empty()
+    }
+
+    /// What the run loop hands back to [`Simulation::run_with`].
+    fn report(
+        &self,
+        run: &RunState,
+        stepper: &Stepper,
+        status: RunStatus,
+        failure: Option<String>,
+    ) -> DynamicReport {
+        let energies = stepper.energies();
+        let momenta = run.audit.momenta.map(|_| self.momenta());
+        let audit = run.audit.finish(run.kinetic, &energies, momenta);
+        let mut warnings: Vec<String> =
+            run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
+        warnings.extend(audit.warning());
+        DynamicReport {
+            status,
+            steps: run.step,
+            kinetic: run.kinetic,
+            initial: run.initial,
+            energies,
+            critical_min: run.critical_min,
+            newton: stepper.newton_stats(),
+            failure,
+            warnings,
+            audit: Some(audit),
+            wall_before_s: run.wall_s,
         }
-        report
-            .warnings
-            .extend(tunnel.as_ref().and_then(TunnelWatch::warning));
-        report.energies = stepper.energies();
-        report.critical_min = critical_min;
-        report.newton = stepper.newton_stats();
-        Ok(report)
     }
 
     /// Kinetic energy now, timed as observation.
@@ -464,7 +768,13 @@ impl Simulation {
         ke
     }
 
-    fn record(&mut self, ke: f64, en: &Energies, observer: &mut dyn FnMut(&State, &[f64])) {
+    fn record(
+        &mut self,
+        ke: f64,
+        en: &Energies,
+        info: SampleInfo,
+        observer: &mut dyn FnMut(&Sample<'_>),
+    ) -> Result<()> {
         let mut row = vec![
             self.state.time,
             ke,
@@ -481,8 +791,19 @@ impl Simulation {
         if let Some(c) = self.capture.as_mut() {
             row.push(c.observe(&self.state) as f64);
         }
-        observer(&self.state, &row);
+        if let Some(f) = self.frames.as_mut() {
+            f.observe(&self.state, info.dt)?;
+        }
+        observer(&Sample {
+            state: &self.state,
+            row: &row,
+            step: info.step,
+            steps: info.steps,
+            dt: info.dt,
+            newton_iterations: info.newton_iterations,
+        });
         self.series.rows.push(row);
+        Ok(())
     }
 
     /// The message of a blow-up: when, where, why, and what to change.

@@ -12,7 +12,7 @@ use snare_engine::state::State;
 use std::path::Path;
 
 /// The geometry of one moment.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Snapshot {
     /// Time (s).
     pub time: f64,
@@ -68,7 +68,7 @@ impl Snapshot {
 }
 
 /// Times still to be captured, in order; `due` says whether the next is reached.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct SnapshotSchedule {
     times: Vec<f64>,
     next: usize,

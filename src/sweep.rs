@@ -149,8 +149,44 @@ impl Axis {
     }
 }
 
+/// Shard `index` (1-based) of `count`: the cases `c` with `c mod count = index − 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 1 ≤ index ≤ count.
+    pub index: usize,
+    /// Number of shards, ≥ 1.
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    /// `K/N` with `1 ≤ K ≤ N`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("shard {s:?}: expected K/N with 1 <= K <= N (e.g. 2/8)");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// Whether case `c` belongs to this shard.
+    pub fn has(&self, c: usize) -> bool {
+        c % self.count == self.index - 1
+    }
+}
+
 /// One case: its parameter labels and its run.
 pub struct CaseResult {
+    /// The case number in the whole study (last axis fastest).
+    pub case: usize,
     /// `(axis, value)` labels.
     pub params: Params,
     /// The summary (of the part that ran, if it failed).
@@ -161,16 +197,23 @@ pub struct CaseResult {
     pub series: crate::output::TimeSeries,
 }
 
+/// `axis=value,…`.
+fn label(params: &Params) -> String {
+    let p: Vec<String> = params.iter().map(|(a, v)| format!("{a}={v}")).collect();
+    p.join(",")
+}
+
 impl CaseResult {
     /// `axis=value,…`.
     pub fn label(&self) -> String {
-        let p: Vec<String> = self
-            .params
-            .iter()
-            .map(|(a, v)| format!("{a}={v}"))
-            .collect();
-        p.join(",")
+        label(&self.params)
     }
+}
+
+/// What the plots need of a case: its legend label and its series.
+struct Plotted<'a> {
+    label: String,
+    series: &'a crate::output::TimeSeries,
 }
 
 /// Load a study file and its base scene.
@@ -215,13 +258,21 @@ pub fn cases(study: &Study, base: &Scene) -> Result<Vec<(Params, Scene)>> {
         .collect()
 }
 
-/// Run every case (in parallel) and write `DIR/sweep.csv`, `DIR/cases/*/`, the plots and the
-/// snapshots.
-pub fn run(study: &Study, base: &Scene, out: &Path) -> Result<Vec<CaseResult>> {
-    let cases = cases(study, base)?;
+/// Run every case (in parallel), or those of one `shard`, and write `DIR/sweep.csv`,
+/// `DIR/cases/*/`, the plots and the snapshots (of case 0).
+pub fn run(
+    study: &Study,
+    base: &Scene,
+    out: &Path,
+    shard: Option<Shard>,
+) -> Result<Vec<CaseResult>> {
+    let cases: Vec<(usize, (Params, Scene))> = cases(study, base)?
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| shard.is_none_or(|s| s.has(*k)))
+        .collect();
     let results: Vec<Result<CaseResult>> = cases
         .into_par_iter()
-        .enumerate()
         .map(|(k, (params, scene))| {
             let mut sim = Simulation::from_scene(scene)
                 .with_context(|| format!("study {} case {k}", study.name))?;
@@ -244,6 +295,7 @@ pub fn run(study: &Study, base: &Scene, out: &Path) -> Result<Vec<CaseResult>> {
                 )?;
             }
             Ok(CaseResult {
+                case: k,
                 params,
                 summary,
                 failure,
@@ -252,31 +304,135 @@ pub fn run(study: &Study, base: &Scene, out: &Path) -> Result<Vec<CaseResult>> {
         })
         .collect();
     let results: Vec<CaseResult> = results.into_iter().collect::<Result<_>>()?;
-    for (k, r) in results.iter().enumerate() {
-        let dir = out.join("cases").join(format!("{k:03}"));
+    for r in &results {
+        let dir = out.join("cases").join(format!("{:03}", r.case));
         write_atomic(&dir.join("summary.json"), r.summary.to_json().as_bytes())?;
         write_atomic(&dir.join("timeseries.csv"), r.series.to_csv().as_bytes())?;
     }
     write_atomic(&out.join("sweep.csv"), table(study, &results).as_bytes())?;
-    if results.iter().any(|r| r.summary.capture.is_some()) {
-        curves(&results, "time", "time [s]", "captured")
-            .titled(format!("{}: particles captured against time", study.name))
+    let plotted: Vec<Plotted> = results
+        .iter()
+        .map(|r| Plotted {
+            label: r.label(),
+            series: &r.series,
+        })
+        .collect();
+    plots(&study.name, &plotted, out)?;
+    Ok(results)
+}
+
+/// The captured-count and deployment plots of the cases whose series have those columns.
+fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
+    let has = |col: &str| {
+        cases
+            .iter()
+            .any(|c| c.series.header.iter().any(|h| h.starts_with(col)))
+    };
+    if has("captured") {
+        curves(cases, "time", "time [s]", "captured")
+            .titled(format!("{name}: particles captured against time"))
             .write_png(&out.join("captured_vs_time.png"))?;
     }
-    if results.iter().any(|r| r.summary.deployment.is_some()) {
-        curves(&results, "time", "time [s]", "area_ratio")
-            .titled(format!("{}: area ratio against time", study.name))
+    if has("area_ratio") {
+        curves(cases, "time", "time [s]", "area_ratio")
+            .titled(format!("{name}: area ratio against time"))
             .write_png(&out.join("area_vs_time.png"))?;
         curves(
-            &results,
+            cases,
             "travel",
             "travel of the centre of mass [m]",
             "area_ratio",
         )
-        .titled(format!("{}: area ratio against travel", study.name))
+        .titled(format!("{name}: area ratio against travel"))
         .write_png(&out.join("area_vs_travel.png"))?;
     }
-    Ok(results)
+    Ok(())
+}
+
+/// Join the outputs of sweep shards (`snare sweep --shard K/N`, each into its own folder):
+/// one `OUT/sweep.csv` with every case once, in case order, the case folders copied to
+/// `OUT/cases/`, and the plots redrawn from them. Refuses shards of different studies (their
+/// headers differ) and a case found twice; returns the table.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
+    let mut header: Option<String> = None;
+    let mut rows: Vec<(usize, String)> = vec![];
+    for dir in shards {
+        let path = dir.join("sweep.csv");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let mut lines = text.lines();
+        let head = lines.next().unwrap_or_default().to_string();
+        match &header {
+            Some(h) if *h != head => bail!(
+                "{}: its header differs from that of {}: shards of different studies",
+                path.display(),
+                shards[0].join("sweep.csv").display()
+            ),
+            _ => header = Some(head),
+        }
+        for (n, line) in lines.enumerate() {
+            let case: usize = line
+                .split(',')
+                .next()
+                .and_then(|c| c.parse().ok())
+                .with_context(|| format!("{}:{}: no case number", path.display(), n + 2))?;
+            if rows.iter().any(|(c, _)| *c == case) {
+                bail!("{}: case {case} is in two shards", path.display());
+            }
+            let (from, to) = (
+                dir.join("cases").join(format!("{case:03}")),
+                out.join("cases").join(format!("{case:03}")),
+            );
+            for file in ["summary.json", "timeseries.csv"] {
+                let bytes = std::fs::read(from.join(file))
+                    .with_context(|| format!("reading {}", from.join(file).display()))?;
+                write_atomic(&to.join(file), &bytes)?;
+            }
+            rows.push((case, line.to_string()));
+        }
+    }
+    rows.sort_by_key(|(c, _)| *c);
+    let header = header.unwrap_or_default();
+    let mut table = format!("{header}\n");
+    for (_, line) in &rows {
+        table.push_str(line);
+        table.push('\n');
+    }
+    write_atomic(&out.join("sweep.csv"), table.as_bytes())?;
+    // The plots, from the copied series, labelled by the parameter columns.
+    let columns: Vec<&str> = header.split(',').collect();
+    let axes = columns
+        .iter()
+        .position(|c| c.starts_with("max_area_ratio"))
+        .unwrap_or(1);
+    let mut series = vec![];
+    for (case, line) in &rows {
+        let cells: Vec<&str> = line.split(',').collect();
+        let params: Params = (1..axes)
+            .map(|i| (columns[i].to_string(), cells[i].to_string()))
+            .collect();
+        let path = out
+            .join("cases")
+            .join(format!("{case:03}"))
+            .join("timeseries.csv");
+        let text = std::fs::read_to_string(&path)?;
+        let s = crate::output::TimeSeries::from_csv(&text)
+            .with_context(|| format!("reading {}", path.display()))?;
+        series.push((label(&params), s));
+    }
+    let plotted: Vec<Plotted> = series
+        .iter()
+        .map(|(label, series)| Plotted {
+            label: label.clone(),
+            series,
+        })
+        .collect();
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".into());
+    plots(&name, &plotted, out)?;
+    Ok(table)
 }
 
 /// One row per case: parameters, deployment metrics, run facts.
@@ -290,10 +446,10 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
         ",max_area_ratio [1],deployment_time [s],traveling_distance [m],effective_period [s],\
          effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],captured_final [1],captured_max [1],captured_max_time [s],steps [1],wall [s],status\n",
     );
-    for (k, r) in results.iter().enumerate() {
+    for r in results {
         let d = r.summary.deployment.unwrap_or_default();
         let c = r.summary.capture.unwrap_or_default();
-        s.push_str(&format!("{k}"));
+        s.push_str(&format!("{}", r.case));
         for (_, v) in &r.params {
             s.push_str(&format!(",{v}"));
         }
@@ -318,14 +474,14 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
 }
 
 /// Column `y` against column `x` of each case's series.
-fn curves(results: &[CaseResult], x: &str, x_label: &str, y: &str) -> LinePlot {
-    let col = |r: &CaseResult, name: &str| r.series.header.iter().position(|h| h.starts_with(name));
+fn curves(results: &[Plotted], x: &str, x_label: &str, y: &str) -> LinePlot {
+    let col = |r: &Plotted, name: &str| r.series.header.iter().position(|h| h.starts_with(name));
     let curves = results
         .iter()
         .filter_map(|r| {
             let (ix, iy) = (col(r, x)?, col(r, y)?);
             Some(Curve {
-                label: r.label(),
+                label: r.label.clone(),
                 points: r.series.rows.iter().map(|row| (row[ix], row[iy])).collect(),
                 markers: false,
             })

@@ -38,6 +38,8 @@ pub struct SpringForces {
     pub energy: Real,
     /// Tension `T` (N), negative in compression under the full law.
     pub tension: Real,
+    /// Power dissipated by the damper, `c (n·(v_j − v_i))²` (W).
+    pub dissipation: Real,
     /// `r_j = T n` (and `r_i = −T n`).
     pub force: Vec3,
     /// `∂r_j/∂x_j` (= `K_ii`, `−K_ij`).
@@ -54,6 +56,7 @@ impl Spring {
         let zero = SpringForces {
             energy: 0.0,
             tension: 0.0,
+            dissipation: 0.0,
             force: Vec3::ZERO,
             stiffness: Mat3::ZERO,
             damping: Mat3::ZERO,
@@ -73,6 +76,7 @@ impl Spring {
         SpringForces {
             energy: 0.5 * k * stretch * stretch,
             tension,
+            dissipation: c * n.dot(dv).powi(2),
             force: n * tension,
             stiffness,
             damping: outer(n, n) * c,

@@ -15,8 +15,9 @@ use snare_engine::gravity::Gravity;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
-/// Energies of one evaluation (J), and the largest thread tension (N).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Energies of one evaluation (J), the largest thread tension (N), and the powers the energy
+/// audit integrates (W).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
     /// Axial strain energy.
     pub axial: Real,
@@ -30,6 +31,8 @@ pub struct Energies {
     pub contact: Real,
     /// Largest axial tension at any Gauss point.
     pub max_tension: Real,
+    /// Power dissipated by thread damping (W, ≥ 0).
+    pub dissipation: Real,
 }
 
 impl Energies {
@@ -124,6 +127,18 @@ impl Assembler {
         true
     }
 
+    /// The contact slot pairs added to the pattern so far (what a checkpoint saves).
+    pub fn couplings(&self) -> &[(u32, u32)] {
+        &self.couplings
+    }
+
+    /// Rebuild the pattern with the contact slot pairs `couplings` (from [`Assembler::couplings`]
+    /// of a run of the same scene), so a resumed run factors in the same pattern.
+    pub fn restore_couplings(&mut self, st: &State, couplings: &[(u32, u32)]) {
+        self.couplings = couplings.to_vec();
+        self.pattern = BlockPattern::with_couplings(st, &self.couplings);
+    }
+
     /// A zeroed value array for a matrix of this pattern.
     pub fn matrix(&self) -> Vec<Real> {
         vec![0.0; self.pattern.nnz()]
@@ -203,6 +218,7 @@ impl Assembler {
                 en.axial += out.axial_energy;
                 en.bending += out.bending_energy;
                 en.max_tension = en.max_tension.max(out.max_tension);
+                en.dissipation += out.dissipation;
                 scatter(r, &st.elements.slots[el], &out.force, 1.0);
                 if let Some(j) = jac.as_mut() {
                     let blocks = &pattern.element_blocks[el];
@@ -226,6 +242,7 @@ impl Assembler {
                     );
                     en.axial += f.energy;
                     en.max_tension = en.max_tension.max(f.tension);
+                    en.dissipation += f.dissipation;
                     scatter(r, &[j, i], &[f.force, -f.force], 1.0);
                     if let Some(jac) = jac.as_mut() {
                         let b = &pattern.spring_blocks[k];

@@ -138,6 +138,20 @@ impl Broadphase {
         self.collect(st);
     }
 
+    /// `q` at the last pair search (what a checkpoint saves).
+    pub fn anchor(&self) -> &[Real] {
+        &self.anchor
+    }
+
+    /// Search again at the coordinates `anchor` (from [`Broadphase::anchor`] of a run of the same
+    /// scene): the pairs and the skin test are then those of that run, whatever the trees'
+    /// shapes (a pair set does not depend on the tree).
+    pub fn restore_anchor(&mut self, st: &State, anchor: &[Real]) {
+        let mut at = st.clone();
+        at.q.copy_from_slice(anchor);
+        self.refit_and_search(&at);
+    }
+
     fn collect(&mut self, st: &State) {
         self.searches += 1;
         self.element_sphere.clear();

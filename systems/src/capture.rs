@@ -27,7 +27,7 @@ pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Real {
 }
 
 /// Counts the captured particles of a net.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct CaptureObserver {
     /// Knot slots, `grid[j][i]` (row j along e₂, column i along e₁).
     grid: Vec<Vec<u32>>,

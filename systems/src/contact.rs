@@ -56,6 +56,7 @@ pub const TUNNEL_FRACTION: Real = 0.25;
 /// [`TUNNEL_FRACTION`] of its own radius, or a thread node more than that fraction of
 /// `R_T + R_min` (thread radius plus the smallest sphere), in one step. The contact sizes are
 /// fixed for a run, so they are taken once, here, not every step.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TunnelWatch {
     q_prev: Vec<Real>,
     node_size: Real,
@@ -159,6 +160,9 @@ pub struct ContactSystem {
     pub thread_contacts: Vec<ThreadContact>,
     /// Active sphere–sphere contacts of the last evaluation.
     pub sphere_contacts: Vec<SphereContact>,
+    /// The generalized contact forces `(slot, −∂V/∂x)` of the last evaluation, for the energy
+    /// audit's contact power ([`ContactSystem::power`]).
+    pub forces: Vec<(u32, Vec3)>,
     first_element: Vec<u32>,
     candidates: Vec<(u32, Real, bool)>,
 }
@@ -184,6 +188,7 @@ impl ContactSystem {
             broadphase: Broadphase::new(st, margin),
             thread_contacts: vec![],
             sphere_contacts: vec![],
+            forces: vec![],
             first_element,
             candidates: vec![],
         }
@@ -275,10 +280,25 @@ impl ContactSystem {
         }
     }
 
+    /// The power of the last evaluation's contact forces at the velocities `v`,
+    /// `Σ f·v` over [`ContactSystem::forces`] (W).
+    pub fn power(&self, v: &[Real]) -> Real {
+        self.forces
+            .iter()
+            .map(|&(s, f)| f.dot(State::slot(v, s)))
+            .sum()
+    }
+
     /// Add the forces (and, if asked, the Hessian blocks) of the contacts detected last;
     /// returns the penalty energy.
-    pub fn apply(&self, st: &State, terms: ContactTerms<'_>) -> Real {
+    pub fn apply(&mut self, st: &State, terms: ContactTerms<'_>) -> Real {
         let ContactTerms { forces, mut blocks } = terms;
+        self.forces.clear();
+        let kept = &mut self.forces;
+        let mut forces = |s: u32, f: Vec3| {
+            kept.push((s, -f));
+            forces(s, f);
+        };
         let pen = self.penalty;
         let mut energy = 0.0;
         for c in &self.thread_contacts {

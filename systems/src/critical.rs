@@ -77,6 +77,16 @@ impl CriticalStepEstimator {
         })
     }
 
+    /// The power iterate, which warm-starts the next estimate (what a checkpoint saves).
+    pub fn iterate(&self) -> &[Real] {
+        &self.x
+    }
+
+    /// Warm-start from a saved iterate.
+    pub fn restore_iterate(&mut self, x: &[Real]) {
+        self.x.copy_from_slice(x);
+    }
+
     /// Estimate the critical step at the state `st`.
     pub fn estimate(&mut self, st: &State, asm: &mut Assembler) -> CriticalStep {
         asm.residual(

@@ -33,7 +33,7 @@ pub struct DeploymentMetrics {
 }
 
 /// Watches the corners and the centre of mass of a net.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DeploymentObserver {
     corners: [u32; 4],
     axes: (Vec3, Vec3, Vec3),

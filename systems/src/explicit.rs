@@ -16,6 +16,7 @@
 use crate::assembly::{Assembler, Energies};
 use crate::linear::{MassSolver, SolveError};
 use crate::schedule::Stage;
+use crate::stepper::StepperState;
 use snare_engine::Real;
 use snare_engine::state::State;
 
@@ -87,6 +88,22 @@ impl Explicit {
                 *v += 0.5 * h * a;
             }
         }
+    }
+
+    /// The acceleration and energies a checkpoint saves.
+    pub fn save(&self) -> StepperState {
+        StepperState {
+            acc: self.acc.clone(),
+            pseudo: None,
+            energies: self.energies,
+            counters: [0; 5],
+        }
+    }
+
+    /// Continue from a saved acceleration and energies.
+    pub fn restore(&mut self, saved: &StepperState) {
+        self.acc.copy_from_slice(&saved.acc);
+        self.energies = saved.energies;
     }
 
     /// Kinetic energy of `st`.

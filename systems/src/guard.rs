@@ -49,7 +49,7 @@ impl std::fmt::Display for BlowUp {
 }
 
 /// Watches the energy balance of a run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct EnergyGuard {
     initial: Real,
     scale: Real,

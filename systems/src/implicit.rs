@@ -24,6 +24,7 @@
 use crate::assembly::{Assembler, Energies, Jacobians};
 use crate::linear::{LuSolver, SolveError};
 use crate::schedule::Stage;
+use crate::stepper::StepperState;
 use snare_engine::Real;
 use snare_engine::state::State;
 
@@ -327,6 +328,38 @@ impl GeneralizedAlpha {
         st.v.copy_from_slice(v0);
         st.time = t0;
         Ok(false)
+    }
+
+    /// The accelerations, energies and counters a checkpoint saves.
+    pub fn save(&self) -> StepperState {
+        StepperState {
+            acc: self.acc.clone(),
+            pseudo: Some(self.pseudo.clone()),
+            energies: self.energies,
+            counters: [
+                self.successes,
+                self.rejected,
+                self.total_iterations,
+                self.pattern_rebuilds,
+                self.last_iterations,
+            ],
+        }
+    }
+
+    /// Continue from a saved state.
+    pub fn restore(&mut self, saved: &StepperState) {
+        self.acc.copy_from_slice(&saved.acc);
+        if let Some(p) = &saved.pseudo {
+            self.pseudo.copy_from_slice(p);
+        }
+        self.energies = saved.energies;
+        [
+            self.successes,
+            self.rejected,
+            self.total_iterations,
+            self.pattern_rebuilds,
+            self.last_iterations,
+        ] = saved.counters;
     }
 
     /// Kinetic energy of `st`.

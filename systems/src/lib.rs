@@ -6,6 +6,7 @@
 //! * [`pattern`]: the block-sparse pattern of the global matrices, built once per topology,
 //!   with each element's block positions precomputed so refills are index arithmetic.
 //! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
+//! * [`audit`]: the energy and momentum balance of a run (dissipation, contact, integrator).
 //! * [`broadphase`]: parry BVHs over thread elements and spheres, refitted every step.
 //! * [`capture`]: the captured count by the generalized winding number of the closed net.
 //! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
@@ -25,6 +26,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
+pub mod audit;
 pub mod broadphase;
 pub mod capture;
 pub mod contact;

@@ -20,6 +20,21 @@ pub enum StepError {
     Implicit(#[from] ImplicitError),
 }
 
+/// What a stepper carries from step to step besides the packed state: what a checkpoint saves
+/// so that a resumed run continues bit for bit.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct StepperState {
+    /// The acceleration of the last step (explicit: `-M⁻¹ r` at the last evaluation).
+    pub acc: Vec<Real>,
+    /// Generalized-α's pseudo-acceleration `a` (implicit only).
+    pub pseudo: Option<Vec<Real>>,
+    /// Energies of the last evaluation.
+    pub energies: Energies,
+    /// Implicit counters: accepted steps since the last cut, rejected steps, Newton
+    /// iterations, pattern rebuilds, iterations of the last step.
+    pub counters: [usize; 5],
+}
+
 /// A time integrator over a packed state.
 pub enum Stepper {
     /// Velocity Verlet or symplectic Euler.
@@ -69,6 +84,30 @@ impl Stepper {
         match self {
             Stepper::Explicit(_) => None,
             Stepper::Alpha(a) => Some((a.total_iterations, a.rejected)),
+        }
+    }
+
+    /// The state to save in a checkpoint.
+    pub fn save(&self) -> StepperState {
+        match self {
+            Stepper::Explicit(v) => v.save(),
+            Stepper::Alpha(a) => a.save(),
+        }
+    }
+
+    /// Continue from a saved state (of a stepper built for the same scene and pattern).
+    pub fn restore(&mut self, saved: &StepperState) {
+        match self {
+            Stepper::Explicit(v) => v.restore(saved),
+            Stepper::Alpha(a) => a.restore(saved),
+        }
+    }
+
+    /// Newton iterations of the last step (implicit schemes only).
+    pub fn last_iterations(&self) -> Option<usize> {
+        match self {
+            Stepper::Explicit(_) => None,
+            Stepper::Alpha(a) => Some(a.last_iterations),
         }
     }
 

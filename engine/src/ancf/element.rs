@@ -71,6 +71,21 @@ impl CableElement {
     }
 }
 
+impl CableElement {
+    /// The axial force the deformed thread carries where its gradient is `r_x`: `EA ε |r_x|`
+    /// (N, `∂ψ/∂|r_x|`), negative in compression under the full law, 0 where a slack thread is
+    /// slack.
+    pub fn tension(&self, rx: Vec3) -> Real {
+        let r = rx.dot(rx);
+        let eps = 0.5 * (r - 1.0);
+        if self.axial == AxialLaw::Slack && eps <= 0.0 {
+            0.0
+        } else {
+            self.ea * eps * r.sqrt()
+        }
+    }
+}
+
 /// What one element contributes. Reused across calls (no allocation: fixed-size arrays).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ElementForces {
@@ -81,6 +96,9 @@ pub struct ElementForces {
     /// Largest axial tension `EA ε |r_x|` at a Gauss point (N): the force the deformed thread
     /// carries (`∂U/∂|r_x|` per unit reference length); 0 if all slack or compressed.
     pub max_tension: Real,
+    /// Power dissipated by the Kelvin–Voigt damping, `∫ EA α ε̇² dx` (W): the energy audit's
+    /// dissipation rate.
+    pub dissipation: Real,
     /// `Q = ∂U/∂e` plus the viscous force, per slot.
     pub force: [Vec3; 4],
     /// `K = ∂Q/∂e`, 3×3 blocks per slot pair (only filled when asked).
@@ -96,6 +114,7 @@ impl Default for ElementForces {
             axial_energy: 0.0,
             bending_energy: 0.0,
             max_tension: 0.0,
+            dissipation: 0.0,
             force: [Vec3::ZERO; 4],
             stiffness: [[Mat3::ZERO; 4]; 4],
             damping: [[Mat3::ZERO; 4]; 4],
@@ -131,7 +150,7 @@ pub fn element_forces(
         let axial = el.axial.density(el.ea, r);
         out.axial_energy += scale * axial.psi;
         if taut {
-            out.max_tension = out.max_tension.max(el.ea * eps * r.sqrt());
+            out.max_tension = out.max_tension.max(el.tension(rx));
         }
         let mut dens = axial;
         let mut rxx = Vec3::ZERO;
@@ -173,6 +192,7 @@ pub fn element_forces(
             let vx = sh.gradient(v);
             let c = el.ea * el.damping;
             let rate = rx.dot(vx);
+            out.dissipation += scale * c * rate * rate;
             add_gradient(&mut out.force, &sh, scale, rx * (c * rate), Vec3::ZERO);
             if jacobian {
                 let z = Mat3::ZERO;

@@ -1,0 +1,106 @@
+//! Checkpoints: the restartable state of a dynamic run, so a long run survives being killed and
+//! `snare resume` continues it with results identical, bit for bit, to an uninterrupted run.
+//!
+//! A checkpoint holds the scene, `q`, `v`, `t` and everything the run loop carries between
+//! steps that is not rebuilt identically from the scene: the stepper's accelerations and
+//! counters, the contact pattern the implicit Newton matrix had grown to, the broadphase's
+//! last search point (so the Verlet-skin test makes the same decisions), the power iterate of
+//! the critical-step estimate, the guard, the tunnelling watch, the audit's sums, the observers
+//! and the time series so far. Everything else (world, packed topology, mass matrix,
+//! factorizations, trees) is rebuilt from the scene, deterministically.
+//!
+//! Format: JSON (serde), with [`FORMAT`] in the field `format`; floats are written in their
+//! shortest round-trip form and read back exactly (serde_json's `float_roundtrip`). A file of
+//! another format is refused with both numbers named. Files are written atomically (temporary
+//! file, then rename), so a run killed mid-write leaves the previous checkpoint.
+
+use crate::output::{TimeSeries, write_atomic};
+use crate::simulation::RunState;
+use crate::snapshot::SnapshotSchedule;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use snare_engine::scene::Scene;
+use snare_systems::capture::CaptureObserver;
+use snare_systems::deployment::DeploymentObserver;
+use snare_systems::stepper::StepperState;
+use std::path::{Path, PathBuf};
+
+/// The checkpoint format this build writes and reads.
+pub const FORMAT: u32 = 1;
+
+/// When and where a run writes checkpoints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointPlan {
+    /// Simulated time between checkpoints (s), > 0.
+    pub every_s: f64,
+    /// The checkpoint file (overwritten each time, atomically).
+    pub path: PathBuf,
+    /// Where the run's outputs (`summary.json`, `timeseries.csv`) are refreshed at each
+    /// checkpoint, so a killed run leaves them readable up to its last checkpoint.
+    pub outputs: Option<PathBuf>,
+}
+
+impl CheckpointPlan {
+    /// The first checkpoint time after `t`.
+    pub fn next_after(&self, t: f64) -> f64 {
+        ((t / self.every_s).floor() + 1.0) * self.every_s
+    }
+}
+
+/// A saved run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// [`FORMAT`] of the writer.
+    pub format: u32,
+    /// The snare version that wrote it.
+    pub version: String,
+    /// The scene (validated when it was first loaded; validated again on resume).
+    pub scene: Scene,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Generalized coordinates.
+    pub q: Vec<f64>,
+    /// Generalized velocities.
+    pub v: Vec<f64>,
+    pub(crate) run: RunState,
+    pub(crate) stepper: StepperState,
+    pub(crate) couplings: Vec<(u32, u32)>,
+    pub(crate) anchor: Option<Vec<f64>>,
+    pub(crate) estimator: Option<Vec<f64>>,
+    pub(crate) deployment: Option<DeploymentObserver>,
+    pub(crate) capture: Option<CaptureObserver>,
+    pub(crate) snapshots: Option<SnapshotSchedule>,
+    pub(crate) frames: Option<crate::vtk::FrameWriter>,
+    pub(crate) series: TimeSeries,
+}
+
+#[derive(Deserialize)]
+struct Header {
+    format: u32,
+}
+
+impl Checkpoint {
+    /// Write to `path` atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string(self).context("serializing the checkpoint")?;
+        write_atomic(path, text.as_bytes())
+    }
+
+    /// Read `path`; refuses another format and names both.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading checkpoint {}", path.display()))?;
+        let header: Header = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a snare checkpoint", path.display()))?;
+        if header.format != FORMAT {
+            bail!(
+                "{}: checkpoint format {} (this snare reads format {FORMAT}); resume it with the \
+                 snare version that wrote it",
+                path.display(),
+                header.format
+            );
+        }
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: damaged checkpoint", path.display()))
+    }
+}

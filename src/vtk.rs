@@ -1,0 +1,228 @@
+//! ParaView frames: one VTK XML PolyData file (`.vtp`) per frame and a `.pvd` collection that
+//! lists them with their times, so ParaView (or any VTK reader) plays the run back.
+//!
+//! A frame holds every thread as a polyline sampled on its cubic (`samples` points per element,
+//! so the curvature between nodes shows), with point data `tension` (the axial force
+//! `EA ε |r_x|`, N), `radius` (m) and `velocity` (m/s, three components); and every debris sphere
+//! as a vertex at its centre with its `radius` and `velocity` (`tension` 0). Mass–spring threads
+//! are polylines through their nodes with the spring tensions averaged onto the nodes. The
+//! simulated time is in the field data `TimeValue`. Files are ASCII with shortest round-trip
+//! numbers (readers get the values exactly) and written atomically; the collection is rewritten
+//! after each frame, so a killed run leaves a playable one.
+
+use crate::output::write_atomic;
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use snare_engine::ancf::Shape;
+use snare_engine::state::State;
+use snare_engine::{Real, Vec3};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Writes frames at a fixed simulated-time interval.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameWriter {
+    /// Output folder: `frames.pvd` and `frames/frame_NNNNN.vtp` go here.
+    pub dir: PathBuf,
+    /// Simulated time between frames (s).
+    pub every_s: Real,
+    /// Points per element along each thread (≥ 1).
+    pub samples: usize,
+    next: Real,
+    /// `(time, file relative to dir)` of the frames written.
+    pub written: Vec<(Real, String)>,
+}
+
+/// The geometry and point data of one frame.
+#[derive(Debug, Default)]
+struct Frame {
+    points: Vec<Vec3>,
+    tension: Vec<Real>,
+    radius: Vec<Real>,
+    velocity: Vec<Vec3>,
+    lines: Vec<Vec<usize>>,
+    verts: Vec<usize>,
+}
+
+impl FrameWriter {
+    /// Frames every `every_s` seconds of simulated time (the first at the start) into `dir`.
+    pub fn new(dir: PathBuf, every_s: Real, samples: usize) -> Self {
+        FrameWriter {
+            dir,
+            every_s,
+            samples: samples.max(1),
+            next: 0.0,
+            written: vec![],
+        }
+    }
+
+    /// Write a frame if one is due at `st.time` (within half a step `h`).
+    pub fn observe(&mut self, st: &State, h: Real) -> Result<()> {
+        if st.time + 0.5 * h < self.next {
+            return Ok(());
+        }
+        let name = format!("frames/frame_{:05}.vtp", self.written.len());
+        write_atomic(
+            &self.dir.join(&name),
+            self.frame(st).to_vtp(st.time).as_bytes(),
+        )?;
+        self.written.push((st.time, name));
+        write_atomic(&self.dir.join("frames.pvd"), self.collection().as_bytes())?;
+        while self.next <= st.time + 0.5 * h {
+            self.next += self.every_s;
+        }
+        Ok(())
+    }
+
+    fn frame(&self, st: &State) -> Frame {
+        let mut f = Frame::default();
+        let n = self.samples;
+        for (t, nodes) in st.thread_nodes.iter().enumerate() {
+            let elements: Vec<usize> = (0..st.elements.slots.len())
+                .filter(|&el| st.elements.thread[el] as usize == t)
+                .collect();
+            let first = f.points.len();
+            if elements.is_empty() {
+                self.spring_thread(st, nodes, &mut f);
+            } else {
+                for (k, &el) in elements.iter().enumerate() {
+                    let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                    let (e, ed) = (st.gather(&st.q, el), st.gather(&st.v, el));
+                    let last = k + 1 == elements.len();
+                    for i in 0..n + usize::from(last) {
+                        let sh = Shape::at(i as Real / n as Real, kind.cable.length);
+                        f.points.push(sh.position(&e));
+                        f.velocity.push(sh.position(&ed));
+                        f.tension.push(kind.cable.tension(sh.gradient(&e)));
+                        f.radius.push(kind.radius);
+                    }
+                }
+            }
+            f.lines.push((first..f.points.len()).collect());
+        }
+        for (k, &s) in st.particles.slots.iter().enumerate() {
+            f.verts.push(f.points.len());
+            f.points.push(State::slot(&st.q, s));
+            f.velocity.push(State::slot(&st.v, s));
+            f.tension.push(0.0);
+            f.radius.push(st.particles.radius[k]);
+        }
+        f
+    }
+
+    /// A mass–spring thread: its nodes, with each node's tension the mean of its springs'.
+    fn spring_thread(&self, st: &State, nodes: &[u32], f: &mut Frame) {
+        let mut tension = vec![(0.0, 0u32); nodes.len()];
+        for (k, &[i, j]) in st.springs.slots.iter().enumerate() {
+            let (Some(a), Some(b)) = (
+                nodes.iter().position(|&s| s == i),
+                nodes.iter().position(|&s| s == j),
+            ) else {
+                continue;
+            };
+            let spring = st.springs.spring[k].forces(
+                State::slot(&st.q, i),
+                State::slot(&st.q, j),
+                Vec3::ZERO,
+                Vec3::ZERO,
+            );
+            for m in [a, b] {
+                tension[m].0 += spring.tension;
+                tension[m].1 += 1;
+            }
+        }
+        for (m, &s) in nodes.iter().enumerate() {
+            f.points.push(State::slot(&st.q, s));
+            f.velocity.push(State::slot(&st.v, s));
+            f.tension.push(tension[m].0 / tension[m].1.max(1) as Real);
+            f.radius.push(0.0);
+        }
+    }
+
+    fn collection(&self) -> String {
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" \
+             byte_order=\"LittleEndian\">\n<Collection>\n",
+        );
+        for (t, file) in &self.written {
+            let _ = writeln!(
+                s,
+                "<DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{file}\"/>"
+            );
+        }
+        s.push_str("</Collection>\n</VTKFile>\n");
+        s
+    }
+}
+
+fn data_array(s: &mut String, name: &str, kind: &str, components: usize, values: &str) {
+    let _ = writeln!(
+        s,
+        "<DataArray type=\"{kind}\" Name=\"{name}\" NumberOfComponents=\"{components}\" \
+         format=\"ascii\">\n{values}\n</DataArray>"
+    );
+}
+
+fn join<T: std::fmt::Display>(values: impl Iterator<Item = T>) -> String {
+    let mut s = String::new();
+    for (i, v) in values.enumerate() {
+        if i > 0 {
+            s.push(' ');
+        }
+        let _ = write!(s, "{v}");
+    }
+    s
+}
+
+fn vec3s(v: &[Vec3]) -> String {
+    join(v.iter().flat_map(|p| p.to_array()))
+}
+
+/// Connectivity and offsets of cells given as point lists.
+fn cells(s: &mut String, tag: &str, cells: &[Vec<usize>]) {
+    if cells.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "<{tag}>");
+    data_array(s, "connectivity", "Int64", 1, &join(cells.iter().flatten()));
+    let offsets = cells.iter().scan(0, |o, c| {
+        *o += c.len();
+        Some(*o)
+    });
+    data_array(s, "offsets", "Int64", 1, &join(offsets));
+    let _ = writeln!(s, "</{tag}>");
+}
+
+impl Frame {
+    fn to_vtp(&self, time: Real) -> String {
+        let verts: Vec<Vec<usize>> = self.verts.iter().map(|&v| vec![v]).collect();
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" \
+             byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n<FieldData>\n",
+        );
+        let _ = writeln!(
+            s,
+            "<DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" \
+             format=\"ascii\">{time}</DataArray>\n</FieldData>"
+        );
+        let _ = writeln!(
+            s,
+            "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"{}\" NumberOfLines=\"{}\" \
+             NumberOfStrips=\"0\" NumberOfPolys=\"0\">",
+            self.points.len(),
+            verts.len(),
+            self.lines.len()
+        );
+        s.push_str("<PointData Scalars=\"tension\" Vectors=\"velocity\">\n");
+        data_array(&mut s, "tension", "Float64", 1, &join(self.tension.iter()));
+        data_array(&mut s, "radius", "Float64", 1, &join(self.radius.iter()));
+        data_array(&mut s, "velocity", "Float64", 3, &vec3s(&self.velocity));
+        s.push_str("</PointData>\n<Points>\n");
+        data_array(&mut s, "Points", "Float64", 3, &vec3s(&self.points));
+        s.push_str("</Points>\n");
+        cells(&mut s, "Verts", &verts);
+        cells(&mut s, "Lines", &self.lines);
+        s.push_str("</Piece>\n</PolyData>\n</VTKFile>\n");
+        s
+    }
+}

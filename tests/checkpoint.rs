@@ -1,0 +1,246 @@
+//! Checkpoints, resume, pause and clean stops: a resumed run gives the time series of an
+//! uninterrupted run bit for bit (explicit and implicit, with contact); a run killed by SIGKILL
+//! leaves a readable checkpoint and outputs, and resumes to the same answer; Ctrl-C (SIGINT)
+//! stops cleanly with exit code 130 and valid outputs; a checkpoint of another format is
+//! refused with both formats named.
+
+use snare::checkpoint::CheckpointPlan;
+use snare::output::TimeSeries;
+use snare::simulation::{RunStatus, Simulation};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A thread thrown into three spheres (tests/contact.rs), 0.1 s: contact, broadphase skin and
+/// critical-step refreshes all carry state across the checkpoint.
+const THROW: &str = r#"Scene(
+    name: "throw",
+    thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0), damping: 1e-5),
+    threads: [ThreadSpec(start: (-0.5, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 8, velocity: (0.0, 0.0, 5.0))],
+    debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.35,
+                                        layer_spacing: 1.0, distance: 0.2), radius: 0.15, mass: 0.01)),
+    contact: ContactSpec(penalty: 1e4),
+    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
+)"#;
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("snare-ck-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn full_run(text: &str) -> String {
+    let mut sim = Simulation::from_ron_str(text, "scene").unwrap();
+    let s = sim.run().unwrap();
+    assert_eq!(s.status, RunStatus::Complete);
+    sim.series.to_csv()
+}
+
+/// Run to `pause` with checkpoints every `every`, then resume from the file in a new
+/// simulation: the whole series equals that of one uninterrupted run.
+fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
+    let path = dir.join("checkpoint.json");
+    let mut first = Simulation::from_ron_str(text, "scene").unwrap();
+    first.checkpoints = Some(CheckpointPlan {
+        every_s: every,
+        path: path.clone(),
+        outputs: None,
+    });
+    let paused = first.run_until(pause, &mut |_| {}).unwrap();
+    assert_eq!(paused.status, RunStatus::Paused);
+    drop(first);
+    let mut second = Simulation::resume(&path).unwrap();
+    let rest = second.run().unwrap();
+    assert_eq!(rest.status, RunStatus::Complete);
+    second.series.to_csv()
+}
+
+#[test]
+fn a_resumed_explicit_contact_run_is_bit_identical() {
+    let dir = temp("explicit");
+    let full = full_run(THROW);
+    // The checkpoint at 0.03 s is mid-impact (contacts active, broadphase between searches).
+    let resumed = resumed_run(THROW, &dir, 0.03, 0.045);
+    assert!(full == resumed, "the resumed series differs");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_resumed_implicit_contact_run_is_bit_identical() {
+    let dir = temp("implicit");
+    let implicit = THROW
+        .replace(
+            "velocity_verlet, dt: 1e-5",
+            "generalized_alpha(rho_inf: 0.8), dt: 2e-4",
+        )
+        .replace("output_every: 100", "output_every: 5");
+    let full = full_run(&implicit);
+    let resumed = resumed_run(&implicit, &dir, 0.03, 0.035);
+    assert!(full == resumed, "the resumed series differs");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `run_until` pauses and the next call continues: the same series as one run.
+#[test]
+fn paused_runs_continue_where_they_stopped() {
+    let full = full_run(THROW);
+    let mut sim = Simulation::from_ron_str(THROW, "scene").unwrap();
+    for t in [0.01, 0.02, 0.05] {
+        let s = sim.run_until(t, &mut |_| {}).unwrap();
+        assert_eq!(s.status, RunStatus::Paused);
+        assert!((s.sim_time_s - t).abs() < 1e-9, "{} vs {t}", s.sim_time_s);
+    }
+    assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
+    assert!(sim.series.to_csv() == full);
+}
+
+#[test]
+fn a_checkpoint_of_another_format_is_refused() {
+    let dir = temp("format");
+    let path = dir.join("checkpoint.json");
+    let mut sim = Simulation::from_ron_str(THROW, "scene").unwrap();
+    sim.checkpoints = Some(CheckpointPlan {
+        every_s: 0.01,
+        path: path.clone(),
+        outputs: None,
+    });
+    sim.run_until(0.015, &mut |_| {}).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replacen("\"format\":1", "\"format\":99", 1)).unwrap();
+    let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+    assert!(
+        err.contains("format 99") && err.contains("reads format 1"),
+        "{err}"
+    );
+    std::fs::write(&path, "{\"format\":1,\"q\":[1.0]}").unwrap();
+    let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+    assert!(err.contains("damaged checkpoint"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The paper's capture scene cut to 0.3 s with the cloud at 4 m (contact from 0.23 s), ~5 s
+/// of wall time: long enough to be killed mid-run.
+fn short_capture(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string("scenes/paper_capture.ron")
+        .unwrap()
+        .replace("duration: 1.2", "duration: 0.3")
+        .replace("distance: 5.0", "distance: 4.0");
+    let scene = dir.join("short.ron");
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
+fn snare(args: &[&std::ffi::OsStr]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_snare"));
+    c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
+    c
+}
+
+/// Wait until `path` exists and the run has passed simulated time `t` (per the time series
+/// written beside the checkpoint).
+fn wait_for_checkpoint(out: &Path, t: f64) {
+    let start = Instant::now();
+    loop {
+        if let Ok(text) = std::fs::read_to_string(out.join("timeseries.csv"))
+            && out.join("checkpoint.json").exists()
+            && let Ok(series) = TimeSeries::from_csv(&text)
+            && series.rows.last().is_some_and(|r| r[0] >= t)
+        {
+            return;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_killed_run_leaves_a_checkpoint_that_resumes_to_the_same_answer() {
+    let dir = temp("kill");
+    let scene = short_capture(&dir);
+    let (full, part) = (dir.join("full"), dir.join("part"));
+    let status = snare(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        full.as_os_str(),
+    ])
+    .status()
+    .unwrap();
+    assert!(status.success());
+    let mut child = snare(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        part.as_os_str(),
+        "--checkpoint-every".as_ref(),
+        "0.02".as_ref(),
+    ])
+    .spawn()
+    .unwrap();
+    wait_for_checkpoint(&part, 0.1);
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    // What the killed run left is readable: a partial series and a `running` summary.
+    let series =
+        TimeSeries::from_csv(&std::fs::read_to_string(part.join("timeseries.csv")).unwrap())
+            .unwrap();
+    let last = series.rows.last().unwrap()[0];
+    assert!((0.1..0.3).contains(&last), "killed at t = {last}");
+    assert!(series.rows.iter().flatten().all(|v| v.is_finite()));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "running");
+    let out = snare(&["resume".as_ref(), part.join("checkpoint.json").as_os_str()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = std::fs::read(full.join("timeseries.csv")).unwrap();
+    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
+    assert!(a == b, "the resumed run differs from the uninterrupted one");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_valid_outputs() {
+    let dir = temp("sigint");
+    let scene = short_capture(&dir);
+    let out = dir.join("out");
+    let mut child = snare(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--checkpoint-every".as_ref(),
+        "0.05".as_ref(),
+    ])
+    .spawn()
+    .unwrap();
+    wait_for_checkpoint(&out, 0.05);
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "exit code of an interrupted run");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    let t = summary["sim_time_s"].as_f64().unwrap();
+    let series =
+        TimeSeries::from_csv(&std::fs::read_to_string(out.join("timeseries.csv")).unwrap())
+            .unwrap();
+    assert!(t > 0.05 && t < 0.3, "stopped at {t}");
+    assert!(series.rows.iter().flatten().all(|v| v.is_finite()));
+    // The checkpoint written at the stop continues to the end.
+    let resumed = snare(&["resume".as_ref(), out.join("checkpoint.json").as_os_str()])
+        .status()
+        .unwrap();
+    assert!(resumed.success());
+    std::fs::remove_dir_all(&dir).ok();
+}

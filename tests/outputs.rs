@@ -1,0 +1,157 @@
+//! Outputs read back by others: ParaView frames through VTK's own reader (Python `vtk`,
+//! installed by `.ci/run`), and a sweep split into shards and merged equals the sweep run
+//! whole.
+
+use snare::simulation::Simulation;
+use snare::vtk::FrameWriter;
+use snare_engine::state::State;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("snare-out-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Two threads of 6 elements thrown into three spheres: every sphere's centre, radius and
+/// velocity, the counts of points, lines and vertices, the arrays and the frame times come back
+/// exactly through `vtkXMLPolyDataReader`.
+#[test]
+fn paraview_frames_read_back_with_vtk() {
+    let scene = r#"Scene(
+        name: "frames",
+        thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0)),
+        threads: [
+            ThreadSpec(start: (-0.5, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 6, velocity: (0.0, 0.0, 5.0)),
+            ThreadSpec(start: (-0.5, 0.2, 0.0), end: (0.5, 0.2, 0.0), elements: 6, velocity: (0.0, 0.0, 5.0)),
+        ],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.35,
+                                            layer_spacing: 1.0, distance: 0.2), radius: 0.15, mass: 0.01)),
+        contact: ContactSpec(penalty: 1e4),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.06, output_every: 100)),
+    )"#;
+    let dir = temp("vtk");
+    let mut sim = Simulation::from_ron_str(scene, "frames").unwrap();
+    let samples = 4;
+    sim.frames = Some(FrameWriter::new(dir.clone(), 0.02, samples));
+    let summary = sim.run().unwrap();
+    let out = Command::new("python3")
+        .arg("tests/scripts/read_vtk.py")
+        .arg(&dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "the VTK reader failed (needs Python's vtk: `python3 -m pip install vtk`, done by \
+         .ci/run): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let frames = read["frames"].as_array().unwrap();
+    let times: Vec<f64> = frames
+        .iter()
+        .map(|f| f["timestep"].as_f64().unwrap())
+        .collect();
+    assert_eq!(times.len(), 4, "frames at 0, 0.02, 0.04, 0.06 s: {times:?}");
+    for (k, t) in times.iter().enumerate() {
+        assert!((t - 0.02 * k as f64).abs() < 1e-9, "{times:?}");
+        assert_eq!(frames[k]["time_value"].as_f64().unwrap(), *t);
+    }
+    let last = frames.last().unwrap();
+    let (threads, per_thread, spheres) = (2, 6 * samples + 1, 3);
+    assert_eq!(last["points"], threads * per_thread + spheres);
+    assert_eq!(last["lines"], threads);
+    assert_eq!(last["line_points"], threads * per_thread);
+    assert_eq!(last["verts"], spheres);
+    for (name, components) in [("tension", 1), ("radius", 1), ("velocity", 3)] {
+        assert_eq!(last["arrays"][name], components, "{name}");
+    }
+    let st = &sim.state;
+    for (k, sphere) in last["spheres"].as_array().unwrap().iter().enumerate() {
+        let s = st.particles.slots[k];
+        let x: Vec<f64> = serde_json::from_value(sphere["x"].clone()).unwrap();
+        let v: Vec<f64> = serde_json::from_value(sphere["velocity"].clone()).unwrap();
+        assert_eq!(x, State::slot(&st.q, s).to_array().to_vec(), "sphere {k}");
+        assert_eq!(v, State::slot(&st.v, s).to_array().to_vec(), "sphere {k}");
+        assert_eq!(sphere["radius"].as_f64().unwrap(), 0.15);
+    }
+    // The sampled tension is the thread's: positive (the spheres stretch the threads) and of
+    // the size of the largest Gauss-point tension (samples and Gauss points differ).
+    let sampled = last["max_line_tension"].as_f64().unwrap();
+    let gauss = summary.max_tension_n;
+    assert!(
+        sampled > 0.0 && sampled < 2.0 * gauss && gauss < 2.0 * sampled,
+        "{sampled} vs {gauss}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A three-case study run whole, and as shards 1/2 and 2/2 merged: the same table (but the
+/// wall-time column) and bit-identical case series.
+#[test]
+fn sweep_shards_merge_into_the_whole_study() {
+    let dir = temp("shards");
+    let pendulum = std::fs::canonicalize("scenes/pendulum.ron").unwrap();
+    let scene = std::fs::read_to_string(&pendulum)
+        .unwrap()
+        .replace("duration: 1.0", "duration: 0.05");
+    std::fs::write(dir.join("pendulum.ron"), scene).unwrap();
+    std::fs::write(
+        dir.join("study.ron"),
+        r#"Study(name: "shards", scene: "pendulum.ron", axes: [dt([2e-5, 1e-5, 5e-6])])"#,
+    )
+    .unwrap();
+    let snare = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+            .current_dir(&dir)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    snare(&["sweep", "study.ron", "--out", "whole"]);
+    snare(&["sweep", "study.ron", "--out", "s1", "--shard", "1/2"]);
+    snare(&["sweep", "study.ron", "--out", "s2", "--shard", "2/2"]);
+    snare(&["merge", "s1", "s2", "--out", "merged"]);
+    let table = |name: &str| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(dir.join(name).join("sweep.csv")).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let wall = header.iter().position(|h| h.starts_with("wall")).unwrap();
+        text.lines()
+            .map(|l| {
+                let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+                cells.remove(wall);
+                cells
+            })
+            .collect()
+    };
+    let (whole, merged) = (table("whole"), table("merged"));
+    assert_eq!(whole.len(), 4, "header and three cases");
+    assert_eq!(whole, merged);
+    assert_eq!(table("s1").len(), 3, "cases 0 and 2");
+    for case in ["000", "001", "002"] {
+        let read = |d: &str| std::fs::read(dir.join(d).join("cases").join(case).join("timeseries.csv"));
+        assert!(read("whole").unwrap() == read("merged").unwrap(), "case {case}");
+    }
+    // A bad shard and a case in two shards are refused.
+    let bad = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["sweep", "study.ron", "--shard", "3/2"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("1 <= K <= N"));
+    let twice = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["merge", "s1", "s1"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("case 0 is in two shards"));
+    std::fs::remove_dir_all(&dir).ok();
+}
