@@ -221,3 +221,45 @@ fn each_integrator_converges_at_its_order_on_the_pendulum() {
         }
     }
 }
+
+/// The energy audit closes on a damped vibration: a free thread stretched 1 % and let go rings
+/// down under Kelvin–Voigt damping; the energy the audit says damping dissipated accounts for
+/// the energy lost, so the integrator error it reports is small against it (measured: Verlet at
+/// 2e-6 s 1.2e-5 of the 1.56e-2 J lost, Newmark at 2e-5 s 2.3e-3; bound 5e-3), and the momenta
+/// of the free (isolated) thread do not drift.
+#[test]
+fn the_energy_audit_accounts_for_damping() {
+    let text = r#"Scene(
+        name: "ring-down",
+        thread: ThreadModel(section: circular(young: 1e8, diameter: 0.002, density: 1440.0), damping: 1e-4),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 6)],
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 2e-6, duration: 0.02)),
+    )"#;
+    for integrator in [Integrator::VelocityVerlet, Integrator::Newmark] {
+        let mut scene = parse_scene(text, "ring-down").unwrap();
+        if let Solver::Dynamic(d) = &mut scene.solver {
+            d.integrator = integrator;
+            if integrator == Integrator::Newmark {
+                d.dt = 2e-5;
+            }
+        }
+        let mut sim = Simulation::from_scene(scene).unwrap();
+        for &n in &sim.state.thread_nodes[0].clone() {
+            sim.state.q[3 * n as usize] *= 1.01;
+        }
+        let audit = sim.run().unwrap().audit.unwrap();
+        println!("{integrator:?}: {audit:?}");
+        let lost = audit.initial_energy_j - audit.final_energy_j;
+        assert!(
+            audit.damping_dissipated_j > 0.3 * audit.initial_energy_j,
+            "damping matters here: {audit:?}"
+        );
+        assert!(
+            (lost - audit.damping_dissipated_j).abs() < 5e-3 * lost,
+            "{integrator:?}: lost {lost:e} J, dissipated {:e} J",
+            audit.damping_dissipated_j
+        );
+        assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12);
+        assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);
+    }
+}
