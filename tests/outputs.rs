@@ -136,8 +136,12 @@ fn sweep_shards_merge_into_the_whole_study() {
     assert_eq!(whole, merged);
     assert_eq!(table("s1").len(), 3, "cases 0 and 2");
     for case in ["000", "001", "002"] {
-        let read = |d: &str| std::fs::read(dir.join(d).join("cases").join(case).join("timeseries.csv"));
-        assert!(read("whole").unwrap() == read("merged").unwrap(), "case {case}");
+        let read =
+            |d: &str| std::fs::read(dir.join(d).join("cases").join(case).join("timeseries.csv"));
+        assert!(
+            read("whole").unwrap() == read("merged").unwrap(),
+            "case {case}"
+        );
     }
     // A bad shard and a case in two shards are refused.
     let bad = Command::new(env!("CARGO_BIN_EXE_snare"))

@@ -19,6 +19,8 @@
 //! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
 
+#![warn(missing_docs)]
+
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
 // iterator rewrites of those 4×4 loops hide the indices the doc comments cite.
 #![allow(clippy::needless_range_loop)]

@@ -335,12 +335,13 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         node_ref(&mut c, &format!("bullets[{i}].at"), &b.at);
         c.real(&format!("bullets[{i}].mass"), b.mass, 0.0, 1e6, true);
     }
-    let c0 = c.errors.len();
     c.real("contact.penalty", scene.contact.penalty, 0.0, 1e13, true);
     c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
+    // The cloud is placed against the threads only once they (net included) are valid: an
+    // invalid net has no layout to test against.
     if let Some(d) = &scene.debris
         && check_debris(&mut c, d)
-        && c.errors.len() == c0
+        && c.errors.is_empty()
     {
         match crate::debris::particles(scene) {
             Err(crate::debris::CloudError::Overfull(placed)) => c.fail(
