@@ -262,6 +262,15 @@ fn report(result: Result<ExitCode>) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The main thread is one of rayon's workers, so the run loop's parallel stages share it
+    // (and its caches) instead of handing every stage to other threads and waiting.
+    // RAYON_NUM_THREADS still sets the count.
+    if let Err(e) = rayon::ThreadPoolBuilder::new()
+        .use_current_thread()
+        .build_global()
+    {
+        eprintln!("warning: rayon's thread pool: {e}");
+    }
     let Some(command) = cli.command else {
         // `snare` alone runs the paper's capture scene (no frames, no checkpoints).
         return report(run(DEFAULT_SCENE.into(), RunOptions::default()));

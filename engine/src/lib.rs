@@ -20,7 +20,6 @@
 //! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
 
 #![warn(missing_docs)]
-
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
 // iterator rewrites of those 4×4 loops hide the indices the doc comments cite.
 #![allow(clippy::needless_range_loop)]

@@ -10,10 +10,14 @@
 use crate::contact::{ContactSystem, ContactTerms};
 use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
+use rayon::prelude::*;
 use snare_engine::ancf::{ElementForces, element_forces};
 use snare_engine::gravity::Gravity;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
+
+/// Element loops at least this long run on rayon's threads (shorter ones are cheaper on one).
+const PARALLEL_ELEMENTS: usize = 64;
 
 /// Energies of one evaluation (J), the largest thread tension (N), and the powers the energy
 /// audit integrates (W).
@@ -69,7 +73,8 @@ pub struct Assembler {
     couplings: Vec<(u32, u32)>,
     /// Use the HRZ lumped mass instead of the consistent one (see [`Assembler::mass`]).
     pub lumped_mass: bool,
-    scratch: ElementForces,
+    /// One evaluation's output per element, filled in parallel and scattered in element order.
+    outputs: Vec<ElementForces>,
 }
 
 impl Assembler {
@@ -83,7 +88,7 @@ impl Assembler {
             contact: None,
             couplings: vec![],
             lumped_mass: false,
-            scratch: ElementForces::default(),
+            outputs: vec![ElementForces::default(); state.elements.slots.len()],
         }
     }
 
@@ -206,15 +211,34 @@ impl Assembler {
         let mut en = Energies::default();
         let want = jac.is_some();
         let pattern = &self.pattern;
-        let out = &mut self.scratch;
+        let outputs = &mut self.outputs;
         let cables = self.schedule.has(Stage::ElementForces);
         self.timers.time(Stage::ElementForces, || {
-            for el in 0..st.elements.slots.len() * cables as usize {
+            if !cables {
+                return;
+            }
+            // Elements are independent: evaluate them in parallel (rayon), then sum in element
+            // order on one thread, so the result is the same bits whatever the thread count.
+            let evaluate = |(el, out): (usize, &mut ElementForces)| {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
                 let e = st.gather(&st.q, el);
-                let damped = kind.cable.damping > 0.0;
-                let edot = damped.then(|| st.gather(&st.v, el));
+                let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
                 element_forces(&kind.cable, &e, edot.as_ref(), want, out);
+            };
+            if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
+                outputs
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(PARALLEL_ELEMENTS / 2)
+                    .for_each(evaluate);
+            } else {
+                outputs.iter_mut().enumerate().for_each(evaluate);
+            }
+            for (el, out) in outputs.iter().enumerate() {
+                let damped = st.element_kinds[st.elements.kind[el] as usize]
+                    .cable
+                    .damping
+                    > 0.0;
                 en.axial += out.axial_energy;
                 en.bending += out.bending_energy;
                 en.max_tension = en.max_tension.max(out.max_tension);

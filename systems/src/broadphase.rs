@@ -164,12 +164,21 @@ impl Broadphase {
             found.sort_unstable();
             self.element_sphere
                 .extend(found.iter().map(|&e| (e, k as u32)));
-            found.clear();
-            found.extend(
-                self.spheres
-                    .intersect_aabb(&query)
-                    .filter(|&j| j > k as u32),
+            // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
+            // lattice neighbours, a distance test the 6 that can touch): they are candidates
+            // while within `R_a + R_b` plus the skin, as each may move half the skin.
+            let (ck, rk) = (
+                State::slot(&st.q, st.particles.slots[k]),
+                st.particles.radius[k],
             );
+            found.clear();
+            found.extend(self.spheres.intersect_aabb(&query).filter(|&j| {
+                let j = j as usize;
+                let reach = rk + st.particles.radius[j] + 2.0 * self.pad;
+                j > k
+                    && (State::slot(&st.q, st.particles.slots[j]) - ck).length_squared()
+                        < reach * reach
+            }));
             found.sort_unstable();
             self.sphere_sphere
                 .extend(found.iter().map(|&j| (k as u32, j)));

@@ -19,10 +19,33 @@
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 
 use crate::broadphase::Broadphase;
+use rayon::prelude::*;
 use snare_engine::ancf::Shape;
 use snare_engine::math::outer;
 use snare_engine::state::State;
 use snare_engine::{Mat3, Real, Vec3};
+
+/// Candidate pairs per rayon task (fewer pairs are not worth a thread).
+const PARALLEL_PAIRS: usize = 512;
+
+/// `f(pair, out)` for every pair and its output slot: on rayon's threads when there are
+/// several and enough pairs, else in a plain loop on this thread (a one-thread pool would only
+/// move the data to another core and back).
+fn for_each_pair<T: Send>(
+    pairs: &[(u32, u32)],
+    out: &mut [T],
+    f: impl Fn((&(u32, u32), &mut T)) + Sync + Send,
+) {
+    if rayon::current_num_threads() > 1 && pairs.len() >= 2 * PARALLEL_PAIRS {
+        pairs
+            .par_iter()
+            .zip(out.par_iter_mut())
+            .with_min_len(PARALLEL_PAIRS)
+            .for_each(f);
+    } else {
+        pairs.iter().zip(out.iter_mut()).for_each(f);
+    }
+}
 
 /// One active thread–sphere contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,6 +69,8 @@ pub struct SphereContact {
     pub pair: (u32, u32),
     /// Gap (m), negative.
     pub gap: Real,
+    /// Centre distance (m), > 0.
+    pub distance: Real,
 }
 
 /// Largest motion per step, as a fraction of the contact size, above which a step could let a
@@ -164,7 +189,10 @@ pub struct ContactSystem {
     /// audit's contact power ([`ContactSystem::power`]).
     pub forces: Vec<(u32, Vec3)>,
     first_element: Vec<u32>,
+    /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
+    /// Gap of each sphere–sphere candidate pair, in pair order.
+    sphere_gaps: Vec<Real>,
 }
 
 /// What a contact evaluation adds: its energy and, per contact, the slots, generalized
@@ -191,15 +219,28 @@ impl ContactSystem {
             forces: vec![],
             first_element,
             candidates: vec![],
+            sphere_gaps: vec![],
         }
     }
 
-    /// Detect the contacts of `st` (broadphase refit included).
+    /// Detect the contacts of `st` (broadphase refit included). The per-pair work (closest
+    /// points, sphere distances) runs in parallel into buffers in pair order; the contacts are
+    /// then picked from them in that order on one thread, so the result does not depend on the
+    /// thread count.
     pub fn detect(&mut self, st: &State) {
         self.broadphase.update(st);
         self.thread_contacts.clear();
         self.sphere_contacts.clear();
         let pairs = std::mem::take(&mut self.broadphase.element_sphere);
+        self.candidates.resize(pairs.len(), (0, 0.0, false));
+        let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
+            let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
+            let e = st.gather(&st.q, el as usize);
+            let centre = State::slot(&st.q, st.particles.slots[p as usize]);
+            let (xi, interior) = closest_point(&e, kind.cable.length, centre);
+            *c = (el, xi, interior);
+        };
+        for_each_pair(&pairs, &mut self.candidates, closest);
         let mut i = 0;
         while i < pairs.len() {
             // One particle and one thread at a time: a run of consecutive candidate elements.
@@ -212,53 +253,65 @@ impl ContactSystem {
             {
                 j += 1;
             }
-            self.thread_region(st, particle, &pairs[i..j]);
+            self.thread_region(st, particle, i..j);
             i = j;
         }
         self.broadphase.element_sphere = pairs;
-        for &(a, b) in &self.broadphase.sphere_sphere {
+        let pairs = &self.broadphase.sphere_sphere;
+        self.sphere_gaps.resize(pairs.len(), 0.0);
+        let distance = |(&(a, b), out): (&(u32, u32), &mut Real)| {
             let (sa, sb) = (
                 st.particles.slots[a as usize],
                 st.particles.slots[b as usize],
             );
-            let d = (State::slot(&st.q, sa) - State::slot(&st.q, sb)).length();
-            let gap = d - st.particles.radius[a as usize] - st.particles.radius[b as usize];
-            if gap < 0.0 && d > 0.0 {
-                self.sphere_contacts
-                    .push(SphereContact { pair: (a, b), gap });
+            let d2 = (State::slot(&st.q, sa) - State::slot(&st.q, sb)).length_squared();
+            let reach = st.particles.radius[a as usize] + st.particles.radius[b as usize];
+            // Only pairs that touch need the square root; a coincident pair has no normal
+            // and gets no force (as a zero distance gives none).
+            *out = if d2 < reach * reach && d2 > 0.0 {
+                d2.sqrt()
+            } else {
+                Real::INFINITY
+            };
+        };
+        for_each_pair(pairs, &mut self.sphere_gaps, distance);
+        for (&(a, b), &distance) in pairs.iter().zip(&self.sphere_gaps) {
+            if distance < Real::INFINITY {
+                let reach = st.particles.radius[a as usize] + st.particles.radius[b as usize];
+                self.sphere_contacts.push(SphereContact {
+                    pair: (a, b),
+                    gap: distance - reach,
+                    distance,
+                });
             }
         }
     }
 
-    fn thread_region(&mut self, st: &State, particle: u32, pairs: &[(u32, u32)]) {
+    /// The contacts of one particle with one thread, from the closest points of its run of
+    /// candidate elements `range` (indices into the candidate buffer).
+    fn thread_region(&mut self, st: &State, particle: u32, range: std::ops::Range<usize>) {
         let p = State::slot(&st.q, st.particles.slots[particle as usize]);
         let rp = st.particles.radius[particle as usize];
-        self.candidates.clear();
-        for &(el, _) in pairs {
-            let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
-            let e = st.gather(&st.q, el as usize);
-            let (xi, interior) = closest_point(&e, kind.cable.length, p);
-            self.candidates.push((el, xi, interior));
-        }
-        let thread = st.elements.thread[pairs[0].0 as usize] as usize;
+        let candidates = &self.candidates[range];
+        let thread = st.elements.thread[candidates[0].0 as usize] as usize;
         let (first, last) = (
             self.first_element[thread],
             self.first_element[thread] + st.thread_nodes[thread].len() as u32 - 2,
         );
-        for (k, &(el, xi, interior)) in self.candidates.iter().enumerate() {
+        for (k, &(el, xi, interior)) in candidates.iter().enumerate() {
             let keep = interior
                 || if xi == 0.0 {
                     // Start node: a thread end, or a node whose lower neighbour is no
                     // candidate. A candidate lower neighbour either ends here too (and keeps
                     // the contact) or comes closer inside (so the node is no minimum).
-                    el == first || !(k > 0 && self.candidates[k - 1].0 == el - 1)
+                    el == first || !(k > 0 && candidates[k - 1].0 == el - 1)
                 } else {
                     // End node: keep it here only if the upper neighbour is not a candidate
                     // pulling away from it.
                     el == last
-                        || !(k + 1 < self.candidates.len()
-                            && self.candidates[k + 1].0 == el + 1
-                            && self.candidates[k + 1].1 > 0.0)
+                        || !(k + 1 < candidates.len()
+                            && candidates[k + 1].0 == el + 1
+                            && candidates[k + 1].1 > 0.0)
                 };
             if !keep {
                 continue;
@@ -341,7 +394,7 @@ impl ContactSystem {
                 st.particles.slots[c.pair.1 as usize],
             );
             let u = State::slot(&st.q, a) - State::slot(&st.q, b);
-            let d = u.length();
+            let d = c.distance;
             let n = u / d;
             energy += 0.5 * pen * c.gap * c.gap;
             forces(a, n * (pen * c.gap));

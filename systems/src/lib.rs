@@ -22,7 +22,6 @@
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
 #![warn(missing_docs)]
-
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
 // iterator rewrites of those 4×4 loops hide the indices the doc comments cite.
 #![allow(clippy::needless_range_loop)]

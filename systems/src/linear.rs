@@ -51,27 +51,35 @@ impl LuSolver {
     }
 }
 
-/// A sparse Cholesky solver (symmetric positive definite: the mass matrix).
+/// A sparse Cholesky solver for the mass matrix. ANCF and point masses give `M = m ⊗ I₃` (every
+/// 3×3 block a multiple of the identity, whole slots fixed), so the slot-level matrix `m`, a
+/// third the size and a ninth of the entries, is factored and the three coordinates are solved
+/// as three right-hand sides at once: `x, y, z` of a slot are adjacent in the DOF vector, which
+/// is the row-major `n_slots × 3` matrix faer solves in place.
 pub struct CholeskySolver {
     numeric: Llt<usize, Real>,
+    slots: usize,
 }
 
 impl CholeskySolver {
-    /// Factor the SPD matrix with these `values` (both triangles stored; the lower is read).
+    /// Factor the SPD mass matrix with these `values` (in the pattern's order, both triangles
+    /// stored; its slot-level part is factored, see the type's docs).
     pub fn new(pattern: &BlockPattern, values: &[Real]) -> Result<Self, SolveError> {
-        let sym = symbolic_of(pattern);
+        let (col_ptr, row_idx, m) = pattern.scalar_part(values);
+        let slots = col_ptr.len() - 1;
+        let sym = SymbolicSparseColMat::new_checked(slots, slots, col_ptr, None, row_idx);
         let symbolic = SymbolicLlt::try_new(sym.as_ref(), Side::Lower)
             .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        let m = SparseColMatRef::new(sym.as_ref(), values);
-        let numeric = Llt::try_new_with_symbolic(symbolic, m, Side::Lower)
+        let mat = SparseColMatRef::new(sym.as_ref(), &m);
+        let numeric = Llt::try_new_with_symbolic(symbolic, mat, Side::Lower)
             .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        Ok(CholeskySolver { numeric })
+        Ok(CholeskySolver { numeric, slots })
     }
 
-    /// Overwrite `rhs` with `A⁻¹ rhs`.
+    /// Overwrite `rhs` with `M⁻¹ rhs`.
     pub fn solve(&self, rhs: &mut [Real]) {
         self.numeric
-            .solve_in_place(faer::ColMut::from_slice_mut(rhs));
+            .solve_in_place(faer::MatMut::from_row_major_slice_mut(rhs, self.slots, 3));
     }
 }
 
@@ -86,9 +94,9 @@ pub enum MassSolver {
 
 impl MassSolver {
     /// Factor (or invert the diagonal of) the mass with these `values`; `lumped` says the
-    /// matrix is diagonal.
+    /// matrix is diagonal (it is also when the pattern is: spheres and point masses only).
     pub fn new(pattern: &BlockPattern, values: &[Real], lumped: bool) -> Result<Self, SolveError> {
-        if !lumped {
+        if !lumped && !pattern.is_block_diagonal() {
             return Ok(MassSolver::Cholesky(CholeskySolver::new(pattern, values)?));
         }
         let n = pattern.dim();

@@ -175,6 +175,30 @@ impl BlockPattern {
         }
     }
 
+    /// The slot-level pattern and values of a matrix of the form `m ⊗ I₃` (the mass matrix:
+    /// every block a multiple of the identity, fixed slots included) from its full `values`:
+    /// `(col_ptr, row_idx, m)` over slots, `m` read from each block's (x, x) entry.
+    pub fn scalar_part(&self, values: &[Real]) -> (Vec<usize>, Vec<usize>, Vec<Real>) {
+        let mut col_ptr = Vec::with_capacity(self.block_rows.len() + 1);
+        let (mut row_idx, mut m) = (vec![], vec![]);
+        col_ptr.push(0);
+        for (s, rows) in self.block_rows.iter().enumerate() {
+            let start = self.col_ptr[3 * s];
+            for (rank, &i) in rows.iter().enumerate() {
+                row_idx.push(i as usize);
+                m.push(values[start + 3 * rank]);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        (col_ptr, row_idx, m)
+    }
+
+    /// Whether every block is on the diagonal (no element or spring couples two slots: a
+    /// scene of spheres and point masses only, before contact couplings).
+    pub fn is_block_diagonal(&self) -> bool {
+        self.block_rows.iter().all(|rows| rows.len() == 1)
+    }
+
     /// `y = A x` for a matrix with this pattern.
     pub fn mul(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
         y.iter_mut().for_each(|v| *v = 0.0);

@@ -58,13 +58,15 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// Only the stages `scene` needs.
+    /// Only the stages `scene` needs (no threads: no thread forces; a debris cloud alone is a
+    /// sphere-packing problem).
     pub fn for_scene(scene: &Scene) -> Self {
+        let threads = !scene.threads.is_empty() || scene.net.is_some();
         let stages = Stage::ALL
             .into_iter()
             .filter(|s| match s {
-                Stage::ElementForces => scene.thread.model == ThreadKind::Ancf,
-                Stage::SpringForces => scene.thread.model == ThreadKind::MassSpring,
+                Stage::ElementForces => threads && scene.thread.model == ThreadKind::Ancf,
+                Stage::SpringForces => threads && scene.thread.model == ThreadKind::MassSpring,
                 Stage::Contact => scene.debris.is_some(),
                 Stage::Gravity => scene.gravity.is_active(),
                 Stage::Loads => !scene.loads.is_empty(),

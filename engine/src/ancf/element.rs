@@ -123,8 +123,18 @@ impl Default for ElementForces {
 }
 
 impl ElementForces {
-    fn clear(&mut self) {
-        *self = ElementForces::default();
+    /// Zero what an evaluation accumulates: the matrices only if they are to be filled (they
+    /// are 2.3 kB, most of the cost of an explicit step's element loop if zeroed each time).
+    fn clear(&mut self, jacobian: bool) {
+        self.axial_energy = 0.0;
+        self.bending_energy = 0.0;
+        self.max_tension = 0.0;
+        self.dissipation = 0.0;
+        self.force = [Vec3::ZERO; 4];
+        if jacobian {
+            self.stiffness = [[Mat3::ZERO; 4]; 4];
+            self.damping = [[Mat3::ZERO; 4]; 4];
+        }
     }
 }
 
@@ -137,7 +147,7 @@ pub fn element_forces(
     jacobian: bool,
     out: &mut ElementForces,
 ) {
-    out.clear();
+    out.clear(jacobian);
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
     for (&xi, &w) in GAUSS5.points.iter().zip(&GAUSS5.weights) {

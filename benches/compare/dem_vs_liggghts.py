@@ -1,0 +1,139 @@
+"""The sphere-cloud benchmark of issue 6, snare against LIGGGHTS on the identical problem.
+
+Simple cubic lattice, spacing 0.29 m, radius 0.15 m (neighbours overlap by 0.01 m), mass
+0.1 kg, linear normal spring k = 1e6 N/m, no damping, no friction, no gravity, velocity Verlet,
+dt = 1e-5 s, 1,000 steps; the velocity of particle id = 1 + i + nx (j + ny k) is
+(2 sin(12.9898 id), 2 sin(78.233 id), 2 sin(37.719 id)) m/s.
+
+snare reads the cloud as a CSV file (`cloud: csv(path)`); LIGGGHTS (Debian's `liggghts`,
+`pair_style gran model hooke/stiffness`, no tangential force, `neighbor 0.05 bin`) reads the
+same particles as a data file. Both run here, one after the other, on 1 and 2 threads
+(snare: RAYON_NUM_THREADS) or MPI ranks (LIGGGHTS); the loop time is each code's own (snare:
+`wall_time_s` of the run, LIGGGHTS: "Loop time"), so start-up is excluded for both. The final
+kinetic energies are compared.
+
+usage: python3 benches/compare/dem_vs_liggghts.py [SIZES...]   (e.g. 7x7x4 10x10x10)
+Needs: a release build of snare (cargo build --release), `apt-get install liggghts`.
+"""
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+SNARE = ROOT / "target" / "release" / "snare"
+SPACING, RADIUS, MASS, K, DT, STEPS = 0.29, 0.15, 0.1, 1e6, 1e-5, 1000
+
+
+def particles(nx, ny, nz):
+    for k in range(nz):
+        for j in range(ny):
+            for i in range(nx):
+                pid = 1 + i + nx * (j + ny * k)
+                v = (2 * math.sin(12.9898 * pid), 2 * math.sin(78.233 * pid), 2 * math.sin(37.719 * pid))
+                yield pid, (i * SPACING, j * SPACING, k * SPACING), v
+
+
+def run_snare(nx, ny, nz, work, threads):
+    cloud = work / "cloud.csv"
+    with open(cloud, "w") as f:
+        f.write("id,x,y,z,vx,vy,vz,radius,mass\n")
+        for pid, x, v in particles(nx, ny, nz):
+            f.write(f"{pid},{x[0]!r},{x[1]!r},{x[2]!r},{v[0]!r},{v[1]!r},{v[2]!r},{RADIUS},{MASS}\n")
+    scene = work / "dem.ron"
+    scene.write_text(
+        f"""Scene(
+    name: "dem_lattice_{nx}x{ny}x{nz}",
+    debris: Some(DebrisSpec(cloud: csv(path: "cloud.csv"))),
+    contact: ContactSpec(penalty: {K:e}, margin: 0.05),
+    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: {DT:e}, duration: {DT * STEPS:e}, output_every: {STEPS})),
+)
+"""
+    )
+    out = work / f"snare_out_{threads}"
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    subprocess.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet"],
+                   check=True, env=env, stdout=subprocess.DEVNULL)
+    s = json.loads((out / "summary.json").read_text())
+    return s["wall_time_s"], s["kinetic_energy_j"], s
+
+
+def run_liggghts(nx, ny, nz, work, ranks):
+    data = work / "data.lmp"
+    n = nx * ny * nz
+    density = MASS / (4.0 / 3.0 * math.pi * RADIUS**3)
+    pad = 1.0
+    hi = [(m - 1) * SPACING for m in (nx, ny, nz)]
+    with open(data, "w") as f:
+        f.write(f"snare DEM benchmark lattice\n\n{n} atoms\n1 atom types\n\n")
+        for lo_, hi_, ax in zip((0, 0, 0), hi, "xyz"):
+            f.write(f"{lo_ - pad} {hi_ + pad} {ax}lo {ax}hi\n")
+        f.write("\nAtoms\n\n")
+        vel = []
+        for pid, x, v in particles(nx, ny, nz):
+            f.write(f"{pid} 1 {2 * RADIUS!r} {density!r} {x[0]!r} {x[1]!r} {x[2]!r}\n")
+            vel.append(f"{pid} {v[0]!r} {v[1]!r} {v[2]!r} 0 0 0\n")
+        f.write("\nVelocities\n\n")
+        f.writelines(vel)
+    script = work / "in.dem"
+    script.write_text(
+        f"""atom_style granular
+atom_modify map array
+boundary f f f
+newton off
+communicate single vel yes
+units si
+read_data {data}
+neighbor 0.05 bin
+neigh_modify delay 0
+pair_style gran model hooke/stiffness tangential no_history tangential_damping off limitForce off
+pair_coeff * *
+fix m1 all property/global kn peratomtypepair 1 {K:e}
+fix m2 all property/global kt peratomtypepair 1 0.0
+fix m3 all property/global gamman peratomtypepair 1 0.0
+fix m4 all property/global gammat peratomtypepair 1 0.0
+fix m5 all property/global coefficientFriction peratomtypepair 1 0.0
+timestep {DT:e}
+fix integr all nve/sphere
+thermo_style custom step atoms ke
+thermo_modify norm no lost ignore
+thermo_modify format float %.15g
+thermo {STEPS}
+run {STEPS}
+"""
+    )
+    cmd = ["liggghts", "-in", str(script), "-log", str(work / f"log.{ranks}")]
+    if ranks > 1:
+        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks)] + cmd
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    res = subprocess.run(cmd, cwd=work, capture_output=True, text=True, env=env)
+    if res.returncode != 0:
+        raise SystemExit(f"liggghts failed:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}")
+    loop = float(re.search(r"Loop time of ([0-9.eE+-]+)", res.stdout).group(1))
+    rows = re.findall(rf"^\s*{STEPS}\s+{n}\s+([0-9.eE+-]+)", res.stdout, re.M)
+    return loop, float(rows[-1])
+
+
+def main():
+    sizes = sys.argv[1:] or ["7x7x4", "10x10x10", "25x20x20", "50x50x40"]
+    print("| lattice | particles | threads | snare loop [s] | LIGGGHTS loop [s] | snare Mpart-steps/s | LIGGGHTS Mpart-steps/s | ratio | KE snare [J] | KE LIGGGHTS [J] | rel. diff |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for size in sizes:
+        nx, ny, nz = (int(v) for v in size.split("x"))
+        n = nx * ny * nz
+        with tempfile.TemporaryDirectory() as tmp:
+            work = Path(tmp)
+            for threads in (1, 2):
+                ts, ke_s, _ = run_snare(nx, ny, nz, work, threads)
+                tl, ke_l = run_liggghts(nx, ny, nz, work, threads)
+                rate = lambda t: n * STEPS / t / 1e6
+                print(f"| {size} | {n} | {threads} | {ts:.3f} | {tl:.3f} | {rate(ts):.2f} | {rate(tl):.2f} | "
+                      f"{tl / ts:.2f} | {ke_s:.10g} | {ke_l:.10g} | {abs(ke_s - ke_l) / ke_l:.1e} |", flush=True)
+
+
+main()
