@@ -35,6 +35,8 @@ pub struct Broadphase {
     pub element_sphere: Vec<(u32, u32)>,
     /// Candidate `(particle, particle)` pairs with the first below the second.
     pub sphere_sphere: Vec<(u32, u32)>,
+    /// One query's hits (kept, so a search allocates nothing once warm).
+    found: Vec<u32>,
 }
 
 fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
@@ -86,6 +88,7 @@ impl Broadphase {
             searches: 0,
             element_sphere: vec![],
             sphere_sphere: vec![],
+            found: vec![],
         };
         b.collect(st);
         b
@@ -156,7 +159,7 @@ impl Broadphase {
         self.searches += 1;
         self.element_sphere.clear();
         self.sphere_sphere.clear();
-        let mut found: Vec<u32> = vec![];
+        let mut found = std::mem::take(&mut self.found);
         for k in 0..st.particles.slots.len() {
             let query = sphere_box(st, k, self.pad);
             found.clear();
@@ -183,5 +186,6 @@ impl Broadphase {
             self.sphere_sphere
                 .extend(found.iter().map(|&j| (k as u32, j)));
         }
+        self.found = found;
     }
 }

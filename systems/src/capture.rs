@@ -32,6 +32,9 @@ pub struct CaptureObserver {
     /// Knot slots, `grid[j][i]` (row j along e₂, column i along e₁).
     grid: Vec<Vec<u32>>,
     corners: [u32; 4],
+    /// The boundary knots, counter-clockwise about the travel (the orientation the cells
+    /// induce): the rim of the lid.
+    edge: Vec<u32>,
     triangles: Vec<[Vec3; 3]>,
     /// Samples `(time, captured count)`.
     pub samples: Vec<(Real, usize)>,
@@ -51,7 +54,14 @@ pub struct CaptureMetrics {
 impl CaptureObserver {
     /// Observe the net with knot grid `grid[j][i]` and corner bullets `corners`.
     pub fn new(grid: Vec<Vec<u32>>, corners: [u32; 4]) -> Self {
+        let (rows, cols) = (grid.len(), grid[0].len());
+        let mut edge: Vec<u32> = vec![];
+        edge.extend((0..cols - 1).map(|i| grid[0][i]));
+        edge.extend((0..rows - 1).map(|j| grid[j][cols - 1]));
+        edge.extend((1..cols).rev().map(|i| grid[rows - 1][i]));
+        edge.extend((1..rows).rev().map(|j| grid[j][0]));
         CaptureObserver {
+            edge,
             grid,
             corners,
             triangles: vec![],
@@ -77,13 +87,8 @@ impl CaptureObserver {
                 self.triangles.push([a, c, d]);
             }
         }
-        // Boundary, counter-clockwise about the travel (the orientation the cells induce).
-        let mut edge: Vec<u32> = vec![];
-        edge.extend((0..cols - 1).map(|i| g[0][i]));
-        edge.extend((0..rows - 1).map(|j| g[j][cols - 1]));
-        edge.extend((1..cols).rev().map(|i| g[rows - 1][i]));
-        edge.extend((1..rows).rev().map(|j| g[j][0]));
         let centre = self.corners.iter().map(|&s| x(s)).sum::<Vec3>() / 4.0;
+        let edge = &self.edge;
         for k in 0..edge.len() {
             let (a, b) = (x(edge[k]), x(edge[(k + 1) % edge.len()]));
             self.triangles.push([centre, b, a]);

@@ -3,9 +3,14 @@
 //! reuses it.
 
 use crate::pattern::BlockPattern;
-use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Side, linalg::solvers::Solve};
+use faer::{Conj, Par, Side, linalg::solvers::Solve};
 use snare_engine::Real;
 
 /// Why a factorization failed.
@@ -56,8 +61,13 @@ impl LuSolver {
 /// third the size and a ninth of the entries, is factored and the three coordinates are solved
 /// as three right-hand sides at once: `x, y, z` of a slot are adjacent in the DOF vector, which
 /// is the row-major `n_slots × 3` matrix faer solves in place.
+///
+/// The workspace of the triangular solves is allocated once, here: an explicit step solves
+/// with `M` every step and must not allocate.
 pub struct CholeskySolver {
-    numeric: Llt<usize, Real>,
+    symbolic: SymbolicCholesky<usize>,
+    factor: Vec<Real>,
+    workspace: std::sync::Mutex<MemBuffer>,
     slots: usize,
 }
 
@@ -68,18 +78,47 @@ impl CholeskySolver {
         let (col_ptr, row_idx, m) = pattern.scalar_part(values);
         let slots = col_ptr.len() - 1;
         let sym = SymbolicSparseColMat::new_checked(slots, slots, col_ptr, None, row_idx);
-        let symbolic = SymbolicLlt::try_new(sym.as_ref(), Side::Lower)
-            .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        let mat = SparseColMatRef::new(sym.as_ref(), &m);
-        let numeric = Llt::try_new_with_symbolic(symbolic, mat, Side::Lower)
-            .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        Ok(CholeskySolver { numeric, slots })
+        let fail = |e: &dyn std::fmt::Debug| SolveError::Factor(format!("{e:?}"));
+        let symbolic = factorize_symbolic_cholesky(
+            sym.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(|e| fail(&e))?;
+        let mut factor = vec![0.0; symbolic.len_val()];
+        let mut workspace = MemBuffer::new(StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<Real>(3, Par::Seq),
+        ]));
+        symbolic
+            .factorize_numeric_llt(
+                &mut factor,
+                SparseColMatRef::new(sym.as_ref(), &m),
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut workspace),
+                Default::default(),
+            )
+            .map_err(|e| fail(&e))?;
+        Ok(CholeskySolver {
+            symbolic,
+            factor,
+            workspace: std::sync::Mutex::new(workspace),
+            slots,
+        })
     }
 
     /// Overwrite `rhs` with `M⁻¹ rhs`.
     pub fn solve(&self, rhs: &mut [Real]) {
-        self.numeric
-            .solve_in_place(faer::MatMut::from_row_major_slice_mut(rhs, self.slots, 3));
+        let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
+        LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
+            Conj::No,
+            faer::MatMut::from_row_major_slice_mut(rhs, self.slots, 3),
+            Par::Seq,
+            MemStack::new(&mut workspace),
+        );
     }
 }
 
@@ -87,7 +126,7 @@ impl CholeskySolver {
 /// diagonal of a lumped one (no factorization, O(n) per solve).
 pub enum MassSolver {
     /// Consistent mass.
-    Cholesky(CholeskySolver),
+    Cholesky(Box<CholeskySolver>),
     /// Lumped mass: the reciprocal diagonal.
     Diagonal(Vec<Real>),
 }
@@ -97,7 +136,9 @@ impl MassSolver {
     /// matrix is diagonal (it is also when the pattern is: spheres and point masses only).
     pub fn new(pattern: &BlockPattern, values: &[Real], lumped: bool) -> Result<Self, SolveError> {
         if !lumped && !pattern.is_block_diagonal() {
-            return Ok(MassSolver::Cholesky(CholeskySolver::new(pattern, values)?));
+            return Ok(MassSolver::Cholesky(Box::new(CholeskySolver::new(
+                pattern, values,
+            )?)));
         }
         let n = pattern.dim();
         let mut inv = vec![0.0; n];
