@@ -37,6 +37,75 @@ pub struct Broadphase {
     pub sphere_sphere: Vec<(u32, u32)>,
     /// One query's hits (kept, so a search allocates nothing once warm).
     found: Vec<u32>,
+    /// The sphere cell grid of the last search (sphere–sphere pairs), if the cloud allows one.
+    grid: SphereGrid,
+}
+
+/// A uniform cell grid over the sphere centres, what DEM codes use for sphere pairs: cells
+/// of the largest contact reach `2 R_max + skin`, so a sphere's partners lie in its own and
+/// the 26 neighbouring cells. Cells are keyed `ix + X (iy + Y iz)` and the spheres sorted by
+/// key; the three cells `ix − 1 … ix + 1` of a row are one contiguous key range, so a sphere's
+/// neighbourhood is 9 binary searches and 9 contiguous runs. It finds exactly the pairs the
+/// sphere BVH finds (the same distance test decides), faster (`benches/broadphase.rs`);
+/// clouds too sparse for 64-bit keys fall back to the BVH.
+#[derive(Default)]
+struct SphereGrid {
+    /// `(key, sphere)` sorted by key.
+    sorted: Vec<(u64, u32)>,
+    /// Each sphere's `(ix, iy, iz)` (offset by one, so `ix − 1` stays unsigned).
+    cells: Vec<[u64; 3]>,
+    dims: [u64; 3],
+    /// Whether the last binning succeeded (else the sphere BVH holds the cloud).
+    binned: bool,
+}
+
+impl SphereGrid {
+    /// Bin the spheres of `st` in cells of size `h`; false if the extent needs keys wider than
+    /// 64 bits (then the BVH is used).
+    fn bin(&mut self, st: &State, h: Real) -> bool {
+        let centre = |k: usize| State::slot(&st.q, st.particles.slots[k]);
+        let n = st.particles.slots.len();
+        let (lo, hi) = (0..n).fold(
+            (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
+            |(a, b), k| (a.min(centre(k)), b.max(centre(k))),
+        );
+        let span = ((hi - lo) / h).floor() + Vec3::splat(3.0);
+        if !(h > 0.0) || !span.is_finite() || span.max_element() > (1u64 << 20) as Real {
+            return false;
+        }
+        self.dims = [span.x as u64, span.y as u64, span.z as u64];
+        self.cells.clear();
+        self.sorted.clear();
+        for k in 0..n {
+            let c = ((centre(k) - lo) / h).floor();
+            let cell = [c.x as u64 + 1, c.y as u64 + 1, c.z as u64 + 1];
+            self.sorted.push((self.key(cell), k as u32));
+            self.cells.push(cell);
+        }
+        self.sorted.sort_unstable();
+        true
+    }
+
+    fn key(&self, [x, y, z]: [u64; 3]) -> u64 {
+        x + self.dims[0] * (y + self.dims[1] * z)
+    }
+
+    /// The spheres in the 27 cells around sphere `k`'s, into `out` (unsorted).
+    fn neighbours(&self, k: usize, out: &mut Vec<u32>) {
+        let [x, y, z] = self.cells[k];
+        for dz in [z - 1, z, z + 1] {
+            for dy in [y - 1, y, y + 1] {
+                let (from, to) = (self.key([x - 1, dy, dz]), self.key([x + 1, dy, dz]));
+                let start = self.sorted.partition_point(|&(key, _)| key < from);
+                out.extend(
+                    self.sorted[start..]
+                        .iter()
+                        .take_while(|&&(key, _)| key <= to)
+                        .map(|&(_, j)| j),
+                );
+            }
+        }
+    }
 }
 
 fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
@@ -89,7 +158,9 @@ impl Broadphase {
             element_sphere: vec![],
             sphere_sphere: vec![],
             found: vec![],
+            grid: SphereGrid::default(),
         };
+        b.bin_spheres(st);
         b.collect(st);
         b
     }
@@ -127,15 +198,22 @@ impl Broadphase {
             let fat = element_box(st, e, self.pad);
             self.elements.insert_or_update_partially(fat, e as u32, 0.0);
         }
-        for k in 0..st.particles.slots.len() {
-            let fat = sphere_box(st, k, self.pad);
-            self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
-        }
         self.elements.refit(&mut self.workspace);
-        self.spheres.refit(&mut self.workspace);
-        if (self.searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY) {
+        let optimize = (self.searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY);
+        if optimize {
             self.elements.optimize_incremental(&mut self.workspace);
-            self.spheres.optimize_incremental(&mut self.workspace);
+        }
+        // The sphere tree only where the grid cannot bin the cloud (it refits every leaf, so
+        // it is current whenever it is used).
+        if !self.bin_spheres(st) {
+            for k in 0..st.particles.slots.len() {
+                let fat = sphere_box(st, k, self.pad);
+                self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
+            }
+            self.spheres.refit(&mut self.workspace);
+            if optimize {
+                self.spheres.optimize_incremental(&mut self.workspace);
+            }
         }
         self.anchor.copy_from_slice(&st.q);
         self.collect(st);
@@ -155,11 +233,19 @@ impl Broadphase {
         self.refit_and_search(&at);
     }
 
+    /// Bin the sphere centres of `st` in the grid; false if the cloud is too sparse for it.
+    fn bin_spheres(&mut self, st: &State) -> bool {
+        let r_max = st.particles.radius.iter().copied().fold(0.0, Real::max);
+        self.grid.binned = self.grid.bin(st, 2.0 * r_max + 2.0 * self.pad);
+        self.grid.binned
+    }
+
     fn collect(&mut self, st: &State) {
         self.searches += 1;
         self.element_sphere.clear();
         self.sphere_sphere.clear();
         let mut found = std::mem::take(&mut self.found);
+        let gridded = self.grid.binned;
         for k in 0..st.particles.slots.len() {
             let query = sphere_box(st, k, self.pad);
             found.clear();
@@ -174,14 +260,20 @@ impl Broadphase {
                 State::slot(&st.q, st.particles.slots[k]),
                 st.particles.radius[k],
             );
-            found.clear();
-            found.extend(self.spheres.intersect_aabb(&query).filter(|&j| {
-                let j = j as usize;
+            let near = |j: &u32| {
+                let j = *j as usize;
                 let reach = rk + st.particles.radius[j] + 2.0 * self.pad;
                 j > k
                     && (State::slot(&st.q, st.particles.slots[j]) - ck).length_squared()
                         < reach * reach
-            }));
+            };
+            found.clear();
+            if gridded {
+                self.grid.neighbours(k, &mut found);
+                found.retain(near);
+            } else {
+                found.extend(self.spheres.intersect_aabb(&query).filter(near));
+            }
             found.sort_unstable();
             self.sphere_sphere
                 .extend(found.iter().map(|&j| (k as u32, j)));

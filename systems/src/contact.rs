@@ -117,18 +117,33 @@ impl TunnelWatch {
     pub fn observe(&mut self, st: &State) {
         let q0 = &self.q_prev;
         let moved = |s: u32| (State::slot(&st.q, s) - State::slot(q0, s)).length();
-        let mut worst: (Real, u32) = (0.0, 0);
-        for (k, &s) in st.particles.slots.iter().enumerate() {
-            let ratio = moved(s) / st.particles.radius[k];
-            if ratio > worst.0 {
-                worst = (ratio, s);
+        // The largest ratio, ties to the lowest slot: the same whatever the thread split.
+        let larger = |a: (Real, u32), b: (Real, u32)| {
+            if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                b
+            } else {
+                a
             }
-        }
+        };
+        let spheres = &st.particles;
+        let ratio = |k: usize| {
+            (
+                moved(spheres.slots[k]) / spheres.radius[k],
+                spheres.slots[k],
+            )
+        };
+        let n = spheres.slots.len();
+        let mut worst = if n >= 2 * PARALLEL_PAIRS && rayon::current_num_threads() > 1 {
+            (0..n)
+                .into_par_iter()
+                .with_min_len(PARALLEL_PAIRS)
+                .map(ratio)
+                .reduce(|| (0.0, 0), larger)
+        } else {
+            (0..n).map(ratio).fold((0.0, 0), larger)
+        };
         for &s in st.thread_nodes.iter().flatten() {
-            let ratio = moved(s) / self.node_size;
-            if ratio > worst.0 {
-                worst = (ratio, s);
-            }
+            worst = larger(worst, (moved(s) / self.node_size, s));
         }
         if worst.0 > TUNNEL_FRACTION {
             self.steps += 1;

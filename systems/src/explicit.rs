@@ -17,8 +17,35 @@ use crate::assembly::{Assembler, Energies};
 use crate::linear::{MassSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
+use rayon::prelude::*;
 use snare_engine::Real;
 use snare_engine::state::State;
+
+/// DOFs per rayon task in the vector updates (shorter vectors stay on one thread).
+const CHUNK: usize = 16_384;
+
+/// `f(q_i, v_i, a_i)` for every DOF, in parallel chunks for long vectors (elementwise, so the
+/// result is the same whatever the split).
+fn elementwise(
+    q: &mut [Real],
+    v: &mut [Real],
+    a: &[Real],
+    f: impl Fn(&mut Real, &mut Real, Real) + Sync,
+) {
+    let run = |(q, v, a): (&mut [Real], &mut [Real], &[Real])| {
+        for ((q, v), &a) in q.iter_mut().zip(v.iter_mut()).zip(a) {
+            f(q, v, a);
+        }
+    };
+    if q.len() >= 2 * CHUNK && rayon::current_num_threads() > 1 {
+        q.par_chunks_mut(CHUNK)
+            .zip(v.par_chunks_mut(CHUNK))
+            .zip(a.par_chunks(CHUNK))
+            .for_each(|((q, v), a)| run((q, v, a)));
+    } else {
+        run((q, v, a));
+    }
+}
 
 /// Which explicit scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,16 +104,14 @@ impl Explicit {
             ExplicitScheme::Verlet => 0.5 * h,
             ExplicitScheme::SymplecticEuler => h,
         };
-        for i in 0..st.q.len() {
-            st.v[i] += kick * self.acc[i];
-            st.q[i] += h * st.v[i];
-        }
+        elementwise(&mut st.q, &mut st.v, &self.acc, |q, v, a| {
+            *v += kick * a;
+            *q += h * *v;
+        });
         st.time += h;
         self.accelerate(st, asm);
         if self.scheme == ExplicitScheme::Verlet {
-            for (v, a) in st.v.iter_mut().zip(&self.acc) {
-                *v += 0.5 * h * a;
-            }
+            elementwise(&mut st.q, &mut st.v, &self.acc, |_, v, a| *v += 0.5 * h * a);
         }
     }
 
