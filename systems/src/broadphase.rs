@@ -70,7 +70,8 @@ impl SphereGrid {
             |(a, b), k| (a.min(centre(k)), b.max(centre(k))),
         );
         let span = ((hi - lo) / h).floor() + Vec3::splat(3.0);
-        if !(h > 0.0) || !span.is_finite() || span.max_element() > (1u64 << 20) as Real {
+        if h.is_nan() || h <= 0.0 || !span.is_finite() || span.max_element() > (1u64 << 20) as Real
+        {
             return false;
         }
         self.dims = [span.x as u64, span.y as u64, span.z as u64];
