@@ -168,6 +168,9 @@ pub struct RunSummary {
     pub newton_iterations: Option<usize>,
     /// Rejected (and retried) implicit steps.
     pub rejected_steps: Option<usize>,
+    /// Newton matrices assembled and factored (implicit runs; fewer than the iterations
+    /// under modified Newton).
+    pub newton_factorizations: Option<usize>,
     /// Axial strain energy of the initial configuration (J): ≈ 0 for a stress-free fold.
     pub initial_axial_energy_j: f64,
     /// Bending energy of the initial configuration (J): the curvature a fold puts in.
@@ -218,6 +221,7 @@ struct DynamicReport {
     energies: Energies,
     critical_min: Option<f64>,
     newton: Option<(usize, usize)>,
+    factorizations: Option<usize>,
     failure: Option<String>,
     warnings: Vec<String>,
     audit: Option<EnergyAudit>,
@@ -367,11 +371,11 @@ impl Simulation {
     }
 
     /// Put the saved run back: state, stepper, broadphase, estimator, observers, series.
-    fn restore(&mut self, c: Checkpoint, stepper: &mut Stepper) -> RunState {
+    fn restore(&mut self, c: Checkpoint, stepper: &mut Stepper) -> Result<RunState> {
         self.state.time = c.time;
         self.state.q.copy_from_slice(&c.q);
         self.state.v.copy_from_slice(&c.v);
-        stepper.restore(&c.stepper);
+        stepper.restore(&c.stepper)?;
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
             contact.broadphase.restore_anchor(&self.state, anchor);
         }
@@ -383,7 +387,7 @@ impl Simulation {
         self.snapshots = c.snapshots;
         self.frames = c.frames;
         self.series = c.series;
-        c.run
+        Ok(c.run)
     }
 
     /// Save the run at its current step to the planned file, and refresh the outputs beside it.
@@ -468,6 +472,7 @@ impl Simulation {
                     energies: rep.energies,
                     critical_min: None,
                     newton: None,
+                    factorizations: None,
                     failure: None,
                     warnings: vec![],
                     audit: None,
@@ -546,6 +551,7 @@ impl Simulation {
             omega_max_rad_s: self.critical.map(|c| c.omega_max),
             newton_iterations: report.newton.map(|n| n.0),
             rejected_steps: report.newton.map(|n| n.1),
+            newton_factorizations: report.factorizations,
             initial_axial_energy_j: report.initial.axial,
             initial_bending_energy_j: report.initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
@@ -572,9 +578,10 @@ impl Simulation {
             self.assembler.restore_couplings(&self.state, &c.couplings);
         }
         let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
+        stepper.set_newton(d.newton);
         let n = (d.duration / dt).round().max(1.0) as usize;
         let mut run = match resume {
-            Some(c) => self.restore(*c, &mut stepper),
+            Some(c) => self.restore(*c, &mut stepper)?,
             None => self.start_run(&mut stepper, dt, observer)?,
         };
         // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
@@ -753,6 +760,7 @@ impl Simulation {
             energies,
             critical_min: run.critical_min,
             newton: stepper.newton_stats(),
+            factorizations: stepper.factorizations(),
             failure,
             warnings,
             audit: Some(audit),

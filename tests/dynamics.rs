@@ -3,7 +3,7 @@
 
 use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
-use snare::engine::state::SlotKind;
+use snare::engine::state::{SlotKind, State};
 use snare::systems::stepper::Stepper;
 
 fn pendulum(integrator: Integrator, dt: f64) -> Scene {
@@ -262,4 +262,50 @@ fn the_energy_audit_accounts_for_damping() {
         assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12);
         assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);
     }
+}
+
+/// Modified Newton (the default: the factored matrix kept while it converges fast) reaches the
+/// answer of full Newton within the Newton tolerances, with far fewer factorizations: the
+/// Exudyn cantilever (docs/performance.md) swinging under gravity, 8 elements, h = 1e-3 s,
+/// 0.3 s. Measured: tips apart 1.6e-12 m (bound 1e-6 m); modified 1,437 iterations with 23
+/// factorizations, full 899 iterations with 899.
+#[test]
+fn modified_newton_matches_full_newton_with_fewer_factorizations() {
+    let text = |method: &str| {
+        format!(
+            r#"Scene(
+            name: "cantilever",
+            thread: ThreadModel(section: properties(ea: 1e5, ei: 10.0, rho_a: 1.0), axial: full, bending: exact),
+            threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8)],
+            supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+            gravity: uniform(g: (0.0, 0.0, -9.81)),
+            solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.9), dt: 1e-3,
+                                          duration: 0.3, newton: {method})),
+        )"#
+        )
+    };
+    let run = |method: &str| {
+        let mut sim = Simulation::from_ron_str(&text(method), method).unwrap();
+        let s = sim.run().unwrap();
+        let tip = State::slot(&sim.state.q, *sim.state.thread_nodes[0].last().unwrap());
+        (
+            tip,
+            s.newton_iterations.unwrap(),
+            s.newton_factorizations.unwrap(),
+        )
+    };
+    let (full, full_its, full_factors) = run("full");
+    let (modified, its, factors) = run("modified");
+    println!(
+        "full: {full_its} iterations, {full_factors} factorizations; modified: {its}, {factors}; \
+         tips apart {:.2e} m",
+        (full - modified).length()
+    );
+    assert_eq!(full_factors, full_its);
+    assert!(
+        factors * 10 < its,
+        "{factors} factorizations for {its} iterations"
+    );
+    assert!(full.z < -0.05, "the tip fell: {full}");
+    assert!((full - modified).length() < 1e-6, "{full} vs {modified}");
 }

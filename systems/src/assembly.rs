@@ -75,6 +75,8 @@ pub struct Assembler {
     pub lumped_mass: bool,
     /// One evaluation's output per element, filled in parallel and scattered in element order.
     outputs: Vec<ElementForces>,
+    /// The constant generalized force of uniform gravity (built on first use).
+    uniform_gravity: Vec<Real>,
 }
 
 impl Assembler {
@@ -89,6 +91,7 @@ impl Assembler {
             couplings: vec![],
             lumped_mass: false,
             outputs: vec![ElementForces::default(); state.elements.slots.len()],
+            uniform_gravity: vec![],
         }
     }
 
@@ -278,7 +281,20 @@ impl Assembler {
                 }
             });
         }
-        if self.schedule.has(Stage::Gravity) {
+        if self.schedule.has(Stage::Gravity) && matches!(self.gravity, Gravity::Uniform { .. }) {
+            // Uniform gravity is a constant generalized force `F` (∫ ρA g S_k dx per slot, m g
+            // per point mass) with the potential `−F·q`: built once, applied as a vector.
+            if self.uniform_gravity.is_empty() {
+                self.uniform_gravity = self.gravity_vector(st);
+            }
+            let f = &self.uniform_gravity;
+            self.timers.time(Stage::Gravity, || {
+                for (i, &fi) in f.iter().enumerate() {
+                    r[i] -= lambda * fi;
+                    en.gravity -= lambda * fi * st.q[i];
+                }
+            });
+        } else if self.schedule.has(Stage::Gravity) {
             let g = self.gravity;
             self.timers.time(Stage::Gravity, || {
                 for el in 0..st.elements.slots.len() {
@@ -372,6 +388,32 @@ impl Assembler {
             }
         }
         en
+    }
+
+    /// The generalized force of a uniform gravity field at `st` (independent of `st` but for
+    /// the topology): `∫ ρA g S_k dx` on every element slot, `m g` on every point mass.
+    fn gravity_vector(&self, st: &State) -> Vec<Real> {
+        let mut f = vec![0.0; st.n_dofs()];
+        for el in 0..st.elements.slots.len() {
+            let kind = &st.element_kinds[st.elements.kind[el] as usize];
+            let mut fe = [Vec3::ZERO; 4];
+            let e = st.gather(&st.q, el);
+            self.gravity
+                .element_force(kind.rho_a, kind.cable.length, &e, st.time, &mut fe, None);
+            scatter(&mut f, &st.elements.slots[el], &fe, 1.0);
+        }
+        for (s, &m) in st.lumped_mass.iter().enumerate() {
+            if m != 0.0 && st.slot_kind[s] == SlotKind::Position {
+                let a = self
+                    .gravity
+                    .acceleration(State::slot(&st.q, s as u32), st.time)
+                    * m;
+                for i in 0..3 {
+                    f[3 * s + i] += a[i];
+                }
+            }
+        }
+        f
     }
 
     /// Kinetic energy `½ q̇ᵀ M q̇` for mass values `mass`; `tmp` is scratch of DOF length.

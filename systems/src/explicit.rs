@@ -121,7 +121,8 @@ impl Explicit {
             acc: self.acc.clone(),
             pseudo: None,
             energies: self.energies,
-            counters: [0; 5],
+            counters: [0; 6],
+            newton_matrix: None,
         }
     }
 

@@ -20,12 +20,20 @@
 //! halved; after 4 accepted steps it doubles again, up to the nominal step. Below `min_step` the
 //! run stops with an error. On a step-size change the pseudo-acceleration `a` is reset to `q̈`
 //! (first order for that one step).
+//!
+//! **Modified Newton** (the default, [`NewtonMethod::Modified`]): the factored Newton matrix is
+//! kept across iterations and steps, and the residual is evaluated without Jacobians; the
+//! matrix is refreshed (Jacobians, assembly, factorization) when an iteration reduces the
+//! residual by less than [`REFRESH_RATIO`], when the step size differs from the one it was
+//! built for, after a rejected step, and when contact extends the pattern. The converged
+//! answer meets the same two tolerances as full Newton's.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
 use crate::linear::{LuSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
 use snare_engine::Real;
+use snare_engine::scene::NewtonMethod;
 use snare_engine::state::State;
 
 /// Why an implicit step failed for good.
@@ -83,6 +91,10 @@ impl Coefficients {
     }
 }
 
+/// Modified Newton refreshes the Newton matrix when an iteration leaves more than this fraction
+/// of the previous residual.
+pub const REFRESH_RATIO: Real = 0.25;
+
 /// The round-off floor of the residual is `ROUND_OFF_FACTOR · ε · (1 + |q|∞) · max|S| · √n`:
 /// the force error of representing `q` to working precision, with a margin of 10.
 const ROUND_OFF_FACTOR: Real = 10.0;
@@ -125,6 +137,14 @@ pub struct GeneralizedAlpha {
     /// Times contact forced a new sparsity pattern (and a new symbolic factorization).
     pub pattern_rebuilds: usize,
     successes: usize,
+    /// Full or modified Newton.
+    pub method: NewtonMethod,
+    /// Newton matrices assembled and factored so far.
+    pub factorizations: usize,
+    /// The step the factored matrix was built for (`None`: none valid).
+    factored_for: Option<Real>,
+    /// `max |S|` of the factored matrix (the round-off floor's scale).
+    s_max: Real,
 }
 
 impl GeneralizedAlpha {
@@ -180,6 +200,10 @@ impl GeneralizedAlpha {
             total_iterations: 0,
             pattern_rebuilds: 0,
             successes: 0,
+            method: NewtonMethod::Full,
+            factorizations: 0,
+            factored_for: None,
+            s_max: 0.0,
         })
     }
 
@@ -260,6 +284,7 @@ impl GeneralizedAlpha {
             }
         };
         st.time = t0 + h;
+        let mut previous = Real::INFINITY;
         for it in 1..=self.max_iterations {
             self.total_iterations += 1;
             update(st, x);
@@ -271,12 +296,14 @@ impl GeneralizedAlpha {
                 self.c = asm.matrix();
                 self.s = asm.matrix();
                 self.pattern_rebuilds += 1;
+                self.factored_for = None;
             }
+            let refresh = self.method == NewtonMethod::Full || self.factored_for != Some(h);
             self.energies = asm.residual(
                 st,
                 1.0,
                 &mut self.r,
-                Some(Jacobians {
+                refresh.then_some(Jacobians {
                     stiffness: &mut self.k,
                     damping: Some(&mut self.c),
                     contact: true,
@@ -287,24 +314,35 @@ impl GeneralizedAlpha {
             for i in 0..n {
                 self.r[i] += self.tmp[i];
             }
-            let mut s_max: Real = 0.0;
-            for i in 0..self.s.len() {
-                self.s[i] = self.mass[i] / bp + self.c[i] * (gp / bp) + self.k[i];
-                s_max = s_max.max(self.s[i].abs());
+            if refresh {
+                let mut s_max: Real = 0.0;
+                for i in 0..self.s.len() {
+                    self.s[i] = self.mass[i] / bp + self.c[i] * (gp / bp) + self.k[i];
+                    s_max = s_max.max(self.s[i].abs());
+                }
+                self.s_max = s_max;
+                asm.pattern.apply_fixed(&mut self.s, 1.0);
+                let (lu, s) = (&mut self.lu, &self.s);
+                asm.timers
+                    .time(Stage::Solve, || lu.factor(s))
+                    .map_err(|e| ImplicitError::Factor {
+                        time: t0,
+                        source: e,
+                    })?;
+                self.factorizations += 1;
+                self.factored_for = Some(h);
             }
             let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
             // The residual cannot fall below what round-off of q alone produces.
-            let floor = ROUND_OFF_FACTOR * Real::EPSILON * q_scale * s_max * (n as Real).sqrt();
+            let floor =
+                ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
             let res = norm(&self.r) / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
-            asm.pattern.apply_fixed(&mut self.s, 1.0);
-            let (lu, s) = (&mut self.lu, &self.s);
-            asm.timers
-                .time(Stage::Solve, || lu.factor(s))
-                .map_err(|e| ImplicitError::Factor {
-                    time: t0,
-                    source: e,
-                })?;
+            // A stale matrix that converges slowly is refreshed for the next iteration.
+            if !refresh && res > REFRESH_RATIO * previous {
+                self.factored_for = None;
+            }
+            previous = res;
             dx.iter_mut().zip(&self.r).for_each(|(d, r)| *d = -r / bp);
             let lu = &self.lu;
             asm.timers.time(Stage::Solve, || lu.solve(dx));
@@ -327,6 +365,8 @@ impl GeneralizedAlpha {
         st.q.copy_from_slice(q0);
         st.v.copy_from_slice(v0);
         st.time = t0;
+        // The retry starts from a fresh matrix.
+        self.factored_for = None;
         Ok(false)
     }
 
@@ -342,12 +382,14 @@ impl GeneralizedAlpha {
                 self.total_iterations,
                 self.pattern_rebuilds,
                 self.last_iterations,
+                self.factorizations,
             ],
+            newton_matrix: self.factored_for.map(|h| (self.s.clone(), h, self.s_max)),
         }
     }
 
-    /// Continue from a saved state.
-    pub fn restore(&mut self, saved: &StepperState) {
+    /// Continue from a saved state (refactoring modified Newton's kept matrix).
+    pub fn restore(&mut self, saved: &StepperState) -> Result<(), ImplicitError> {
         self.acc.copy_from_slice(&saved.acc);
         if let Some(p) = &saved.pseudo {
             self.pseudo.copy_from_slice(p);
@@ -359,7 +401,18 @@ impl GeneralizedAlpha {
             self.total_iterations,
             self.pattern_rebuilds,
             self.last_iterations,
+            self.factorizations,
         ] = saved.counters;
+        self.factored_for = None;
+        if let Some((s, h, s_max)) = &saved.newton_matrix {
+            self.s.copy_from_slice(s);
+            self.lu.factor(&self.s).map_err(|e| ImplicitError::Factor {
+                time: Real::NAN,
+                source: e,
+            })?;
+            (self.factored_for, self.s_max) = (Some(*h), *s_max);
+        }
+        Ok(())
     }
 
     /// Kinetic energy of `st`.

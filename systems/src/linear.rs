@@ -8,9 +8,9 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
     LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Par, Side, linalg::solvers::Solve};
+use faer::{Conj, Par, Side};
 use snare_engine::Real;
 
 /// Why a factorization failed.
@@ -22,37 +22,66 @@ pub enum SolveError {
 }
 
 /// A sparse LU solver for a fixed pattern (general, nonsymmetric matrices: Newton Jacobians).
+/// The factor's storage and the workspace are allocated once, here, and reused by every
+/// factorization and solve (an implicit run factors and solves every Newton iteration).
 pub struct LuSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
     symbolic: SymbolicLu<usize>,
-    numeric: Option<Lu<usize, Real>>,
+    numeric: NumericLu<usize, Real>,
+    factored: bool,
+    workspace: std::sync::Mutex<MemBuffer>,
 }
 
 impl LuSolver {
     /// Analyse `pattern` once.
     pub fn new(pattern: &BlockPattern) -> Self {
         let symbolic_matrix = symbolic_of(pattern);
-        let symbolic = SymbolicLu::try_new(symbolic_matrix.as_ref()).expect("symbolic LU");
+        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
+            .expect("symbolic LU of a square pattern");
+        let workspace = MemBuffer::new(StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
+        ]));
         LuSolver {
             symbolic_matrix,
             symbolic,
-            numeric: None,
+            numeric: NumericLu::new(),
+            factored: false,
+            workspace: std::sync::Mutex::new(workspace),
         }
     }
 
     /// Factor the matrix with these `values` (in the pattern's order).
     pub fn factor(&mut self, values: &[Real]) -> Result<(), SolveError> {
+        self.factored = false;
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        let lu = Lu::try_new_with_symbolic(self.symbolic.clone(), m)
+        let workspace = self.workspace.get_mut().unwrap_or_else(|e| e.into_inner());
+        self.symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                m,
+                Par::Seq,
+                MemStack::new(workspace),
+                Default::default(),
+            )
             .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        self.numeric = Some(lu);
+        self.factored = true;
         Ok(())
     }
 
     /// Overwrite `rhs` with the solution of `A x = rhs` for the last factored `A`.
     pub fn solve(&self, rhs: &mut [Real]) {
-        let lu = self.numeric.as_ref().expect("factor before solve");
-        lu.solve_in_place(faer::ColMut::from_slice_mut(rhs));
+        assert!(self.factored, "factor before solve");
+        // `numeric` is the output of `factorize_numeric_lu` with `symbolic`, for a
+        // matrix of `symbolic_matrix`'s structure (the only way `factored` is set).
+        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            faer::MatMut::from_column_major_slice_mut(rhs, self.symbolic_matrix.nrows(), 1),
+            Par::Seq,
+            MemStack::new(&mut workspace),
+        );
     }
 }
 

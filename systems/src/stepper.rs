@@ -6,7 +6,7 @@ use crate::explicit::{Explicit, ExplicitScheme};
 use crate::implicit::{GeneralizedAlpha, ImplicitError};
 use crate::linear::SolveError;
 use snare_engine::Real;
-use snare_engine::scene::Integrator;
+use snare_engine::scene::{Integrator, NewtonMethod};
 use snare_engine::state::State;
 
 /// Why an integrator could not be set up or step.
@@ -31,8 +31,11 @@ pub struct StepperState {
     /// Energies of the last evaluation.
     pub energies: Energies,
     /// Implicit counters: accepted steps since the last cut, rejected steps, Newton
-    /// iterations, pattern rebuilds, iterations of the last step.
-    pub counters: [usize; 5],
+    /// iterations, pattern rebuilds, iterations of the last step, factorizations.
+    pub counters: [usize; 6],
+    /// Modified Newton's kept matrix: its values, the step it was built for and its `max |S|`
+    /// (refactored on restore, so the resumed iterations are the same).
+    pub newton_matrix: Option<(Vec<Real>, Real, Real)>,
 }
 
 /// A time integrator over a packed state.
@@ -96,10 +99,26 @@ impl Stepper {
     }
 
     /// Continue from a saved state (of a stepper built for the same scene and pattern).
-    pub fn restore(&mut self, saved: &StepperState) {
+    pub fn restore(&mut self, saved: &StepperState) -> Result<(), StepError> {
         match self {
             Stepper::Explicit(v) => v.restore(saved),
-            Stepper::Alpha(a) => a.restore(saved),
+            Stepper::Alpha(a) => a.restore(saved)?,
+        }
+        Ok(())
+    }
+
+    /// Use `method` for Newton's iterations (implicit schemes; explicit ones have none).
+    pub fn set_newton(&mut self, method: NewtonMethod) {
+        if let Stepper::Alpha(a) = self {
+            a.method = method;
+        }
+    }
+
+    /// Newton matrices factored so far (implicit schemes only).
+    pub fn factorizations(&self) -> Option<usize> {
+        match self {
+            Stepper::Explicit(_) => None,
+            Stepper::Alpha(a) => Some(a.factorizations),
         }
     }
 

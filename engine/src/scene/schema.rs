@@ -484,6 +484,24 @@ pub struct DynamicSolver {
     /// is refused.
     #[serde(default)]
     pub force_step: bool,
+    /// Newton's method of the implicit integrators: `modified` (the factored Newton matrix is
+    /// kept across iterations and steps and refreshed when convergence slows, the step size
+    /// changes or contact changes the pattern) or `full` (a new Jacobian and factorization
+    /// every iteration). Both converge to the same tolerances; docs/performance.md measures
+    /// the cost. Default: `modified`.
+    #[serde(default)]
+    pub newton: NewtonMethod,
+}
+
+/// How the implicit integrators run Newton's method.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NewtonMethod {
+    /// Keep the factored Newton matrix while it converges fast (refresh when it slows).
+    #[default]
+    Modified,
+    /// A new Jacobian and factorization every iteration.
+    Full,
 }
 
 fn default_output_every() -> usize {

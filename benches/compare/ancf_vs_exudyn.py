@@ -1,0 +1,110 @@
+"""ANCF stepping, snare against Exudyn on Exudyn's own terms (issue 6, benchmark 2).
+
+A cantilever L = 1 m, rho A = 1 kg/m, EI = 10 N m^2, EA = 1e5 N, clamped at x = 0, under
+gravity 9.81 m/s^2 for 1 s from the straight rest state, generalized-alpha with
+rho_inf = 0.9, steps h = 1e-3 and 1e-4 s, 8, 64 and 512 elements. Exudyn (PyPI `exudyn`) runs
+its planar ANCF cable `ObjectANCFCable2D` (clamp: x, y and the y-slope of node 0 fixed) with
+its default Newton; snare runs its 3D cable (`bending: exact`, clamp: node 0's position and
+gradient fixed, gravity along -z) with its default modified Newton. Both report the wall time
+of the time integration alone, in this process for Exudyn (`SolveDynamic`) and snare's own
+`wall_time_s`, and the tip deflection at t = 1 s. The accuracy of a run is its tip's
+distance from each code's own finest run (512 elements, h = 1e-4 s); a code's throughput is
+element-steps per second.
+
+usage: python3 benches/compare/ancf_vs_exudyn.py [--quick]   (--quick: 8 and 64 elements, h = 1e-3)
+Needs: a release build of snare (cargo build --release) and `python3 -m pip install exudyn`.
+"""
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import exudyn as exu
+from exudyn.itemInterface import (
+    CoordinateConstraint, LoadMassProportional, MarkerBodyMass, MarkerNodeCoordinate,
+    NodePoint2DSlope1, NodePointGround, ObjectANCFCable2D,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SNARE = ROOT / "target" / "release" / "snare"
+L, RHO_A, EI, EA, G, RHO_INF, T = 1.0, 1.0, 10.0, 1e5, 9.81, 0.9, 1.0
+
+
+def exudyn_run(n, h):
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    l = L / n
+    nodes = [mbs.AddNode(NodePoint2DSlope1(referenceCoordinates=[i * l, 0, 1, 0])) for i in range(n + 1)]
+    for i in range(n):
+        o = mbs.AddObject(ObjectANCFCable2D(nodeNumbers=[nodes[i], nodes[i + 1]], physicsLength=l,
+                                            physicsMassPerLength=RHO_A, physicsBendingStiffness=EI,
+                                            physicsAxialStiffness=EA))
+        m = mbs.AddMarker(MarkerBodyMass(bodyNumber=o))
+        mbs.AddLoad(LoadMassProportional(markerNumber=m, loadVector=[0, -G, 0]))
+    ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=mbs.AddNode(NodePointGround()), coordinate=0))
+    for c in (0, 1, 3):
+        mark = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=c))
+        mbs.AddObject(CoordinateConstraint(markerNumbers=[ground, mark]))
+    mbs.Assemble()
+    s = exu.SimulationSettings()
+    s.timeIntegration.numberOfSteps = int(round(T / h))
+    s.timeIntegration.endTime = T
+    s.timeIntegration.generalizedAlpha.spectralRadius = RHO_INF
+    s.timeIntegration.verboseMode = 0
+    s.solutionSettings.writeSolutionToFile = False
+    start = time.perf_counter()
+    exu.SolveDynamic(mbs, s)
+    wall = time.perf_counter() - start
+    tip = mbs.GetNodeOutput(nodes[-1], exu.OutputVariableType.Position)
+    return wall, (tip[0], tip[1])
+
+
+def snare_run(n, h, work):
+    scene = work / f"cantilever_{n}_{h:g}.ron"
+    scene.write_text(f"""Scene(
+    name: "exudyn_cantilever",
+    thread: ThreadModel(section: properties(ea: {EA:e}, ei: {EI:e}, rho_a: {RHO_A:e}), axial: full, bending: exact),
+    threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: ({L:e}, 0.0, 0.0), elements: {n})],
+    supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+    gravity: uniform(g: (0.0, 0.0, {-G:e})),
+    solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: {RHO_INF}), dt: {h:e}, duration: {T:e}, output_every: {int(round(T / h))})),
+)
+""")
+    out = work / f"out_{n}_{h:g}"
+    # The last frame's last polyline point is the tip (frames carry positions exactly).
+    subprocess.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet", "--frames-every", f"{T:e}",
+                    "--frame-samples", "1"], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    summary = json.loads((out / "summary.json").read_text())
+    frames = ET.parse(out / "frames.pvd").getroot().findall(".//DataSet")
+    vtp = ET.parse(out / frames[-1].get("file")).getroot()
+    points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
+    tip = points[3 * n: 3 * n + 3]
+    return summary["wall_time_s"], (tip[0], tip[2]), summary
+
+
+def main():
+    quick = "--quick" in sys.argv
+    cases = [(n, h) for h in ((1e-3,) if quick else (1e-3, 1e-4)) for n in ((8, 64) if quick else (8, 64, 512))]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n, h in cases:
+            we, te = exudyn_run(n, h)
+            ws, ts, summary = snare_run(n, h, Path(tmp))
+            rows.append((n, h, we, te, ws, ts, summary["newton_iterations"], summary["newton_factorizations"]))
+            print(f"# {n} elements, h = {h:g}: exudyn {we:.3f} s tip {te}, snare {ws:.3f} s tip {ts}", flush=True)
+    ref_e, ref_s = rows[-1][3], rows[-1][5]
+    dist = lambda a, b: ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5
+    print("| elements | h [s] | Exudyn [s] | snare [s] | Exudyn Mel-steps/s | snare Mel-steps/s | ratio | Exudyn tip error [m] | snare tip error [m] | snare Newton its / factorizations |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for n, h, we, te, ws, ts, its, fac in rows:
+        es = n * round(T / h) / 1e6
+        print(f"| {n} | {h:g} | {we:.3f} | {ws:.3f} | {es / we:.3f} | {es / ws:.3f} | {we / ws:.2f} | "
+              f"{dist(te, ref_e):.2e} | {dist(ts, ref_s):.2e} | {its} / {fac} |")
+    print(f"finest tips: Exudyn {ref_e}, snare {ref_s}, apart {dist(ref_e, ref_s):.2e} m")
+
+
+main()
