@@ -64,6 +64,9 @@ pub struct Simulation {
     until: Option<f64>,
 }
 
+/// Fewest steps between two refreshes of the explicit critical-step estimate.
+const REFRESH_MIN_STEPS: usize = 1000;
+
 /// What an observer sees at each output sample of a dynamic run.
 pub struct Sample<'a> {
     /// The packed state (read only).
@@ -584,8 +587,14 @@ impl Simulation {
             Some(c) => self.restore(*c, &mut stepper)?,
             None => self.start_run(&mut stepper, dt, observer)?,
         };
-        // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run.
-        let refresh = d.integrator.is_explicit().then_some((n / 20).max(1));
+        // The explicit limit shrinks as tension stiffens the thread: refresh it 20 times a run,
+        // but at most every REFRESH_MIN_STEPS steps (an estimate costs up to hundreds of
+        // residual-sized products: in a short run of a big scene it would cost more than the
+        // steps).
+        let refresh = d
+            .integrator
+            .is_explicit()
+            .then_some((n / 20).max(REFRESH_MIN_STEPS));
         // Energy checks cost one mass product: every 10 steps for explicit schemes (a blow-up
         // needs dozens of steps to matter), every step for implicit ones (cheap beside Newton).
         let check_every = if d.integrator.is_explicit() {
@@ -639,8 +648,10 @@ impl Simulation {
             if let (Some(r), Some(est)) = (refresh, self.estimator.as_mut())
                 && step % r == 0
             {
+                let start = Instant::now();
                 let c = est.estimate(&self.state, &mut self.assembler);
                 run.critical_min = run.critical_min.map(|m| m.min(c.dt));
+                self.assembler.timers.add(Stage::Observe, start.elapsed());
             }
             let stop = self.stop.load(Ordering::Relaxed);
             if let Some(next) = next_checkpoint

@@ -4,7 +4,7 @@ A cantilever L = 1 m, rho A = 1 kg/m, EI = 10 N m^2, EA = 1e5 N, clamped at x = 
 gravity 9.81 m/s^2 for 1 s from the straight rest state, generalized-alpha with
 rho_inf = 0.9, steps h = 1e-3 and 1e-4 s, 8, 64 and 512 elements. Exudyn (PyPI `exudyn`) runs
 its planar ANCF cable `ObjectANCFCable2D` (clamp: x, y and the y-slope of node 0 fixed) with
-its default Newton; snare runs its 3D cable (`bending: exact`, clamp: node 0's position and
+its default Newton and its sparse solver (EigenSparse); snare runs its 3D cable (`bending: exact`, clamp: node 0's position and
 gradient fixed, gravity along -z) with its default modified Newton. Both report the wall time
 of the time integration alone, in this process for Exudyn (`SolveDynamic`) and snare's own
 `wall_time_s`, and the tip deflection at t = 1 s. The accuracy of a run is its tip's
@@ -56,8 +56,13 @@ def exudyn_run(n, h):
     s.timeIntegration.generalizedAlpha.spectralRadius = RHO_INF
     s.timeIntegration.verboseMode = 0
     s.solutionSettings.writeSolutionToFile = False
+    # Exudyn's own advice above 1,000 unknowns; the dense default is slower at every size here.
+    s.linearSolverType = exu.LinearSolverType.EigenSparse
     start = time.perf_counter()
-    exu.SolveDynamic(mbs, s)
+    try:
+        exu.SolveDynamic(mbs, s)
+    except exu.SolverError:
+        return float("nan"), (float("nan"), float("nan"))
     wall = time.perf_counter() - start
     tip = mbs.GetNodeOutput(nodes[-1], exu.OutputVariableType.Position)
     return wall, (tip[0], tip[1])

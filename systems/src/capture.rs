@@ -14,6 +14,7 @@
 //! `|w| ≥ ½` is inside: robust for the non-convex, self-folding envelope of a wrapping net,
 //! where a convex hull would count the particles the net only brushes past.
 
+use rayon::prelude::*;
 use snare_engine::state::State;
 use snare_engine::{Real, Vec3};
 
@@ -105,15 +106,30 @@ impl CaptureObserver {
         total / (4.0 * std::f64::consts::PI)
     }
 
-    /// Count and record the captured particles of `st`.
+    /// Count and record the captured particles of `st`. A point outside the box of the closed
+    /// surface has winding number 0 (it is outside the surface's convex hull), so only the
+    /// particles in the box are summed over the triangles, in parallel (a count: the same
+    /// whatever the thread split).
     pub fn observe(&mut self, st: &State) -> usize {
         self.close(st);
-        let n = st
-            .particles
-            .slots
-            .iter()
-            .filter(|&&s| self.winding(State::slot(&st.q, s)).abs() >= 0.5)
-            .count();
+        let (lo, hi) = self.triangles.iter().flatten().fold(
+            (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
+            |(a, b), x| (a.min(*x), b.max(*x)),
+        );
+        let captured = |s: &u32| {
+            let p = State::slot(&st.q, *s);
+            p.cmpge(lo).all() && p.cmple(hi).all() && self.winding(p).abs() >= 0.5
+        };
+        let slots = &st.particles.slots;
+        let n = if slots.len() >= 256 && rayon::current_num_threads() > 1 {
+            slots
+                .par_iter()
+                .with_min_len(64)
+                .filter(|s| captured(s))
+                .count()
+        } else {
+            slots.iter().filter(|s| captured(s)).count()
+        };
         self.samples.push((st.time, n));
         n
     }

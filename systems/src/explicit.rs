@@ -134,7 +134,13 @@ impl Explicit {
 
     /// Kinetic energy of `st`.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp)
+        match &self.factor {
+            // A diagonal mass: ½ Σ m v², without the product over the whole pattern.
+            MassSolver::Diagonal(inv) => {
+                0.5 * st.v.iter().zip(inv).map(|(v, d)| v * v / d).sum::<Real>()
+            }
+            MassSolver::Cholesky(_) => asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp),
+        }
     }
 
     /// The mass matrix values (pattern order).
