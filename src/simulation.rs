@@ -67,6 +67,9 @@ pub struct Simulation {
 /// Fewest steps between two refreshes of the explicit critical-step estimate.
 const REFRESH_MIN_STEPS: usize = 1000;
 
+/// Power iterations of a refreshed (warm-started) critical-step estimate.
+const REFRESH_ITERATIONS: usize = 50;
+
 /// What an observer sees at each output sample of a dynamic run.
 pub struct Sample<'a> {
     /// The packed state (read only).
@@ -288,6 +291,11 @@ impl Simulation {
                     0.9 * c.dt
                 );
             }
+            // Refreshes during the run start from the converged iterate and are reported, not
+            // enforced: a few dozen iterations keep them cheap on big scenes (each is a pattern
+            // product), at the price of a Rayleigh quotient from below (a step estimate from
+            // above) if the top mode moves far.
+            est.max_iterations = REFRESH_ITERATIONS;
             estimator = Some(est);
             critical = Some(c);
         }

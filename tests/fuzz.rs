@@ -14,7 +14,7 @@
 //!
 //! The test suite runs a bounded version (`SNARE_FUZZ_CASES`, default 1,000 inputs of each
 //! kind). The long run, 10 minutes of each kind (the numbers of the last one are in
-//! `tests/fuzz-corpus/README.md`):
+//! `docs/reliability.md`):
 //!
 //! ```sh
 //! SNARE_FUZZ_SECONDS=600 cargo test --release --test fuzz -- --nocapture --test-threads 1

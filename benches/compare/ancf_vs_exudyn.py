@@ -101,7 +101,10 @@ def main():
             ws, ts, summary = snare_run(n, h, Path(tmp))
             rows.append((n, h, we, te, ws, ts, summary["newton_iterations"], summary["newton_factorizations"]))
             print(f"# {n} elements, h = {h:g}: exudyn {we:.3f} s tip {te}, snare {ws:.3f} s tip {ts}", flush=True)
-    ref_e, ref_s = rows[-1][3], rows[-1][5]
+    # Each code's reference: its finest run that finished (Exudyn's solver may stop).
+    finished = lambda tip: tip[0] == tip[0]
+    ref_e = [r[3] for r in rows if finished(r[3])][-1]
+    ref_s = [r[5] for r in rows if finished(r[5])][-1]
     dist = lambda a, b: ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5
     print("| elements | h [s] | Exudyn [s] | snare [s] | Exudyn Mel-steps/s | snare Mel-steps/s | ratio | Exudyn tip error [m] | snare tip error [m] | snare Newton its / factorizations |")
     print("|---|---|---|---|---|---|---|---|---|---|")
