@@ -386,7 +386,7 @@ impl Simulation {
         self.state.time = c.time;
         self.state.q.copy_from_slice(&c.q);
         self.state.v.copy_from_slice(&c.v);
-        stepper.restore(&c.stepper)?;
+        stepper.restore(&c.stepper, c.time)?;
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
             contact.broadphase.restore_anchor(&self.state, anchor);
         }

@@ -11,17 +11,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A thread thrown into three spheres (tests/contact.rs), 0.1 s: contact, broadphase skin and
-/// critical-step refreshes all carry state across the checkpoint.
-const THROW: &str = r#"Scene(
-    name: "throw",
-    thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0), damping: 1e-5),
-    threads: [ThreadSpec(start: (-0.5, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 8, velocity: (0.0, 0.0, 5.0))],
-    debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.35,
-                                        layer_spacing: 1.0, distance: 0.2), radius: 0.15, mass: 0.01)),
-    contact: ContactSpec(penalty: 1e4),
-    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
-)"#;
+/// `scenes/throw.ron` (a thread thrown into three spheres, 0.1 s) with Kelvin–Voigt damping:
+/// contact, broadphase skin and critical-step refreshes all carry state across the checkpoint.
+fn throw() -> String {
+    std::fs::read_to_string("scenes/throw.ron")
+        .unwrap()
+        .replace("density: 1440.0))", "density: 1440.0), damping: 1e-5)")
+}
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("snare-ck-{name}-{}", std::process::id()));
@@ -59,9 +55,9 @@ fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
 #[test]
 fn a_resumed_explicit_contact_run_is_bit_identical() {
     let dir = temp("explicit");
-    let full = full_run(THROW);
+    let full = full_run(&throw());
     // The checkpoint at 0.03 s is mid-impact (contacts active, broadphase between searches).
-    let resumed = resumed_run(THROW, &dir, 0.03, 0.045);
+    let resumed = resumed_run(&throw(), &dir, 0.03, 0.045);
     assert!(full == resumed, "the resumed series differs");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -69,7 +65,7 @@ fn a_resumed_explicit_contact_run_is_bit_identical() {
 #[test]
 fn a_resumed_implicit_contact_run_is_bit_identical() {
     let dir = temp("implicit");
-    let implicit = THROW
+    let implicit = throw()
         .replace(
             "velocity_verlet, dt: 1e-5",
             "generalized_alpha(rho_inf: 0.8), dt: 2e-4",
@@ -84,8 +80,8 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
 /// `run_until` pauses and the next call continues: the same series as one run.
 #[test]
 fn paused_runs_continue_where_they_stopped() {
-    let full = full_run(THROW);
-    let mut sim = Simulation::from_ron_str(THROW, "scene").unwrap();
+    let full = full_run(&throw());
+    let mut sim = Simulation::from_ron_str(&throw(), "scene").unwrap();
     for t in [0.01, 0.02, 0.05] {
         let s = sim.run_until(t, &mut |_| {}).unwrap();
         assert_eq!(s.status, RunStatus::Paused);
@@ -99,7 +95,7 @@ fn paused_runs_continue_where_they_stopped() {
 fn a_checkpoint_of_another_format_is_refused() {
     let dir = temp("format");
     let path = dir.join("checkpoint.json");
-    let mut sim = Simulation::from_ron_str(THROW, "scene").unwrap();
+    let mut sim = Simulation::from_ron_str(&throw(), "scene").unwrap();
     sim.checkpoints = Some(CheckpointPlan {
         every_s: 0.01,
         path: path.clone(),

@@ -173,15 +173,10 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
     assert!(worst < 1e-9, "worst relative deviation {worst:e}");
 }
 
-const THROW: &str = r#"Scene(
-    name: "throw",
-    thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0)),
-    threads: [ThreadSpec(start: (-0.5, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 8, velocity: (0.0, 0.0, 5.0))],
-    debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.35,
-                                        layer_spacing: 1.0, distance: 0.2), radius: 0.15, mass: 0.01)),
-    contact: ContactSpec(penalty: 1e4),
-    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
-)"#;
+/// `scenes/throw.ron`: a thread thrown at 5 m/s into three spheres at rest.
+fn throw() -> String {
+    std::fs::read_to_string("scenes/throw.ron").unwrap()
+}
 
 /// A thread thrown at 5 m/s into three spheres at rest, no other force: contact is internal,
 /// so the total momentum (thread and spheres) is conserved to round-off (1e-12 relative:
@@ -189,7 +184,7 @@ const THROW: &str = r#"Scene(
 /// (kinetic + strain + penalty) is kept to 1e-3 of the kinetic energy by velocity Verlet.
 #[test]
 fn contact_conserves_momentum_and_energy() {
-    let mut sim = parse_scene(THROW, "throw")
+    let mut sim = parse_scene(&throw(), "throw")
         .map(Simulation::from_scene)
         .unwrap()
         .unwrap();
@@ -233,7 +228,7 @@ fn contact_conserves_momentum_and_energy() {
 /// finest. (The sideways velocity is symmetry-breaking noise of ~5e-4 m/s in every run.)
 #[test]
 fn implicit_contact_converges_to_the_explicit_answer() {
-    let soft = THROW
+    let soft = throw()
         .replace("young: 1e9, diameter: 0.002", "young: 1e8, diameter: 0.005")
         .replace("columns: 3", "columns: 1")
         .replace("mass: 0.01", "mass: 0.05")
@@ -266,7 +261,7 @@ fn implicit_contact_converges_to_the_explicit_answer() {
 /// throw does not.
 #[test]
 fn a_step_that_could_tunnel_is_reported() {
-    let fast = THROW
+    let fast = throw()
         .replace("velocity: (0.0, 0.0, 5.0)", "velocity: (0.0, 0.0, 5000.0)")
         .replace("duration: 0.1", "duration: 2e-4");
     let mut sim = Simulation::from_ron_str(&fast, "fast").unwrap();
@@ -279,7 +274,7 @@ fn a_step_that_could_tunnel_is_reported() {
         "{:?}",
         summary.warnings
     );
-    let mut calm = Simulation::from_ron_str(THROW, "throw").unwrap();
+    let mut calm = Simulation::from_ron_str(&throw(), "throw").unwrap();
     assert!(calm.run().unwrap().warnings.is_empty());
 }
 

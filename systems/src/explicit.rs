@@ -121,7 +121,7 @@ impl Explicit {
             acc: self.acc.clone(),
             pseudo: None,
             energies: self.energies,
-            counters: [0; 6],
+            counters: None,
             newton_matrix: None,
         }
     }

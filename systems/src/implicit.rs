@@ -65,6 +65,23 @@ pub enum ImplicitError {
     },
 }
 
+/// What Newton's iterations count (saved by checkpoints).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct NewtonCounters {
+    /// Newton iterations of the last accepted step.
+    pub last_iterations: usize,
+    /// Steps rejected so far.
+    pub rejected: usize,
+    /// Newton iterations so far (accepted and rejected steps).
+    pub total_iterations: usize,
+    /// Times contact forced a new sparsity pattern (and a new symbolic factorization).
+    pub pattern_rebuilds: usize,
+    /// Newton matrices assembled and factored so far.
+    pub factorizations: usize,
+    /// Accepted steps since the step was last cut (4 let it grow again).
+    pub successes: usize,
+}
+
 /// Per-step work buffers (DOF-sized).
 struct Scratch {
     q0: Vec<Real>,
@@ -128,19 +145,10 @@ pub struct GeneralizedAlpha {
     last_residual: Real,
     /// Energies at the current state.
     pub energies: Energies,
-    /// Newton iterations of the last accepted step.
-    pub last_iterations: usize,
-    /// Steps rejected so far.
-    pub rejected: usize,
-    /// Newton iterations so far (accepted and rejected steps).
-    pub total_iterations: usize,
-    /// Times contact forced a new sparsity pattern (and a new symbolic factorization).
-    pub pattern_rebuilds: usize,
-    successes: usize,
+    /// What the iterations have counted so far.
+    pub counters: NewtonCounters,
     /// Full or modified Newton.
     pub method: NewtonMethod,
-    /// Newton matrices assembled and factored so far.
-    pub factorizations: usize,
     /// The step the factored matrix was built for (`None`: none valid).
     factored_for: Option<Real>,
     /// `max |S|` of the factored matrix (the round-off floor's scale).
@@ -195,13 +203,8 @@ impl GeneralizedAlpha {
             },
             last_residual: 0.0,
             energies,
-            last_iterations: 0,
-            rejected: 0,
-            total_iterations: 0,
-            pattern_rebuilds: 0,
-            successes: 0,
+            counters: NewtonCounters::default(),
             method: NewtonMethod::Full,
-            factorizations: 0,
             factored_for: None,
             s_max: 0.0,
         })
@@ -223,16 +226,16 @@ impl GeneralizedAlpha {
             match self.try_step(st, asm, trial)? {
                 true => {
                     taken += 1;
-                    self.successes += 1;
-                    if self.successes >= 4 && sub < h {
+                    self.counters.successes += 1;
+                    if self.counters.successes >= 4 && sub < h {
                         sub = (2.0 * sub).min(h);
-                        self.successes = 0;
+                        self.counters.successes = 0;
                         self.pseudo.copy_from_slice(&self.acc);
                     }
                 }
                 false => {
-                    self.rejected += 1;
-                    self.successes = 0;
+                    self.counters.rejected += 1;
+                    self.counters.successes = 0;
                     sub *= 0.5;
                     self.pseudo.copy_from_slice(&self.acc);
                     if sub < self.min_step {
@@ -286,7 +289,7 @@ impl GeneralizedAlpha {
         st.time = t0 + h;
         let mut previous = Real::INFINITY;
         for it in 1..=self.max_iterations {
-            self.total_iterations += 1;
+            self.counters.total_iterations += 1;
             update(st, x);
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
@@ -295,7 +298,7 @@ impl GeneralizedAlpha {
                 self.k = asm.matrix();
                 self.c = asm.matrix();
                 self.s = asm.matrix();
-                self.pattern_rebuilds += 1;
+                self.counters.pattern_rebuilds += 1;
                 self.factored_for = None;
             }
             let refresh = self.method == NewtonMethod::Full || self.factored_for != Some(h);
@@ -329,7 +332,7 @@ impl GeneralizedAlpha {
                         time: t0,
                         source: e,
                     })?;
-                self.factorizations += 1;
+                self.counters.factorizations += 1;
                 self.factored_for = Some(h);
             }
             let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
@@ -358,7 +361,7 @@ impl GeneralizedAlpha {
                     self.pseudo[i] = co.pseudo(x[i], acc[i], pseudo0[i]);
                 }
                 self.acc.copy_from_slice(x);
-                self.last_iterations = it;
+                self.counters.last_iterations = it;
                 return Ok(true);
             }
         }
@@ -376,40 +379,25 @@ impl GeneralizedAlpha {
             acc: self.acc.clone(),
             pseudo: Some(self.pseudo.clone()),
             energies: self.energies,
-            counters: [
-                self.successes,
-                self.rejected,
-                self.total_iterations,
-                self.pattern_rebuilds,
-                self.last_iterations,
-                self.factorizations,
-            ],
+            counters: Some(self.counters),
             newton_matrix: self.factored_for.map(|h| (self.s.clone(), h, self.s_max)),
         }
     }
 
-    /// Continue from a saved state (refactoring modified Newton's kept matrix).
-    pub fn restore(&mut self, saved: &StepperState) -> Result<(), ImplicitError> {
+    /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
+    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
         self.acc.copy_from_slice(&saved.acc);
         if let Some(p) = &saved.pseudo {
             self.pseudo.copy_from_slice(p);
         }
         self.energies = saved.energies;
-        [
-            self.successes,
-            self.rejected,
-            self.total_iterations,
-            self.pattern_rebuilds,
-            self.last_iterations,
-            self.factorizations,
-        ] = saved.counters;
+        self.counters = saved.counters.unwrap_or_default();
         self.factored_for = None;
         if let Some((s, h, s_max)) = &saved.newton_matrix {
             self.s.copy_from_slice(s);
-            self.lu.factor(&self.s).map_err(|e| ImplicitError::Factor {
-                time: Real::NAN,
-                source: e,
-            })?;
+            self.lu
+                .factor(&self.s)
+                .map_err(|e| ImplicitError::Factor { time, source: e })?;
             (self.factored_for, self.s_max) = (Some(*h), *s_max);
         }
         Ok(())

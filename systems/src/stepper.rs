@@ -3,7 +3,7 @@
 
 use crate::assembly::{Assembler, Energies};
 use crate::explicit::{Explicit, ExplicitScheme};
-use crate::implicit::{GeneralizedAlpha, ImplicitError};
+use crate::implicit::{GeneralizedAlpha, ImplicitError, NewtonCounters};
 use crate::linear::SolveError;
 use snare_engine::Real;
 use snare_engine::scene::{Integrator, NewtonMethod};
@@ -30,9 +30,8 @@ pub struct StepperState {
     pub pseudo: Option<Vec<Real>>,
     /// Energies of the last evaluation.
     pub energies: Energies,
-    /// Implicit counters: accepted steps since the last cut, rejected steps, Newton
-    /// iterations, pattern rebuilds, iterations of the last step, factorizations.
-    pub counters: [usize; 6],
+    /// Newton's counters (implicit schemes).
+    pub counters: Option<NewtonCounters>,
     /// Modified Newton's kept matrix: its values, the step it was built for and its `max |S|`
     /// (refactored on restore, so the resumed iterations are the same).
     pub newton_matrix: Option<(Vec<Real>, Real, Real)>,
@@ -86,7 +85,7 @@ impl Stepper {
     pub fn newton_stats(&self) -> Option<(usize, usize)> {
         match self {
             Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some((a.total_iterations, a.rejected)),
+            Stepper::Alpha(a) => Some((a.counters.total_iterations, a.counters.rejected)),
         }
     }
 
@@ -98,11 +97,12 @@ impl Stepper {
         }
     }
 
-    /// Continue from a saved state (of a stepper built for the same scene and pattern).
-    pub fn restore(&mut self, saved: &StepperState) -> Result<(), StepError> {
+    /// Continue from a saved state (of a stepper built for the same scene and pattern) at
+    /// time `time`.
+    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), StepError> {
         match self {
             Stepper::Explicit(v) => v.restore(saved),
-            Stepper::Alpha(a) => a.restore(saved)?,
+            Stepper::Alpha(a) => a.restore(saved, time)?,
         }
         Ok(())
     }
@@ -118,7 +118,7 @@ impl Stepper {
     pub fn factorizations(&self) -> Option<usize> {
         match self {
             Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some(a.factorizations),
+            Stepper::Alpha(a) => Some(a.counters.factorizations),
         }
     }
 
@@ -126,7 +126,7 @@ impl Stepper {
     pub fn last_iterations(&self) -> Option<usize> {
         match self {
             Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some(a.last_iterations),
+            Stepper::Alpha(a) => Some(a.counters.last_iterations),
         }
     }
 
