@@ -11,6 +11,14 @@
 //! println!("{}", summary.to_json());
 //! # Ok::<(), anyhow::Error>(())
 //! ```
+//!
+//! * [`simulation`]: scene → world → packed state → the run loop, its observers, pauses
+//!   ([`Simulation::run_until`]), clean stops and the summary (with the energy audit).
+//! * [`checkpoint`]: the restartable state of a run (bit-identical resume).
+//! * [`output`]: atomic writes and the time series; [`vtk`]: ParaView frames; [`plot`] and
+//!   [`snapshot`]: PNG plots and configuration panels.
+//! * [`sweep`]: parameter studies (cases in parallel, shards, merge); [`tradeoff`]: the
+//!   work–precision study of the integrators.
 
 #![warn(missing_docs)]
 

@@ -7,7 +7,8 @@
 //!   with each element's block positions precomputed so refills are index arithmetic.
 //! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
 //! * [`audit`]: the energy and momentum balance of a run (dissipation, contact, integrator).
-//! * [`broadphase`]: parry BVHs over thread elements and spheres, refitted every step.
+//! * [`broadphase`]: a parry BVH over thread elements and a cell grid over sphere centres
+//!   (BVH fallback), searched again only past the Verlet skin.
 //! * [`capture`]: the captured count by the generalized winding number of the closed net.
 //! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
@@ -17,7 +18,8 @@
 //! * [`deployment`]: the net's deployment metrics (area ratio, travel, effective period).
 //! * [`guard`]: blow-up detection (non-finite state, energy growth) and where it is worst.
 //! * [`critical`]: the explicit critical step from the highest eigenfrequency (power iteration).
-//! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with Newton, step rejection and regrowth.
+//! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with full or modified Newton, step
+//!   rejection and regrowth.
 //! * [`stepper`]: the integrator a scene names, behind one interface.
 //! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
