@@ -126,7 +126,7 @@ fn progress_bar(quiet: bool) -> ProgressBar {
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} steps, {per_sec}, {elapsed} < {eta} | {msg}",
+            "{bar:30} {human_pos}/{human_len} steps, {elapsed} < {eta} | {msg}",
         )
         .expect("a valid template"),
     );
@@ -162,6 +162,7 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
     })
     .context("installing the Ctrl-C handler")?;
     let bar = progress_bar(options.quiet);
+    let mut first_step = None;
     let result = sim.run_with(&mut |s| {
         bar.set_length(s.steps as u64);
         bar.set_position(s.step as u64);
@@ -169,8 +170,11 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
             .newton_iterations
             .map(|n| format!(", Newton {n}"))
             .unwrap_or_default();
+        // Steps of this process (a resumed run starts past 0).
+        let first = *first_step.get_or_insert(s.step);
+        let rate = (s.step - first) as f64 / bar.elapsed().as_secs_f64().max(1e-9);
         bar.set_message(format!(
-            "t = {:.4} s, dt = {:.2e} s{newton}",
+            "{rate:.0} steps/s, t = {:.4} s, dt = {:.2e} s{newton}",
             s.row[0], s.dt
         ));
     });
