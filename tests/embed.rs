@@ -18,8 +18,9 @@ fn the_embedding_example_runs() {
     assert!(stdout.contains("tip lowest z"), "{stdout}");
 }
 
-/// The same scene with 1 and 2 rayon threads gives bit-identical time series (the contact
-/// scene: broadphase, narrowphase and assembly in a fixed order).
+/// The same scene with 1 and 2 rayon threads gives bit-identical time series (the capture
+/// scene on a finer mesh with the cloud 2.5 m ahead, in contact from ~0.15 s: parallel element forces and narrowphase,
+/// summed in a fixed order).
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
     let dir = std::env::temp_dir().join(format!("snare-det-{}", std::process::id()));
@@ -27,8 +28,12 @@ fn results_do_not_depend_on_the_thread_count() {
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string("scenes/paper_capture.ron")
         .unwrap()
-        .replace("duration: 1.2", "duration: 0.3")
-        .replace("distance: 5.0", "distance: 4.0");
+        .replace("duration: 1.2", "duration: 0.2")
+        .replace("distance: 5.0", "distance: 2.5")
+        // 544 elements: enough for the parallel element stage (and its ordered sum) to run.
+        .replace("mesh: 0.5", "mesh: 0.25")
+        .replace("dt: 1e-5", "dt: 5e-6")
+        .replace("output_every: 100", "output_every: 200");
     std::fs::write(&scene, text).unwrap();
     let run = |threads: &str| {
         let out = dir.join(format!("out{threads}"));

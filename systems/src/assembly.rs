@@ -16,8 +16,9 @@ use snare_engine::gravity::Gravity;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
-/// Element loops at least this long run on rayon's threads (shorter ones are cheaper on one).
-const PARALLEL_ELEMENTS: usize = 64;
+/// Element loops at least this long run on rayon's threads: on the capture scene's 144
+/// elements two threads were slower than one (waking the second costs more than half the loop).
+const PARALLEL_ELEMENTS: usize = 512;
 
 /// Energies of one evaluation (J), the largest thread tension (N), and the powers the energy
 /// audit integrates (W).

@@ -26,7 +26,7 @@ use snare_engine::state::State;
 use snare_engine::{Mat3, Real, Vec3};
 
 /// Candidate pairs per rayon task (fewer pairs are not worth a thread).
-const PARALLEL_PAIRS: usize = 512;
+const PARALLEL_PAIRS: usize = 1024;
 
 /// `f(pair, out)` for every pair and its output slot: on rayon's threads when there are
 /// several and enough pairs, else in a plain loop on this thread (a one-thread pool would only
