@@ -96,7 +96,7 @@ struct RunOptions {
     #[arg(long, value_name = "T", value_parser = positive_seconds)]
     checkpoint_every: Option<f64>,
     /// Write ParaView frames (OUT/frames.pvd, OUT/frames/*.vtp) every T seconds of simulated
-    /// time.
+    /// time (taken at the output samples: at most one per time-series row).
     #[arg(long, value_name = "T", value_parser = positive_seconds)]
     frames_every: Option<f64>,
     /// Points per element along the threads in the frames.

@@ -19,7 +19,8 @@ use snare_engine::{Real, Vec3};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-/// Writes frames at a fixed simulated-time interval.
+/// Writes frames at a fixed simulated-time interval (the run offers it every output sample, so
+/// frames are at most as frequent as the time-series rows).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameWriter {
     /// Output folder: `frames.pvd` and `frames/frame_NNNNN.vtp` go here.
