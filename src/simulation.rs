@@ -19,6 +19,7 @@ use snare_systems::contact::{ContactSystem, TunnelWatch};
 use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
+use snare_systems::implicit::NewtonCounters;
 use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::statics::solve_static;
 use snare_systems::stepper::Stepper;
@@ -226,8 +227,7 @@ struct DynamicReport {
     initial: Energies,
     energies: Energies,
     critical_min: Option<f64>,
-    newton: Option<(usize, usize)>,
-    factorizations: Option<usize>,
+    newton: Option<NewtonCounters>,
     failure: Option<String>,
     warnings: Vec<String>,
     audit: Option<EnergyAudit>,
@@ -483,7 +483,6 @@ impl Simulation {
                     energies: rep.energies,
                     critical_min: None,
                     newton: None,
-                    factorizations: None,
                     failure: None,
                     warnings: vec![],
                     audit: None,
@@ -560,9 +559,9 @@ impl Simulation {
             critical_step_s: self.critical.map(|c| c.dt),
             critical_step_min_s: report.critical_min,
             omega_max_rad_s: self.critical.map(|c| c.omega_max),
-            newton_iterations: report.newton.map(|n| n.0),
-            rejected_steps: report.newton.map(|n| n.1),
-            newton_factorizations: report.factorizations,
+            newton_iterations: report.newton.map(|n| n.total_iterations),
+            rejected_steps: report.newton.map(|n| n.rejected),
+            newton_factorizations: report.newton.map(|n| n.factorizations),
             initial_axial_energy_j: report.initial.axial,
             initial_bending_energy_j: report.initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
@@ -648,7 +647,7 @@ impl Simulation {
                         step,
                         steps: n,
                         dt,
-                        newton_iterations: stepper.last_iterations(),
+                        newton_iterations: stepper.newton_counters().map(|n| n.last_iterations),
                     };
                     self.record(ke, &en, sample, observer)?;
                 }
@@ -778,8 +777,7 @@ impl Simulation {
             initial: run.initial,
             energies,
             critical_min: run.critical_min,
-            newton: stepper.newton_stats(),
-            factorizations: stepper.factorizations(),
+            newton: stepper.newton_counters(),
             failure,
             warnings,
             audit: Some(audit),

@@ -81,11 +81,12 @@ impl Stepper {
         }
     }
 
-    /// Newton iterations and rejected steps so far (implicit schemes only).
-    pub fn newton_stats(&self) -> Option<(usize, usize)> {
+    /// Newton's counters so far: iterations, rejected steps, factorizations, … (implicit
+    /// schemes only).
+    pub fn newton_counters(&self) -> Option<NewtonCounters> {
         match self {
             Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some((a.counters.total_iterations, a.counters.rejected)),
+            Stepper::Alpha(a) => Some(a.counters),
         }
     }
 
@@ -111,22 +112,6 @@ impl Stepper {
     pub fn set_newton(&mut self, method: NewtonMethod) {
         if let Stepper::Alpha(a) = self {
             a.method = method;
-        }
-    }
-
-    /// Newton matrices factored so far (implicit schemes only).
-    pub fn factorizations(&self) -> Option<usize> {
-        match self {
-            Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some(a.counters.factorizations),
-        }
-    }
-
-    /// Newton iterations of the last step (implicit schemes only).
-    pub fn last_iterations(&self) -> Option<usize> {
-        match self {
-            Stepper::Explicit(_) => None,
-            Stepper::Alpha(a) => Some(a.counters.last_iterations),
         }
     }
 
