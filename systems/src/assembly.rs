@@ -297,42 +297,9 @@ impl Assembler {
             });
         } else if self.schedule.has(Stage::Gravity) {
             let g = self.gravity;
+            let stiffness = jac.as_mut().map(|j| &mut *j.stiffness);
             self.timers.time(Stage::Gravity, || {
-                for el in 0..st.elements.slots.len() {
-                    let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                    let e = st.gather(&st.q, el);
-                    let l = kind.cable.length;
-                    let mut f = [Vec3::ZERO; 4];
-                    let mut k = [[Mat3::ZERO; 4]; 4];
-                    let want_k = want && g.has_gradient();
-                    g.element_force(kind.rho_a, l, &e, st.time, &mut f, want_k.then_some(&mut k));
-                    en.gravity += lambda * g.element_potential(kind.rho_a, l, &e, st.time);
-                    scatter(r, &st.elements.slots[el], &f, -lambda);
-                    if let (true, Some(j)) = (want_k, jac.as_mut()) {
-                        add_blocks(
-                            pattern,
-                            j.stiffness,
-                            &pattern.element_blocks[el],
-                            &k,
-                            -lambda,
-                        );
-                    }
-                }
-                for (s, &m) in st.lumped_mass.iter().enumerate() {
-                    if m == 0.0 || st.slot_kind[s] != SlotKind::Position {
-                        continue;
-                    }
-                    let x = State::slot(&st.q, s as u32);
-                    let a = g.acceleration(x, st.time) * (m * lambda);
-                    en.gravity += lambda * m * g.potential(x, st.time);
-                    for i in 0..3 {
-                        r[3 * s + i] -= a[i];
-                    }
-                    if let (true, Some(j)) = (g.has_gradient(), jac.as_mut()) {
-                        let kk = g.gradient(x, st.time) * (-m * lambda);
-                        pattern.add(j.stiffness, pattern.diagonal[s], &kk);
-                    }
-                }
+                gravity_terms(g, st, lambda, r, stiffness, pattern, &mut en)
             });
         }
         if let (true, Some(contact)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
@@ -395,25 +362,17 @@ impl Assembler {
     /// the topology): `∫ ρA g S_k dx` on every element slot, `m g` on every point mass.
     fn gravity_vector(&self, st: &State) -> Vec<Real> {
         let mut f = vec![0.0; st.n_dofs()];
-        for el in 0..st.elements.slots.len() {
-            let kind = &st.element_kinds[st.elements.kind[el] as usize];
-            let mut fe = [Vec3::ZERO; 4];
-            let e = st.gather(&st.q, el);
-            self.gravity
-                .element_force(kind.rho_a, kind.cable.length, &e, st.time, &mut fe, None);
-            scatter(&mut f, &st.elements.slots[el], &fe, 1.0);
-        }
-        for (s, &m) in st.lumped_mass.iter().enumerate() {
-            if m != 0.0 && st.slot_kind[s] == SlotKind::Position {
-                let a = self
-                    .gravity
-                    .acceleration(State::slot(&st.q, s as u32), st.time)
-                    * m;
-                for i in 0..3 {
-                    f[3 * s + i] += a[i];
-                }
-            }
-        }
+        // `r −= λ F` with λ = −1 on a zero vector leaves F.
+        let mut energies = Energies::default();
+        gravity_terms(
+            self.gravity,
+            st,
+            -1.0,
+            &mut f,
+            None,
+            &self.pattern,
+            &mut energies,
+        );
         f
     }
 
@@ -421,6 +380,48 @@ impl Assembler {
     pub fn kinetic_energy(&self, mass: &[Real], v: &[Real], tmp: &mut [Real]) -> Real {
         self.pattern.mul(mass, v, tmp);
         0.5 * v.iter().zip(tmp.iter()).map(|(a, b)| a * b).sum::<Real>()
+    }
+}
+
+/// Gravity at load factor `lambda`: `r −= λ F_grav` (elements and point masses), its potential
+/// into `en`, and, if `stiffness` is given and the field has a gradient, `−λ ∂F/∂q`.
+fn gravity_terms(
+    g: Gravity,
+    st: &State,
+    lambda: Real,
+    r: &mut [Real],
+    mut stiffness: Option<&mut [Real]>,
+    pattern: &BlockPattern,
+    en: &mut Energies,
+) {
+    let want_k = stiffness.is_some() && g.has_gradient();
+    for el in 0..st.elements.slots.len() {
+        let kind = &st.element_kinds[st.elements.kind[el] as usize];
+        let e = st.gather(&st.q, el);
+        let l = kind.cable.length;
+        let mut f = [Vec3::ZERO; 4];
+        let mut k = [[Mat3::ZERO; 4]; 4];
+        g.element_force(kind.rho_a, l, &e, st.time, &mut f, want_k.then_some(&mut k));
+        en.gravity += lambda * g.element_potential(kind.rho_a, l, &e, st.time);
+        scatter(r, &st.elements.slots[el], &f, -lambda);
+        if let (true, Some(kv)) = (want_k, stiffness.as_deref_mut()) {
+            add_blocks(pattern, kv, &pattern.element_blocks[el], &k, -lambda);
+        }
+    }
+    for (s, &m) in st.lumped_mass.iter().enumerate() {
+        if m == 0.0 || st.slot_kind[s] != SlotKind::Position {
+            continue;
+        }
+        let x = State::slot(&st.q, s as u32);
+        let a = g.acceleration(x, st.time) * (m * lambda);
+        en.gravity += lambda * m * g.potential(x, st.time);
+        for i in 0..3 {
+            r[3 * s + i] -= a[i];
+        }
+        if let (true, Some(kv)) = (want_k, stiffness.as_deref_mut()) {
+            let kk = g.gradient(x, st.time) * (-m * lambda);
+            pattern.add(kv, pattern.diagonal[s], &kk);
+        }
     }
 }
 
