@@ -55,14 +55,31 @@ struct SphereGrid {
     /// Each sphere's `(ix, iy, iz)` (offset by one, so `ix − 1` stays unsigned).
     cells: Vec<[u64; 3]>,
     dims: [u64; 3],
+    /// Cell size `2 R_max + skin` (the radii are fixed for a run: taken once).
+    cell: Real,
     /// Whether the last binning succeeded (else the sphere BVH holds the cloud).
     binned: bool,
 }
 
 impl SphereGrid {
-    /// Bin the spheres of `st` in cells of size `h`; false if the extent needs keys wider than
+    /// A grid for the spheres of `st` with skin `skin`.
+    fn new(st: &State, skin: Real) -> Self {
+        let r_max = st.particles.radius.iter().copied().fold(0.0, Real::max);
+        SphereGrid {
+            cell: 2.0 * r_max + skin,
+            ..Default::default()
+        }
+    }
+
+    /// Bin the spheres of `st`; false (and not `binned`) if the extent needs keys wider than
     /// 64 bits (then the BVH is used).
-    fn bin(&mut self, st: &State, h: Real) -> bool {
+    fn bin(&mut self, st: &State) -> bool {
+        self.binned = self.try_bin(st);
+        self.binned
+    }
+
+    fn try_bin(&mut self, st: &State) -> bool {
+        let h = self.cell;
         let centre = |k: usize| State::slot(&st.q, st.particles.slots[k]);
         let n = st.particles.slots.len();
         let (lo, hi) = (0..n).fold(
@@ -159,9 +176,9 @@ impl Broadphase {
             element_sphere: vec![],
             sphere_sphere: vec![],
             found: vec![],
-            grid: SphereGrid::default(),
+            grid: SphereGrid::new(st, margin),
         };
-        b.bin_spheres(st);
+        b.grid.bin(st);
         b.collect(st);
         b
     }
@@ -206,7 +223,7 @@ impl Broadphase {
         }
         // The sphere tree only where the grid cannot bin the cloud (it refits every leaf, so
         // it is current whenever it is used).
-        if !self.bin_spheres(st) {
+        if !self.grid.bin(st) {
             for k in 0..st.particles.slots.len() {
                 let fat = sphere_box(st, k, self.pad);
                 self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
@@ -232,13 +249,6 @@ impl Broadphase {
         let mut at = st.clone();
         at.q.copy_from_slice(anchor);
         self.refit_and_search(&at);
-    }
-
-    /// Bin the sphere centres of `st` in the grid; false if the cloud is too sparse for it.
-    fn bin_spheres(&mut self, st: &State) -> bool {
-        let r_max = st.particles.radius.iter().copied().fold(0.0, Real::max);
-        self.grid.binned = self.grid.bin(st, 2.0 * r_max + 2.0 * self.pad);
-        self.grid.binned
     }
 
     fn collect(&mut self, st: &State) {
