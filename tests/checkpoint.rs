@@ -4,6 +4,8 @@
 //! stops cleanly with exit code 130 and valid outputs; a checkpoint of another format is
 //! refused with both formats named.
 
+mod common;
+use common::temp;
 use snare::checkpoint::CheckpointPlan;
 use snare::output::TimeSeries;
 use snare::simulation::{RunStatus, Simulation};
@@ -17,13 +19,6 @@ fn throw() -> String {
     std::fs::read_to_string("scenes/throw.ron")
         .unwrap()
         .replace("density: 1440.0))", "density: 1440.0), damping: 1e-5)")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("snare-ck-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn full_run(text: &str) -> String {

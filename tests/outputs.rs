@@ -2,18 +2,12 @@
 //! installed by `.ci/run`), and a sweep split into shards and merged equals the sweep run
 //! whole.
 
+mod common;
+use common::temp;
 use snare::simulation::Simulation;
 use snare::vtk::FrameWriter;
 use snare_engine::state::State;
-use std::path::PathBuf;
 use std::process::Command;
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("snare-out-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Two threads of 6 elements thrown into three spheres: every sphere's centre, radius and
 /// velocity, the counts of points, lines and vertices, the arrays and the frame times come back
