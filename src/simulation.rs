@@ -741,11 +741,11 @@ impl Simulation {
     }
 
     /// The power of the contact forces at the current velocities (W).
-    fn contact_power(&self) -> f64 {
+    fn contact_power(&mut self) -> f64 {
         self.assembler
             .contact
-            .as_ref()
-            .map_or(0.0, |c| c.power(&self.state.v))
+            .as_mut()
+            .map_or(0.0, |c| c.power(&self.state))
     }
 
     /// Whether nothing outside acts on the scene (no supports, gravity or loads), so its

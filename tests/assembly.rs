@@ -114,7 +114,8 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
         m
     };
     if let Some(contact) = &asm.contact {
-        let (threads, spheres) = (&contact.thread_contacts, &contact.sphere_contacts);
+        let threads = &contact.thread_contacts;
+        let spheres: Vec<_> = contact.sphere_contacts(&sim.state).collect();
         assert_eq!(threads.len(), 2, "{threads:?}");
         assert!(
             threads.iter().any(|c| c.xi > 0.0 && c.xi < 1.0),

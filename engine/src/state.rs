@@ -56,7 +56,9 @@ pub struct Springs {
 /// Packed debris spheres.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Particles {
-    /// The position slot of each sphere.
+    /// The position slot of each sphere: the state's last slots, in sphere order (so the
+    /// spheres' DOFs are one contiguous range, [`State::particle_dofs`], that parallel loops
+    /// split without gathering).
     pub slots: Vec<u32>,
     /// Radius of each sphere (m).
     pub radius: Vec<Real>,
@@ -220,6 +222,20 @@ impl State {
             st.particles.radius.push(p.radius);
         }
         st
+    }
+
+    /// The DOFs of the spheres: `3 s₀ .. 3 (s₀ + n)`, the last ones of the state.
+    pub fn particle_dofs(&self) -> std::ops::Range<usize> {
+        let n = self.particles.slots.len();
+        let first = self.n_slots() - n;
+        debug_assert!(
+            self.particles
+                .slots
+                .iter()
+                .enumerate()
+                .all(|(k, &s)| s as usize == first + k)
+        );
+        3 * first..3 * (first + n)
     }
 
     /// Number of slots.

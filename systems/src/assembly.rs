@@ -305,12 +305,6 @@ impl Assembler {
         if let (true, Some(contact)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
             self.timers.time(Stage::Contact, || {
                 contact.detect(st);
-                let mut add_force = |s: u32, f: Vec3| {
-                    let i = 3 * s as usize;
-                    r[i] += f.x;
-                    r[i + 1] += f.y;
-                    r[i + 2] += f.z;
-                };
                 // Contact stiffness only where asked (the implicit Newton matrix, whose
                 // pattern the integrator has extended to the contacts first).
                 let mut stiffness = jac
@@ -329,7 +323,7 @@ impl Assembler {
                 en.contact = contact.apply(
                     st,
                     ContactTerms {
-                        forces: &mut add_force,
+                        residual: r,
                         blocks: with_blocks
                             .then_some(&mut add_block as &mut dyn FnMut(u32, u32, Mat3)),
                     },

@@ -14,8 +14,10 @@
 //! conversion of every box every step plus outward rounding to stay conservative; the f64 tree
 //! takes the boxes as they are computed.
 
+use crate::par;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
+use rayon::prelude::*;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 
@@ -35,8 +37,8 @@ pub struct Broadphase {
     pub element_sphere: Vec<(u32, u32)>,
     /// Candidate `(particle, particle)` pairs with the first below the second.
     pub sphere_sphere: Vec<(u32, u32)>,
-    /// One query's hits (kept, so a search allocates nothing once warm).
-    found: Vec<u32>,
+    /// Each chunk of spheres' pairs (kept, so a search allocates nothing once warm).
+    chunks: Vec<SearchChunk>,
     /// The sphere cell grid of the last search (sphere–sphere pairs), if the cloud allows one.
     grid: SphereGrid,
 }
@@ -45,13 +47,18 @@ pub struct Broadphase {
 /// of the largest contact reach `2 R_max + skin`, so a sphere's partners lie in its own and
 /// the 26 neighbouring cells. Cells are keyed `ix + X (iy + Y iz)` and the spheres sorted by
 /// key; the three cells `ix − 1 … ix + 1` of a row are one contiguous key range, so a sphere's
-/// neighbourhood is 9 binary searches and 9 contiguous runs. It finds exactly the pairs the
-/// sphere BVH finds (the same distance test decides), faster (`benches/broadphase.rs`);
-/// clouds too sparse for 64-bit keys fall back to the BVH.
+/// neighbourhood is 9 contiguous runs, found in a table of where each cell starts when the
+/// grid has at most [`SphereGrid::DENSE`] cells per sphere (a lattice, a cloud), else by
+/// binary search. It finds exactly the pairs the sphere BVH finds (the same distance test
+/// decides), faster (`benches/broadphase.rs`); clouds too sparse for 64-bit keys fall back to
+/// the BVH.
 #[derive(Default)]
 struct SphereGrid {
     /// `(key, sphere)` sorted by key.
     sorted: Vec<(u64, u32)>,
+    /// Where each cell's spheres start in `sorted` (one past the last cell at the end), if
+    /// the grid is dense enough for a table; else empty.
+    starts: Vec<u32>,
     /// Each sphere's `(ix, iy, iz)` (offset by one, so `ix − 1` stays unsigned).
     cells: Vec<[u64; 3]>,
     dims: [u64; 3],
@@ -62,6 +69,10 @@ struct SphereGrid {
 }
 
 impl SphereGrid {
+    /// Most cells per sphere (plus a constant) for the start table: beyond it the table
+    /// would cost more memory and filling than the binary searches it saves.
+    const DENSE: u64 = 8;
+
     /// A grid for the spheres of `st` with skin `skin`.
     fn new(st: &State, skin: Real) -> Self {
         let r_max = st.particles.radius.iter().copied().fold(0.0, Real::max);
@@ -100,8 +111,30 @@ impl SphereGrid {
             self.sorted.push((self.key(cell), k as u32));
             self.cells.push(cell);
         }
-        self.sorted.sort_unstable();
+        self.sorted.par_sort_unstable();
+        self.starts.clear();
+        let cells = self.dims.iter().product::<u64>();
+        if cells <= Self::DENSE * n as u64 + 1024 {
+            let mut at = 0;
+            for key in 0..=cells {
+                while at < n && self.sorted[at].0 < key {
+                    at += 1;
+                }
+                self.starts.push(at as u32);
+            }
+        }
         true
+    }
+
+    /// The index range in `sorted` of the cells with keys `from..=to`.
+    fn run(&self, from: u64, to: u64) -> std::ops::Range<usize> {
+        if self.starts.is_empty() {
+            let start = self.sorted.partition_point(|&(key, _)| key < from);
+            let len = self.sorted[start..].partition_point(|&(key, _)| key <= to);
+            start..start + len
+        } else {
+            self.starts[from as usize] as usize..self.starts[to as usize + 1] as usize
+        }
     }
 
     fn key(&self, [x, y, z]: [u64; 3]) -> u64 {
@@ -113,17 +146,22 @@ impl SphereGrid {
         let [x, y, z] = self.cells[k];
         for dz in [z - 1, z, z + 1] {
             for dy in [y - 1, y, y + 1] {
-                let (from, to) = (self.key([x - 1, dy, dz]), self.key([x + 1, dy, dz]));
-                let start = self.sorted.partition_point(|&(key, _)| key < from);
-                out.extend(
-                    self.sorted[start..]
-                        .iter()
-                        .take_while(|&&(key, _)| key <= to)
-                        .map(|&(_, j)| j),
-                );
+                let run = self.run(self.key([x - 1, dy, dz]), self.key([x + 1, dy, dz]));
+                out.extend(self.sorted[run].iter().map(|&(_, j)| j));
             }
         }
     }
+}
+
+/// Spheres per task of the pair search.
+const SEARCH_CHUNK: usize = 256;
+
+/// The pairs of one chunk of spheres, and one query's hits.
+#[derive(Default)]
+struct SearchChunk {
+    element_sphere: Vec<(u32, u32)>,
+    sphere_sphere: Vec<(u32, u32)>,
+    found: Vec<u32>,
 }
 
 fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
@@ -175,7 +213,7 @@ impl Broadphase {
             searches: 0,
             element_sphere: vec![],
             sphere_sphere: vec![],
-            found: vec![],
+            chunks: vec![],
             grid: SphereGrid::new(st, margin),
         };
         b.grid.bin(st);
@@ -187,20 +225,22 @@ impl Broadphase {
     /// centre is within the skin of where it was at the last search; past it, refit the trees
     /// and search again. Returns whether it searched.
     pub fn update(&mut self, st: &State) -> bool {
-        let (mut position, mut gradient): (Real, Real) = (0.0, 0.0);
-        for (s, kind) in st.slot_kind.iter().enumerate() {
-            let i = 3 * s;
-            let d = Vec3::new(
-                st.q[i] - self.anchor[i],
-                st.q[i + 1] - self.anchor[i + 1],
-                st.q[i + 2] - self.anchor[i + 2],
-            )
-            .length();
-            match kind {
-                SlotKind::Position => position = position.max(d),
-                SlotKind::Gradient => gradient = gradient.max(d),
+        let moved = |slots: std::ops::Range<usize>| {
+            let (mut position, mut gradient): (Real, Real) = (0.0, 0.0);
+            for s in slots {
+                let d = (State::slot(&st.q, s as u32) - State::slot(&self.anchor, s as u32))
+                    .length_squared();
+                match st.slot_kind[s] {
+                    SlotKind::Position => position = position.max(d),
+                    SlotKind::Gradient => gradient = gradient.max(d),
+                }
             }
-        }
+            (position, gradient)
+        };
+        let larger = |a: (Real, Real), b: (Real, Real)| (a.0.max(b.0), a.1.max(b.1));
+        let n = st.slot_kind.len();
+        let (position, gradient) = par::reduce(n, par::STREAM / 3, (0.0, 0.0), moved, larger);
+        let (position, gradient) = (position.sqrt(), gradient.sqrt());
         if position + self.reach * gradient < self.pad {
             return false;
         }
@@ -251,44 +291,67 @@ impl Broadphase {
         self.refit_and_search(&at);
     }
 
+    /// Search the pairs of every sphere: chunks of spheres in parallel, each into its own
+    /// lists, joined in chunk order (the same lists whatever the thread count).
     fn collect(&mut self, st: &State) {
         self.searches += 1;
+        let n = st.particles.slots.len();
+        let mut chunks = std::mem::take(&mut self.chunks);
+        chunks.resize_with(n.div_ceil(SEARCH_CHUNK), SearchChunk::default);
+        let this = &*self;
+        let search = |(c, chunk): (usize, &mut SearchChunk)| {
+            chunk.element_sphere.clear();
+            chunk.sphere_sphere.clear();
+            for k in c * SEARCH_CHUNK..((c + 1) * SEARCH_CHUNK).min(n) {
+                this.search_sphere(st, k, chunk);
+            }
+        };
+        if par::threads() && chunks.len() > 1 {
+            chunks.par_iter_mut().enumerate().for_each(search);
+        } else {
+            chunks.iter_mut().enumerate().for_each(search);
+        }
         self.element_sphere.clear();
         self.sphere_sphere.clear();
-        let mut found = std::mem::take(&mut self.found);
-        let gridded = self.grid.binned;
-        for k in 0..st.particles.slots.len() {
-            let query = sphere_box(st, k, self.pad);
-            found.clear();
-            found.extend(self.elements.intersect_aabb(&query));
-            found.sort_unstable();
-            self.element_sphere
-                .extend(found.iter().map(|&e| (e, k as u32)));
-            // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
-            // lattice neighbours, a distance test the 6 that can touch): they are candidates
-            // while within `R_a + R_b` plus the skin, as each may move half the skin.
-            let (ck, rk) = (
-                State::slot(&st.q, st.particles.slots[k]),
-                st.particles.radius[k],
-            );
-            let near = |j: &u32| {
-                let j = *j as usize;
-                let reach = rk + st.particles.radius[j] + 2.0 * self.pad;
-                j > k
-                    && (State::slot(&st.q, st.particles.slots[j]) - ck).length_squared()
-                        < reach * reach
-            };
-            found.clear();
-            if gridded {
-                self.grid.neighbours(k, &mut found);
-                found.retain(near);
-            } else {
-                found.extend(self.spheres.intersect_aabb(&query).filter(near));
-            }
-            found.sort_unstable();
-            self.sphere_sphere
-                .extend(found.iter().map(|&j| (k as u32, j)));
+        for c in &chunks {
+            self.element_sphere.extend_from_slice(&c.element_sphere);
+            self.sphere_sphere.extend_from_slice(&c.sphere_sphere);
         }
-        self.found = found;
+        self.chunks = chunks;
+    }
+
+    /// The candidate pairs of sphere `k` into `out`: elements ascending, then the spheres
+    /// above `k` ascending.
+    fn search_sphere(&self, st: &State, k: usize, out: &mut SearchChunk) {
+        let found = &mut out.found;
+        let query = sphere_box(st, k, self.pad);
+        found.clear();
+        found.extend(self.elements.intersect_aabb(&query));
+        found.sort_unstable();
+        out.element_sphere
+            .extend(found.iter().map(|&e| (e, k as u32)));
+        // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
+        // lattice neighbours, a distance test the 6 that can touch): they are candidates
+        // while within `R_a + R_b` plus the skin, as each may move half the skin.
+        let (ck, rk) = (
+            State::slot(&st.q, st.particles.slots[k]),
+            st.particles.radius[k],
+        );
+        let near = |j: &u32| {
+            let j = *j as usize;
+            let reach = rk + st.particles.radius[j] + 2.0 * self.pad;
+            j > k
+                && (State::slot(&st.q, st.particles.slots[j]) - ck).length_squared() < reach * reach
+        };
+        found.clear();
+        if self.grid.binned {
+            self.grid.neighbours(k, found);
+            found.retain(near);
+        } else {
+            found.extend(self.spheres.intersect_aabb(&query).filter(near));
+        }
+        found.sort_unstable();
+        out.sphere_sphere
+            .extend(found.iter().map(|&j| (k as u32, j)));
     }
 }

@@ -19,7 +19,8 @@
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 
 use crate::broadphase::Broadphase;
-use rayon::prelude::*;
+use crate::par;
+use crate::spheres::SpherePairs;
 use snare_engine::ancf::Shape;
 use snare_engine::math::outer;
 use snare_engine::state::State;
@@ -28,23 +29,15 @@ use snare_engine::{Mat3, Real, Vec3};
 /// Candidate pairs per rayon task (fewer pairs are not worth a thread).
 const PARALLEL_PAIRS: usize = 1024;
 
-/// `f(pair, out)` for every pair and its output slot: on rayon's threads when there are
-/// several and enough pairs, else in a plain loop on this thread (a one-thread pool would only
-/// move the data to another core and back).
+/// `f(pair, out)` for every pair and its output slot, in chunks of [`PARALLEL_PAIRS`].
 fn for_each_pair<T: Send>(
     pairs: &[(u32, u32)],
     out: &mut [T],
     f: impl Fn((&(u32, u32), &mut T)) + Sync + Send,
 ) {
-    if rayon::current_num_threads() > 1 && pairs.len() >= 2 * PARALLEL_PAIRS {
-        pairs
-            .par_iter()
-            .zip(out.par_iter_mut())
-            .with_min_len(PARALLEL_PAIRS)
-            .for_each(f);
-    } else {
-        pairs.iter().zip(out.iter_mut()).for_each(f);
-    }
+    par::for_chunks(out, PARALLEL_PAIRS, |c, out| {
+        pairs[c * PARALLEL_PAIRS..].iter().zip(out).for_each(&f);
+    });
 }
 
 /// One active thread–sphere contact.
@@ -89,6 +82,9 @@ pub struct TunnelWatch {
     pub steps: usize,
     /// The worst `(ratio, time, slot)` seen.
     pub worst: (Real, Real, u32),
+    /// Each chunk of spheres' worst `(ratio², slot)` of the last step.
+    #[serde(skip)]
+    parts: Vec<(Real, u32)>,
 }
 
 impl TunnelWatch {
@@ -110,13 +106,13 @@ impl TunnelWatch {
             node_size: thread_radius + r_min,
             steps: 0,
             worst: (0.0, 0.0, 0),
+            parts: vec![],
         }
     }
 
-    /// Measure the step that led to `st`.
+    /// Measure the step that led to `st`. Ratios are compared squared (the square root only
+    /// for the worst); the spheres' DOF range is measured and renewed in parallel chunks.
     pub fn observe(&mut self, st: &State) {
-        let q0 = &self.q_prev;
-        let moved = |s: u32| (State::slot(&st.q, s) - State::slot(q0, s)).length();
         // The largest ratio, ties to the lowest slot: the same whatever the thread split.
         let larger = |a: (Real, u32), b: (Real, u32)| {
             if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
@@ -125,33 +121,37 @@ impl TunnelWatch {
                 a
             }
         };
-        let spheres = &st.particles;
-        let ratio = |k: usize| {
-            (
-                moved(spheres.slots[k]) / spheres.radius[k],
-                spheres.slots[k],
-            )
-        };
-        let n = spheres.slots.len();
-        let mut worst = if n >= 2 * PARALLEL_PAIRS && rayon::current_num_threads() > 1 {
-            (0..n)
-                .into_par_iter()
-                .with_min_len(PARALLEL_PAIRS)
-                .map(ratio)
-                .reduce(|| (0.0, 0), larger)
-        } else {
-            (0..n).map(ratio).fold((0.0, 0), larger)
-        };
+        let moved2 =
+            |s: u32| (State::slot(&st.q, s) - State::slot(&self.q_prev, s)).length_squared();
+        let node2 = self.node_size * self.node_size;
+        let mut worst = (0.0, 0);
         for &s in st.thread_nodes.iter().flatten() {
-            worst = larger(worst, (moved(s) / self.node_size, s));
+            worst = larger(worst, (moved2(s) / node2, s));
         }
+        let dofs = st.particle_dofs();
+        let (threads, spheres) = self.q_prev.split_at_mut(dofs.start);
+        threads.copy_from_slice(&st.q[..dofs.start]);
+        let (q, radius, first) = (&st.q[dofs.clone()], &st.particles.radius, dofs.start / 3);
+        let chunk = par::STREAM / 3;
+        self.parts.resize(radius.len().div_ceil(chunk), (0.0, 0));
+        par::for_chunks_with(spheres, &mut self.parts, 3 * chunk, |c, prev, part| {
+            let q = &q[3 * c * chunk..][..prev.len()];
+            *part = (0.0, 0);
+            for (i, (p, q)) in prev.chunks_exact_mut(3).zip(q.chunks_exact(3)).enumerate() {
+                let k = c * chunk + i;
+                let d2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2);
+                *part = larger(*part, (d2 / (radius[k] * radius[k]), (first + k) as u32));
+                p.copy_from_slice(q);
+            }
+        });
+        let worst = self.parts.iter().fold(worst, |w, &p| larger(w, p));
+        let worst = (worst.0.sqrt(), worst.1);
         if worst.0 > TUNNEL_FRACTION {
             self.steps += 1;
             if worst.0 > self.worst.0 {
                 self.worst = (worst.0, st.time, worst.1);
             }
         }
-        self.q_prev.copy_from_slice(&st.q);
     }
 
     /// The summary's warning, if any step was over the bound.
@@ -198,23 +198,23 @@ pub struct ContactSystem {
     pub broadphase: Broadphase,
     /// Active thread–sphere contacts of the last evaluation.
     pub thread_contacts: Vec<ThreadContact>,
-    /// Active sphere–sphere contacts of the last evaluation.
-    pub sphere_contacts: Vec<SphereContact>,
-    /// The generalized contact forces `(slot, −∂V/∂x)` of the last evaluation, for the energy
-    /// audit's contact power ([`ContactSystem::power`]).
+    /// Sphere–sphere forces of the last evaluation, per candidate pair and per sphere.
+    pub spheres: SpherePairs,
+    /// The generalized thread–sphere contact forces `(slot, −∂V/∂x)` of the last evaluation,
+    /// for the energy audit's contact power ([`ContactSystem::power`]).
     pub forces: Vec<(u32, Vec3)>,
     first_element: Vec<u32>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
-    /// Gap of each sphere–sphere candidate pair, in pair order.
-    sphere_gaps: Vec<Real>,
+    /// Partial sums of the spheres' contact power.
+    power_parts: Vec<Real>,
 }
 
-/// What a contact evaluation adds: its energy and, per contact, the slots, generalized
-/// forces `∂V/∂x` and Hessian blocks it contributes.
+/// What a contact evaluation adds to: the residual, which takes the generalized forces
+/// `∂V/∂x`, and the stiffness, which takes the Hessian blocks.
 pub struct ContactTerms<'a> {
-    /// `(slot, force)` pairs to add to the residual.
-    pub forces: &'a mut dyn FnMut(u32, Vec3),
+    /// The residual (one entry per DOF).
+    pub residual: &'a mut [Real],
     /// `(row slot, column slot, block)` to add to the stiffness, if wanted.
     pub blocks: Option<&'a mut dyn FnMut(u32, u32, Mat3)>,
 }
@@ -230,22 +230,21 @@ impl ContactSystem {
             penalty,
             broadphase: Broadphase::new(st, margin),
             thread_contacts: vec![],
-            sphere_contacts: vec![],
+            spheres: SpherePairs::default(),
             forces: vec![],
             first_element,
             candidates: vec![],
-            sphere_gaps: vec![],
+            power_parts: vec![],
         }
     }
 
-    /// Detect the contacts of `st` (broadphase refit included). The per-pair work (closest
-    /// points, sphere distances) runs in parallel into buffers in pair order; the contacts are
-    /// then picked from them in that order on one thread, so the result does not depend on the
-    /// thread count.
+    /// Detect the contacts of `st` (broadphase refit included) and evaluate the sphere–sphere
+    /// forces ([`SpherePairs`]). The closest points run in parallel into a buffer in pair
+    /// order; the thread contacts are then picked from it in that order on one thread, so the
+    /// result does not depend on the thread count.
     pub fn detect(&mut self, st: &State) {
         self.broadphase.update(st);
         self.thread_contacts.clear();
-        self.sphere_contacts.clear();
         let pairs = std::mem::take(&mut self.broadphase.element_sphere);
         self.candidates.resize(pairs.len(), (0, 0.0, false));
         let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
@@ -272,34 +271,31 @@ impl ContactSystem {
             i = j;
         }
         self.broadphase.element_sphere = pairs;
-        let pairs = &self.broadphase.sphere_sphere;
-        self.sphere_gaps.resize(pairs.len(), 0.0);
-        let distance = |(&(a, b), out): (&(u32, u32), &mut Real)| {
-            let (sa, sb) = (
-                st.particles.slots[a as usize],
-                st.particles.slots[b as usize],
-            );
-            let d2 = (State::slot(&st.q, sa) - State::slot(&st.q, sb)).length_squared();
-            let reach = st.particles.radius[a as usize] + st.particles.radius[b as usize];
-            // Only pairs that touch need the square root; a coincident pair has no normal
-            // and gets no force (as a zero distance gives none).
-            *out = if d2 < reach * reach && d2 > 0.0 {
-                d2.sqrt()
-            } else {
-                Real::INFINITY
-            };
-        };
-        for_each_pair(pairs, &mut self.sphere_gaps, distance);
-        for (&(a, b), &distance) in pairs.iter().zip(&self.sphere_gaps) {
-            if distance < Real::INFINITY {
-                let reach = st.particles.radius[a as usize] + st.particles.radius[b as usize];
-                self.sphere_contacts.push(SphereContact {
+        let b = &self.broadphase;
+        self.spheres
+            .evaluate(st, &b.sphere_sphere, b.searches, self.penalty);
+    }
+
+    /// The active sphere–sphere contacts at `st` among the candidates of the last detection,
+    /// in pair order.
+    pub fn sphere_contacts<'a>(
+        &'a self,
+        st: &'a State,
+    ) -> impl Iterator<Item = SphereContact> + 'a {
+        let spheres = &st.particles;
+        self.broadphase
+            .sphere_sphere
+            .iter()
+            .filter_map(move |&(a, b)| {
+                let (sa, sb) = (spheres.slots[a as usize], spheres.slots[b as usize]);
+                let distance = (State::slot(&st.q, sa) - State::slot(&st.q, sb)).length();
+                let gap = distance - spheres.radius[a as usize] - spheres.radius[b as usize];
+                (gap < 0.0 && distance > 0.0).then_some(SphereContact {
                     pair: (a, b),
-                    gap: distance - reach,
+                    gap,
                     distance,
-                });
-            }
-        }
+                })
+            })
     }
 
     /// The contacts of one particle with one thread, from the closest points of its run of
@@ -348,24 +344,40 @@ impl ContactSystem {
         }
     }
 
-    /// The power of the last evaluation's contact forces at the velocities `v`,
-    /// `Σ f·v` over [`ContactSystem::forces`] (W).
-    pub fn power(&self, v: &[Real]) -> Real {
-        self.forces
+    /// The power of the last evaluation's contact forces at the velocities of `st`:
+    /// `Σ f·v` over [`ContactSystem::forces`] and over the spheres' totals (W).
+    pub fn power(&mut self, st: &State) -> Real {
+        let v = &st.v;
+        let threads: Real = self
+            .forces
             .iter()
             .map(|&(s, f)| f.dot(State::slot(v, s)))
-            .sum()
+            .sum();
+        let (slots, force) = (&st.particles.slots, &self.spheres.force);
+        let spheres = par::sum(force.len(), par::STREAM / 3, &mut self.power_parts, |r| {
+            let f = force[r.clone()].iter();
+            f.zip(&slots[r])
+                .map(|(f, &s)| -f.dot(State::slot(v, s)))
+                .sum()
+        });
+        threads + spheres
     }
 
     /// Add the forces (and, if asked, the Hessian blocks) of the contacts detected last;
     /// returns the penalty energy.
     pub fn apply(&mut self, st: &State, terms: ContactTerms<'_>) -> Real {
-        let ContactTerms { forces, mut blocks } = terms;
+        let ContactTerms {
+            residual,
+            mut blocks,
+        } = terms;
         self.forces.clear();
         let kept = &mut self.forces;
         let mut forces = |s: u32, f: Vec3| {
             kept.push((s, -f));
-            forces(s, f);
+            let i = 3 * s as usize;
+            residual[i] += f.x;
+            residual[i + 1] += f.y;
+            residual[i + 2] += f.z;
         };
         let pen = self.penalty;
         let mut energy = 0.0;
@@ -403,18 +415,26 @@ impl ContactSystem {
                 }
             }
         }
-        for c in &self.sphere_contacts {
-            let (a, b) = (
-                st.particles.slots[c.pair.0 as usize],
-                st.particles.slots[c.pair.1 as usize],
-            );
-            let u = State::slot(&st.q, a) - State::slot(&st.q, b);
-            let d = c.distance;
-            let n = u / d;
-            energy += 0.5 * pen * c.gap * c.gap;
-            forces(a, n * (pen * c.gap));
-            forces(b, n * (-pen * c.gap));
-            if let Some(add) = blocks.as_deref_mut() {
+        // Sphere–sphere: one total per sphere (evaluated in `detect`), added over the spheres'
+        // DOF range in parallel; not in the audit's list (its power is taken from the totals).
+        let total = &self.spheres.force;
+        let chunk = par::STREAM / 3;
+        par::for_chunks(&mut residual[st.particle_dofs()], 3 * chunk, |c, r| {
+            for (r, f) in r.chunks_exact_mut(3).zip(&total[c * chunk..]) {
+                r[0] += f.x;
+                r[1] += f.y;
+                r[2] += f.z;
+            }
+        });
+        energy += self.spheres.energy();
+        if let Some(add) = blocks {
+            for c in self.sphere_contacts(st) {
+                let (a, b) = (
+                    st.particles.slots[c.pair.0 as usize],
+                    st.particles.slots[c.pair.1 as usize],
+                );
+                let d = c.distance;
+                let n = (State::slot(&st.q, a) - State::slot(&st.q, b)) / d;
                 let h = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (pen / d);
                 add(a, a, h);
                 add(b, b, h);

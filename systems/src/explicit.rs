@@ -22,7 +22,7 @@ use snare_engine::Real;
 use snare_engine::state::State;
 
 /// DOFs per rayon task in the vector updates (shorter vectors stay on one thread).
-const CHUNK: usize = 16_384;
+const CHUNK: usize = crate::par::STREAM;
 
 /// `f(q_i, v_i, a_i)` for every DOF, in parallel chunks for long vectors (elementwise, so the
 /// result is the same whatever the split).
@@ -37,7 +37,7 @@ fn elementwise(
             f(q, v, a);
         }
     };
-    if q.len() >= 2 * CHUNK && rayon::current_num_threads() > 1 {
+    if q.len() > CHUNK && crate::par::threads() {
         q.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
             .zip(a.par_chunks(CHUNK))

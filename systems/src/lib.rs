@@ -11,6 +11,8 @@
 //!   (BVH fallback), searched again only past the Verlet skin.
 //! * [`capture`]: the captured count by the generalized winding number of the closed net.
 //! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
+//! * [`par`]: deterministic data parallelism (fixed chunks, partial sums in order).
+//! * [`spheres`]: the sphere–sphere kernel: per-pair forces and per-sphere sums, in parallel.
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
 //! * [`statics`]: static equilibrium by Newton's method with load stepping.
 //! * [`explicit`]: velocity Verlet and symplectic Euler with the consistent mass matrix factored
@@ -39,8 +41,10 @@ pub mod explicit;
 pub mod guard;
 pub mod implicit;
 pub mod linear;
+pub mod par;
 pub mod pattern;
 pub mod schedule;
+pub mod spheres;
 pub mod statics;
 pub mod stepper;
 

@@ -1,0 +1,124 @@
+//! Sphere–sphere penalty contact (PHYSICS.md §4) on packed buffers, the DEM kernel of a cloud.
+//!
+//! For spheres `a, b` with `u = x_a − x_b`, `d = |u|`, gap `g = d − R_a − R_b < 0`:
+//! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`.
+//!
+//! Each sphere sums its own contacts over a *full* neighbour list (both directions of every
+//! candidate pair; `newton off` in LAMMPS terms), one pass in parallel chunks of spheres of
+//! [`CHUNK`], each sphere written by one task. A pair is thus evaluated twice, once from each
+//! side, and the two evaluations are exact negatives (`x_b − x_a` is exactly `−(x_a − x_b)` in
+//! IEEE arithmetic, and the rest follows from it), so action equals reaction to the bit. The
+//! half list with a scatter, the obvious loop, writes both spheres of a pair: it cannot run on
+//! two threads without atomics or locks (and float atomics make sums depend on timing), and
+//! scattering through a per-pair buffer then gathering per sphere was measured slower than
+//! evaluating twice (a second pass over memory, a 32-byte store and a random load per pair,
+//! against one distance more: `tests/dem.rs`'s lattice, 10,000 spheres). Each sphere's sum runs
+//! over its neighbours in ascending order and the energy over fixed chunks, so the bits do not
+//! depend on the thread count.
+//!
+//! The spheres take the state's last slots in order ([`State::particle_dofs`]), so a sphere's
+//! position is read without a slot lookup.
+
+use crate::par;
+use snare_engine::state::State;
+use snare_engine::{Real, Vec3};
+
+/// Spheres per chunk: the unit of parallel work and of the energy's partial sums (fixed, so
+/// the sums are the same whatever the thread count).
+pub const CHUNK: usize = 1024;
+
+/// The neighbour lists and the last evaluation's totals.
+#[derive(Debug, Default)]
+pub struct SpherePairs {
+    /// Per sphere: `Σ ∂V/∂x` over its contacts (N).
+    pub force: Vec<Vec3>,
+    /// Contact energy of each chunk of spheres, each pair counted half from either side (J).
+    chunk_energy: Vec<Real>,
+    /// Full neighbour lists: sphere `k`'s candidates are `neighbour[start[k]..start[k + 1]]`,
+    /// ascending.
+    start: Vec<u32>,
+    neighbour: Vec<u32>,
+    /// Fill cursor per sphere (kept, so a pair search allocates nothing once warm).
+    cursor: Vec<u32>,
+    /// The pair search the lists were built for.
+    built_for: Option<usize>,
+}
+
+impl SpherePairs {
+    /// Build the full neighbour lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
+    /// sorted by `a` then `b`, from pair search `search`) over `n` spheres, unless they are
+    /// already those of that search.
+    fn index(&mut self, pairs: &[(u32, u32)], n: usize, search: usize) {
+        if self.built_for == Some(search) {
+            return;
+        }
+        self.built_for = Some(search);
+        self.start.clear();
+        self.start.resize(n + 1, 0);
+        for &(a, b) in pairs {
+            self.start[a as usize + 1] += 1;
+            self.start[b as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.start[k + 1] += self.start[k];
+        }
+        self.neighbour.resize(2 * pairs.len(), 0);
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.start[..n]);
+        // In pair order, sphere b's lower partners a arrive ascending (and before any of its
+        // upper ones, all of which come in b's own run later), and a's upper partners arrive
+        // ascending: every list ends up sorted.
+        for &(a, b) in pairs {
+            for (s, other) in [(a, b), (b, a)] {
+                let c = &mut self.cursor[s as usize];
+                self.neighbour[*c as usize] = other;
+                *c += 1;
+            }
+        }
+    }
+
+    /// Evaluate the candidates of pair search `search` (`pairs`, the half list) at `st` with
+    /// penalty `penalty`: each sphere's total force, and the energy.
+    pub fn evaluate(&mut self, st: &State, pairs: &[(u32, u32)], search: usize, penalty: Real) {
+        let n = st.particles.slots.len();
+        self.index(pairs, n, search);
+        self.force.resize(n, Vec3::ZERO);
+        self.chunk_energy.resize(n.div_ceil(CHUNK), 0.0);
+        let (start, neighbour) = (&self.start, &self.neighbour);
+        let (x, radius) = (&st.q[st.particle_dofs()], &st.particles.radius);
+        let centre = |k: usize| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
+        par::for_chunks_with(
+            &mut self.force,
+            &mut self.chunk_energy,
+            CHUNK,
+            |c, out, energy| {
+                let mut e = 0.0;
+                for (i, f) in out.iter_mut().enumerate() {
+                    let k = c * CHUNK + i;
+                    let (xk, rk) = (centre(k), radius[k]);
+                    let mut sum = Vec3::ZERO;
+                    for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
+                        let u = xk - centre(j as usize);
+                        let d2 = u.length_squared();
+                        let reach = rk + radius[j as usize];
+                        // Only pairs that touch need the square root; a coincident pair has no
+                        // normal and gets no force.
+                        if d2 < reach * reach && d2 > 0.0 {
+                            let d = d2.sqrt();
+                            let gap = d - reach;
+                            e += 0.25 * penalty * gap * gap;
+                            sum += u * (penalty * gap / d);
+                        }
+                    }
+                    *f = sum;
+                }
+                *energy = e;
+            },
+        );
+    }
+
+    /// The penalty energy of the last evaluation (J).
+    pub fn energy(&self) -> Real {
+        self.chunk_energy.iter().sum()
+    }
+}
