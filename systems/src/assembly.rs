@@ -8,6 +8,7 @@
 //! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
 
 use crate::contact::{ContactSystem, ContactTerms};
+use crate::par;
 use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
@@ -78,6 +79,8 @@ pub struct Assembler {
     outputs: Vec<ElementForces>,
     /// The constant generalized force of uniform gravity (built on first use).
     uniform_gravity: Vec<Real>,
+    /// The fixed DOFs (their residual is zero).
+    fixed: Vec<u32>,
 }
 
 impl Assembler {
@@ -93,6 +96,9 @@ impl Assembler {
             lumped_mass: false,
             outputs: vec![ElementForces::default(); state.elements.slots.len()],
             uniform_gravity: vec![],
+            fixed: (0..state.n_dofs() as u32)
+                .filter(|&i| state.fixed[i as usize])
+                .collect(),
         }
     }
 
@@ -205,7 +211,7 @@ impl Assembler {
         r: &mut [Real],
         mut jac: Option<Jacobians<'_>>,
     ) -> Energies {
-        r.iter_mut().for_each(|x| *x = 0.0);
+        par::for_chunks(r, par::STREAM, |_, r| r.fill(0.0));
         if let Some(j) = jac.as_mut() {
             j.stiffness.iter_mut().for_each(|x| *x = 0.0);
             if let Some(c) = j.damping.as_deref_mut() {
@@ -338,10 +344,8 @@ impl Assembler {
                 }
             });
         }
-        for (ri, &fixed) in r.iter_mut().zip(&st.fixed) {
-            if fixed {
-                *ri = 0.0;
-            }
+        for &i in &self.fixed {
+            r[i as usize] = 0.0;
         }
         if let Some(j) = jac.as_mut() {
             pattern.apply_fixed(j.stiffness, 1.0);

@@ -239,7 +239,7 @@ impl Broadphase {
         };
         let larger = |a: (Real, Real), b: (Real, Real)| (a.0.max(b.0), a.1.max(b.1));
         let n = st.slot_kind.len();
-        let (position, gradient) = par::reduce(n, par::STREAM / 3, (0.0, 0.0), moved, larger);
+        let (position, gradient) = par::reduce(n, par::CHUNK, (0.0, 0.0), moved, larger);
         let (position, gradient) = (position.sqrt(), gradient.sqrt());
         if position + self.reach * gradient < self.pad {
             return false;

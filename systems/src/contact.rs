@@ -132,7 +132,7 @@ impl TunnelWatch {
         let (threads, spheres) = self.q_prev.split_at_mut(dofs.start);
         threads.copy_from_slice(&st.q[..dofs.start]);
         let (q, radius, first) = (&st.q[dofs.clone()], &st.particles.radius, dofs.start / 3);
-        let chunk = par::STREAM / 3;
+        let chunk = par::CHUNK;
         self.parts.resize(radius.len().div_ceil(chunk), (0.0, 0));
         par::for_chunks_with(spheres, &mut self.parts, 3 * chunk, |c, prev, part| {
             let q = &q[3 * c * chunk..][..prev.len()];
@@ -206,7 +206,7 @@ pub struct ContactSystem {
     first_element: Vec<u32>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
-    /// Partial sums of the spheres' contact power.
+    /// Partial sums of the spheres' contact power, per chunk.
     power_parts: Vec<Real>,
 }
 
@@ -238,9 +238,9 @@ impl ContactSystem {
         }
     }
 
-    /// Detect the contacts of `st` (broadphase refit included) and evaluate the sphere–sphere
-    /// forces ([`SpherePairs`]). The closest points run in parallel into a buffer in pair
-    /// order; the thread contacts are then picked from it in that order on one thread, so the
+    /// Detect the thread contacts of `st` (broadphase refit included; the sphere pairs are
+    /// evaluated with their forces, [`ContactSystem::apply`]). The closest points run in
+    /// parallel into a buffer in pair order; the thread contacts are then picked from it in that order on one thread, so the
     /// result does not depend on the thread count.
     pub fn detect(&mut self, st: &State) {
         self.broadphase.update(st);
@@ -271,9 +271,6 @@ impl ContactSystem {
             i = j;
         }
         self.broadphase.element_sphere = pairs;
-        let b = &self.broadphase;
-        self.spheres
-            .evaluate(st, &b.sphere_sphere, b.searches, self.penalty);
     }
 
     /// The active sphere–sphere contacts at `st` among the candidates of the last detection,
@@ -353,12 +350,11 @@ impl ContactSystem {
             .iter()
             .map(|&(s, f)| f.dot(State::slot(v, s)))
             .sum();
-        let (slots, force) = (&st.particles.slots, &self.spheres.force);
-        let spheres = par::sum(force.len(), par::STREAM / 3, &mut self.power_parts, |r| {
-            let f = force[r.clone()].iter();
-            f.zip(&slots[r])
-                .map(|(f, &s)| -f.dot(State::slot(v, s)))
-                .sum()
+        let (chunks, v) = (&self.spheres.chunks, &v[st.particle_dofs()]);
+        let spheres = par::sum(chunks.len(), 1, &mut self.power_parts, |c| {
+            let v = v[3 * par::CHUNK * c.start..].chunks_exact(3);
+            let f = chunks[c.start].force.iter();
+            f.zip(v).map(|(f, v)| -f.dot(Vec3::from_slice(v))).sum()
         });
         threads + spheres
     }
@@ -415,17 +411,11 @@ impl ContactSystem {
                 }
             }
         }
-        // Sphere–sphere: one total per sphere (evaluated in `detect`), added over the spheres'
-        // DOF range in parallel; not in the audit's list (its power is taken from the totals).
-        let total = &self.spheres.force;
-        let chunk = par::STREAM / 3;
-        par::for_chunks(&mut residual[st.particle_dofs()], 3 * chunk, |c, r| {
-            for (r, f) in r.chunks_exact_mut(3).zip(&total[c * chunk..]) {
-                r[0] += f.x;
-                r[1] += f.y;
-                r[2] += f.z;
-            }
-        });
+        // Sphere–sphere: one total per sphere, added to the spheres' DOF range by the tasks
+        // that compute them; not in the audit's list (its power is taken from the totals).
+        let b = &self.broadphase;
+        let dofs = st.particle_dofs();
+        (self.spheres).evaluate(st, &b.sphere_sphere, b.searches, pen, &mut residual[dofs]);
         energy += self.spheres.energy();
         if let Some(add) = blocks {
             for c in self.sphere_contacts(st) {

@@ -15,36 +15,25 @@
 
 use crate::assembly::{Assembler, Energies};
 use crate::linear::{MassSolver, SolveError};
+use crate::par;
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
-use rayon::prelude::*;
 use snare_engine::Real;
 use snare_engine::state::State;
 
-/// DOFs per rayon task in the vector updates (shorter vectors stay on one thread).
-const CHUNK: usize = crate::par::STREAM;
-
-/// `f(q_i, v_i, a_i)` for every DOF, in parallel chunks for long vectors (elementwise, so the
-/// result is the same whatever the split).
+/// `f(q_i, v_i, a_i)` for every DOF, in parallel chunks (elementwise, so the result is the
+/// same whatever the split).
 fn elementwise(
     q: &mut [Real],
     v: &mut [Real],
     a: &[Real],
-    f: impl Fn(&mut Real, &mut Real, Real) + Sync,
+    f: impl Fn(&mut Real, &mut Real, Real) + Sync + Send,
 ) {
-    let run = |(q, v, a): (&mut [Real], &mut [Real], &[Real])| {
+    par::zip3(q, v, a, par::STREAM, |q, v, a| {
         for ((q, v), &a) in q.iter_mut().zip(v.iter_mut()).zip(a) {
             f(q, v, a);
         }
-    };
-    if q.len() > CHUNK && crate::par::threads() {
-        q.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .zip(a.par_chunks(CHUNK))
-            .for_each(|((q, v), a)| run((q, v, a)));
-    } else {
-        run((q, v, a));
-    }
+    });
 }
 
 /// Which explicit scheme.
@@ -93,7 +82,11 @@ impl Explicit {
 
     fn accelerate(&mut self, st: &State, asm: &mut Assembler) {
         self.energies = asm.residual(st, 1.0, &mut self.r, None);
-        self.acc.iter_mut().zip(&self.r).for_each(|(a, r)| *a = -r);
+        let r = &self.r;
+        par::for_chunks(&mut self.acc, par::STREAM, |c, a| {
+            let r = &r[c * par::STREAM..];
+            a.iter_mut().zip(r).for_each(|(a, r)| *a = -r);
+        });
         let (factor, acc) = (&self.factor, &mut self.acc);
         asm.timers.time(Stage::Solve, || factor.solve(acc));
     }
@@ -137,7 +130,14 @@ impl Explicit {
         match &self.factor {
             // A diagonal mass: ½ Σ m v², without the product over the whole pattern.
             MassSolver::Diagonal(inv) => {
-                0.5 * st.v.iter().zip(inv).map(|(v, d)| v * v / d).sum::<Real>()
+                let v = &st.v;
+                0.5 * par::sum(v.len(), par::STREAM, &mut self.tmp, |r| {
+                    v[r.clone()]
+                        .iter()
+                        .zip(&inv[r])
+                        .map(|(v, d)| v * v / d)
+                        .sum()
+                })
             }
             MassSolver::Cholesky(_) => asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp),
         }

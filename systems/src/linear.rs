@@ -190,7 +190,10 @@ impl MassSolver {
     pub fn solve(&self, rhs: &mut [Real]) {
         match self {
             MassSolver::Cholesky(c) => c.solve(rhs),
-            MassSolver::Diagonal(inv) => rhs.iter_mut().zip(inv).for_each(|(x, d)| *x *= d),
+            MassSolver::Diagonal(inv) => crate::par::for_chunks(rhs, crate::par::STREAM, |c, x| {
+                let inv = &inv[c * crate::par::STREAM..];
+                x.iter_mut().zip(inv).for_each(|(x, d)| *x *= d);
+            }),
         }
     }
 }

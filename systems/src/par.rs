@@ -3,20 +3,35 @@
 //! Work is cut into chunks of a fixed length (never by the thread count); each chunk is written
 //! by one task into its own part of the output, and partial results (sums) are combined in
 //! chunk order on the calling thread. So a result has the same bits whatever the thread count
-//! (tested in `tests/embed.rs` and on the DEM lattice). A loop of one chunk, or a pool of one
-//! thread, runs in place: waking a worker costs microseconds, more than a short loop.
+//! (tested in `tests/embed.rs`, `tests/dem.rs` and below).
+//!
+//! The chunks are handed out in one contiguous block per thread (the first block to the
+//! calling thread), not stolen one by one: the same block of spheres or DOFs then lands on the
+//! same core in every loop of a step, so a core reads what it wrote. Measured on the 2-core
+//! machine of `docs/performance.md`, a loop reading data another core had just written ran 3×
+//! slower than the same loop on the core that wrote it, and work-stealing's scattered chunks
+//! made a parallel step slower than a serial one; this is why *every* loop over the cloud's
+//! arrays runs here, streaming ones included, not only the costly ones. A loop of one chunk, or
+//! a pool of one thread, runs in place.
 
 use rayon::prelude::*;
 use snare_engine::Real;
 
-/// Items per chunk of a streaming loop (a few flops per item, bound by memory): below this
-/// length such a loop costs less than a worker's wake-up on the 2-core machine of
-/// `docs/performance.md` (~10 µs with the work of a step in between), so it runs in place.
-pub const STREAM: usize = 32_768;
+/// Items per chunk of a loop over spheres, pairs or slots.
+pub const CHUNK: usize = 1024;
+
+/// DOFs per chunk of a streaming loop over DOFs: a chunk of spheres' three coordinates, so the
+/// blocks of sphere loops and of DOF loops cover the same spheres in a cloud.
+pub const STREAM: usize = 3 * CHUNK;
 
 /// Whether rayon has more than one thread to give.
 pub fn threads() -> bool {
     rayon::current_num_threads() > 1
+}
+
+/// Chunks per block: one contiguous block per thread.
+fn block(chunks: usize) -> usize {
+    chunks.div_ceil(rayon::current_num_threads()).max(1)
 }
 
 /// `f(chunk index, chunk of out, that chunk's part)` for each chunk of `out` of length
@@ -29,14 +44,37 @@ pub fn for_chunks_with<T: Send, P: Send>(
 ) {
     debug_assert_eq!(parts.len(), out.len().div_ceil(chunk));
     if threads() && out.len() > chunk {
+        let block = block(parts.len());
         out.par_chunks_mut(chunk)
             .zip(parts.par_iter_mut())
             .enumerate()
+            .with_min_len(block)
             .for_each(|(i, (o, p))| f(i, o, p));
     } else {
         for (i, (o, p)) in out.chunks_mut(chunk).zip(parts).enumerate() {
             f(i, o, p);
         }
+    }
+}
+
+/// `f(chunk of a, chunk of b, chunk of c)` over the chunks of length `chunk` of three slices of
+/// one length (the elementwise vector updates of a stepper).
+pub fn zip3<A: Send, B: Send, C: Sync>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &[C],
+    chunk: usize,
+    f: impl Fn(&mut [A], &mut [B], &[C]) + Sync + Send,
+) {
+    if threads() && a.len() > chunk {
+        let block = block(a.len().div_ceil(chunk));
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .zip(c.par_chunks(chunk))
+            .with_min_len(block)
+            .for_each(|((a, b), c)| f(a, b, c));
+    } else {
+        f(a, b, c);
     }
 }
 
@@ -74,8 +112,10 @@ pub fn reduce<T: Send + Sync + Copy>(
 ) -> T {
     let range = |i: usize| i * chunk..((i + 1) * chunk).min(n);
     if threads() && n > chunk {
-        (0..n.div_ceil(chunk))
+        let chunks = n.div_ceil(chunk);
+        (0..chunks)
             .into_par_iter()
+            .with_min_len(block(chunks))
             .map(|i| f(range(i)))
             .reduce(|| identity, &combine)
     } else {

@@ -25,15 +25,23 @@ use snare_engine::{Real, Vec3};
 
 /// Spheres per chunk: the unit of parallel work and of the energy's partial sums (fixed, so
 /// the sums are the same whatever the thread count).
-pub const CHUNK: usize = 1024;
+pub const CHUNK: usize = par::CHUNK;
+
+/// One chunk of spheres' results.
+#[derive(Debug, Default, Clone)]
+pub struct Chunk {
+    /// Per sphere of the chunk: `Σ ∂V/∂x` over its contacts (N).
+    pub force: Vec<Vec3>,
+    /// Contact energy, each pair counted half from either side (J).
+    pub energy: Real,
+}
 
 /// The neighbour lists and the last evaluation's totals.
 #[derive(Debug, Default)]
 pub struct SpherePairs {
-    /// Per sphere: `Σ ∂V/∂x` over its contacts (N).
-    pub force: Vec<Vec3>,
-    /// Contact energy of each chunk of spheres, each pair counted half from either side (J).
-    chunk_energy: Vec<Real>,
+    /// The last evaluation, per chunk of [`CHUNK`] spheres in order (each chunk's own buffer:
+    /// the task that computes a chunk writes its forces and its stretch of the residual).
+    pub chunks: Vec<Chunk>,
     /// Full neighbour lists: sphere `k`'s candidates are `neighbour[start[k]..start[k + 1]]`,
     /// ascending.
     start: Vec<u32>,
@@ -78,47 +86,58 @@ impl SpherePairs {
     }
 
     /// Evaluate the candidates of pair search `search` (`pairs`, the half list) at `st` with
-    /// penalty `penalty`: each sphere's total force, and the energy.
-    pub fn evaluate(&mut self, st: &State, pairs: &[(u32, u32)], search: usize, penalty: Real) {
+    /// penalty `penalty`: each sphere's total force, added to `residual` (the spheres' DOFs,
+    /// [`State::particle_dofs`]) by the task that computes it, and the energy.
+    pub fn evaluate(
+        &mut self,
+        st: &State,
+        pairs: &[(u32, u32)],
+        search: usize,
+        penalty: Real,
+        residual: &mut [Real],
+    ) {
         let n = st.particles.slots.len();
         self.index(pairs, n, search);
-        self.force.resize(n, Vec3::ZERO);
-        self.chunk_energy.resize(n.div_ceil(CHUNK), 0.0);
+        self.chunks.resize_with(n.div_ceil(CHUNK), Chunk::default);
         let (start, neighbour) = (&self.start, &self.neighbour);
         let (x, radius) = (&st.q[st.particle_dofs()], &st.particles.radius);
         let centre = |k: usize| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
-        par::for_chunks_with(
-            &mut self.force,
-            &mut self.chunk_energy,
-            CHUNK,
-            |c, out, energy| {
-                let mut e = 0.0;
-                for (i, f) in out.iter_mut().enumerate() {
-                    let k = c * CHUNK + i;
-                    let (xk, rk) = (centre(k), radius[k]);
-                    let mut sum = Vec3::ZERO;
-                    for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
-                        let u = xk - centre(j as usize);
-                        let d2 = u.length_squared();
-                        let reach = rk + radius[j as usize];
-                        // Only pairs that touch need the square root; a coincident pair has no
-                        // normal and gets no force.
-                        if d2 < reach * reach && d2 > 0.0 {
-                            let d = d2.sqrt();
-                            let gap = d - reach;
-                            e += 0.25 * penalty * gap * gap;
-                            sum += u * (penalty * gap / d);
-                        }
+        par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
+            out.force.resize(r.len() / 3, Vec3::ZERO);
+            out.energy = 0.0;
+            for (i, (f, r)) in out.force.iter_mut().zip(r.chunks_exact_mut(3)).enumerate() {
+                let k = c * CHUNK + i;
+                let (xk, rk) = (centre(k), radius[k]);
+                let mut sum = Vec3::ZERO;
+                for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
+                    let u = xk - centre(j as usize);
+                    let d2 = u.length_squared();
+                    let reach = rk + radius[j as usize];
+                    // Only pairs that touch need the square root (a branch: computing it for
+                    // every candidate was measured slower); a coincident pair has no normal
+                    // and gets no force.
+                    if d2 < reach * reach && d2 > 0.0 {
+                        let d = d2.sqrt();
+                        let gap = d - reach;
+                        out.energy += 0.25 * penalty * gap * gap;
+                        sum += u * (penalty * gap / d);
                     }
-                    *f = sum;
                 }
-                *energy = e;
-            },
-        );
+                *f = sum;
+                r[0] += sum.x;
+                r[1] += sum.y;
+                r[2] += sum.z;
+            }
+        });
+    }
+
+    /// Each sphere's total contact force of the last evaluation, in sphere order (N).
+    pub fn forces(&self) -> impl Iterator<Item = &Vec3> {
+        self.chunks.iter().flat_map(|c| &c.force)
     }
 
     /// The penalty energy of the last evaluation (J).
     pub fn energy(&self) -> Real {
-        self.chunk_energy.iter().sum()
+        self.chunks.iter().map(|c| c.energy).sum()
     }
 }
