@@ -325,11 +325,13 @@ impl Broadphase {
     fn search_sphere(&self, st: &State, k: usize, out: &mut SearchChunk) {
         let found = &mut out.found;
         let query = sphere_box(st, k, self.pad);
-        found.clear();
-        found.extend(self.elements.intersect_aabb(&query));
-        found.sort_unstable();
-        out.element_sphere
-            .extend(found.iter().map(|&e| (e, k as u32)));
+        if !st.elements.slots.is_empty() {
+            found.clear();
+            found.extend(self.elements.intersect_aabb(&query));
+            found.sort_unstable();
+            out.element_sphere
+                .extend(found.iter().map(|&e| (e, k as u32)));
+        }
         // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
         // lattice neighbours, a distance test the 6 that can touch): they are candidates
         // while within `R_a + R_b` plus the skin, as each may move half the skin.

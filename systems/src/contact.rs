@@ -168,11 +168,15 @@ impl TunnelWatch {
 
 /// The closest point of an element's cubic to `p`: `(ξ, interior)`.
 pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
-    let dist2 = |xi: Real| (Shape::at(xi, l).position(e) - p).length_squared();
-    let mut xi = [0.0, 0.25, 0.5, 0.75, 1.0]
+    // The best of five samples, each distance computed once (ties to the lower ξ).
+    let samples = [0.0, 0.25, 0.5, 0.75, 1.0].map(|xi| {
+        let d2 = (Shape::at(xi, l).position(e) - p).length_squared();
+        (xi, d2)
+    });
+    let mut xi = samples
         .into_iter()
-        .min_by(|a, b| dist2(*a).total_cmp(&dist2(*b)))
-        .unwrap_or(0.0);
+        .reduce(|a, b| if b.1 < a.1 { b } else { a })
+        .map_or(0.0, |(xi, _)| xi);
     for _ in 0..30 {
         let sh = Shape::at(xi, l);
         let u = sh.position(e) - p;
@@ -251,8 +255,23 @@ impl ContactSystem {
             let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
             let e = st.gather(&st.q, el as usize);
             let centre = State::slot(&st.q, st.particles.slots[p as usize]);
-            let (xi, interior) = closest_point(&e, kind.cable.length, centre);
-            *c = (el, xi, interior);
+            // The cubic lies in the hull of its Bézier control points: a centre farther than
+            // `R_T + R_P` outside their box cannot touch, and needs no closest point (a
+            // candidate is mostly such a pair, inside the broadphase's skin but apart). Marked
+            // with a NaN ξ; its nodes are then apart too, so no neighbour's node contact
+            // depends on it.
+            let reach = kind.radius + st.particles.radius[p as usize];
+            let third = kind.cable.length / 3.0;
+            let hull = [e[0], e[0] + e[1] * third, e[2] - e[3] * third, e[2]];
+            let lo = hull.iter().fold(Vec3::splat(Real::MAX), |a, x| a.min(*x));
+            let hi = hull.iter().fold(Vec3::splat(Real::MIN), |a, x| a.max(*x));
+            let outside = (lo - centre).max(centre - hi).max(Vec3::ZERO);
+            *c = if outside.length_squared() >= reach * reach {
+                (el, Real::NAN, false)
+            } else {
+                let (xi, interior) = closest_point(&e, kind.cable.length, centre);
+                (el, xi, interior)
+            };
         };
         for_each_pair(&pairs, &mut self.candidates, closest);
         let mut i = 0;
@@ -307,6 +326,9 @@ impl ContactSystem {
             self.first_element[thread] + st.thread_nodes[thread].len() as u32 - 2,
         );
         for (k, &(el, xi, interior)) in candidates.iter().enumerate() {
+            if xi.is_nan() {
+                continue;
+            }
             let keep = interior
                 || if xi == 0.0 {
                     // Start node: a thread end, or a node whose lower neighbour is no

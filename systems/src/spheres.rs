@@ -104,7 +104,7 @@ impl SpherePairs {
         let centre = |k: usize| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
             out.force.resize(r.len() / 3, Vec3::ZERO);
-            out.energy = 0.0;
+            let mut energy = 0.0;
             for (i, (f, r)) in out.force.iter_mut().zip(r.chunks_exact_mut(3)).enumerate() {
                 let k = c * CHUNK + i;
                 let (xk, rk) = (centre(k), radius[k]);
@@ -119,7 +119,7 @@ impl SpherePairs {
                     if d2 < reach * reach && d2 > 0.0 {
                         let d = d2.sqrt();
                         let gap = d - reach;
-                        out.energy += 0.25 * penalty * gap * gap;
+                        energy += 0.25 * penalty * gap * gap;
                         sum += u * (penalty * gap / d);
                     }
                 }
@@ -128,6 +128,7 @@ impl SpherePairs {
                 r[1] += sum.y;
                 r[2] += sum.z;
             }
+            out.energy = energy;
         });
     }
 

@@ -36,6 +36,9 @@ pub struct CableElement {
     /// The scalar factor `k` of the linear bending stiffness `K_b = k ⊗ I₃`,
     /// `k_km = EI l ∫ S_k,xx S_m,xx dξ`; zero unless `bending` is `Linear`.
     linear_bending: [[Real; 4]; 4],
+    /// The shape functions at the 5 Gauss points (they depend only on `l`: evaluated once, not
+    /// at every force evaluation, whose divisions by `l` and `l²` they were half the cost of).
+    gauss: [Shape; 5],
 }
 
 impl CableElement {
@@ -67,6 +70,7 @@ impl CableElement {
             axial,
             bending,
             linear_bending,
+            gauss: GAUSS5.points.map(|xi| Shape::at(xi, length)),
         }
     }
 }
@@ -150,8 +154,7 @@ pub fn element_forces(
     out.clear(jacobian);
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
-    for (&xi, &w) in GAUSS5.points.iter().zip(&GAUSS5.weights) {
-        let sh = Shape::at(xi, l);
+    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
         let rx = sh.gradient(e);
         let r = rx.dot(rx);
         let eps = 0.5 * (r - 1.0);
@@ -172,7 +175,7 @@ pub fn element_forces(
         }
         let g1 = rx * (2.0 * dens.d[0]) + rxx * dens.d[1];
         let g2 = rx * dens.d[1] + rxx * (2.0 * dens.d[2]);
-        add_gradient(&mut out.force, &sh, scale, g1, g2);
+        add_gradient(&mut out.force, sh, scale, g1, g2);
         if jacobian {
             let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
             let mut h11 = scaled_identity(2.0 * dens.d[0]);
@@ -190,7 +193,7 @@ pub fn element_forces(
             }
             add_hessian(
                 &mut out.stiffness,
-                &sh,
+                sh,
                 scale,
                 h11,
                 h12,
@@ -203,12 +206,12 @@ pub fn element_forces(
             let c = el.ea * el.damping;
             let rate = rx.dot(vx);
             out.dissipation += scale * c * rate * rate;
-            add_gradient(&mut out.force, &sh, scale, rx * (c * rate), Vec3::ZERO);
+            add_gradient(&mut out.force, sh, scale, rx * (c * rate), Vec3::ZERO);
             if jacobian {
                 let z = Mat3::ZERO;
                 let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-                add_hessian(&mut out.stiffness, &sh, scale, hk, z, z, z);
-                add_hessian(&mut out.damping, &sh, scale, outer(rx, rx) * c, z, z, z);
+                add_hessian(&mut out.stiffness, sh, scale, hk, z, z, z);
+                add_hessian(&mut out.damping, sh, scale, outer(rx, rx) * c, z, z, z);
             }
         }
     }
@@ -226,6 +229,7 @@ pub fn element_forces(
     }
 }
 
+#[inline]
 fn add_density(acc: &mut Density, b: &Density) {
     acc.psi += b.psi;
     for i in 0..3 {
@@ -239,6 +243,7 @@ fn add_density(acc: &mut Density, b: &Density) {
 use super::strain::Density;
 
 /// `f_k += scale (S_k,x g1 + S_k,xx g2)`.
+#[inline]
 fn add_gradient(f: &mut [Vec3; 4], sh: &Shape, scale: Real, g1: Vec3, g2: Vec3) {
     for (k, fk) in f.iter_mut().enumerate() {
         *fk += (g1 * sh.dx[k] + g2 * sh.dxx[k]) * scale;

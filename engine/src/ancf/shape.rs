@@ -26,6 +26,9 @@ impl Shape {
     pub fn at(xi: Real, l: Real) -> Self {
         let x2 = xi * xi;
         let x3 = x2 * xi;
+        // One division (the narrowphase evaluates shapes at every closest-point iterate).
+        let il = 1.0 / l;
+        let il2 = il * il;
         Shape {
             s: [
                 1.0 - 3.0 * x2 + 2.0 * x3,
@@ -34,16 +37,16 @@ impl Shape {
                 l * (x3 - x2),
             ],
             dx: [
-                (6.0 * x2 - 6.0 * xi) / l,
+                (6.0 * x2 - 6.0 * xi) * il,
                 1.0 - 4.0 * xi + 3.0 * x2,
-                (6.0 * xi - 6.0 * x2) / l,
+                (6.0 * xi - 6.0 * x2) * il,
                 3.0 * x2 - 2.0 * xi,
             ],
             dxx: [
-                (12.0 * xi - 6.0) / (l * l),
-                (6.0 * xi - 4.0) / l,
-                (6.0 - 12.0 * xi) / (l * l),
-                (6.0 * xi - 2.0) / l,
+                (12.0 * xi - 6.0) * il2,
+                (6.0 * xi - 4.0) * il,
+                (6.0 - 12.0 * xi) * il2,
+                (6.0 * xi - 2.0) * il,
             ],
         }
     }

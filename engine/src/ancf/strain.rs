@@ -55,6 +55,7 @@ pub enum BendingLaw {
 
 impl AxialLaw {
     /// The axial density for axial stiffness `ea` at `R = r_x·r_x`.
+    #[inline]
     pub fn density(self, ea: Real, r: Real) -> Density {
         let eps = 0.5 * (r - 1.0);
         if self == AxialLaw::Slack && eps < 0.0 {
@@ -72,6 +73,7 @@ impl AxialLaw {
 
 impl BendingLaw {
     /// The bending density for bending stiffness `ei` at the invariants `(r, n, q)`.
+    #[inline]
     pub fn density(self, ei: Real, r: Real, n: Real, q: Real) -> Density {
         let h = 0.5 * ei;
         match self {
@@ -81,31 +83,36 @@ impl BendingLaw {
                 d: [0.0, 0.0, h],
                 dd: [[0.0; 3]; 3],
             },
+            // One division per law, powers of `1/R` by products (the divisions were most of a
+            // Gauss point's cost in the explicit element loop).
             BendingLaw::Paper => {
-                let t = n / r;
+                let ir = 1.0 / r;
+                let t = n * ir;
                 Density {
                     psi: h * (q - n * t),
                     d: [h * t * t, -ei * t, h],
                     dd: [
-                        [-ei * t * t / r, ei * t / r, 0.0],
-                        [ei * t / r, -ei / r, 0.0],
+                        [-ei * t * t * ir, ei * t * ir, 0.0],
+                        [ei * t * ir, -ei * ir, 0.0],
                         [0.0; 3],
                     ],
                 }
             }
             BendingLaw::Exact => {
-                let r2 = r * r;
-                let r3 = r2 * r;
-                let r4 = r3 * r;
-                let r5 = r4 * r;
-                let (q_rr, n_rr) = (6.0 * q / r4 - 12.0 * n * n / r5, 6.0 * n / r4);
+                let i1 = 1.0 / r;
+                let i2 = i1 * i1;
+                let i3 = i2 * i1;
+                let i4 = i3 * i1;
+                let i5 = i4 * i1;
+                let nn = n * n;
+                let (q_rr, n_rr) = (6.0 * q * i4 - 12.0 * nn * i5, 6.0 * n * i4);
                 Density {
-                    psi: h * (q / r2 - n * n / r3),
-                    d: [h * (-2.0 * q / r3 + 3.0 * n * n / r4), -ei * n / r3, h / r2],
+                    psi: h * (q * i2 - nn * i3),
+                    d: [h * (-2.0 * q * i3 + 3.0 * nn * i4), -ei * n * i3, h * i2],
                     dd: [
-                        [h * q_rr, h * n_rr, -ei / r3],
-                        [h * n_rr, -ei / r3, 0.0],
-                        [-ei / r3, 0.0, 0.0],
+                        [h * q_rr, h * n_rr, -ei * i3],
+                        [h * n_rr, -ei * i3, 0.0],
+                        [-ei * i3, 0.0, 0.0],
                     ],
                 }
             }
