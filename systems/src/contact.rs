@@ -20,7 +20,7 @@
 
 use crate::broadphase::Broadphase;
 use crate::par;
-use crate::spheres::SpherePairs;
+use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
 use snare_engine::math::outer;
 use snare_engine::state::State;
@@ -374,7 +374,7 @@ impl ContactSystem {
             .sum();
         let (chunks, v) = (&self.spheres.chunks, &v[st.particle_dofs()]);
         let spheres = par::sum(chunks.len(), 1, &mut self.power_parts, |c| {
-            let v = v[3 * par::CHUNK * c.start..].chunks_exact(3);
+            let v = v[3 * spheres::CHUNK * c.start..].chunks_exact(3);
             let f = chunks[c.start].force.iter();
             f.zip(v).map(|(f, v)| -f.dot(Vec3::from_slice(v))).sum()
         });
