@@ -10,6 +10,11 @@
 //! `M` is constant and factored once; `K` is the tangent at the current state, so the estimate is
 //! refreshed when the state changes much (tension stiffens the thread: see the run loop).
 //! `ζ = xᵀCx / (2 ω xᵀMx)` is measured on the same eigenvector.
+//!
+//! Only the thread DOFs are iterated: `K` here omits contact, so a sphere's rows hold its mass
+//! and nothing else (eigenvalue 0, and no coupling to the net in `K`, `M` or `C`); the spheres
+//! take the state's last DOFs, so the products run over the leading block. A cloud of 100,000
+//! spheres otherwise made each estimate cost as much as hundreds of steps.
 
 use crate::assembly::{Assembler, Jacobians};
 use crate::linear::{MassSolver, SolveError};
@@ -107,18 +112,22 @@ impl CriticalStepEstimator {
                 .for_each(|(x, _)| *x = 0.0)
         };
         let p = &asm.pattern;
+        let n = st.particle_dofs().start;
+        // The spheres' part of the iterate stays zero (so the full mass solve leaves it zero).
+        self.x[n..].iter_mut().for_each(|v| *v = 0.0);
+        self.y[n..].iter_mut().for_each(|v| *v = 0.0);
         let (mut lambda, mut iterations) = (0.0, 0);
         for it in 1..=self.max_iterations {
             iterations = it;
-            p.mul(&self.mass, &self.x, &mut self.y);
-            let m_norm = dot(&self.x, &self.y).sqrt();
+            p.mul_leading(&self.mass, &self.x, &mut self.y, n);
+            let m_norm = dot(&self.x[..n], &self.y[..n]).sqrt();
             if !(m_norm > 0.0 && m_norm.is_finite()) {
                 break;
             }
-            self.x.iter_mut().for_each(|v| *v /= m_norm);
-            p.mul(&self.k, &self.x, &mut self.y);
+            self.x[..n].iter_mut().for_each(|v| *v /= m_norm);
+            p.mul_leading(&self.k, &self.x, &mut self.y, n);
             free(&mut self.y);
-            let next = dot(&self.x, &self.y).abs();
+            let next = dot(&self.x[..n], &self.y[..n]).abs();
             self.factor.solve(&mut self.y);
             free(&mut self.y);
             let converged = (next - lambda).abs() <= self.tolerance * next;
@@ -137,10 +146,10 @@ impl CriticalStepEstimator {
             };
         }
         let omega = lambda.sqrt();
-        p.mul(&self.mass, &self.x, &mut self.y);
-        let xm = dot(&self.x, &self.y);
-        p.mul(&self.c, &self.x, &mut self.y);
-        let zeta = (dot(&self.x, &self.y) / (2.0 * omega * xm)).max(0.0);
+        p.mul_leading(&self.mass, &self.x, &mut self.y, n);
+        let xm = dot(&self.x[..n], &self.y[..n]);
+        p.mul_leading(&self.c, &self.x, &mut self.y, n);
+        let zeta = (dot(&self.x[..n], &self.y[..n]) / (2.0 * omega * xm)).max(0.0);
         CriticalStep {
             omega_max: omega,
             damping_ratio: zeta,

@@ -9,12 +9,13 @@
 //! side, and the two evaluations are exact negatives (`x_b − x_a` is exactly `−(x_a − x_b)` in
 //! IEEE arithmetic, and the rest follows from it), so action equals reaction to the bit. The
 //! half list with a scatter, the obvious loop, writes both spheres of a pair: it cannot run on
-//! two threads without atomics or locks (and float atomics make sums depend on timing), and
-//! scattering through a per-pair buffer then gathering per sphere was measured slower than
-//! evaluating twice (a second pass over memory, a 32-byte store and a random load per pair,
-//! against one distance more: `tests/dem.rs`'s lattice, 10,000 spheres). Each sphere's sum runs
-//! over its neighbours in ascending order and the energy over fixed chunks, so the bits do not
-//! depend on the thread count.
+//! two threads without atomics or locks (and float atomics make sums depend on timing). The
+//! other race-free way, each pair once into a per-pair buffer and then a gather per sphere,
+//! took the same time on the benchmark lattice (10,000 spheres, `docs/performance.md`: 0.57 s
+//! both, one thread) but needs the 32-byte buffer per pair and a second pass over memory; the
+//! full list is one pass that writes each sphere's force straight into its stretch of the
+//! residual. Each sphere's sum runs over its neighbours in ascending order and the energy over
+//! fixed chunks, so the bits do not depend on the thread count.
 //!
 //! The spheres take the state's last slots in order ([`State::particle_dofs`]), so a sphere's
 //! position is read without a slot lookup.
