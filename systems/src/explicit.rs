@@ -82,13 +82,9 @@ impl Explicit {
 
     fn accelerate(&mut self, st: &State, asm: &mut Assembler) {
         self.energies = asm.residual(st, 1.0, &mut self.r, None);
-        let r = &self.r;
-        par::for_chunks(&mut self.acc, par::STREAM, |c, a| {
-            let r = &r[c * par::STREAM..];
-            a.iter_mut().zip(r).for_each(|(a, r)| *a = -r);
-        });
-        let (factor, acc) = (&self.factor, &mut self.acc);
-        asm.timers.time(Stage::Solve, || factor.solve(acc));
+        let (factor, r, acc) = (&self.factor, &self.r, &mut self.acc);
+        asm.timers
+            .time(Stage::Solve, || factor.solve_negated(r, acc));
     }
 
     /// Advance `st` by one step `h`.

@@ -186,6 +186,28 @@ impl MassSolver {
         Ok(MassSolver::Diagonal(inv))
     }
 
+    /// `out = −M⁻¹ r` (the explicit acceleration from the residual): one pass for a diagonal
+    /// mass, a negated copy and the triangular solves for a consistent one.
+    pub fn solve_negated(&self, r: &[Real], out: &mut [Real]) {
+        let stream = crate::par::STREAM;
+        match self {
+            MassSolver::Cholesky(c) => {
+                crate::par::for_chunks(out, stream, |k, out| {
+                    out.iter_mut()
+                        .zip(&r[k * stream..])
+                        .for_each(|(o, r)| *o = -r);
+                });
+                c.solve(out);
+            }
+            MassSolver::Diagonal(inv) => crate::par::for_chunks(out, stream, |k, out| {
+                let (r, inv) = (&r[k * stream..], &inv[k * stream..]);
+                for ((o, r), d) in out.iter_mut().zip(r).zip(inv) {
+                    *o = -r * d;
+                }
+            }),
+        }
+    }
+
     /// Overwrite `rhs` with `M⁻¹ rhs`.
     pub fn solve(&self, rhs: &mut [Real]) {
         match self {
