@@ -7,6 +7,7 @@ mod common;
 use snare::Simulation;
 use snare::engine::Vec3;
 use snare::engine::state::State;
+use snare::systems::par::with_threads;
 
 const PENALTY: f64 = 1e6;
 const RADIUS: f64 = 0.15;
@@ -100,11 +101,7 @@ fn cloud_forces_are_the_direct_pairwise_sum() {
 fn cloud_runs_are_the_same_on_any_thread_count_and_conserve_momentum() {
     let scene = lattice("dem-threads", 15, 300);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        with_threads(threads, || {
             let mut sim = Simulation::from_file(&scene).unwrap();
             let summary = sim.run().unwrap();
             (sim, summary)

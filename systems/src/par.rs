@@ -29,6 +29,16 @@ pub fn threads() -> bool {
     rayon::current_num_threads() > 1
 }
 
+/// `f()` on a rayon pool of its own with `threads` threads (to compare thread counts in one
+/// process, as the determinism tests do).
+pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}
+
 /// Chunks per block: one contiguous block per thread.
 fn block(chunks: usize) -> usize {
     chunks.div_ceil(rayon::current_num_threads()).max(1)
@@ -130,18 +140,14 @@ mod tests {
     use super::*;
 
     /// The sums and chunk writes are the same bits on one thread and on four, and cover every
-    /// item once (a chunk dropped or visited twice would change the sum of distinct powers).
+    /// item once (a chunk dropped or visited twice would change the sum and the copy).
     #[test]
     fn same_bits_on_any_pool() {
         let x: Vec<Real> = (0..10_000)
             .map(|i| (i as Real * 0.37).sin() * 1e3)
             .collect();
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            with_threads(threads, || {
                 let mut parts = vec![];
                 let s = sum(x.len(), 333, &mut parts, |r| x[r].iter().sum());
                 let mut y = vec![0.0; x.len()];
