@@ -222,47 +222,47 @@ impl Assembler {
         let want = jac.is_some();
         let pattern = &self.pattern;
         let outputs = &mut self.outputs;
-        let cables = self.schedule.has(Stage::ElementForces);
-        self.timers.time(Stage::ElementForces, || {
-            if !cables {
-                return;
-            }
-            // Elements are independent: evaluate them in parallel (rayon), then sum in element
-            // order on one thread, so the result is the same bits whatever the thread count.
-            let evaluate = |(el, out): (usize, &mut ElementForces)| {
-                let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                let e = st.gather(&st.q, el);
-                let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
-                element_forces(&kind.cable, &e, edot.as_ref(), want, out);
-            };
-            if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
-                outputs
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(PARALLEL_ELEMENTS / 2)
-                    .for_each(evaluate);
-            } else {
-                outputs.iter_mut().enumerate().for_each(evaluate);
-            }
-            for (el, out) in outputs.iter().enumerate() {
-                let damped = st.element_kinds[st.elements.kind[el] as usize]
-                    .cable
-                    .damping
-                    > 0.0;
-                en.axial += out.axial_energy;
-                en.bending += out.bending_energy;
-                en.max_tension = en.max_tension.max(out.max_tension);
-                en.dissipation += out.dissipation;
-                scatter(r, &st.elements.slots[el], &out.force, 1.0);
-                if let Some(j) = jac.as_mut() {
-                    let blocks = &pattern.element_blocks[el];
-                    add_blocks(pattern, j.stiffness, blocks, &out.stiffness, 1.0);
-                    if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
-                        add_blocks(pattern, c, blocks, &out.damping, 1.0);
+        // Only a scheduled stage is timed (two clock reads a call are a few per cent of a
+        // small cloud's step).
+        if self.schedule.has(Stage::ElementForces) {
+            self.timers.time(Stage::ElementForces, || {
+                // Elements are independent: evaluate them in parallel (rayon), then sum in element
+                // order on one thread, so the result is the same bits whatever the thread count.
+                let evaluate = |(el, out): (usize, &mut ElementForces)| {
+                    let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                    let e = st.gather(&st.q, el);
+                    let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
+                    element_forces(&kind.cable, &e, edot.as_ref(), want, out);
+                };
+                if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
+                    outputs
+                        .par_iter_mut()
+                        .enumerate()
+                        .with_min_len(PARALLEL_ELEMENTS / 2)
+                        .for_each(evaluate);
+                } else {
+                    outputs.iter_mut().enumerate().for_each(evaluate);
+                }
+                for (el, out) in outputs.iter().enumerate() {
+                    let damped = st.element_kinds[st.elements.kind[el] as usize]
+                        .cable
+                        .damping
+                        > 0.0;
+                    en.axial += out.axial_energy;
+                    en.bending += out.bending_energy;
+                    en.max_tension = en.max_tension.max(out.max_tension);
+                    en.dissipation += out.dissipation;
+                    scatter(r, &st.elements.slots[el], &out.force, 1.0);
+                    if let Some(j) = jac.as_mut() {
+                        let blocks = &pattern.element_blocks[el];
+                        add_blocks(pattern, j.stiffness, blocks, &out.stiffness, 1.0);
+                        if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
+                            add_blocks(pattern, c, blocks, &out.damping, 1.0);
+                        }
                     }
                 }
-            }
-        });
+            });
+        }
         if self.schedule.has(Stage::SpringForces) {
             let springs = &st.springs;
             self.timers.time(Stage::SpringForces, || {

@@ -85,6 +85,9 @@ pub struct TunnelWatch {
     /// Each chunk of spheres' worst `(ratio², slot)` of the last step.
     #[serde(skip)]
     parts: Vec<(Real, u32)>,
+    /// `1/R²` of each sphere (the radii are fixed for a run; rebuilt after a checkpoint).
+    #[serde(skip)]
+    inv_r2: Vec<Real>,
 }
 
 impl TunnelWatch {
@@ -107,6 +110,7 @@ impl TunnelWatch {
             steps: 0,
             worst: (0.0, 0.0, 0),
             parts: vec![],
+            inv_r2: vec![],
         }
     }
 
@@ -131,7 +135,11 @@ impl TunnelWatch {
         let dofs = st.particle_dofs();
         let (threads, spheres) = self.q_prev.split_at_mut(dofs.start);
         threads.copy_from_slice(&st.q[..dofs.start]);
-        let (q, radius, first) = (&st.q[dofs.clone()], &st.particles.radius, dofs.start / 3);
+        let radius = &st.particles.radius;
+        if self.inv_r2.len() != radius.len() {
+            self.inv_r2 = radius.iter().map(|r| 1.0 / (r * r)).collect();
+        }
+        let (q, inv_r2, first) = (&st.q[dofs.clone()], &self.inv_r2, dofs.start / 3);
         let chunk = par::CHUNK;
         self.parts.resize(radius.len().div_ceil(chunk), (0.0, 0));
         par::for_chunks_with(spheres, &mut self.parts, 3 * chunk, |c, prev, part| {
@@ -140,7 +148,7 @@ impl TunnelWatch {
             for (i, (p, q)) in prev.chunks_exact_mut(3).zip(q.chunks_exact(3)).enumerate() {
                 let k = c * chunk + i;
                 let d2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2);
-                *part = larger(*part, (d2 / (radius[k] * radius[k]), (first + k) as u32));
+                *part = larger(*part, (d2 * inv_r2[k], (first + k) as u32));
                 p.copy_from_slice(q);
             }
         });

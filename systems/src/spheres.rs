@@ -3,19 +3,21 @@
 //! For spheres `a, b` with `u = x_a − x_b`, `d = |u|`, gap `g = d − R_a − R_b < 0`:
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`.
 //!
-//! Each sphere sums its own contacts over a *full* neighbour list (both directions of every
-//! candidate pair; `newton off` in LAMMPS terms), one pass in parallel chunks of spheres of
-//! [`CHUNK`], each sphere written by one task. A pair is thus evaluated twice, once from each
-//! side, and the two evaluations are exact negatives (`x_b − x_a` is exactly `−(x_a − x_b)` in
-//! IEEE arithmetic, and the rest follows from it), so action equals reaction to the bit. The
-//! half list with a scatter, the obvious loop, writes both spheres of a pair: it cannot run on
-//! two threads without atomics or locks (and float atomics make sums depend on timing). The
-//! other race-free way, each pair once into a per-pair buffer and then a gather per sphere,
-//! took the same time on the benchmark lattice (10,000 spheres, `docs/performance.md`: 0.57 s
-//! both, one thread) but needs the 32-byte buffer per pair and a second pass over memory; the
-//! full list is one pass that writes each sphere's force straight into its stretch of the
-//! residual. Each sphere's sum runs over its neighbours in ascending order and the energy over
-//! fixed chunks, so the bits do not depend on the thread count.
+//! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
+//! full neighbour lists (both directions of every candidate pair), the task writing its
+//! spheres' forces straight into their stretch of the residual. A pair *inside* a chunk is
+//! evaluated once, by its lower sphere, which gives the upper one its share in the chunk's own
+//! buffer (`newton on` in LAMMPS terms: the task owns both sums); a pair *across* two chunks is
+//! evaluated from both sides (`newton off`), and the two evaluations are exact negatives
+//! (`x_b − x_a` is exactly `−(x_a − x_b)` in IEEE arithmetic, and the rest follows), so action
+//! equals reaction to the bit either way. A scatter over a half list writes spheres of other
+//! tasks and cannot run on two threads without atomics or locks (float atomics make sums depend
+//! on timing); a per-pair buffer with a gather per sphere took the time of the plain full list
+//! (0.57 s on the 10,000-sphere benchmark lattice, one thread) with a 32-byte buffer per pair
+//! and a second pass; evaluating inner pairs once saves a square root and a division per
+//! pair (`docs/performance.md`). The chunks do not depend on the thread count, nor the order
+//! of any sum (lower partners in the chunk first, then the sphere's own list ascending; the
+//! energy per chunk), so neither do the bits.
 //!
 //! The spheres take the state's last slots in order ([`State::particle_dofs`]), so a sphere's
 //! position is read without a slot lookup.
@@ -104,27 +106,40 @@ impl SpherePairs {
         let (x, radius) = (&st.q[st.particle_dofs()], &st.particles.radius);
         let centre = |k: usize| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
-            out.force.resize(r.len() / 3, Vec3::ZERO);
+            let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
+            out.force.clear();
+            out.force.resize(hi - lo, Vec3::ZERO);
             let mut energy = 0.0;
-            for (i, (f, r)) in out.force.iter_mut().zip(r.chunks_exact_mut(3)).enumerate() {
-                let k = c * CHUNK + i;
+            for (k, r) in (lo..hi).zip(r.chunks_exact_mut(3)) {
                 let (xk, rk) = (centre(k), radius[k]);
-                let mut sum = Vec3::ZERO;
+                // What the chunk's lower partners already gave (pairs inside the chunk).
+                let mut sum = out.force[k - lo];
                 for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
-                    let u = xk - centre(j as usize);
+                    let j = j as usize;
+                    let inside = (lo..hi).contains(&j);
+                    if inside && j < k {
+                        continue;
+                    }
+                    let u = xk - centre(j);
                     let d2 = u.length_squared();
-                    let reach = rk + radius[j as usize];
+                    let reach = rk + radius[j];
                     // Only pairs that touch need the square root (a branch: computing it for
                     // every candidate was measured slower); a coincident pair has no normal
                     // and gets no force.
                     if d2 < reach * reach && d2 > 0.0 {
                         let d = d2.sqrt();
                         let gap = d - reach;
-                        energy += 0.25 * penalty * gap * gap;
-                        sum += u * (penalty * gap / d);
+                        let f = u * (penalty * gap / d);
+                        sum += f;
+                        if inside {
+                            out.force[j - lo] -= f;
+                            energy += 0.5 * penalty * gap * gap;
+                        } else {
+                            energy += 0.25 * penalty * gap * gap;
+                        }
                     }
                 }
-                *f = sum;
+                out.force[k - lo] = sum;
                 r[0] += sum.x;
                 r[1] += sum.y;
                 r[2] += sum.z;
