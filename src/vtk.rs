@@ -79,17 +79,15 @@ impl FrameWriter {
         let mut f = Frame::default();
         let n = self.samples;
         for (t, nodes) in st.thread_nodes.iter().enumerate() {
-            let elements: Vec<usize> = (0..st.elements.slots.len())
-                .filter(|&el| st.elements.thread[el] as usize == t)
-                .collect();
+            let elements = st.elements.of_thread(t);
             let first = f.points.len();
             if elements.is_empty() {
                 self.spring_thread(st, nodes, &mut f);
             } else {
-                for (k, &el) in elements.iter().enumerate() {
+                for el in elements.clone() {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
                     let (e, ed) = (st.gather(&st.q, el), st.gather(&st.v, el));
-                    let last = k + 1 == elements.len();
+                    let last = el + 1 == elements.end;
                     for i in 0..n + usize::from(last) {
                         let sh = Shape::at(i as Real / n as Real, kind.cable.length);
                         f.points.push(sh.position(&e));

@@ -40,6 +40,16 @@ pub struct Elements {
     pub kind: Vec<u32>,
     /// Which thread each element belongs to.
     pub thread: Vec<u32>,
+    /// Thread `t`'s elements are `starts[t]..starts[t + 1]`: each thread's elements are
+    /// consecutive, in order along it (empty for a mass–spring thread).
+    pub starts: Vec<u32>,
+}
+
+impl Elements {
+    /// The elements of thread `t`, in order along it.
+    pub fn of_thread(&self, t: usize) -> std::ops::Range<usize> {
+        self.starts[t] as usize..self.starts[t + 1] as usize
+    }
 }
 
 /// Packed springs of mass–spring threads.
@@ -160,6 +170,7 @@ impl State {
                 (st.slot_kind.len() - 1) as u32
             })
         };
+        st.elements.starts.push(0);
         for th in &threads {
             let mut nodes = Vec::with_capacity(th.nodes.len());
             for (k, n) in th.nodes.iter().enumerate() {
@@ -208,6 +219,7 @@ impl State {
                 st.elements.kind.push(k as u32);
                 st.elements.thread.push(th.index as u32);
             }
+            st.elements.starts.push(st.elements.slots.len() as u32);
         }
         let mut cloud: Vec<(Entity, Particle)> = world
             .query::<(Entity, &Particle)>()

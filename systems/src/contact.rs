@@ -215,7 +215,6 @@ pub struct ContactSystem {
     /// The generalized thread–sphere contact forces `(slot, −∂V/∂x)` of the last evaluation,
     /// for the energy audit's contact power ([`ContactSystem::power`]).
     pub forces: Vec<(u32, Vec3)>,
-    first_element: Vec<u32>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
     /// Partial sums of the spheres' contact power, per chunk.
@@ -234,17 +233,12 @@ pub struct ContactTerms<'a> {
 impl ContactSystem {
     /// Set up for `st` with penalty `penalty` and broadphase `margin`.
     pub fn new(st: &State, penalty: Real, margin: Real) -> Self {
-        let mut first_element = vec![u32::MAX; st.thread_nodes.len()];
-        for (el, &t) in st.elements.thread.iter().enumerate().rev() {
-            first_element[t as usize] = el as u32;
-        }
         ContactSystem {
             penalty,
             broadphase: Broadphase::new(st, margin),
             thread_contacts: vec![],
             spheres: SpherePairs::default(),
             forces: vec![],
-            first_element,
             candidates: vec![],
             power_parts: vec![],
         }
@@ -329,10 +323,8 @@ impl ContactSystem {
         let rp = st.particles.radius[particle as usize];
         let candidates = &self.candidates[range];
         let thread = st.elements.thread[candidates[0].0 as usize] as usize;
-        let (first, last) = (
-            self.first_element[thread],
-            self.first_element[thread] + st.thread_nodes[thread].len() as u32 - 2,
-        );
+        let elements = st.elements.of_thread(thread);
+        let (first, last) = (elements.start as u32, elements.end as u32 - 1);
         for (k, &(el, xi, interior)) in candidates.iter().enumerate() {
             if xi.is_nan() {
                 continue;
