@@ -5,9 +5,11 @@
 //! chunk order on the calling thread. So a result has the same bits whatever the thread count
 //! (tested in `tests/embed.rs`, `tests/dem.rs` and below).
 //!
-//! The chunks are handed out in one contiguous block per thread (the first block to the
-//! calling thread), not stolen one by one: the same block of spheres or DOFs then lands on the
-//! same core in every loop of a step, so a core reads what it wrote. Measured on the 2-core
+//! The chunks are handed out in one contiguous block per thread, not stolen one by one: rayon
+//! splits the blocks in halves, runs the first on the calling thread and the other on the
+//! worker that steals it, so the same block of spheres or DOFs lands on the same core loop after
+//! loop and a core reads what it wrote (not always: when the worker is asleep the caller runs
+//! both halves, see `docs/performance.md`). Measured on the 2-core
 //! machine of `docs/performance.md`, a loop reading data another core had just written ran 3×
 //! slower than the same loop on the core that wrote it, and work-stealing's scattered chunks
 //! made a parallel step slower than a serial one; this is why *every* loop over the cloud's
@@ -20,8 +22,8 @@ use snare_engine::Real;
 /// Items per chunk of a loop over spheres, pairs or slots.
 pub const CHUNK: usize = 1024;
 
-/// DOFs per chunk of a streaming loop over DOFs: a chunk of spheres' three coordinates, so the
-/// blocks of sphere loops and of DOF loops cover the same spheres in a cloud.
+/// DOFs per chunk of a streaming loop over DOFs: a chunk of spheres' three coordinates, so in a
+/// cloud without threads the blocks of sphere loops and of DOF loops cover the same spheres.
 pub const STREAM: usize = 3 * CHUNK;
 
 /// Whether rayon has more than one thread to give.
