@@ -9,43 +9,13 @@ use snare::engine::Vec3;
 use snare::engine::state::State;
 use snare::systems::par::with_threads;
 
+/// The lattice's penalty and radius (`common::dem_lattice`).
 const PENALTY: f64 = 1e6;
 const RADIUS: f64 = 0.15;
 
-/// A `n³` lattice 0.29 m apart (neighbours overlap by 0.01 m) with the benchmark's velocities,
-/// written as a CSV cloud beside its scene; returns the scene's path.
+/// The benchmark's lattice, `n³` spheres, for `steps` steps, in a scratch folder `name`.
 fn lattice(name: &str, n: usize, steps: usize) -> std::path::PathBuf {
-    let dir = common::temp(name);
-    let mut csv = String::from("id,x,y,z,vx,vy,vz,radius,mass\n");
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                let id = (1 + i + n * (j + n * k)) as f64;
-                let x = [i, j, k].map(|c| c as f64 * 0.29);
-                let v = [12.9898, 78.233, 37.719].map(|a: f64| 2.0 * (a * id).sin());
-                csv += &format!(
-                    "{id},{},{},{},{},{},{},{RADIUS},0.1\n",
-                    x[0], x[1], x[2], v[0], v[1], v[2]
-                );
-            }
-        }
-    }
-    std::fs::write(dir.join("cloud.csv"), csv).unwrap();
-    let scene = dir.join("dem.ron");
-    std::fs::write(
-        &scene,
-        format!(
-            r#"Scene(
-    name: "dem",
-    debris: Some(DebrisSpec(cloud: csv(path: "cloud.csv"))),
-    contact: ContactSpec(penalty: {PENALTY:e}, margin: 0.05),
-    solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: {}, output_every: {steps})),
-)"#,
-            steps as f64 * 1e-5
-        ),
-    )
-    .unwrap();
-    scene
+    common::dem_lattice(&common::temp(name), [n; 3], steps)
 }
 
 /// Every sphere's contact force and the contact energy equal the direct sum over all `N²/2`
