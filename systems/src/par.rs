@@ -1,4 +1,6 @@
-//! Deterministic data parallelism: the one way the systems split a loop over rayon's threads.
+//! Deterministic data parallelism: how the systems split their per-step loops over rayon's
+//! threads (the element loop, whose outputs one thread sums, and the capture count, uneven and
+//! read once per sample, steal work instead).
 //!
 //! Work is cut into chunks of a fixed length (never by the thread count); each chunk is written
 //! by one task into its own part of the output, and partial results (sums) are combined in
@@ -41,9 +43,11 @@ pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R 
         .install(f)
 }
 
-/// Chunks per block: one contiguous block per thread.
+/// The smallest block, in chunks, rayon may split off: one contiguous block per thread. Rayon
+/// splits a range while half of it is at least this long, so it is the floor of the share (a
+/// ceiling kept an odd number of chunks, 13 say, from splitting at all on two threads).
 fn block(chunks: usize) -> usize {
-    chunks.div_ceil(rayon::current_num_threads()).max(1)
+    (chunks / rayon::current_num_threads()).max(1)
 }
 
 /// `f(chunk index, chunk of out, that chunk's part)` for each chunk of `out` of length
