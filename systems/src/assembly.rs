@@ -228,6 +228,9 @@ impl Assembler {
             self.timers.time(Stage::ElementForces, || {
                 // Elements are independent: evaluate them in parallel (rayon), then sum in element
                 // order on one thread, so the result is the same bits whatever the thread count.
+                // Work stealing, not `par`'s blocks: the outputs are summed on this thread
+                // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
+                // stealing's 1.93 s.
                 let evaluate = |(el, out): (usize, &mut ElementForces)| {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
                     let e = st.gather(&st.q, el);

@@ -299,18 +299,14 @@ impl Broadphase {
         let mut chunks = std::mem::take(&mut self.chunks);
         chunks.resize_with(n.div_ceil(SEARCH_CHUNK), SearchChunk::default);
         let this = &*self;
-        let search = |(c, chunk): (usize, &mut SearchChunk)| {
+        par::for_chunks(&mut chunks, 1, |c, chunk| {
+            let chunk = &mut chunk[0];
             chunk.element_sphere.clear();
             chunk.sphere_sphere.clear();
             for k in c * SEARCH_CHUNK..((c + 1) * SEARCH_CHUNK).min(n) {
                 this.search_sphere(st, k, chunk);
             }
-        };
-        if par::threads() && chunks.len() > 1 {
-            chunks.par_iter_mut().enumerate().for_each(search);
-        } else {
-            chunks.iter_mut().enumerate().for_each(search);
-        }
+        });
         self.element_sphere.clear();
         self.sphere_sphere.clear();
         for c in &chunks {

@@ -121,7 +121,9 @@ impl CaptureObserver {
             p.cmpge(lo).all() && p.cmple(hi).all() && self.winding(p).abs() >= 0.5
         };
         let slots = &st.particles.slots;
-        let n = if slots.len() >= 256 && rayon::current_num_threads() > 1 {
+        // Work stealing here, not `par`'s blocks: the cost is uneven (only spheres inside the
+        // net's box need the winding number) and the count is an observation, read once.
+        let n = if slots.len() >= 256 && crate::par::threads() {
             slots
                 .par_iter()
                 .with_min_len(64)

@@ -35,7 +35,8 @@ pub const CHUNK: usize = par::CHUNK;
 pub struct Chunk {
     /// Per sphere of the chunk: `Σ ∂V/∂x` over its contacts (N).
     pub force: Vec<Vec3>,
-    /// Contact energy, each pair counted half from either side (J).
+    /// Contact energy (J): pairs inside the chunk in full, pairs across chunks half (the other
+    /// half is the other chunk's).
     pub energy: Real,
 }
 
