@@ -126,10 +126,10 @@ impl CriticalStepEstimator {
             }
             self.x[..n].iter_mut().for_each(|v| *v /= m_norm);
             p.mul_leading(&self.k, &self.x, &mut self.y, n);
-            free(&mut self.y);
+            free(&mut self.y[..n]);
             let next = dot(&self.x[..n], &self.y[..n]).abs();
             self.factor.solve(&mut self.y);
-            free(&mut self.y);
+            free(&mut self.y[..n]);
             let converged = (next - lambda).abs() <= self.tolerance * next;
             lambda = next;
             if converged {
