@@ -865,7 +865,7 @@ impl Simulation {
         let st = &self.state;
         let m = self.assembler.mass(st);
         let mut mv = vec![0.0; st.n_dofs()];
-        self.assembler.pattern.mul(&m, &st.v, &mut mv);
+        self.assembler.pattern.mul_mass(&m, &st.v, &mut mv);
         let (mut p, mut l) = (Vec3::ZERO, Vec3::ZERO);
         for s in 0..st.n_slots() {
             let f = State::slot(&mv, s as u32);

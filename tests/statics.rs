@@ -51,7 +51,8 @@ fn slack_law_carries_tension_like_the_full_law() {
 }
 
 /// `1ₓᵀ M 1ₓ = ρA L` (a translation field) and `1ₓᵀ M q = ∫ ρA x dx = ρA L²/2` for a straight
-/// thread along x from the origin: the consistent mass reproduces mass and first moment exactly.
+/// thread along x from the origin: the consistent mass reproduces mass and first moment exactly;
+/// its `m ⊗ I₃` product equals the general one.
 #[test]
 fn mass_matrix_total_mass_and_first_moment() {
     let text = axial_scene(100.0, 0.0, 5, "full").replace(
@@ -76,6 +77,14 @@ fn mass_matrix_total_mass_and_first_moment() {
     let (rho_a, length) = (2.0, 2.0);
     assert!((total - rho_a * length).abs() < 1e-13);
     assert!((first - rho_a * length * length / 2.0).abs() < 1e-13);
+    // The m ⊗ I₃ product the steppers use is the full product (it skips only exact zeros).
+    let x: Vec<f64> = (0..n).map(|i| (1.7 * i as f64).sin()).collect();
+    let (mut full, mut kron) = (vec![0.0; n], vec![0.0; n]);
+    sim.assembler.pattern.mul(&m, &x, &mut full);
+    sim.assembler.pattern.mul_mass(&m, &x, &mut kron);
+    for (a, b) in full.iter().zip(&kron) {
+        assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0), "{a} vs {b}");
+    }
 }
 
 /// A mass–spring thread hanging from a pin under uniform gravity: each spring carries the

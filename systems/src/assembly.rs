@@ -379,7 +379,7 @@ impl Assembler {
 
     /// Kinetic energy `½ q̇ᵀ M q̇` for mass values `mass`; `tmp` is scratch of DOF length.
     pub fn kinetic_energy(&self, mass: &[Real], v: &[Real], tmp: &mut [Real]) -> Real {
-        self.pattern.mul(mass, v, tmp);
+        self.pattern.mul_mass(mass, v, tmp);
         0.5 * v.iter().zip(tmp.iter()).map(|(a, b)| a * b).sum::<Real>()
     }
 }

@@ -70,7 +70,7 @@ impl DeploymentObserver {
             .map(|i| (i % 3 == 0 && net(i / 3) && position(i / 3)) as u8 as Real)
             .collect();
         let mut w = vec![0.0; n];
-        pattern.mul(mass, &ones, &mut w);
+        pattern.mul_mass(mass, &ones, &mut w);
         let weights: Vec<Real> = (0..st.n_slots()).map(|s| w[3 * s]).collect();
         let weights: Vec<Real> = (0..st.n_slots())
             .map(|s| if net(s) { weights[s] } else { 0.0 })

@@ -11,9 +11,12 @@
 //!
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
 //! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
-//! Convergence needs both `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
-//! `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (the defaults of [`GeneralizedAlpha::residual_tolerance`] and
-//! `increment_tolerance`), where `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
+//! An iterate is accepted when both its residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
+//! its estimated distance from the solution, `θ/(1-θ) |Δq|∞ ≤ 1e-10 (1 + |q|∞)` for the last
+//! increment `Δq` and the observed contraction `θ` (Hairer & Wanner's stopping rule), hold
+//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`). The
+//! accepted iterate is the one whose residual was just evaluated, so its forces, energies and
+//! contact states are those of the accepted state with no further evaluation. Here `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
 //! of `q` alone leaves: for stiff threads on fine meshes (the paper's Kevlar at 0.05 m elements)
 //! `1e-6` of the inertia/gravity scale is below it, and Newton would stagnate there. A step that
 //! does not converge in `max_iterations` is **rejected**: the state is restored and the step
@@ -116,8 +119,19 @@ pub const REFRESH_RATIO: Real = 0.25;
 /// the force error of representing `q` to working precision, with a margin of 10.
 const ROUND_OFF_FACTOR: Real = 10.0;
 
-fn norm(x: &[Real]) -> Real {
-    x.iter().map(|v| v * v).sum::<Real>().sqrt()
+/// The distance from the solution left after an increment of size `dq` that followed one of
+/// size `previous`: `θ/(1-θ) dq` for the contraction `θ = dq/previous` of the iteration
+/// (Hairer & Wanner, *Solving ODEs II*, §IV.8, eq. 8.10), `dq` itself after the first increment
+/// (no contraction known yet), and unbounded when the iteration does not contract.
+fn remaining_error(dq: Real, previous: Real) -> Real {
+    let theta = dq / previous;
+    if previous == Real::INFINITY {
+        dq
+    } else if theta < 1.0 {
+        dq * theta / (1.0 - theta)
+    } else {
+        Real::INFINITY
+    }
 }
 
 /// Generalized-α stepping over a packed state.
@@ -125,7 +139,7 @@ pub struct GeneralizedAlpha {
     co: Coefficients,
     /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
     pub residual_tolerance: Real,
-    /// Newton tolerance on the position increment relative to `1 + |q|∞`.
+    /// Newton tolerance on the estimated position error `θ/(1-θ) |Δq|∞` relative to `1 + |q|∞`.
     pub increment_tolerance: Real,
     /// Newton iterations before a step is rejected.
     pub max_iterations: usize,
@@ -279,18 +293,25 @@ impl GeneralizedAlpha {
         let ratio = (1.0 - co.af) / (1.0 - co.am);
         let (bp, gp) = (h * h * b * ratio, h * g * ratio);
         let acc = &self.acc;
+        // q', v' of the unknown q̈' = x; returns `1 + |q'|∞` (the increments' scale).
         let update = |st: &mut State, x: &[Real]| {
+            let mut q_max: Real = 0.0;
             for i in 0..n {
                 let a1 = co.pseudo(x[i], acc[i], pseudo0[i]);
                 st.q[i] = q0[i] + h * v0[i] + h * h * ((0.5 - b) * pseudo0[i] + b * a1);
                 st.v[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * a1);
+                q_max = q_max.max(st.q[i].abs());
             }
+            1.0 + q_max
         };
         st.time = t0 + h;
         let mut previous = Real::INFINITY;
+        // The last increment's size and the estimated distance of the current iterate from
+        // the solution (none for the predictor).
+        let (mut last_dq, mut error) = (Real::INFINITY, Real::INFINITY);
         for it in 1..=self.max_iterations {
             self.counters.total_iterations += 1;
-            update(st, x);
+            let q_scale = update(st, x);
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
                 self.mass = asm.mass(st);
@@ -312,11 +333,18 @@ impl GeneralizedAlpha {
                     contact: true,
                 }),
             );
-            asm.pattern.mul(&self.mass, x, &mut self.tmp);
-            let scale = norm(&self.r).max(norm(&self.tmp)).max(Real::MIN_POSITIVE);
-            for i in 0..n {
-                self.r[i] += self.tmp[i];
+            asm.pattern.mul_mass(&self.mass, x, &mut self.tmp);
+            // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
+            // right-hand side -(M q̈' + r)/β' (solved below unless this iterate is accepted).
+            let (mut rr, mut mm, mut ss) = (0.0, 0.0, 0.0);
+            for ((r, m), d) in self.r.iter_mut().zip(&self.tmp).zip(dx.iter_mut()) {
+                rr += *r * *r;
+                mm += m * m;
+                *r += m;
+                ss += *r * *r;
+                *d = -*r / bp;
             }
+            let scale = rr.max(mm).sqrt().max(Real::MIN_POSITIVE);
             if refresh {
                 let mut s_max: Real = 0.0;
                 for i in 0..self.s.len() {
@@ -335,28 +363,13 @@ impl GeneralizedAlpha {
                 self.counters.factorizations += 1;
                 self.factored_for = Some(h);
             }
-            let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
             // The residual cannot fall below what round-off of q alone produces.
             let floor =
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
-            let res = norm(&self.r) / (scale + floor / self.residual_tolerance);
+            let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
-            // A stale matrix that converges slowly is refreshed for the next iteration.
-            if !refresh && res > REFRESH_RATIO * previous {
-                self.factored_for = None;
-            }
-            previous = res;
-            dx.iter_mut().zip(&self.r).for_each(|(d, r)| *d = -r / bp);
-            let lu = &self.lu;
-            asm.timers.time(Stage::Solve, || lu.solve(dx));
-            let dq = bp * dx.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
-            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
-            if !dq.is_finite() || !res.is_finite() {
-                break;
-            }
-            if res <= self.residual_tolerance && dq <= self.increment_tolerance * q_scale {
-                update(st, x);
-                self.energies = asm.residual(st, 1.0, &mut self.r, None);
+            if res <= self.residual_tolerance && error <= self.increment_tolerance * q_scale {
+                // This iterate's residual, energies and contact states were just evaluated.
                 for i in 0..n {
                     self.pseudo[i] = co.pseudo(x[i], acc[i], pseudo0[i]);
                 }
@@ -364,6 +377,24 @@ impl GeneralizedAlpha {
                 self.counters.last_iterations = it;
                 return Ok(true);
             }
+            // A stale matrix that converges slowly is refreshed for the next iteration.
+            if !refresh && res > REFRESH_RATIO * previous {
+                self.factored_for = None;
+            }
+            previous = res;
+            let lu = &self.lu;
+            asm.timers.time(Stage::Solve, || lu.solve(dx));
+            let mut dx_max: Real = 0.0;
+            for (x, d) in x.iter_mut().zip(dx.iter()) {
+                *x += d;
+                dx_max = dx_max.max(d.abs());
+            }
+            let dq = bp * dx_max;
+            if !dq.is_finite() || !res.is_finite() {
+                break;
+            }
+            error = remaining_error(dq, last_dq);
+            last_dq = dq;
         }
         st.q.copy_from_slice(q0);
         st.v.copy_from_slice(v0);

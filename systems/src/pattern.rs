@@ -214,6 +214,25 @@ impl BlockPattern {
         }
     }
 
+    /// `y = M x` for a mass matrix `M = m ⊗ I₃` in this pattern (every block a multiple of the
+    /// identity, see [`scalar_part`](Self::scalar_part)): one multiply per block and coordinate
+    /// from each block's (x, x) entry, a third of [`mul`](Self::mul)'s and a ninth of its
+    /// index reads (the implicit steppers form `M q̈` every Newton iteration).
+    pub fn mul_mass(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (s, rows) in self.block_rows.iter().enumerate() {
+            let start = self.col_ptr[3 * s];
+            let xs = [x[3 * s], x[3 * s + 1], x[3 * s + 2]];
+            for (rank, &i) in rows.iter().enumerate() {
+                let m = values[start + 3 * rank];
+                let y = &mut y[3 * i as usize..3 * i as usize + 3];
+                y[0] += m * xs[0];
+                y[1] += m * xs[1];
+                y[2] += m * xs[2];
+            }
+        }
+    }
+
     /// `y = A x` for a matrix with this pattern.
     pub fn mul(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
         y.iter_mut().for_each(|v| *v = 0.0);
