@@ -164,3 +164,53 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
         worst_c / scale_c
     );
 }
+
+/// The Newton solver factors a symmetric positive definite matrix by Cholesky, a nonsymmetric
+/// one (viscous damping's position Jacobian) and an indefinite symmetric one by LU, and each
+/// solve leaves a residual at round-off: `|S x - b| ≤ 1e-12 |S|∞ |x|` (a wrong triangle or a
+/// permutation error is off by O(1)).
+#[test]
+fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() {
+    use snare::systems::linear::NewtonSolver;
+    for (damping, mass_factor, cholesky) in
+        [(0.0, 4e6, true), (0.01, 4e6, false), (0.0, -4e6, false)]
+    {
+        let scene = SCENE.replace("damping: 0.01,", &format!("damping: {damping},"));
+        let mut sim = Simulation::from_ron_str(&scene, "cross").unwrap();
+        let n = sim.state.n_dofs();
+        for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
+            sim.state.q[i] += 1e-3 * (i as f64 * 0.7).sin();
+            sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
+        }
+        let asm = &mut sim.assembler;
+        let (mut k, mut r) = (asm.matrix(), vec![0.0; n]);
+        let jac = snare::systems::assembly::Jacobians {
+            stiffness: &mut k,
+            damping: None,
+            contact: true,
+        };
+        asm.residual(&sim.state, 1.0, &mut r, Some(jac));
+        let m = asm.mass(&sim.state);
+        // M/β' + K of an implicit step (1/β' = 4e6 s⁻² at h = 1e-3 s), or with the mass term negated
+        // (indefinite).
+        let mut s: Vec<f64> = m.iter().zip(&k).map(|(m, k)| mass_factor * m + k).collect();
+        asm.pattern.apply_fixed(&mut s, 1.0);
+        let mut solver = NewtonSolver::new(&asm.pattern);
+        solver.factor(&s).unwrap();
+        assert_eq!(
+            solver.is_cholesky(),
+            cholesky,
+            "damping {damping}, mass × {mass_factor}"
+        );
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 2.3).cos()).collect();
+        let mut x = b.clone();
+        solver.solve(&mut x);
+        let mut sx = vec![0.0; n];
+        asm.pattern.mul(&s, &x, &mut sx);
+        let s_max = s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let x_max = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for (a, b) in sx.iter().zip(&b) {
+            assert!((a - b).abs() <= 1e-12 * s_max * x_max, "{a} vs {b}");
+        }
+    }
+}

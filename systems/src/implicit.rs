@@ -32,7 +32,7 @@
 //! answer meets the same two tolerances as full Newton's.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
-use crate::linear::{LuSolver, SolveError};
+use crate::linear::{NewtonSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
 use snare_engine::Real;
@@ -146,7 +146,7 @@ pub struct GeneralizedAlpha {
     /// The smallest step tried before giving up (s).
     pub min_step: Real,
     mass: Vec<Real>,
-    lu: LuSolver,
+    lu: NewtonSolver,
     k: Vec<Real>,
     c: Vec<Real>,
     s: Vec<Real>,
@@ -178,7 +178,7 @@ impl GeneralizedAlpha {
         let beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
         let n = st.n_dofs();
         let mass = asm.mass(st);
-        let mut lu = LuSolver::new(&asm.pattern);
+        let mut lu = NewtonSolver::new(&asm.pattern);
         let factor = |e| ImplicitError::Factor {
             time: st.time,
             source: e,
@@ -315,7 +315,7 @@ impl GeneralizedAlpha {
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
                 self.mass = asm.mass(st);
-                self.lu = LuSolver::new(&asm.pattern);
+                self.lu = NewtonSolver::new(&asm.pattern);
                 self.k = asm.matrix();
                 self.c = asm.matrix();
                 self.s = asm.matrix();

@@ -21,41 +21,121 @@ pub enum SolveError {
     Factor(String),
 }
 
-/// A sparse LU solver for a fixed pattern (general, nonsymmetric matrices: Newton Jacobians).
-/// The factor's storage and the workspace are allocated once, here, and reused by every
-/// factorization and solve (an implicit run factors and solves every Newton iteration).
-pub struct LuSolver {
+/// Which factorization [`NewtonSolver`] holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Factored {
+    None,
+    Cholesky,
+    Lu,
+}
+
+/// A sparse solver for a fixed pattern's Newton matrices: **Cholesky** when the matrix is
+/// symmetric (to [`SYMMETRY_TOLERANCE`]) and positive definite, which an implicit step's
+/// `M/β' + K` is whenever the mass term dominates (hyperelastic threads, penalty contact and
+/// gravity all have symmetric Jacobians), and **LU** with partial pivoting otherwise (viscous
+/// damping's position Jacobian is not symmetric; an indefinite matrix fails Cholesky and falls
+/// back, and the pattern's later matrices go to LU directly). Cholesky needs no pivoting and
+/// half the work: the Newton-solve stage (factorizations and solves) of the Exudyn cantilever
+/// at 512 elements and h = 1e-3 s took 0.62 s against LU's 1.10 s (docs/performance.md). Both symbolic analyses are done once per
+/// pattern; the factors' storage and the workspace are allocated once, here, and reused by
+/// every factorization and solve (an implicit run factors and solves every Newton iteration).
+pub struct NewtonSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
+    /// For each stored entry `(i, j)`, the index of `(j, i)` (the pattern is symmetric).
+    transpose: Vec<usize>,
     symbolic: SymbolicLu<usize>,
     numeric: NumericLu<usize, Real>,
-    factored: bool,
+    cholesky: SymbolicCholesky<usize>,
+    cholesky_values: Vec<Real>,
+    /// A symmetric matrix of this pattern was not positive definite.
+    indefinite: bool,
+    factored: Factored,
     workspace: std::sync::Mutex<MemBuffer>,
 }
 
-impl LuSolver {
+/// A matrix is factored as symmetric when every entry is within this fraction of the largest
+/// entry of its transpose: round-off of the element Hessians' two triangles (~1e-16) passes, a
+/// real asymmetry (viscous damping: ~`α/h` of the stiffness) does not. The Cholesky factor
+/// then solves with the lower triangle, a matrix within 1e-12 of the assembled one.
+pub const SYMMETRY_TOLERANCE: Real = 1e-12;
+
+impl NewtonSolver {
     /// Analyse `pattern` once.
     pub fn new(pattern: &BlockPattern) -> Self {
         let symbolic_matrix = symbolic_of(pattern);
         let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
             .expect("symbolic LU of a square pattern");
+        let cholesky = factorize_symbolic_cholesky(
+            symbolic_matrix.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .expect("symbolic Cholesky of a square pattern");
+        let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+        let transpose = (0..pattern.dim())
+            .flat_map(|col| (cp[col]..cp[col + 1]).map(move |idx| (ri[idx], col)))
+            .map(|(row, col)| {
+                let rows = &ri[cp[row]..cp[row + 1]];
+                cp[row] + rows.binary_search(&col).expect("symmetric pattern")
+            })
+            .collect();
         let workspace = MemBuffer::new(StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
+            cholesky.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
+            cholesky.solve_in_place_scratch::<Real>(1, Par::Seq),
         ]));
-        LuSolver {
+        NewtonSolver {
             symbolic_matrix,
+            transpose,
             symbolic,
             numeric: NumericLu::new(),
-            factored: false,
+            cholesky_values: vec![0.0; cholesky.len_val()],
+            cholesky,
+            indefinite: false,
+            factored: Factored::None,
             workspace: std::sync::Mutex::new(workspace),
         }
     }
 
+    /// Whether `values` are symmetric to [`SYMMETRY_TOLERANCE`].
+    fn symmetric(&self, values: &[Real]) -> bool {
+        let scale = values.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+        let tol = SYMMETRY_TOLERANCE * scale;
+        values
+            .iter()
+            .zip(&self.transpose)
+            .all(|(v, &t)| (v - values[t]).abs() <= tol)
+    }
+
     /// Factor the matrix with these `values` (in the pattern's order).
     pub fn factor(&mut self, values: &[Real]) -> Result<(), SolveError> {
-        self.factored = false;
+        self.factored = Factored::None;
+        let symmetric = self.symmetric(values);
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
         let workspace = self.workspace.get_mut().unwrap_or_else(|e| e.into_inner());
+        if symmetric
+            && !self.indefinite
+            && self
+                .cholesky
+                .factorize_numeric_llt(
+                    &mut self.cholesky_values,
+                    m,
+                    Side::Lower,
+                    LltRegularization::default(),
+                    Par::Seq,
+                    MemStack::new(workspace),
+                    Default::default(),
+                )
+                .is_ok()
+        {
+            self.factored = Factored::Cholesky;
+            return Ok(());
+        }
+        // A symmetric matrix that failed Cholesky is indefinite (a load past buckling): the
+        // later matrices of this pattern go to LU straight away.
+        self.indefinite |= symmetric;
         self.symbolic
             .factorize_numeric_lu(
                 &mut self.numeric,
@@ -65,23 +145,29 @@ impl LuSolver {
                 Default::default(),
             )
             .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
-        self.factored = true;
+        self.factored = Factored::Lu;
         Ok(())
+    }
+
+    /// Whether the last factorization was Cholesky's (else LU's).
+    pub fn is_cholesky(&self) -> bool {
+        self.factored == Factored::Cholesky
     }
 
     /// Overwrite `rhs` with the solution of `A x = rhs` for the last factored `A`.
     pub fn solve(&self, rhs: &mut [Real]) {
-        assert!(self.factored, "factor before solve");
-        // `numeric` is the output of `factorize_numeric_lu` with `symbolic`, for a
-        // matrix of `symbolic_matrix`'s structure (the only way `factored` is set).
-        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let rhs = faer::MatMut::from_column_major_slice_mut(rhs, self.symbolic_matrix.nrows(), 1);
         let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
-        lu.solve_in_place_with_conj(
-            Conj::No,
-            faer::MatMut::from_column_major_slice_mut(rhs, self.symbolic_matrix.nrows(), 1),
-            Par::Seq,
-            MemStack::new(&mut workspace),
-        );
+        let stack = MemStack::new(&mut workspace);
+        match self.factored {
+            Factored::None => panic!("factor before solve"),
+            Factored::Cholesky => LltRef::new(&self.cholesky, &self.cholesky_values)
+                .solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack),
+            // `numeric` is the output of `factorize_numeric_lu` with `symbolic`, for a
+            // matrix of `symbolic_matrix`'s structure (the only way `Lu` is set).
+            Factored::Lu => LuRef::new_unchecked(&self.symbolic, &self.numeric)
+                .solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack),
+        }
     }
 }
 

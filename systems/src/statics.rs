@@ -7,7 +7,7 @@
 //! [`INCREMENT_TOLERANCE`] of the coordinate scale with `|r| ≤ 1e-6 |F_ext|`.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
-use crate::linear::LuSolver;
+use crate::linear::NewtonSolver;
 use crate::schedule::Stage;
 use snare_engine::Real;
 use snare_engine::scene::StaticSolver;
@@ -79,7 +79,7 @@ pub fn solve_static(
         .sqrt()
         .max(Real::MIN_POSITIVE);
     let mut k = asm.matrix();
-    let mut lu = LuSolver::new(&asm.pattern);
+    let mut lu = NewtonSolver::new(&asm.pattern);
     let mut dq = vec![0.0; n];
     let mut iterations = 0;
     let mut rel = 0.0;
@@ -91,7 +91,7 @@ pub fn solve_static(
         loop {
             if asm.ensure_contact_pattern(st) {
                 k = asm.matrix();
-                lu = LuSolver::new(&asm.pattern);
+                lu = NewtonSolver::new(&asm.pattern);
             }
             energies = asm.residual(
                 st,
