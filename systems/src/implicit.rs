@@ -13,7 +13,8 @@
 //! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
 //! An iterate is accepted when both its residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
 //! its estimated distance from the solution, `θ/(1-θ) |Δq|∞ ≤ 1e-10 (1 + |q|∞)` for the last
-//! increment `Δq` and the observed contraction `θ` (Hairer & Wanner's stopping rule), hold
+//! increment `Δq`, the observed contraction `θ` (Hairer & Wanner's stopping rule) and `q` at
+//! the step's start, hold
 //! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`). The
 //! accepted iterate is the one whose residual was just evaluated, so its forces, energies and
 //! contact states are those of the accepted state with no further evaluation. Here `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
@@ -90,6 +91,9 @@ struct Scratch {
     q0: Vec<Real>,
     v0: Vec<Real>,
     pseudo0: Vec<Real>,
+    /// The parts of `q'` and `v'` that do not depend on the unknown `q̈'`.
+    q_base: Vec<Real>,
+    v_base: Vec<Real>,
     x: Vec<Real>,
     dx: Vec<Real>,
 }
@@ -104,10 +108,10 @@ struct Coefficients {
 }
 
 impl Coefficients {
-    /// `a'` from `(1-αm) a' + αm a = (1-αf) q̈' + αf q̈`.
-    #[inline]
-    fn pseudo(&self, acc_new: Real, acc: Real, pseudo: Real) -> Real {
-        ((1.0 - self.af) * acc_new + self.af * acc - self.am * pseudo) / (1.0 - self.am)
+    /// `a'` from `(1-αm) a' + αm a = (1-αf) q̈' + αf q̈`: the weights of `q̈'`, `q̈` and `a`.
+    fn pseudo_weights(&self) -> [Real; 3] {
+        let i = 1.0 / (1.0 - self.am);
+        [(1.0 - self.af) * i, self.af * i, -self.am * i]
     }
 }
 
@@ -118,6 +122,23 @@ pub const REFRESH_RATIO: Real = 0.25;
 /// The round-off floor of the residual is `ROUND_OFF_FACTOR · ε · (1 + |q|∞) · max|S| · √n`:
 /// the force error of representing `q` to working precision, with a margin of 10.
 const ROUND_OFF_FACTOR: Real = 10.0;
+
+/// `|x|∞` over four independent lanes (a single running maximum is a chain of dependent
+/// instructions, most of a Newton iteration's vector work on a small system). A NaN is
+/// skipped, as by `f64::max`: a NaN iterate shows in the next residual.
+fn max_abs(x: &[Real]) -> Real {
+    let mut m = [0.0; 4];
+    let chunks = x.chunks_exact(4);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            let a = c[k].abs();
+            m[k] = if a > m[k] { a } else { m[k] };
+        }
+    }
+    let tail = tail.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+    m.iter().fold(tail, |a, &v| a.max(v))
+}
 
 /// The distance from the solution left after an increment of size `dq` that followed one of
 /// size `previous`: `θ/(1-θ) dq` for the contraction `θ = dq/previous` of the iteration
@@ -139,7 +160,8 @@ pub struct GeneralizedAlpha {
     co: Coefficients,
     /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
     pub residual_tolerance: Real,
-    /// Newton tolerance on the estimated position error `θ/(1-θ) |Δq|∞` relative to `1 + |q|∞`.
+    /// Newton tolerance on the estimated position error `θ/(1-θ) |Δq|∞` relative to `1 + |q|∞`
+    /// (`q` at the step's start).
     pub increment_tolerance: Real,
     /// Newton iterations before a step is rejected.
     pub max_iterations: usize,
@@ -212,6 +234,8 @@ impl GeneralizedAlpha {
                 q0: vec![0.0; n],
                 v0: vec![0.0; n],
                 pseudo0: vec![0.0; n],
+                q_base: vec![0.0; n],
+                v_base: vec![0.0; n],
                 x: vec![0.0; n],
                 dx: vec![0.0; n],
             },
@@ -282,6 +306,8 @@ impl GeneralizedAlpha {
             q0,
             v0,
             pseudo0,
+            q_base,
+            v_base,
             x,
             dx,
         } = &mut self.scratch;
@@ -290,20 +316,26 @@ impl GeneralizedAlpha {
         pseudo0.copy_from_slice(&self.pseudo);
         // Predictor: q̈' = q̈.
         x.copy_from_slice(&self.acc);
-        let ratio = (1.0 - co.af) / (1.0 - co.am);
-        let (bp, gp) = (h * h * b * ratio, h * g * ratio);
-        let acc = &self.acc;
-        // q', v' of the unknown q̈' = x; returns `1 + |q'|∞` (the increments' scale).
+        let [wx, wa, wp] = co.pseudo_weights();
+        // q' = q + h v + h² ((1/2 - β) a + β a') and v' = v + h ((1-γ) a + γ a') with
+        // a' = wx q̈' + wa q̈ + wp a: linear in q̈', `q_base + β' q̈'` and `v_base + γ' q̈'`.
+        let (bp, gp) = (h * h * b * wx, h * g * wx);
+        for i in 0..n {
+            let known = wa * self.acc[i] + wp * pseudo0[i];
+            q_base[i] = q0[i] + h * v0[i] + h * h * ((0.5 - b) * pseudo0[i] + b * known);
+            v_base[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * known);
+        }
+        // The increments' scale, `1 + |q|∞` at the step's start.
+        let q_scale = 1.0 + max_abs(q0);
+        // q', v' of the unknown q̈' = x.
         let update = |st: &mut State, x: &[Real]| {
-            let mut q_max: Real = 0.0;
-            for i in 0..n {
-                let a1 = co.pseudo(x[i], acc[i], pseudo0[i]);
-                st.q[i] = q0[i] + h * v0[i] + h * h * ((0.5 - b) * pseudo0[i] + b * a1);
-                st.v[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * a1);
-                q_max = q_max.max(st.q[i].abs());
+            let qv = st.q.iter_mut().zip(st.v.iter_mut());
+            for (((q, v), x), (qb, vb)) in qv.zip(x).zip(q_base.iter().zip(v_base.iter())) {
+                *q = qb + bp * x;
+                *v = vb + gp * x;
             }
-            1.0 + q_max
         };
+        let inv_bp = 1.0 / bp;
         st.time = t0 + h;
         let mut previous = Real::INFINITY;
         // The last increment's size and the estimated distance of the current iterate from
@@ -311,7 +343,7 @@ impl GeneralizedAlpha {
         let (mut last_dq, mut error) = (Real::INFINITY, Real::INFINITY);
         for it in 1..=self.max_iterations {
             self.counters.total_iterations += 1;
-            let q_scale = update(st, x);
+            update(st, x);
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
                 self.mass = asm.mass(st);
@@ -342,7 +374,7 @@ impl GeneralizedAlpha {
                 mm += m * m;
                 *r += m;
                 ss += *r * *r;
-                *d = -*r / bp;
+                *d = -*r * inv_bp;
             }
             let scale = rr.max(mm).sqrt().max(Real::MIN_POSITIVE);
             if refresh {
@@ -371,7 +403,7 @@ impl GeneralizedAlpha {
             if res <= self.residual_tolerance && error <= self.increment_tolerance * q_scale {
                 // This iterate's residual, energies and contact states were just evaluated.
                 for i in 0..n {
-                    self.pseudo[i] = co.pseudo(x[i], acc[i], pseudo0[i]);
+                    self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
                 }
                 self.acc.copy_from_slice(x);
                 self.counters.last_iterations = it;
@@ -384,12 +416,8 @@ impl GeneralizedAlpha {
             previous = res;
             let lu = &self.lu;
             asm.timers.time(Stage::Solve, || lu.solve(dx));
-            let mut dx_max: Real = 0.0;
-            for (x, d) in x.iter_mut().zip(dx.iter()) {
-                *x += d;
-                dx_max = dx_max.max(d.abs());
-            }
-            let dq = bp * dx_max;
+            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
+            let dq = bp * max_abs(dx);
             if !dq.is_finite() || !res.is_finite() {
                 break;
             }

@@ -151,6 +151,22 @@ pub fn element_forces(
     jacobian: bool,
     out: &mut ElementForces,
 ) {
+    // Two compiled kernels: the residual-only one (explicit steps, modified Newton's
+    // iterations) carries none of the Hessian's arithmetic or branches.
+    if jacobian {
+        kernel::<true>(el, e, edot, out)
+    } else {
+        kernel::<false>(el, e, edot, out)
+    }
+}
+
+fn kernel<const JACOBIAN: bool>(
+    el: &CableElement,
+    e: &Coords,
+    edot: Option<&Coords>,
+    out: &mut ElementForces,
+) {
+    let jacobian = JACOBIAN;
     out.clear(jacobian);
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
