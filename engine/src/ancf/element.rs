@@ -170,6 +170,7 @@ fn kernel<const JACOBIAN: bool>(
     out.clear(jacobian);
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
+    let mut stretch: Real = 0.0;
     for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
         let rx = sh.gradient(e);
         let r = rx.dot(rx);
@@ -178,8 +179,10 @@ fn kernel<const JACOBIAN: bool>(
         let scale = w * l;
         let axial = el.axial.density(el.ea, r);
         out.axial_energy += scale * axial.psi;
-        if taut {
-            out.max_tension = out.max_tension.max(el.tension(rx));
+        // The largest tension `EA ε √R` is where `ε² R` is largest among the stretched points
+        // (one square root an element, after the loop, instead of one a point).
+        if eps > 0.0 && eps * eps * r > stretch {
+            stretch = eps * eps * r;
         }
         let mut dens = axial;
         let mut rxx = Vec3::ZERO;
@@ -231,6 +234,7 @@ fn kernel<const JACOBIAN: bool>(
             }
         }
     }
+    out.max_tension = el.ea * stretch.sqrt();
     if el.bending == BendingLaw::Linear {
         for k in 0..4 {
             for m in 0..4 {
