@@ -12,12 +12,15 @@
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
 //! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
 //! An iterate is accepted when both its residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
-//! its estimated distance from the solution, `θ/(1-θ) |Δq|∞ ≤ 1e-10 (1 + |q|∞)` for the last
-//! increment `Δq`, the observed contraction `θ` (Hairer & Wanner's stopping rule) and `q` at
-//! the step's start, hold
-//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`). The
-//! accepted iterate is the one whose residual was just evaluated, so its forces, energies and
-//! contact states are those of the accepted state with no further evaluation. Here `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
+//! the increment `Δq` that led to it, `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start), are
+//! within tolerance (the defaults of [`GeneralizedAlpha::residual_tolerance`] and
+//! `increment_tolerance`). The accepted iterate is the one whose residual was just evaluated,
+//! so its forces, energies and contact states are those of the accepted state with no further
+//! evaluation or solve. (Hairer & Wanner's estimate of the remaining error, `θ/(1-θ) |Δq|∞` for
+//! the observed contraction `θ`, against the same tolerance saved a quarter of the iterations
+//! on the Exudyn cantilever but let the Newton error grow to the discretization error on the
+//! stiff paper thread: energy error 2e-7 → 6e-6 at twice the critical step, docs/tradeoff.md.)
+//! Here `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
 //! of `q` alone leaves: for stiff threads on fine meshes (the paper's Kevlar at 0.05 m elements)
 //! `1e-6` of the inertia/gravity scale is below it, and Newton would stagnate there. A step that
 //! does not converge in `max_iterations` is **rejected**: the state is restored and the step
@@ -140,28 +143,13 @@ fn max_abs(x: &[Real]) -> Real {
     m.iter().fold(tail, |a, &v| a.max(v))
 }
 
-/// The distance from the solution left after an increment of size `dq` that followed one of
-/// size `previous`: `θ/(1-θ) dq` for the contraction `θ = dq/previous` of the iteration
-/// (Hairer & Wanner, *Solving ODEs II*, §IV.8, eq. 8.10), `dq` itself after the first increment
-/// (no contraction known yet), and unbounded when the iteration does not contract.
-fn remaining_error(dq: Real, previous: Real) -> Real {
-    let theta = dq / previous;
-    if previous == Real::INFINITY {
-        dq
-    } else if theta < 1.0 {
-        dq * theta / (1.0 - theta)
-    } else {
-        Real::INFINITY
-    }
-}
-
 /// Generalized-α stepping over a packed state.
 pub struct GeneralizedAlpha {
     co: Coefficients,
     /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
     pub residual_tolerance: Real,
-    /// Newton tolerance on the estimated position error `θ/(1-θ) |Δq|∞` relative to `1 + |q|∞`
-    /// (`q` at the step's start).
+    /// Newton tolerance on the position increment relative to `1 + |q|∞` (`q` at the step's
+    /// start).
     pub increment_tolerance: Real,
     /// Newton iterations before a step is rejected.
     pub max_iterations: usize,
@@ -338,9 +326,8 @@ impl GeneralizedAlpha {
         let inv_bp = 1.0 / bp;
         st.time = t0 + h;
         let mut previous = Real::INFINITY;
-        // The last increment's size and the estimated distance of the current iterate from
-        // the solution (none for the predictor).
-        let (mut last_dq, mut error) = (Real::INFINITY, Real::INFINITY);
+        // The increment that led to the current iterate (none to the predictor).
+        let mut last_dq = Real::INFINITY;
         for it in 1..=self.max_iterations {
             self.counters.total_iterations += 1;
             update(st, x);
@@ -400,7 +387,7 @@ impl GeneralizedAlpha {
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
             let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
-            if res <= self.residual_tolerance && error <= self.increment_tolerance * q_scale {
+            if res <= self.residual_tolerance && last_dq <= self.increment_tolerance * q_scale {
                 // This iterate's residual, energies and contact states were just evaluated.
                 for i in 0..n {
                     self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
@@ -421,7 +408,6 @@ impl GeneralizedAlpha {
             if !dq.is_finite() || !res.is_finite() {
                 break;
             }
-            error = remaining_error(dq, last_dq);
             last_dq = dq;
         }
         st.q.copy_from_slice(q0);
