@@ -487,8 +487,9 @@ pub struct DynamicSolver {
     /// Newton's method of the implicit integrators: `modified` (the factored Newton matrix is
     /// kept across iterations and steps and refreshed when convergence slows, the step size
     /// changes or contact changes the pattern) or `full` (a new Jacobian and factorization
-    /// every iteration). Both converge to the same tolerances; docs/performance.md measures
-    /// the cost. Default: `modified`.
+    /// every iteration). Both converge to the same tolerances, which leave modified Newton
+    /// less accurate below ~2× the critical step (docs/tradeoff.md); docs/performance.md
+    /// measures the cost. Default: `modified`.
     #[serde(default)]
     pub newton: NewtonMethod,
 }
