@@ -309,3 +309,31 @@ fn modified_newton_matches_full_newton_with_fewer_factorizations() {
     assert!(full.z < -0.05, "the tip fell: {full}");
     assert!((full - modified).length() < 1e-6, "{full} vs {modified}");
 }
+
+/// An implicit step ends on the Newton iterate whose residual it evaluated last, so the
+/// energies it reports are those of the state it leaves, to the bit (a step that moved on by
+/// one more increment after its last evaluation would differ by ~1e-12 relative).
+#[test]
+fn implicit_steps_report_the_energies_of_the_state_they_accept() {
+    let text = r#"Scene(
+        name: "cantilever",
+        thread: ThreadModel(section: properties(ea: 1e5, ei: 10.0, rho_a: 1.0), axial: full, bending: exact),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8)],
+        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.9), dt: 1e-3,
+                                      duration: 0.05)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "cantilever").unwrap();
+    let summary = sim.run().unwrap();
+    let mut r = vec![0.0; sim.state.n_dofs()];
+    let fresh = sim.assembler.residual(&sim.state, 1.0, &mut r, None);
+    assert!(
+        fresh.bending > 1e-4,
+        "the cantilever bent: {}",
+        fresh.bending
+    );
+    assert_eq!(summary.axial_energy_j, fresh.axial);
+    assert_eq!(summary.bending_energy_j, fresh.bending);
+    assert_eq!(summary.max_tension_n, fresh.max_tension);
+}
