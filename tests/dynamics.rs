@@ -267,41 +267,31 @@ fn the_energy_audit_accounts_for_damping() {
 /// Modified Newton (the default: the factored matrix kept while it converges fast) reaches the
 /// answer of full Newton within the Newton tolerances, with far fewer factorizations: the
 /// Exudyn cantilever (docs/performance.md) swinging under gravity, 8 elements, h = 1e-3 s,
-/// 0.3 s. Measured: tips apart 1.6e-12 m (bound 1e-6 m); modified 1,437 iterations with 23
-/// factorizations, full 899 iterations with 899.
+/// 0.3 s. Measured: tips apart 1.8e-11 m (bound 1e-6 m); modified 1,649 residual evaluations
+/// with 24 factorizations, full 1,021 with 721 (one for every iterate it solves from: all but
+/// the accepted one of each of the 300 steps).
 #[test]
 fn modified_newton_matches_full_newton_with_fewer_factorizations() {
-    let text = |method: &str| {
-        format!(
-            r#"Scene(
-            name: "cantilever",
-            thread: ThreadModel(section: properties(ea: 1e5, ei: 10.0, rho_a: 1.0), axial: full, bending: exact),
-            threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8)],
-            supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
-            gravity: uniform(g: (0.0, 0.0, -9.81)),
-            solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.9), dt: 1e-3,
-                                          duration: 0.3, newton: {method})),
-        )"#
-        )
-    };
     let run = |method: &str| {
-        let mut sim = Simulation::from_ron_str(&text(method), method).unwrap();
+        let mut sim = Simulation::from_ron_str(&cantilever(0.3, method), method).unwrap();
         let s = sim.run().unwrap();
         let tip = State::slot(&sim.state.q, *sim.state.thread_nodes[0].last().unwrap());
         (
             tip,
             s.newton_iterations.unwrap(),
             s.newton_factorizations.unwrap(),
+            s.steps,
         )
     };
-    let (full, full_its, full_factors) = run("full");
-    let (modified, its, factors) = run("modified");
+    let (full, full_its, full_factors, full_steps) = run("full");
+    let (modified, its, factors, _) = run("modified");
     println!(
         "full: {full_its} iterations, {full_factors} factorizations; modified: {its}, {factors}; \
          tips apart {:.2e} m",
         (full - modified).length()
     );
-    assert_eq!(full_factors, full_its);
+    // Full Newton factors for every iterate it solves from: all but the accepted one a step.
+    assert_eq!(full_factors, full_its - full_steps);
     assert!(
         factors * 10 < its,
         "{factors} factorizations for {its} iterations"
@@ -315,16 +305,7 @@ fn modified_newton_matches_full_newton_with_fewer_factorizations() {
 /// one more increment after its last evaluation would differ by ~1e-12 relative).
 #[test]
 fn implicit_steps_report_the_energies_of_the_state_they_accept() {
-    let text = r#"Scene(
-        name: "cantilever",
-        thread: ThreadModel(section: properties(ea: 1e5, ei: 10.0, rho_a: 1.0), axial: full, bending: exact),
-        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8)],
-        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
-        gravity: uniform(g: (0.0, 0.0, -9.81)),
-        solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.9), dt: 1e-3,
-                                      duration: 0.05)),
-    )"#;
-    let mut sim = Simulation::from_ron_str(text, "cantilever").unwrap();
+    let mut sim = Simulation::from_ron_str(&cantilever(0.05, "modified"), "cantilever").unwrap();
     let summary = sim.run().unwrap();
     let mut r = vec![0.0; sim.state.n_dofs()];
     let fresh = sim.assembler.residual(&sim.state, 1.0, &mut r, None);
@@ -336,4 +317,20 @@ fn implicit_steps_report_the_energies_of_the_state_they_accept() {
     assert_eq!(summary.axial_energy_j, fresh.axial);
     assert_eq!(summary.bending_energy_j, fresh.bending);
     assert_eq!(summary.max_tension_n, fresh.max_tension);
+}
+
+/// Exudyn's cantilever (issue 6's benchmark 2) at 8 elements: generalized-α ρ∞ = 0.9 at 1 ms
+/// for `duration` seconds with Newton's `method`.
+fn cantilever(duration: f64, method: &str) -> String {
+    format!(
+        r#"Scene(
+        name: "cantilever",
+        thread: ThreadModel(section: properties(ea: 1e5, ei: 10.0, rho_a: 1.0), axial: full, bending: exact),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8)],
+        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.9), dt: 1e-3,
+                                      duration: {duration}, newton: {method})),
+    )"#
+    )
 }

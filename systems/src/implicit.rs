@@ -10,7 +10,8 @@
 //! ```
 //!
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
-//! `γ' = h γ (1-αf)/(1-αm)`. The symbolic LU is reused for every iteration of every step.
+//! `γ' = h γ (1-αf)/(1-αm)`. The symbolic analyses ([`NewtonSolver`]'s Cholesky and LU) are
+//! reused for every iteration of every step.
 //! An iterate is accepted when both its residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
 //! the increment `Δq` that led to it, `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start), are
 //! within tolerance (the defaults of [`GeneralizedAlpha::residual_tolerance`] and
@@ -341,7 +342,11 @@ impl GeneralizedAlpha {
                 self.counters.pattern_rebuilds += 1;
                 self.factored_for = None;
             }
-            let refresh = self.method == NewtonMethod::Full || self.factored_for != Some(h);
+            // Full Newton takes a new matrix for every iterate that will be solved from, not for
+            // one that its increment already accepts (a factorization the step would not use).
+            let settled = last_dq <= self.increment_tolerance * q_scale;
+            let refresh =
+                (self.method == NewtonMethod::Full && !settled) || self.factored_for != Some(h);
             self.energies = asm.residual(
                 st,
                 1.0,
@@ -387,7 +392,7 @@ impl GeneralizedAlpha {
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
             let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
-            if res <= self.residual_tolerance && last_dq <= self.increment_tolerance * q_scale {
+            if res <= self.residual_tolerance && settled {
                 // This iterate's residual, energies and contact states were just evaluated.
                 for i in 0..n {
                     self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
