@@ -36,9 +36,10 @@ enum Factored {
 /// damping's position Jacobian is not symmetric; an indefinite matrix fails Cholesky and falls
 /// back, and the pattern's later matrices go to LU directly). Cholesky needs no pivoting and
 /// half the work: the Newton-solve stage (factorizations and solves) of the Exudyn cantilever
-/// at 512 elements and h = 1e-3 s took 0.62 s against LU's 1.10 s (docs/performance.md). Both symbolic analyses are done once per
-/// pattern; the factors' storage and the workspace are allocated once, here, and reused by
-/// every factorization and solve (an implicit run factors and solves every Newton iteration).
+/// at 512 elements and h = 1e-3 s took 0.62 s against LU's 1.10 s (docs/performance.md).
+/// Both symbolic analyses are done once per pattern; the factors' storage and the workspace
+/// are allocated once, here, and reused by every factorization and solve (an implicit run
+/// factors and solves every Newton iteration).
 pub struct NewtonSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
     /// For each stored entry `(i, j)`, the index of `(j, i)` (the pattern is symmetric).
