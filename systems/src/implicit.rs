@@ -157,7 +157,7 @@ pub struct GeneralizedAlpha {
     /// The smallest step tried before giving up (s).
     pub min_step: Real,
     mass: Vec<Real>,
-    lu: NewtonSolver,
+    solver: NewtonSolver,
     k: Vec<Real>,
     c: Vec<Real>,
     s: Vec<Real>,
@@ -189,16 +189,16 @@ impl GeneralizedAlpha {
         let beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
         let n = st.n_dofs();
         let mass = asm.mass(st);
-        let mut lu = NewtonSolver::new(&asm.pattern);
+        let mut solver = NewtonSolver::new(&asm.pattern);
         let factor = |e| ImplicitError::Factor {
             time: st.time,
             source: e,
         };
-        lu.factor(&mass).map_err(factor)?;
+        solver.factor(&mass).map_err(factor)?;
         let mut r = vec![0.0; n];
         let energies = asm.residual(st, 1.0, &mut r, None);
         let mut acc: Vec<Real> = r.iter().map(|x| -x).collect();
-        lu.solve(&mut acc);
+        solver.solve(&mut acc);
         Ok(GeneralizedAlpha {
             co: Coefficients {
                 am: alpha_m,
@@ -216,7 +216,7 @@ impl GeneralizedAlpha {
             pseudo: acc.clone(),
             acc,
             mass,
-            lu,
+            solver,
             r,
             tmp: vec![0.0; n],
             scratch: Scratch {
@@ -333,9 +333,9 @@ impl GeneralizedAlpha {
             self.counters.total_iterations += 1;
             update(st, x);
             if asm.ensure_contact_pattern(st) {
-                // Contact reached new slot pairs: matrices and symbolic LU in the new pattern.
+                // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
                 self.mass = asm.mass(st);
-                self.lu = NewtonSolver::new(&asm.pattern);
+                self.solver = NewtonSolver::new(&asm.pattern);
                 self.k = asm.matrix();
                 self.c = asm.matrix();
                 self.s = asm.matrix();
@@ -377,9 +377,9 @@ impl GeneralizedAlpha {
                 }
                 self.s_max = s_max;
                 asm.pattern.apply_fixed(&mut self.s, 1.0);
-                let (lu, s) = (&mut self.lu, &self.s);
+                let (solver, s) = (&mut self.solver, &self.s);
                 asm.timers
-                    .time(Stage::Solve, || lu.factor(s))
+                    .time(Stage::Solve, || solver.factor(s))
                     .map_err(|e| ImplicitError::Factor {
                         time: t0,
                         source: e,
@@ -406,8 +406,8 @@ impl GeneralizedAlpha {
                 self.factored_for = None;
             }
             previous = res;
-            let lu = &self.lu;
-            asm.timers.time(Stage::Solve, || lu.solve(dx));
+            let solver = &self.solver;
+            asm.timers.time(Stage::Solve, || solver.solve(dx));
             x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             let dq = bp * max_abs(dx);
             if !dq.is_finite() || !res.is_finite() {
@@ -445,7 +445,7 @@ impl GeneralizedAlpha {
         self.factored_for = None;
         if let Some((s, h, s_max)) = &saved.newton_matrix {
             self.s.copy_from_slice(s);
-            self.lu
+            self.solver
                 .factor(&self.s)
                 .map_err(|e| ImplicitError::Factor { time, source: e })?;
             (self.factored_for, self.s_max) = (Some(*h), *s_max);

@@ -113,11 +113,11 @@ impl NewtonSolver {
     /// Factor the matrix with these `values` (in the pattern's order).
     pub fn factor(&mut self, values: &[Real]) -> Result<(), SolveError> {
         self.factored = Factored::None;
-        let symmetric = self.symmetric(values);
+        // (No symmetry pass once the pattern is known to go to LU.)
+        let symmetric = !self.indefinite && self.symmetric(values);
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
         let workspace = self.workspace.get_mut().unwrap_or_else(|e| e.into_inner());
         if symmetric
-            && !self.indefinite
             && self
                 .cholesky
                 .factorize_numeric_llt(

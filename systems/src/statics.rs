@@ -79,7 +79,7 @@ pub fn solve_static(
         .sqrt()
         .max(Real::MIN_POSITIVE);
     let mut k = asm.matrix();
-    let mut lu = NewtonSolver::new(&asm.pattern);
+    let mut solver = NewtonSolver::new(&asm.pattern);
     let mut dq = vec![0.0; n];
     let mut iterations = 0;
     let mut rel = 0.0;
@@ -91,7 +91,7 @@ pub fn solve_static(
         loop {
             if asm.ensure_contact_pattern(st) {
                 k = asm.matrix();
-                lu = NewtonSolver::new(&asm.pattern);
+                solver = NewtonSolver::new(&asm.pattern);
             }
             energies = asm.residual(
                 st,
@@ -120,13 +120,13 @@ pub fn solve_static(
             }
             it += 1;
             asm.timers
-                .time(Stage::Solve, || lu.factor(&k))
+                .time(Stage::Solve, || solver.factor(&k))
                 .map_err(|e| StaticError::Singular {
                     lambda,
                     reason: e.to_string(),
                 })?;
             dq.iter_mut().zip(&r).for_each(|(d, ri)| *d = -ri);
-            asm.timers.time(Stage::Solve, || lu.solve(&mut dq));
+            asm.timers.time(Stage::Solve, || solver.solve(&mut dq));
             last_step = dq.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
             line_search(
                 st,
