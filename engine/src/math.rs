@@ -14,6 +14,24 @@ pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
     Mat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
+/// `max_i f(i)` over `0..n` of values `f(i) ≥ 0` (0 for `n = 0`), kept in four independent
+/// lanes: a single running maximum is a chain of dependent instructions, and such maxima over a
+/// state's DOFs or a cloud's spheres (Newton norms, the skin test, the tunnelling watch) run
+/// every iteration or step. A NaN is skipped, as by `f64::max`.
+#[inline]
+pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
+    let mut m = [0.0; 4];
+    let whole = n / 4 * 4;
+    for i in (0..whole).step_by(4) {
+        for (k, m) in m.iter_mut().enumerate() {
+            let v = f(i + k);
+            *m = if v > *m { v } else { *m };
+        }
+    }
+    let tail = (whole..n).fold(0.0, |a: Real, i| a.max(f(i)));
+    m.iter().fold(tail, |a, &v| a.max(v))
+}
+
 /// `s I₃`.
 #[inline]
 pub fn scaled_identity(s: Real) -> Mat3 {

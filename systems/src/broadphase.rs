@@ -18,6 +18,7 @@ use crate::par;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rayon::prelude::*;
+use snare_engine::math::max_lanes;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 
@@ -238,8 +239,21 @@ impl Broadphase {
             (position, gradient)
         };
         let larger = |a: (Real, Real), b: (Real, Real)| (a.0.max(b.0), a.1.max(b.1));
-        let n = st.slot_kind.len();
-        let (position, gradient) = par::reduce(n, par::CHUNK, (0.0, 0.0), moved, larger);
+        // The spheres (the last slots, all positions) in one flat pass over their coordinates,
+        // without a slot kind to look up.
+        let dofs = st.particle_dofs();
+        let (x, anchor) = (
+            st.q[dofs.clone()].as_chunks::<3>().0,
+            self.anchor[dofs.clone()].as_chunks::<3>().0,
+        );
+        let spheres = |r: std::ops::Range<usize>| {
+            let (x, a) = (&x[r.clone()], &anchor[r]);
+            let d2 = |i: usize| (Vec3::from_array(x[i]) - Vec3::from_array(a[i])).length_squared();
+            (max_lanes(x.len(), d2), 0.0)
+        };
+        let sphere_part = par::reduce(x.len(), par::CHUNK, (0.0, 0.0), spheres, larger);
+        let threads = par::reduce(dofs.start / 3, par::CHUNK, (0.0, 0.0), moved, larger);
+        let (position, gradient) = larger(threads, sphere_part);
         let (position, gradient) = (position.sqrt(), gradient.sqrt());
         if position + self.reach * gradient < self.pad {
             return false;

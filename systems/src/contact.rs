@@ -22,7 +22,7 @@ use crate::broadphase::Broadphase;
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
-use snare_engine::math::outer;
+use snare_engine::math::{max_lanes, outer};
 use snare_engine::state::State;
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -144,13 +144,24 @@ impl TunnelWatch {
         self.parts.resize(radius.len().div_ceil(chunk), (0.0, 0));
         par::for_chunks_with(spheres, &mut self.parts, 3 * chunk, |c, prev, part| {
             let q = &q[3 * c * chunk..][..prev.len()];
-            *part = (0.0, 0);
-            for (i, (p, q)) in prev.chunks_exact_mut(3).zip(q.chunks_exact(3)).enumerate() {
-                let k = c * chunk + i;
-                let d2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2);
-                *part = larger(*part, (d2 * inv_r2[k], (first + k) as u32));
-                p.copy_from_slice(q);
+            let n = prev.len() / 3;
+            let (p, x, inv_r2) = (
+                prev.as_chunks::<3>().0,
+                q.as_chunks::<3>().0,
+                &inv_r2[c * chunk..][..n],
+            );
+            let ratio2 = |i: usize| {
+                (Vec3::from_array(x[i]) - Vec3::from_array(p[i])).length_squared() * inv_r2[i]
+            };
+            // The largest ratio in a pass without branches; which sphere it is (the first of
+            // equals) only for a chunk over the bound.
+            let worst2 = max_lanes(n, ratio2);
+            *part = (worst2, first as u32);
+            if worst2.sqrt() > TUNNEL_FRACTION {
+                let i = (0..n).position(|i| ratio2(i) == worst2).unwrap_or(0);
+                part.1 = (first + c * chunk + i) as u32;
             }
+            prev.copy_from_slice(q);
         });
         let worst = self.parts.iter().fold(worst, |w, &p| larger(w, p));
         let worst = (worst.0.sqrt(), worst.1);

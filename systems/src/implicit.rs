@@ -41,6 +41,7 @@ use crate::linear::{NewtonSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
 use snare_engine::Real;
+use snare_engine::math::max_lanes;
 use snare_engine::scene::NewtonMethod;
 use snare_engine::state::State;
 
@@ -127,21 +128,11 @@ pub const REFRESH_RATIO: Real = 0.25;
 /// the force error of representing `q` to working precision, with a margin of 10.
 const ROUND_OFF_FACTOR: Real = 10.0;
 
-/// `|x|∞` over four independent lanes (a single running maximum is a chain of dependent
-/// instructions, most of a Newton iteration's vector work on a small system). A NaN is
-/// skipped, as by `f64::max`: a NaN iterate shows in the next residual.
+/// `|x|∞` over four independent lanes ([`max_lanes`]: a single running maximum was most of a
+/// Newton iteration's vector work on a small system). A NaN is skipped: a NaN iterate shows in
+/// the next residual.
 fn max_abs(x: &[Real]) -> Real {
-    let mut m = [0.0; 4];
-    let chunks = x.chunks_exact(4);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for k in 0..4 {
-            let a = c[k].abs();
-            m[k] = if a > m[k] { a } else { m[k] };
-        }
-    }
-    let tail = tail.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
-    m.iter().fold(tail, |a, &v| a.max(v))
+    max_lanes(x.len(), |i| x[i].abs())
 }
 
 /// Generalized-α stepping over a packed state.

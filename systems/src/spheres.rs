@@ -4,10 +4,10 @@
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`.
 //!
 //! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
-//! full neighbour lists (both directions of every candidate pair), the task writing its
-//! spheres' forces straight into their stretch of the residual. A pair *inside* a chunk is
-//! evaluated once, by its lower sphere, which gives the upper one its share in the chunk's own
-//! buffer (`newton on` in LAMMPS terms: the task owns both sums); a pair *across* two chunks is
+//! its spheres' neighbour lists, the task writing its spheres' forces straight into their
+//! stretch of the residual. A pair *inside* a chunk is listed and evaluated once, by its lower
+//! sphere, which gives the upper one its share in the chunk's own buffer (`newton on` in
+//! LAMMPS terms: the task owns both sums); a pair *across* two chunks is listed by both and
 //! evaluated from both sides (`newton off`), and the two evaluations are exact negatives
 //! (`x_b − x_a` is exactly `−(x_a − x_b)` in IEEE arithmetic, and the rest follows), so action
 //! equals reaction to the bit either way. A scatter over a half list writes spheres of other
@@ -46,8 +46,10 @@ pub struct SpherePairs {
     /// The last evaluation, per chunk of [`CHUNK`] spheres in order (each chunk's own buffer:
     /// the task that computes a chunk writes its forces and its stretch of the residual).
     pub chunks: Vec<Chunk>,
-    /// Full neighbour lists: sphere `k`'s candidates are `neighbour[start[k]..start[k + 1]]`,
-    /// ascending.
+    /// Neighbour lists: sphere `k`'s candidates are `neighbour[start[k]..start[k + 1]]`,
+    /// ascending: every partner in another chunk and the partners above `k` in its own (a
+    /// pair inside a chunk is its lower sphere's to evaluate, so the upper one does not list
+    /// it: half the candidates a step of a cloud that fits one chunk).
     start: Vec<u32>,
     neighbour: Vec<u32>,
     /// Fill cursor per sphere (kept, so a pair search allocates nothing once warm).
@@ -57,7 +59,7 @@ pub struct SpherePairs {
 }
 
 impl SpherePairs {
-    /// Build the full neighbour lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
+    /// Build the neighbour lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
     /// sorted by `a` then `b`, from pair search `search`) over `n` spheres, unless they are
     /// already those of that search.
     fn index(&mut self, pairs: &[(u32, u32)], n: usize, search: usize) {
@@ -67,14 +69,16 @@ impl SpherePairs {
         self.built_for = Some(search);
         self.start.clear();
         self.start.resize(n + 1, 0);
+        // `b` lists `a` only if they are in different chunks.
+        let across = |a: u32, b: u32| a as usize / CHUNK != b as usize / CHUNK;
         for &(a, b) in pairs {
             self.start[a as usize + 1] += 1;
-            self.start[b as usize + 1] += 1;
+            self.start[b as usize + 1] += u32::from(across(a, b));
         }
         for k in 0..n {
             self.start[k + 1] += self.start[k];
         }
-        self.neighbour.resize(2 * pairs.len(), 0);
+        self.neighbour.resize(self.start[n] as usize, 0);
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.start[..n]);
         // In pair order, sphere b's lower partners a arrive ascending (and before any of its
@@ -82,6 +86,9 @@ impl SpherePairs {
         // ascending: every list ends up sorted.
         for &(a, b) in pairs {
             for (s, other) in [(a, b), (b, a)] {
+                if s == b && !across(a, b) {
+                    continue;
+                }
                 let c = &mut self.cursor[s as usize];
                 self.neighbour[*c as usize] = other;
                 *c += 1;
@@ -104,8 +111,11 @@ impl SpherePairs {
         self.index(pairs, n, search);
         self.chunks.resize_with(n.div_ceil(CHUNK), Chunk::default);
         let (start, neighbour) = (&self.start, &self.neighbour);
-        let (x, radius) = (&st.q[st.particle_dofs()], &st.particles.radius);
-        let centre = |k: usize| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
+        let (x, radius) = (
+            st.q[st.particle_dofs()].as_chunks::<3>().0,
+            &st.particles.radius,
+        );
+        let centre = |k: usize| Vec3::from_array(x[k]);
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
             let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
             out.force.clear();
@@ -117,10 +127,8 @@ impl SpherePairs {
                 let mut sum = out.force[k - lo];
                 for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
                     let j = j as usize;
-                    let inside = (lo..hi).contains(&j);
-                    if inside && j < k {
-                        continue;
-                    }
+                    // The only partners in the chunk listed are those above `k`.
+                    let inside = j > k && j < hi;
                     let u = xk - centre(j);
                     let d2 = u.length_squared();
                     let reach = rk + radius[j];
