@@ -142,13 +142,13 @@ impl SphereGrid {
         x + self.dims[0] * (y + self.dims[1] * z)
     }
 
-    /// The spheres in the 27 cells around sphere `k`'s, into `out` (unsorted).
-    fn neighbours(&self, k: usize, out: &mut Vec<u32>) {
+    /// `visit(j)` for each sphere `j` in the 27 cells around sphere `k`'s (in key order).
+    fn neighbours(&self, k: usize, mut visit: impl FnMut(u32)) {
         let [x, y, z] = self.cells[k];
         for dz in [z - 1, z, z + 1] {
             for dy in [y - 1, y, y + 1] {
                 let run = self.run(self.key([x - 1, dy, dz]), self.key([x + 1, dy, dz]));
-                out.extend(self.sorted[run].iter().map(|&(_, j)| j));
+                self.sorted[run].iter().for_each(|&(_, j)| visit(j));
             }
         }
     }
@@ -345,20 +345,20 @@ impl Broadphase {
         // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
         // lattice neighbours, a distance test the 6 that can touch): they are candidates
         // while within `R_a + R_b` plus the skin, as each may move half the skin.
-        let (ck, rk) = (
-            State::slot(&st.q, st.particles.slots[k]),
-            st.particles.radius[k],
-        );
+        let (x, radius) = (st.q[st.particle_dofs()].as_chunks::<3>().0, &st.particles.radius);
+        let (ck, rk) = (Vec3::from_array(x[k]), radius[k]);
         let near = |j: &u32| {
             let j = *j as usize;
-            let reach = rk + st.particles.radius[j] + 2.0 * self.pad;
-            j > k
-                && (State::slot(&st.q, st.particles.slots[j]) - ck).length_squared() < reach * reach
+            let reach = rk + radius[j] + 2.0 * self.pad;
+            j > k && (Vec3::from_array(x[j]) - ck).length_squared() < reach * reach
         };
         found.clear();
         if self.grid.binned {
-            self.grid.neighbours(k, found);
-            found.retain(near);
+            self.grid.neighbours(k, |j| {
+                if near(&j) {
+                    found.push(j);
+                }
+            });
         } else {
             found.extend(self.spheres.intersect_aabb(&query).filter(near));
         }
