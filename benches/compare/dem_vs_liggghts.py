@@ -9,10 +9,13 @@ snare reads the cloud as a CSV file (`cloud: csv(path)`); LIGGGHTS (Debian's `li
 `pair_style gran model hooke/stiffness`, no tangential force, `neighbor 0.05 bin`) reads the
 same particles as a data file. Both run here, one after the other, on 1 and 2 threads
 (snare: RAYON_NUM_THREADS) or MPI ranks (LIGGGHTS); the loop time is each code's own (snare:
-`wall_time_s` of the run, LIGGGHTS: "Loop time"), so start-up is excluded for both. The final
-kinetic energies are compared.
+`wall_time_s` of the run, LIGGGHTS: "Loop time"), so start-up is excluded for both. Each pair
+of runs is repeated (interleaved, so both codes see the same minutes of a shared machine) and
+the table gives the best and the median time of each code and the ratios of both: on a
+virtual machine one run of a 196-sphere problem varies by 2× (see docs/performance.md). The
+final kinetic energies are compared.
 
-usage: python3 benches/compare/dem_vs_liggghts.py [SIZES...]   (e.g. 7x7x4 10x10x10)
+usage: python3 benches/compare/dem_vs_liggghts.py [--repeat K] [SIZES...]   (e.g. 7x7x4 10x10x10; K = 5)
 Needs: a release build of snare (cargo build --release), `apt-get install liggghts`.
 """
 
@@ -120,20 +123,33 @@ run {STEPS}
 
 
 def main():
-    sizes = sys.argv[1:] or ["7x7x4", "10x10x10", "25x20x20", "50x50x40"]
-    print("| lattice | particles | threads | snare loop [s] | LIGGGHTS loop [s] | snare Mpart-steps/s | LIGGGHTS Mpart-steps/s | ratio | KE snare [J] | KE LIGGGHTS [J] | rel. diff |")
+    args = sys.argv[1:]
+    repeat = 5
+    if args[:1] == ["--repeat"]:
+        repeat, args = int(args[1]), args[2:]
+    sizes = args or ["7x7x4", "10x10x10", "25x20x20", "50x50x40"]
+    print(f"best and median of {repeat} interleaved runs each")
+    print("| lattice | particles | threads | snare loop, best / median [s] | LIGGGHTS loop, best / median [s] | "
+          "snare Mpart-steps/s (best) | ratio of best | ratio of medians | KE snare [J] | KE LIGGGHTS [J] | rel. diff |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for size in sizes:
         nx, ny, nz = (int(v) for v in size.split("x"))
         n = nx * ny * nz
         with tempfile.TemporaryDirectory() as tmp:
             work = Path(tmp)
+            times = {(code, threads): [] for code in ("snare", "liggghts") for threads in (1, 2)}
+            for _ in range(repeat):
+                for threads in (1, 2):
+                    ts, ke_s, _ = run_snare(nx, ny, nz, work, threads)
+                    tl, ke_l = run_liggghts(nx, ny, nz, work, threads)
+                    times["snare", threads].append(ts)
+                    times["liggghts", threads].append(tl)
             for threads in (1, 2):
-                ts, ke_s, _ = run_snare(nx, ny, nz, work, threads)
-                tl, ke_l = run_liggghts(nx, ny, nz, work, threads)
-                rate = lambda t: n * STEPS / t / 1e6
-                print(f"| {size} | {n} | {threads} | {ts:.3f} | {tl:.3f} | {rate(ts):.2f} | {rate(tl):.2f} | "
-                      f"{tl / ts:.2f} | {ke_s:.10g} | {ke_l:.10g} | {abs(ke_s - ke_l) / ke_l:.1e} |", flush=True)
+                s, l = sorted(times["snare", threads]), sorted(times["liggghts", threads])
+                med = lambda t: t[len(t) // 2]
+                print(f"| {size} | {n} | {threads} | {s[0]:.4f} / {med(s):.4f} | {l[0]:.4f} / {med(l):.4f} | "
+                      f"{n * STEPS / s[0] / 1e6:.2f} | {l[0] / s[0]:.2f} | {med(l) / med(s):.2f} | "
+                      f"{ke_s:.10g} | {ke_l:.10g} | {abs(ke_s - ke_l) / ke_l:.1e} |", flush=True)
 
 
 main()

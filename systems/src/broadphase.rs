@@ -345,7 +345,10 @@ impl Broadphase {
         // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
         // lattice neighbours, a distance test the 6 that can touch): they are candidates
         // while within `R_a + R_b` plus the skin, as each may move half the skin.
-        let (x, radius) = (st.q[st.particle_dofs()].as_chunks::<3>().0, &st.particles.radius);
+        let (x, radius) = (
+            st.q[st.particle_dofs()].as_chunks::<3>().0,
+            &st.particles.radius,
+        );
         let (ck, rk) = (Vec3::from_array(x[k]), radius[k]);
         let near = |j: &u32| {
             let j = *j as usize;

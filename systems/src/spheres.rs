@@ -58,6 +58,60 @@ pub struct SpherePairs {
     built_for: Option<usize>,
 }
 
+/// What one chunk's task reads: the spheres' centres and radii and the neighbour lists.
+struct Lists<'a> {
+    x: &'a [[Real; 3]],
+    radius: &'a [Real],
+    start: &'a [u32],
+    neighbour: &'a [u32],
+}
+
+impl Lists<'_> {
+    /// The chunk of spheres from `lo` (as many as `force` holds): each sphere's total into
+    /// `force` and added to its three entries of `r`; returns the chunk's energy. The buffers
+    /// are arguments of their own (not captured by a closure), so the compiler knows the force
+    /// stores do not alias the centres and keeps the candidate loop's pointers in registers.
+    fn chunk(&self, lo: usize, penalty: Real, r: &mut [Real], force: &mut [Vec3]) -> Real {
+        let (x, radius) = (self.x, self.radius);
+        let hi = lo + force.len();
+        let mut energy = 0.0;
+        for (i, r) in r.chunks_exact_mut(3).enumerate() {
+            let k = lo + i;
+            let (xk, rk) = (Vec3::from_array(x[k]), radius[k]);
+            // What the chunk's lower partners already gave (pairs inside the chunk).
+            let mut sum = force[i];
+            for &j in &self.neighbour[self.start[k] as usize..self.start[k + 1] as usize] {
+                let j = j as usize;
+                // The only partners in the chunk listed are those above `k`.
+                let inside = j > k && j < hi;
+                let u = xk - Vec3::from_array(x[j]);
+                let d2 = u.length_squared();
+                let reach = rk + radius[j];
+                // Only pairs that touch need the square root (a branch: computing it for
+                // every candidate was measured slower); a coincident pair has no normal and
+                // gets no force.
+                if d2 < reach * reach && d2 > 0.0 {
+                    let d = d2.sqrt();
+                    let gap = d - reach;
+                    let f = u * (penalty * gap / d);
+                    sum += f;
+                    if inside {
+                        force[j - lo] -= f;
+                        energy += 0.5 * penalty * gap * gap;
+                    } else {
+                        energy += 0.25 * penalty * gap * gap;
+                    }
+                }
+            }
+            force[i] = sum;
+            r[0] += sum.x;
+            r[1] += sum.y;
+            r[2] += sum.z;
+        }
+        energy
+    }
+}
+
 impl SpherePairs {
     /// Build the neighbour lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
     /// sorted by `a` then `b`, from pair search `search`) over `n` spheres, unless they are
@@ -110,50 +164,16 @@ impl SpherePairs {
         let n = st.particles.slots.len();
         self.index(pairs, n, search);
         self.chunks.resize_with(n.div_ceil(CHUNK), Chunk::default);
-        let (start, neighbour) = (&self.start, &self.neighbour);
-        let (x, radius) = (
-            st.q[st.particle_dofs()].as_chunks::<3>().0,
-            &st.particles.radius,
-        );
-        let centre = |k: usize| Vec3::from_array(x[k]);
+        let lists = Lists {
+            x: st.q[st.particle_dofs()].as_chunks::<3>().0,
+            radius: &st.particles.radius,
+            start: &self.start,
+            neighbour: &self.neighbour,
+        };
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
-            let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
             out.force.clear();
-            out.force.resize(hi - lo, Vec3::ZERO);
-            let mut energy = 0.0;
-            for (k, r) in (lo..hi).zip(r.chunks_exact_mut(3)) {
-                let (xk, rk) = (centre(k), radius[k]);
-                // What the chunk's lower partners already gave (pairs inside the chunk).
-                let mut sum = out.force[k - lo];
-                for &j in &neighbour[start[k] as usize..start[k + 1] as usize] {
-                    let j = j as usize;
-                    // The only partners in the chunk listed are those above `k`.
-                    let inside = j > k && j < hi;
-                    let u = xk - centre(j);
-                    let d2 = u.length_squared();
-                    let reach = rk + radius[j];
-                    // Only pairs that touch need the square root (a branch: computing it for
-                    // every candidate was measured slower); a coincident pair has no normal
-                    // and gets no force.
-                    if d2 < reach * reach && d2 > 0.0 {
-                        let d = d2.sqrt();
-                        let gap = d - reach;
-                        let f = u * (penalty * gap / d);
-                        sum += f;
-                        if inside {
-                            out.force[j - lo] -= f;
-                            energy += 0.5 * penalty * gap * gap;
-                        } else {
-                            energy += 0.25 * penalty * gap * gap;
-                        }
-                    }
-                }
-                out.force[k - lo] = sum;
-                r[0] += sum.x;
-                r[1] += sum.y;
-                r[2] += sum.z;
-            }
-            out.energy = energy;
+            out.force.resize(r.len() / 3, Vec3::ZERO);
+            out.energy = lists.chunk(c * CHUNK, penalty, r, &mut out.force);
         });
     }
 
