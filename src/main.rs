@@ -115,7 +115,8 @@ fn parse_shard(s: &str) -> Result<snare::sweep::Shard, String> {
     s.parse()
 }
 
-/// Exit code of a run stopped by Ctrl-C (128 + SIGINT, the shell's convention).
+/// Exit code of a run stopped by Ctrl-C, SIGTERM or SIGHUP (128 + SIGINT, the shell's
+/// convention for an interrupted command: the handler cannot tell the signals apart).
 const INTERRUPTED: u8 = 130;
 
 /// A progress bar over the steps of a dynamic run (hidden when quiet or not on a terminal).
@@ -153,14 +154,15 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
             }
         }
     }
-    // Ctrl-C: the first stops the run after its step (outputs written), a second one exits.
+    // Ctrl-C, SIGTERM (a batch scheduler's time limit) or SIGHUP: the first stops the run after
+    // its step (outputs and, if asked, a checkpoint written), a second one exits.
     let stop = sim.stop.clone();
     ctrlc::set_handler(move || {
         if stop.swap(true, Ordering::Relaxed) {
             std::process::exit(INTERRUPTED.into());
         }
     })
-    .context("installing the Ctrl-C handler")?;
+    .context("installing the Ctrl-C / SIGTERM handler")?;
     let bar = progress_bar(options.quiet);
     let mut first_step = None;
     let result = sim.run_with(&mut |s| {

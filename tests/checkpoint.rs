@@ -1,8 +1,8 @@
 //! Checkpoints, resume, pause and clean stops: a resumed run gives the time series of an
 //! uninterrupted run bit for bit (explicit and implicit, with contact); a run killed by SIGKILL
-//! leaves a readable checkpoint and outputs, and resumes to the same answer; Ctrl-C (SIGINT)
-//! stops cleanly with exit code 130 and valid outputs; a checkpoint of another format is
-//! refused with both formats named.
+//! leaves a readable checkpoint and outputs, and resumes to the same answer; Ctrl-C (SIGINT) and
+//! a batch scheduler's SIGTERM stop cleanly with exit code 130 and valid outputs; a checkpoint
+//! of another format is refused with both formats named.
 
 mod common;
 use common::temp;
@@ -198,7 +198,20 @@ fn a_killed_run_leaves_a_checkpoint_that_resumes_to_the_same_answer() {
 
 #[test]
 fn ctrl_c_stops_cleanly_with_valid_outputs() {
-    let dir = temp("sigint");
+    stops_cleanly_on("INT");
+}
+
+/// What a batch scheduler sends at its time limit (SLURM: SIGTERM, then SIGKILL after a grace
+/// period): the run stops as on Ctrl-C, not killed with its last outputs unwritten.
+#[test]
+fn sigterm_stops_cleanly_with_valid_outputs() {
+    stops_cleanly_on("TERM");
+}
+
+/// Send `signal` to a run once its first checkpoint is written: it stops after its step with
+/// exit code 130, an `interrupted` summary, a finite series, and a checkpoint that resumes.
+fn stops_cleanly_on(signal: &str) {
+    let dir = temp(&format!("sig{signal}"));
     let scene = short_capture(&dir);
     let out = dir.join("out");
     let mut child = snare(&[
@@ -213,7 +226,7 @@ fn ctrl_c_stops_cleanly_with_valid_outputs() {
     .unwrap();
     wait_for_checkpoint(&out, 0.05);
     let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
