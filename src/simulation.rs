@@ -841,11 +841,26 @@ impl Simulation {
         critical: Option<f64>,
     ) -> String {
         let advice = match (&self.scene.solver, critical) {
+            (Solver::Dynamic(d), Some(c)) if d.integrator.is_explicit() && dt > 0.9 * c => {
+                format!(
+                    "the explicit critical step is about {c:.3e} s (dt/critical = {:.2}): \
+                     reduce solver.dt below {:.2e} s or use an implicit integrator",
+                    dt / c,
+                    0.9 * c
+                )
+            }
+            // Below the linear limit the energy came from what a linearization does not see:
+            // slack threads snapping taut (a stiffness that switches on), contact onsets. The
+            // paper's slack deployment gains energy steadily at 0.5–0.64× and blows up at 0.76×
+            // (docs/reliability.md): advising "below 0.9×" there would send the user round in
+            // circles.
             (Solver::Dynamic(d), Some(c)) if d.integrator.is_explicit() => format!(
-                "the explicit critical step is about {c:.3e} s (dt/critical = {:.2}): reduce \
-                 solver.dt below {:.2e} s or use an implicit integrator",
+                "dt is within the explicit critical step of about {c:.3e} s (dt/critical = \
+                 {:.2}), so the energy came from what that linear limit does not see (slack \
+                 threads snapping taut, contact onsets): halve solver.dt (to {:.2e} s) or use \
+                 an implicit integrator",
                 dt / c,
-                0.9 * c
+                0.5 * dt
             ),
             _ => "reduce solver.dt, add damping, or check loads, supports and material values"
                 .to_string(),

@@ -48,6 +48,37 @@ fn critical_step_matches_the_chain_estimate() {
     }
 }
 
+/// The paper's slack, compactly folded deployment blows up *below* the linear estimate: at
+/// 1.5e-5 s (0.76× the 1.96e-5 s that `snare check` prints) its energy doubles by 0.58 s, as
+/// slack threads snap taut (at 1e-5 s it gains 5 % in 0.6 s, at 1.25e-5 s 9 %). The diagnosis
+/// must not tell the user to go below 0.9× (they already are) but to halve the step.
+#[test]
+fn a_blow_up_below_the_linear_limit_is_diagnosed_as_such() {
+    let text = std::fs::read_to_string("scenes/paper_deploy.ron")
+        .unwrap()
+        .replace("dt: 1e-5", "dt: 1.5e-5");
+    let mut sim = Simulation::from_ron_str(&text, "paper_deploy.ron").unwrap();
+    let err = sim.run().expect_err("the deployment at 1.5e-5 s blows up");
+    let failed = err.downcast_ref::<RunFailed>().expect("a RunFailed");
+    println!("{}", failed.message);
+    for needle in [
+        "dt/critical = 0.76",
+        "within the explicit critical step",
+        "halve solver.dt (to 7.50e-6 s)",
+    ] {
+        assert!(
+            failed.message.contains(needle),
+            "missing {needle:?}: {}",
+            failed.message
+        );
+    }
+    assert!(
+        !failed.message.contains("below 1.77e-5"),
+        "{}",
+        failed.message
+    );
+}
+
 /// Explicit at 0.9× the estimate stays bounded (energy error below 1e-3 of the swing's energy);
 /// at 1.5× the scene is refused, and forced, the blow-up is caught with a diagnosis.
 #[test]
