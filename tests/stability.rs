@@ -48,6 +48,22 @@ fn critical_step_matches_the_chain_estimate() {
     }
 }
 
+/// Run `sim`, which must blow up (`what`: the case), and check that its diagnosis names each
+/// of `needles`; the failure, for further checks.
+fn blow_up(sim: &mut Simulation, what: &str, needles: &[&str]) -> RunFailed {
+    let err = sim.run().expect_err(what);
+    let failed = err.downcast::<RunFailed>().expect("a RunFailed");
+    println!("{what}: {}", failed.message);
+    for needle in needles {
+        assert!(
+            failed.message.contains(needle),
+            "{what}: missing {needle:?}: {}",
+            failed.message
+        );
+    }
+    failed
+}
+
 /// The paper's slack, compactly folded deployment blows up *below* the linear estimate: at
 /// 1.5e-5 s (0.76× the 1.96e-5 s that `snare check` prints) its energy doubles by 0.58 s, as
 /// slack threads snap taut (at 1e-5 s it gains 5 % in 0.6 s, at 1.25e-5 s 9 %). The diagnosis
@@ -58,20 +74,15 @@ fn a_blow_up_below_the_linear_limit_is_diagnosed_as_such() {
         .unwrap()
         .replace("dt: 1e-5", "dt: 1.5e-5");
     let mut sim = Simulation::from_ron_str(&text, "paper_deploy.ron").unwrap();
-    let err = sim.run().expect_err("the deployment at 1.5e-5 s blows up");
-    let failed = err.downcast_ref::<RunFailed>().expect("a RunFailed");
-    println!("{}", failed.message);
-    for needle in [
-        "dt/critical = 0.76",
-        "within the explicit critical step",
-        "halve solver.dt (to 7.50e-6 s)",
-    ] {
-        assert!(
-            failed.message.contains(needle),
-            "missing {needle:?}: {}",
-            failed.message
-        );
-    }
+    let failed = blow_up(
+        &mut sim,
+        "the deployment at 1.5e-5 s",
+        &[
+            "dt/critical = 0.76",
+            "within the explicit critical step",
+            "halve solver.dt (to 7.50e-6 s)",
+        ],
+    );
     assert!(
         !failed.message.contains("below 1.77e-5"),
         "{}",
@@ -122,21 +133,16 @@ fn explicit_just_below_the_estimate_is_stable_and_above_it_is_refused_or_caught(
             true,
         ))
         .unwrap();
-        let err = forced.run().expect_err("1.5x must blow up");
-        let failed = err.downcast_ref::<RunFailed>().expect("a RunFailed");
-        println!("{elements} elements at 1.5x: {}", failed.message);
-        for needle in [
-            "t = ",
-            "dt = ",
-            "worst element: thread 0 element",
-            "critical step",
-        ] {
-            assert!(
-                failed.message.contains(needle),
-                "missing {needle:?}: {}",
-                failed.message
-            );
-        }
+        let failed = blow_up(
+            &mut forced,
+            &format!("{elements} elements at 1.5x"),
+            &[
+                "t = ",
+                "dt = ",
+                "worst element: thread 0 element",
+                "critical step",
+            ],
+        );
         let stopped = failed.summary.steps;
         assert!(stopped < 2000, "caught late: step {stopped}");
         assert!(

@@ -138,14 +138,16 @@ impl SpherePairs {
         // In pair order, sphere b's lower partners a arrive ascending (and before any of its
         // upper ones, all of which come in b's own run later), and a's upper partners arrive
         // ascending: every list ends up sorted.
+        let (cursor, neighbour) = (&mut self.cursor, &mut self.neighbour);
+        let mut list = |s: u32, other: u32| {
+            let c = &mut cursor[s as usize];
+            neighbour[*c as usize] = other;
+            *c += 1;
+        };
         for &(a, b) in pairs {
-            for (s, other) in [(a, b), (b, a)] {
-                if s == b && !across(a, b) {
-                    continue;
-                }
-                let c = &mut self.cursor[s as usize];
-                self.neighbour[*c as usize] = other;
-                *c += 1;
+            list(a, b);
+            if across(a, b) {
+                list(b, a);
             }
         }
     }
