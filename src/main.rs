@@ -303,6 +303,9 @@ fn main() -> ExitCode {
                     Some(c) => println!(", explicit critical step {:.3e} s", c.dt),
                     None => println!(),
                 }
+                if let Some(note) = sim.step_note() {
+                    println!("{note}");
+                }
                 ExitCode::SUCCESS
             }
             Err(e) => {

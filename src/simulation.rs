@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 use serde::Serialize;
 use snare_engine::Vec3;
+use snare_engine::ancf::AxialLaw;
 use snare_engine::build::build_world;
 use snare_engine::net::{cells, net_layout};
 use snare_engine::scene::{DynamicSolver, MassMatrix, Scene, Solver, load_scene_file, parse_scene};
@@ -354,6 +355,31 @@ impl Simulation {
     /// Parse, validate and build from RON text; `name` labels errors.
     pub fn from_ron_str(text: &str, name: &str) -> Result<Self> {
         Self::from_scene(parse_scene(text, name)?).with_context(|| format!("scene {name}"))
+    }
+
+    /// A note for an explicit run of a slack net above half the linear critical step, or
+    /// `None`. Threads that start slack and snap taut as the net unfolds are a stiffness that
+    /// switches on, which the linear estimate does not see: the paper's slack deployment and
+    /// capture gain energy from 0.5× and blow up at 0.64–0.76× of it (docs/reliability.md).
+    /// `snare check` prints it; the scene stays valid (the paper's own step, 0.51×, gets the
+    /// note: its deployment gains 3.7 % of its energy in 0.3 s).
+    pub fn step_note(&self) -> Option<String> {
+        let (Solver::Dynamic(d), Some(c)) = (&self.scene.solver, self.critical.as_ref()) else {
+            return None;
+        };
+        let slack =
+            self.scene.thread.axial == AxialLaw::Slack && !self.state.elements.slots.is_empty();
+        (d.integrator.is_explicit() && slack && d.dt > 0.5 * c.dt).then(|| {
+            format!(
+                "note: solver.dt = {:e} s is {:.2}x the linear critical step, and slack threads \
+                 snapping taut are a stiffness that estimate does not see: the paper's slack \
+                 deployment gains 3.7 % of its energy in 0.3 s at 0.51x and 0.26 % at 0.25x, and \
+                 blows up at 0.76x; use solver.dt <= {:.2e} s (0.25x) where the energy matters",
+                d.dt,
+                d.dt / c.dt,
+                0.25 * c.dt
+            )
+        })
     }
 
     /// Load, validate and build from a RON file.

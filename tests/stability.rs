@@ -83,6 +83,18 @@ fn a_blow_up_below_the_linear_limit_is_diagnosed_as_such() {
             "halve solver.dt (to 7.50e-6 s)",
         ],
     );
+    // `snare check` notes it from half the estimate (the paper's own step, 0.51×, is just
+    // above that line); a scene of taut threads (the pendulum, at 0.9×) is never noted.
+    assert!(sim.step_note().expect("a note at 0.76x").contains("0.76x"));
+    let note = |text: &str| {
+        Simulation::from_ron_str(text, "scene.ron")
+            .unwrap()
+            .step_note()
+    };
+    let deploy = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();
+    assert!(note(&deploy.replace("dt: 1e-5", "dt: 0.9e-5")).is_none());
+    assert!(note(&deploy.replace("dt: 1e-5", "dt: 1.25e-5")).is_some());
+    assert!(note(&std::fs::read_to_string("scenes/pendulum.ron").unwrap()).is_none());
     assert!(
         !failed.message.contains("below 1.77e-5"),
         "{}",
