@@ -165,17 +165,23 @@ struct SearchChunk {
     found: Vec<u32>,
 }
 
-fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
+/// The box `(lo, hi)` of element `el`'s Bézier control points `r_i, r_i + l r'_i/3,
+/// r_j − l r'_j/3, r_j` at `st`, which holds its cubic (the broadphase pads it, the
+/// narrowphase rejects candidates by it).
+pub fn control_box(st: &State, el: usize) -> (Vec3, Vec3) {
     let kind = &st.element_kinds[st.elements.kind[el] as usize];
     let [ri, gi, rj, gj] = st.gather(&st.q, el);
     let l = kind.cable.length / 3.0;
     let pts = [ri, ri + l * gi, rj - l * gj, rj];
     let lo = pts.iter().fold(Vec3::splat(Real::MAX), |a, p| a.min(*p));
     let hi = pts.iter().fold(Vec3::splat(Real::MIN), |a, p| a.max(*p));
-    Aabb::new(
-        lo - Vec3::splat(kind.radius + pad),
-        hi + Vec3::splat(kind.radius + pad),
-    )
+    (lo, hi)
+}
+
+fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
+    let (lo, hi) = control_box(st, el);
+    let r = Vec3::splat(st.element_kinds[st.elements.kind[el] as usize].radius + pad);
+    Aabb::new(lo - r, hi + r)
 }
 
 fn sphere_box(st: &State, k: usize, pad: Real) -> Aabb {

@@ -18,7 +18,7 @@
 //! `φ_xx = r_x·r_x + u·r_xx`), present only for an interior `ξ_c`. Sphere–sphere is the same
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 
-use crate::broadphase::Broadphase;
+use crate::broadphase::{Broadphase, control_box};
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
@@ -228,6 +228,8 @@ pub struct ContactSystem {
     pub forces: Vec<(u32, Vec3)>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
+    /// Each element's [`control_box`] at the last detection.
+    hulls: Vec<(Vec3, Vec3)>,
     /// Partial sums of the spheres' contact power, per chunk.
     power_parts: Vec<Real>,
 }
@@ -251,6 +253,7 @@ impl ContactSystem {
             spheres: SpherePairs::default(),
             forces: vec![],
             candidates: vec![],
+            hulls: vec![],
             power_parts: vec![],
         }
     }
@@ -264,24 +267,32 @@ impl ContactSystem {
         self.thread_contacts.clear();
         let pairs = std::mem::take(&mut self.broadphase.element_sphere);
         self.candidates.resize(pairs.len(), (0, 0.0, false));
+        // The cubic lies in the hull of its Bézier control points: a centre farther than
+        // `R_T + R_P` outside their box cannot touch, and needs no closest point (a candidate
+        // is mostly such a pair, inside the broadphase's skin but apart). The boxes are taken
+        // once per element, not per candidate (an element has a dozen candidates or more).
+        if !pairs.is_empty() {
+            self.hulls
+                .resize(st.elements.slots.len(), (Vec3::ZERO, Vec3::ZERO));
+            par::for_chunks(&mut self.hulls, par::CHUNK, |c, hulls| {
+                for (i, hull) in hulls.iter_mut().enumerate() {
+                    *hull = control_box(st, c * par::CHUNK + i);
+                }
+            });
+        }
+        let hulls = &self.hulls;
         let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
             let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
-            let e = st.gather(&st.q, el as usize);
             let centre = State::slot(&st.q, st.particles.slots[p as usize]);
-            // The cubic lies in the hull of its Bézier control points: a centre farther than
-            // `R_T + R_P` outside their box cannot touch, and needs no closest point (a
-            // candidate is mostly such a pair, inside the broadphase's skin but apart). Marked
-            // with a NaN ξ; its nodes are then apart too, so no neighbour's node contact
-            // depends on it.
+            // A pair apart is marked with a NaN ξ; its nodes are then apart too, so no
+            // neighbour's node contact depends on it.
             let reach = kind.radius + st.particles.radius[p as usize];
-            let third = kind.cable.length / 3.0;
-            let hull = [e[0], e[0] + e[1] * third, e[2] - e[3] * third, e[2]];
-            let lo = hull.iter().fold(Vec3::splat(Real::MAX), |a, x| a.min(*x));
-            let hi = hull.iter().fold(Vec3::splat(Real::MIN), |a, x| a.max(*x));
+            let (lo, hi) = hulls[el as usize];
             let outside = (lo - centre).max(centre - hi).max(Vec3::ZERO);
             *c = if outside.length_squared() >= reach * reach {
                 (el, Real::NAN, false)
             } else {
+                let e = st.gather(&st.q, el as usize);
                 let (xi, interior) = closest_point(&e, kind.cable.length, centre);
                 (el, xi, interior)
             };

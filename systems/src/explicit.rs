@@ -82,7 +82,7 @@ impl Explicit {
 
     fn accelerate(&mut self, st: &State, asm: &mut Assembler) {
         self.energies = asm.residual(st, 1.0, &mut self.r, None);
-        let (factor, r, acc) = (&self.factor, &self.r, &mut self.acc);
+        let (factor, r, acc) = (&mut self.factor, &self.r, &mut self.acc);
         asm.timers
             .time(Stage::Solve, || factor.solve_negated(r, acc));
     }

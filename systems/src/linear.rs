@@ -5,13 +5,15 @@
 use crate::pattern::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Par, Side};
-use snare_engine::Real;
+use snare_engine::{Real, Vec3};
 
 /// Why a factorization failed.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -174,17 +176,29 @@ impl NewtonSolver {
 
 /// A sparse Cholesky solver for the mass matrix. ANCF and point masses give `M = m ⊗ I₃` (every
 /// 3×3 block a multiple of the identity, whole slots fixed), so the slot-level matrix `m`, a
-/// third the size and a ninth of the entries, is factored and the three coordinates are solved
-/// as three right-hand sides at once: `x, y, z` of a slot are adjacent in the DOF vector, which
-/// is the row-major `n_slots × 3` matrix faer solves in place.
+/// third the size and a ninth of the entries, is factored (faer: AMD ordering, simplicial
+/// `P m Pᵀ = L Lᵀ`) and the three coordinates of a slot are solved at once, as one `Vec3`.
 ///
-/// The workspace of the triangular solves is allocated once, here: an explicit step solves
-/// with `M` every step and must not allocate.
+/// The two triangular solves are this type's own, on faer's factor: an explicit step does
+/// nothing else with `M`, every step, and on the capture scene (439 slots, 3,283 entries in
+/// `L`) faer's general solve (a permuted copy into a column-major workspace, three scalar
+/// columns, a reciprocal per column and solve) took ~18 µs a step, a fifth of the run
+/// (`docs/performance.md`). Here the reciprocals are taken once, a column's entries are
+/// `(row, value)` pairs read in one stream and each update is one `Vec3`. The arithmetic is
+/// faer's, in faer's order (`x_i −= l_ij x_j` down the columns, then `x_j = (x_j − Σ l_ij x_i)
+/// / l_jj` up them, the sum from the last entry), so the solutions are the same bits.
 pub struct CholeskySolver {
-    symbolic: SymbolicCholesky<usize>,
-    factor: Vec<Real>,
-    workspace: std::sync::Mutex<MemBuffer>,
-    slots: usize,
+    /// `1 / l_jj` per column of `L`.
+    recip: Vec<Real>,
+    /// Where each column's entries below the diagonal start in `below` (one past the last
+    /// column at the end).
+    col_ptr: Vec<usize>,
+    /// `(row, l_ij)` below the diagonal, column by column, rows ascending.
+    below: Vec<(u32, Real)>,
+    /// The ordering: row `k` of `L` is slot `order[k]`.
+    order: Vec<u32>,
+    /// The permuted right-hand side and solution (kept: an explicit step must not allocate).
+    work: Vec<Vec3>,
 }
 
 impl CholeskySolver {
@@ -195,18 +209,17 @@ impl CholeskySolver {
         let slots = col_ptr.len() - 1;
         let sym = SymbolicSparseColMat::new_checked(slots, slots, col_ptr, None, row_idx);
         let fail = |e: &dyn std::fmt::Debug| SolveError::Factor(format!("{e:?}"));
-        let symbolic = factorize_symbolic_cholesky(
-            sym.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .map_err(|e| fail(&e))?;
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(sym.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| fail(&e))?;
         let mut factor = vec![0.0; symbolic.len_val()];
-        let mut workspace = MemBuffer::new(StackReq::any_of(&[
+        let mut workspace = MemBuffer::new(
             symbolic.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<Real>(3, Par::Seq),
-        ]));
+        );
         symbolic
             .factorize_numeric_llt(
                 &mut factor,
@@ -218,23 +231,62 @@ impl CholeskySolver {
                 Default::default(),
             )
             .map_err(|e| fail(&e))?;
+        let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
+            unreachable!("the factorization is forced simplicial")
+        };
+        let (mut recip, mut below, mut starts) = (vec![], vec![], vec![0]);
+        for span in l.col_ptr().windows(2) {
+            // A column's first entry is its diagonal.
+            recip.push(factor[span[0]].recip());
+            for idx in span[0] + 1..span[1] {
+                below.push((l.row_idx()[idx] as u32, factor[idx]));
+            }
+            starts.push(below.len());
+        }
+        let order = match symbolic.perm() {
+            Some(p) => p.arrays().0.iter().map(|&k| k as u32).collect(),
+            None => (0..slots as u32).collect(),
+        };
         Ok(CholeskySolver {
-            symbolic,
-            factor,
-            workspace: std::sync::Mutex::new(workspace),
-            slots,
+            recip,
+            col_ptr: starts,
+            below,
+            order,
+            work: vec![Vec3::ZERO; slots],
         })
     }
 
-    /// Overwrite `rhs` with `M⁻¹ rhs`.
-    pub fn solve(&self, rhs: &mut [Real]) {
-        let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
-        LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
-            Conj::No,
-            faer::MatMut::from_row_major_slice_mut(rhs, self.slots, 3),
-            Par::Seq,
-            MemStack::new(&mut workspace),
-        );
+    /// Take `scale · rhs` into the workspace, permuted, for [`CholeskySolver::solve_into`]
+    /// (two steps, so one vector can be both the right-hand side and the solution).
+    fn load(&mut self, rhs: &[Real], scale: Real) {
+        for (x, &slot) in self.work.iter_mut().zip(&self.order) {
+            *x = Vec3::from_slice(&rhs[3 * slot as usize..]) * scale;
+        }
+    }
+
+    /// `out = M⁻¹ b` for the `b` [`CholeskySolver::load`] took.
+    fn solve_into(&mut self, out: &mut [Real]) {
+        let x = &mut self.work;
+        let columns = self.col_ptr.windows(2).zip(&self.recip);
+        // L y = P b, down the columns.
+        for (j, (span, &recip)) in columns.clone().enumerate() {
+            let xj = x[j] * recip;
+            x[j] = xj;
+            for &(i, l) in &self.below[span[0]..span[1]] {
+                x[i as usize] -= xj * l;
+            }
+        }
+        // Lᵀ z = y, up them.
+        for (j, (span, &recip)) in columns.enumerate().rev() {
+            let mut acc = Vec3::ZERO;
+            for &(i, l) in self.below[span[0]..span[1]].iter().rev() {
+                acc += x[i as usize] * l;
+            }
+            x[j] = (x[j] - acc) * recip;
+        }
+        for (x, &slot) in x.iter().zip(&self.order) {
+            x.write_to_slice(&mut out[3 * slot as usize..]);
+        }
     }
 }
 
@@ -275,16 +327,12 @@ impl MassSolver {
 
     /// `out = −M⁻¹ r` (the explicit acceleration from the residual): one pass for a diagonal
     /// mass, a negated copy and the triangular solves for a consistent one.
-    pub fn solve_negated(&self, r: &[Real], out: &mut [Real]) {
+    pub fn solve_negated(&mut self, r: &[Real], out: &mut [Real]) {
         let stream = crate::par::STREAM;
         match self {
             MassSolver::Cholesky(c) => {
-                crate::par::for_chunks(out, stream, |k, out| {
-                    out.iter_mut()
-                        .zip(&r[k * stream..])
-                        .for_each(|(o, r)| *o = -r);
-                });
-                c.solve(out);
+                c.load(r, -1.0);
+                c.solve_into(out);
             }
             MassSolver::Diagonal(inv) => crate::par::for_chunks(out, stream, |k, out| {
                 let (r, inv) = (&r[k * stream..], &inv[k * stream..]);
@@ -296,9 +344,12 @@ impl MassSolver {
     }
 
     /// Overwrite `rhs` with `M⁻¹ rhs`.
-    pub fn solve(&self, rhs: &mut [Real]) {
+    pub fn solve(&mut self, rhs: &mut [Real]) {
         match self {
-            MassSolver::Cholesky(c) => c.solve(rhs),
+            MassSolver::Cholesky(c) => {
+                c.load(rhs, 1.0);
+                c.solve_into(rhs);
+            }
             MassSolver::Diagonal(inv) => crate::par::for_chunks(rhs, crate::par::STREAM, |c, x| {
                 let inv = &inv[c * crate::par::STREAM..];
                 x.iter_mut().zip(inv).for_each(|(x, d)| *x *= d);
