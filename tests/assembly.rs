@@ -214,3 +214,31 @@ fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() 
         }
     }
 }
+
+/// The consistent mass solve (the slot-level Cholesky factor and its own triangular solves, on
+/// two threads sharing a knot, a bullet and a clamp) leaves a residual at round-off:
+/// `|M x − b| ≤ 1e-12 |M|∞ |x|∞` (a wrong triangle, a transposed entry or a permutation error
+/// is off by O(1)); the explicit stepper's `−M⁻¹ r` is the same solve, negated.
+#[test]
+fn consistent_mass_solve_inverts_the_mass_matrix() {
+    use snare::systems::linear::MassSolver;
+    let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
+    let asm = &mut sim.assembler;
+    let m = asm.mass(&sim.state);
+    let mut solver = MassSolver::new(&asm.pattern, &m, false).unwrap();
+    assert!(matches!(solver, MassSolver::Cholesky(_)));
+    let n = sim.state.n_dofs();
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 2.3).cos()).collect();
+    let mut x = b.clone();
+    solver.solve(&mut x);
+    let mut mx = vec![0.0; n];
+    asm.pattern.mul(&m, &x, &mut mx);
+    let m_max = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let x_max = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for (i, (a, b)) in mx.iter().zip(&b).enumerate() {
+        assert!((a - b).abs() <= 1e-12 * m_max * x_max, "DOF {i}: {a} vs {b}");
+    }
+    let mut negated = vec![0.0; n];
+    solver.solve_negated(&b, &mut negated);
+    assert!(negated.iter().zip(&x).all(|(a, b)| *a == -b));
+}
