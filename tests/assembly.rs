@@ -236,7 +236,10 @@ fn consistent_mass_solve_inverts_the_mass_matrix() {
     let m_max = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let x_max = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (i, (a, b)) in mx.iter().zip(&b).enumerate() {
-        assert!((a - b).abs() <= 1e-12 * m_max * x_max, "DOF {i}: {a} vs {b}");
+        assert!(
+            (a - b).abs() <= 1e-12 * m_max * x_max,
+            "DOF {i}: {a} vs {b}"
+        );
     }
     let mut negated = vec![0.0; n];
     solver.solve_negated(&b, &mut negated);

@@ -397,7 +397,7 @@ impl GeneralizedAlpha {
                 self.factored_for = None;
             }
             previous = res;
-            let solver = &self.solver;
+            let solver = &mut self.solver;
             asm.timers.time(Stage::Solve, || solver.solve(dx));
             x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             let dq = bp * max_abs(dx);

@@ -14,6 +14,7 @@ use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Par, Side};
 use snare_engine::{Real, Vec3};
+use std::ops::{AddAssign, Mul, Sub, SubAssign};
 
 /// Why a factorization failed.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -29,6 +30,81 @@ enum Factored {
     None,
     Cholesky,
     Lu,
+}
+
+/// The factor `L` of a simplicial sparse Cholesky `P A Pᵀ = L Lᵀ` (faer's), laid out for its
+/// two triangular solves, which are this crate's own: faer's general solve (a permuted copy
+/// into a column-major workspace, a loop per right-hand side, a reciprocal per column and
+/// solve, iterator adapters per entry) took ~18 µs a step on the capture scene's mass matrix
+/// (439 slots, 3,283 entries in `L`: a fifth of the run, `docs/performance.md`). Here the
+/// reciprocals are taken once per factorization, a column's entries are `(row, value)` pairs
+/// read in one stream, and an entry updates a whole `T` (a slot's `Vec3` for the mass, one
+/// DOF for a Newton matrix). The arithmetic is faer's, in faer's order (`x_i −= l_ij x_j` down
+/// the columns, then `x_j = (x_j − Σ l_ij x_i) / l_jj` up them, the sum from the last entry),
+/// so the solutions are the same bits.
+#[derive(Default)]
+struct Triangular {
+    /// `1 / l_jj` per column.
+    recip: Vec<Real>,
+    /// Where each column's entries below the diagonal start in `below` (one past the last
+    /// column at the end).
+    col_ptr: Vec<usize>,
+    /// `(row, l_ij)` below the diagonal, column by column, rows ascending.
+    below: Vec<(u32, Real)>,
+    /// The ordering: row `k` of `L` is row `order[k]` of `A`.
+    order: Vec<u32>,
+}
+
+impl Triangular {
+    /// Refill from faer's factor (`values` of `symbolic`); false (and empty) for a supernodal
+    /// one, which faer's own solve then handles.
+    fn fill(&mut self, symbolic: &SymbolicCholesky<usize>, values: &[Real]) -> bool {
+        self.recip.clear();
+        self.below.clear();
+        self.col_ptr.clear();
+        self.order.clear();
+        let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
+            return false;
+        };
+        self.col_ptr.push(0);
+        for span in l.col_ptr().windows(2) {
+            // A column's first entry is its diagonal.
+            self.recip.push(values[span[0]].recip());
+            let rows = &l.row_idx()[span[0] + 1..span[1]];
+            let entries = rows.iter().zip(&values[span[0] + 1..span[1]]);
+            self.below.extend(entries.map(|(&i, &v)| (i as u32, v)));
+            self.col_ptr.push(self.below.len());
+        }
+        match symbolic.perm() {
+            Some(p) => (self.order).extend(p.arrays().0.iter().map(|&k| k as u32)),
+            None => self.order.extend(0..l.nrows() as u32),
+        }
+        true
+    }
+
+    /// `x = (L Lᵀ)⁻¹ x` in `L`'s (permuted) order.
+    fn solve<T>(&self, x: &mut [T])
+    where
+        T: Copy + Default + Mul<Real, Output = T> + Sub<Output = T> + AddAssign + SubAssign,
+    {
+        let columns = self.col_ptr.windows(2).zip(&self.recip);
+        // L y = P b, down the columns.
+        for (j, (span, &recip)) in columns.clone().enumerate() {
+            let xj = x[j] * recip;
+            x[j] = xj;
+            for &(i, l) in &self.below[span[0]..span[1]] {
+                x[i as usize] -= xj * l;
+            }
+        }
+        // Lᵀ z = y, up them.
+        for (j, (span, &recip)) in columns.enumerate().rev() {
+            let mut acc = T::default();
+            for &(i, l) in self.below[span[0]..span[1]].iter().rev() {
+                acc += x[i as usize] * l;
+            }
+            x[j] = (x[j] - acc) * recip;
+        }
+    }
 }
 
 /// A sparse solver for a fixed pattern's Newton matrices: **Cholesky** when the matrix is
@@ -50,10 +126,14 @@ pub struct NewtonSolver {
     numeric: NumericLu<usize, Real>,
     cholesky: SymbolicCholesky<usize>,
     cholesky_values: Vec<Real>,
+    /// The Cholesky factor for [`Triangular`]'s solves, when faer's is simplicial.
+    triangular: Triangular,
+    /// The permuted right-hand side of those solves.
+    work: Vec<Real>,
     /// A symmetric matrix of this pattern was not positive definite.
     indefinite: bool,
     factored: Factored,
-    workspace: std::sync::Mutex<MemBuffer>,
+    workspace: MemBuffer,
 }
 
 /// A matrix is factored as symmetric when every entry is within this fraction of the largest
@@ -96,9 +176,11 @@ impl NewtonSolver {
             numeric: NumericLu::new(),
             cholesky_values: vec![0.0; cholesky.len_val()],
             cholesky,
+            triangular: Triangular::default(),
+            work: vec![0.0; pattern.dim()],
             indefinite: false,
             factored: Factored::None,
-            workspace: std::sync::Mutex::new(workspace),
+            workspace,
         }
     }
 
@@ -118,7 +200,7 @@ impl NewtonSolver {
         // (No symmetry pass once the pattern is known to go to LU.)
         let symmetric = !self.indefinite && self.symmetric(values);
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        let workspace = self.workspace.get_mut().unwrap_or_else(|e| e.into_inner());
+        let workspace = &mut self.workspace;
         if symmetric
             && self
                 .cholesky
@@ -134,6 +216,7 @@ impl NewtonSolver {
                 .is_ok()
         {
             self.factored = Factored::Cholesky;
+            (self.triangular).fill(&self.cholesky, &self.cholesky_values);
             return Ok(());
         }
         // A symmetric matrix that failed Cholesky is indefinite (a load past buckling): the
@@ -158,10 +241,20 @@ impl NewtonSolver {
     }
 
     /// Overwrite `rhs` with the solution of `A x = rhs` for the last factored `A`.
-    pub fn solve(&self, rhs: &mut [Real]) {
+    pub fn solve(&mut self, rhs: &mut [Real]) {
+        let t = &self.triangular;
+        if self.factored == Factored::Cholesky && !t.recip.is_empty() {
+            for (x, &row) in self.work.iter_mut().zip(&t.order) {
+                *x = rhs[row as usize];
+            }
+            t.solve(&mut self.work);
+            for (x, &row) in self.work.iter().zip(&t.order) {
+                rhs[row as usize] = *x;
+            }
+            return;
+        }
         let rhs = faer::MatMut::from_column_major_slice_mut(rhs, self.symbolic_matrix.nrows(), 1);
-        let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
-        let stack = MemStack::new(&mut workspace);
+        let stack = MemStack::new(&mut self.workspace);
         match self.factored {
             Factored::None => panic!("factor before solve"),
             Factored::Cholesky => LltRef::new(&self.cholesky, &self.cholesky_values)
@@ -176,28 +269,12 @@ impl NewtonSolver {
 
 /// A sparse Cholesky solver for the mass matrix. ANCF and point masses give `M = m ⊗ I₃` (every
 /// 3×3 block a multiple of the identity, whole slots fixed), so the slot-level matrix `m`, a
-/// third the size and a ninth of the entries, is factored (faer: AMD ordering, simplicial
-/// `P m Pᵀ = L Lᵀ`) and the three coordinates of a slot are solved at once, as one `Vec3`.
-///
-/// The two triangular solves are this type's own, on faer's factor: an explicit step does
-/// nothing else with `M`, every step, and on the capture scene (439 slots, 3,283 entries in
-/// `L`) faer's general solve (a permuted copy into a column-major workspace, three scalar
-/// columns, a reciprocal per column and solve) took ~18 µs a step, a fifth of the run
-/// (`docs/performance.md`). Here the reciprocals are taken once, a column's entries are
-/// `(row, value)` pairs read in one stream and each update is one `Vec3`. The arithmetic is
-/// faer's, in faer's order (`x_i −= l_ij x_j` down the columns, then `x_j = (x_j − Σ l_ij x_i)
-/// / l_jj` up them, the sum from the last entry), so the solutions are the same bits.
+/// third the size and a ninth of the entries, is factored (faer: AMD ordering, forced
+/// simplicial, it is factored once) and the three coordinates of a slot are solved at once, as
+/// one `Vec3` of [`Triangular`]'s solves. The permuted right-hand side is kept: an explicit
+/// step solves with `M` every step and must not allocate.
 pub struct CholeskySolver {
-    /// `1 / l_jj` per column of `L`.
-    recip: Vec<Real>,
-    /// Where each column's entries below the diagonal start in `below` (one past the last
-    /// column at the end).
-    col_ptr: Vec<usize>,
-    /// `(row, l_ij)` below the diagonal, column by column, rows ascending.
-    below: Vec<(u32, Real)>,
-    /// The ordering: row `k` of `L` is slot `order[k]`.
-    order: Vec<u32>,
-    /// The permuted right-hand side and solution (kept: an explicit step must not allocate).
+    factor: Triangular,
     work: Vec<Vec3>,
 }
 
@@ -216,13 +293,13 @@ impl CholeskySolver {
         let symbolic =
             factorize_symbolic_cholesky(sym.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
                 .map_err(|e| fail(&e))?;
-        let mut factor = vec![0.0; symbolic.len_val()];
+        let mut values = vec![0.0; symbolic.len_val()];
         let mut workspace = MemBuffer::new(
             symbolic.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
         );
         symbolic
             .factorize_numeric_llt(
-                &mut factor,
+                &mut values,
                 SparseColMatRef::new(sym.as_ref(), &m),
                 Side::Lower,
                 LltRegularization::default(),
@@ -231,27 +308,11 @@ impl CholeskySolver {
                 Default::default(),
             )
             .map_err(|e| fail(&e))?;
-        let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
-            unreachable!("the factorization is forced simplicial")
-        };
-        let (mut recip, mut below, mut starts) = (vec![], vec![], vec![0]);
-        for span in l.col_ptr().windows(2) {
-            // A column's first entry is its diagonal.
-            recip.push(factor[span[0]].recip());
-            for idx in span[0] + 1..span[1] {
-                below.push((l.row_idx()[idx] as u32, factor[idx]));
-            }
-            starts.push(below.len());
-        }
-        let order = match symbolic.perm() {
-            Some(p) => p.arrays().0.iter().map(|&k| k as u32).collect(),
-            None => (0..slots as u32).collect(),
-        };
+        let mut factor = Triangular::default();
+        let simplicial = factor.fill(&symbolic, &values);
+        debug_assert!(simplicial, "the factorization is forced simplicial");
         Ok(CholeskySolver {
-            recip,
-            col_ptr: starts,
-            below,
-            order,
+            factor,
             work: vec![Vec3::ZERO; slots],
         })
     }
@@ -259,32 +320,15 @@ impl CholeskySolver {
     /// Take `scale · rhs` into the workspace, permuted, for [`CholeskySolver::solve_into`]
     /// (two steps, so one vector can be both the right-hand side and the solution).
     fn load(&mut self, rhs: &[Real], scale: Real) {
-        for (x, &slot) in self.work.iter_mut().zip(&self.order) {
+        for (x, &slot) in self.work.iter_mut().zip(&self.factor.order) {
             *x = Vec3::from_slice(&rhs[3 * slot as usize..]) * scale;
         }
     }
 
     /// `out = M⁻¹ b` for the `b` [`CholeskySolver::load`] took.
     fn solve_into(&mut self, out: &mut [Real]) {
-        let x = &mut self.work;
-        let columns = self.col_ptr.windows(2).zip(&self.recip);
-        // L y = P b, down the columns.
-        for (j, (span, &recip)) in columns.clone().enumerate() {
-            let xj = x[j] * recip;
-            x[j] = xj;
-            for &(i, l) in &self.below[span[0]..span[1]] {
-                x[i as usize] -= xj * l;
-            }
-        }
-        // Lᵀ z = y, up them.
-        for (j, (span, &recip)) in columns.enumerate().rev() {
-            let mut acc = Vec3::ZERO;
-            for &(i, l) in self.below[span[0]..span[1]].iter().rev() {
-                acc += x[i as usize] * l;
-            }
-            x[j] = (x[j] - acc) * recip;
-        }
-        for (x, &slot) in x.iter().zip(&self.order) {
+        self.factor.solve(&mut self.work);
+        for (x, &slot) in self.work.iter().zip(&self.factor.order) {
             x.write_to_slice(&mut out[3 * slot as usize..]);
         }
     }
