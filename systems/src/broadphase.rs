@@ -38,6 +38,10 @@ pub struct Broadphase {
     pub element_sphere: Vec<(u32, u32)>,
     /// Candidate `(particle, particle)` pairs with the first below the second.
     pub sphere_sphere: Vec<(u32, u32)>,
+    /// The elements in some candidate pair, ascending (the narrowphase boxes only these).
+    pub near_elements: Vec<u32>,
+    /// Per element, whether it is in [`Broadphase::near_elements`] (kept for the next search).
+    near: Vec<bool>,
     /// Each chunk of spheres' pairs (kept, so a search allocates nothing once warm).
     chunks: Vec<SearchChunk>,
     /// The sphere cell grid of the last search (sphere–sphere pairs), if the cloud allows one.
@@ -220,6 +224,8 @@ impl Broadphase {
             searches: 0,
             element_sphere: vec![],
             sphere_sphere: vec![],
+            near_elements: vec![],
+            near: vec![],
             chunks: vec![],
             grid: SphereGrid::new(st, margin),
         };
@@ -334,6 +340,14 @@ impl Broadphase {
             self.sphere_sphere.extend_from_slice(&c.sphere_sphere);
         }
         self.chunks = chunks;
+        self.near.clear();
+        self.near.resize(st.elements.slots.len(), false);
+        for &(e, _) in &self.element_sphere {
+            self.near[e as usize] = true;
+        }
+        self.near_elements.clear();
+        let near = self.near.iter().enumerate().filter(|(_, near)| **near);
+        (self.near_elements).extend(near.map(|(e, _)| e as u32));
     }
 
     /// The candidate pairs of sphere `k` into `out`: elements ascending, then the spheres

@@ -228,7 +228,8 @@ pub struct ContactSystem {
     pub forces: Vec<(u32, Vec3)>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
-    /// Each element's [`control_box`] at the last detection.
+    /// Each element's [`control_box`] at the last detection (current for the broadphase's
+    /// `near_elements` only).
     hulls: Vec<(Vec3, Vec3)>,
     /// Partial sums of the spheres' contact power, per chunk.
     power_parts: Vec<Real>,
@@ -270,15 +271,12 @@ impl ContactSystem {
         // The cubic lies in the hull of its Bézier control points: a centre farther than
         // `R_T + R_P` outside their box cannot touch, and needs no closest point (a candidate
         // is mostly such a pair, inside the broadphase's skin but apart). The boxes are taken
-        // once per element, not per candidate (an element has a dozen candidates or more).
-        if !pairs.is_empty() {
-            self.hulls
-                .resize(st.elements.slots.len(), (Vec3::ZERO, Vec3::ZERO));
-            par::for_chunks(&mut self.hulls, par::CHUNK, |c, hulls| {
-                for (i, hull) in hulls.iter_mut().enumerate() {
-                    *hull = control_box(st, c * par::CHUNK + i);
-                }
-            });
+        // once per element in some candidate pair, not per candidate (such an element mostly
+        // has a dozen candidates or more; the net's other elements are not boxed at all).
+        self.hulls
+            .resize(st.elements.slots.len(), (Vec3::ZERO, Vec3::ZERO));
+        for &el in &self.broadphase.near_elements {
+            self.hulls[el as usize] = control_box(st, el as usize);
         }
         let hulls = &self.hulls;
         let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
