@@ -66,6 +66,9 @@ pub struct Checkpoint {
     pub(crate) stepper: StepperState,
     pub(crate) couplings: Vec<(u32, u32)>,
     pub(crate) anchor: Option<Vec<f64>>,
+    /// The spheres' anchor of their own pair list (checkpoints before it had one: `anchor`'s).
+    #[serde(default)]
+    pub(crate) sphere_anchor: Option<Vec<f64>>,
     pub(crate) estimator: Option<Vec<f64>>,
     pub(crate) deployment: Option<DeploymentObserver>,
     pub(crate) capture: Option<CaptureObserver>,

@@ -403,6 +403,16 @@ impl Simulation {
                 sim.state.q.len()
             );
         }
+        let spheres = sim.state.particle_dofs().len();
+        if c.anchor.as_ref().is_some_and(|a| a.len() != c.q.len())
+            || c.sphere_anchor.as_ref().is_some_and(|a| a.len() != spheres)
+        {
+            bail!(
+                "{}: the checkpoint's pair-search anchors do not match its scene's DOFs: damaged \
+                 checkpoint",
+                path.display()
+            );
+        }
         sim.resume = Some(Box::new(c));
         Ok(sim)
     }
@@ -414,7 +424,10 @@ impl Simulation {
         self.state.v.copy_from_slice(&c.v);
         stepper.restore(&c.stepper, c.time)?;
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
-            contact.broadphase.restore_anchor(&self.state, anchor);
+            let spheres = c.sphere_anchor.as_deref();
+            contact
+                .broadphase
+                .restore_anchors(&self.state, anchor, spheres);
         }
         if let (Some(est), Some(x)) = (self.estimator.as_mut(), &c.estimator) {
             est.restore_iterate(x);
@@ -454,11 +467,9 @@ impl Simulation {
             v: self.state.v.clone(),
             stepper: stepper.save(),
             couplings: self.assembler.couplings().to_vec(),
-            anchor: self
-                .assembler
-                .contact
-                .as_ref()
-                .map(|c| c.broadphase.anchor().to_vec()),
+            anchor: (self.assembler.contact.as_ref()).map(|c| c.broadphase.anchors().0.to_vec()),
+            sphere_anchor: (self.assembler.contact.as_ref())
+                .map(|c| c.broadphase.anchors().1.to_vec()),
             estimator: self.estimator.as_ref().map(|e| e.iterate().to_vec()),
             deployment: self.deployment.clone(),
             capture: self.capture.clone(),

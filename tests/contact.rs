@@ -315,3 +315,48 @@ fn winding_number_counts_what_the_bent_net_encloses() {
     let captured = sim.capture.as_mut().unwrap().observe(&sim.state);
     assert_eq!(captured, expected);
 }
+
+/// The broadphase keeps its two candidate lists apart: the thread moving through the spheres
+/// (0.02 m an update against a 0.05 m half skin) searches the element–sphere pairs again every
+/// few updates and never the sphere pairs, a sphere moving past the half skin searches the
+/// sphere pairs; after every update both lists hold every pair whose exact boxes overlap (a
+/// fresh search with no skin), so no contact can be missed.
+#[test]
+fn the_pair_lists_are_searched_apart_and_stay_supersets() {
+    use snare::engine::state::SlotKind;
+    use snare::systems::broadphase::Broadphase;
+    let sim = parse_scene(&throw(), "throw")
+        .map(Simulation::from_scene)
+        .unwrap()
+        .unwrap();
+    let mut st = sim.state.clone();
+    let mut b = Broadphase::new(&st, 0.1);
+    let spheres = st.particle_dofs();
+    let contains = |all: &[(u32, u32)], some: &[(u32, u32)]| some.iter().all(|p| all.contains(p));
+    let mut exact_pairs = 0;
+    for _ in 0..20 {
+        for s in 0..spheres.start / 3 {
+            if st.slot_kind[s] == SlotKind::Position {
+                st.q[3 * s + 2] += 0.02;
+            }
+        }
+        b.update(&st);
+        let exact = Broadphase::new(&st, 0.0);
+        assert!(contains(&b.element_sphere, &exact.element_sphere));
+        assert!(contains(&b.sphere_sphere, &exact.sphere_sphere));
+        exact_pairs += exact.element_sphere.len();
+    }
+    assert!(exact_pairs > 0, "the thread passed through the spheres");
+    assert!(
+        b.element_searches >= 6,
+        "{} element searches",
+        b.element_searches
+    );
+    assert_eq!(b.sphere_searches, 1, "the spheres did not move");
+    st.q[spheres.start] += 0.06;
+    b.update(&st);
+    assert_eq!(b.sphere_searches, 2);
+    let exact = Broadphase::new(&st, 0.0);
+    assert!(contains(&b.sphere_sphere, &exact.sphere_sphere));
+    assert!(contains(&b.element_sphere, &exact.element_sphere));
+}

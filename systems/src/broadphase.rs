@@ -6,9 +6,11 @@
 //! DEM codes' Verlet lists). Pairs are those whose padded boxes overlap: a superset of the
 //! contacts, which the narrowphase sorts out, and it stays a superset until some control point
 //! or centre has moved by half the margin. So [`Broadphase::update`] only measures the largest
-//! motion since the last pair search, and only past the skin refits both trees to the new boxes
-//! and searches again; every [`Broadphase::OPTIMIZE_EVERY`] searches the trees are incrementally
-//! re-optimized, so their quality does not decay as the net unfolds.
+//! motion since the last search of each list (element–sphere, sphere–sphere: each is searched
+//! again only when what it depends on has moved past the skin), refitting that list's tree to
+//! the new boxes; every [`Broadphase::OPTIMIZE_EVERY`] searches a tree is incrementally
+//! re-optimized, so its quality does not decay as the net unfolds. Sphere pairs come from a
+//! cell grid (below), the parry sphere tree only where the grid cannot bin the cloud.
 //!
 //! parry3d-f64 rather than parry3d (f32): the state is f64, and an f32 tree would need a
 //! conversion of every box every step plus outward rounding to stay conservative; the f64 tree
@@ -28,12 +30,16 @@ pub struct Broadphase {
     elements: Bvh,
     spheres: Bvh,
     workspace: BvhWorkspace,
-    /// `q` at the last pair search.
+    /// `q` at the last element–sphere search.
     anchor: Vec<Real>,
+    /// The spheres' coordinates at the last sphere–sphere search.
+    sphere_anchor: Vec<Real>,
     /// Longest element length over 3: how far a control point moves per unit gradient change.
     reach: Real,
-    /// Pair searches so far.
-    pub searches: usize,
+    /// Element–sphere searches so far.
+    pub element_searches: usize,
+    /// Sphere–sphere searches so far (the sphere kernel rebuilds its lists after each).
+    pub sphere_searches: usize,
     /// Candidate `(element, particle)` pairs, particle-major, elements ascending.
     pub element_sphere: Vec<(u32, u32)>,
     /// Candidate `(particle, particle)` pairs with the first below the second.
@@ -161,12 +167,18 @@ impl SphereGrid {
 /// Spheres per task of the pair search.
 const SEARCH_CHUNK: usize = 256;
 
-/// The pairs of one chunk of spheres, and one query's hits.
+/// One list's pairs of one chunk of spheres, and one query's hits.
 #[derive(Default)]
 struct SearchChunk {
-    element_sphere: Vec<(u32, u32)>,
-    sphere_sphere: Vec<(u32, u32)>,
+    pairs: Vec<(u32, u32)>,
     found: Vec<u32>,
+}
+
+/// Which of the two candidate lists a search is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pairs {
+    ElementSphere,
+    SphereSphere,
 }
 
 /// The box `(lo, hi)` of element `el`'s Bézier control points `r_i, r_i + l r'_i/3,
@@ -195,7 +207,7 @@ fn sphere_box(st: &State, k: usize, pad: Real) -> Aabb {
 }
 
 impl Broadphase {
-    /// Trees are re-optimized after this many updates.
+    /// Trees are re-optimized after this many searches.
     pub const OPTIMIZE_EVERY: usize = 64;
 
     /// Build both trees at the state `st` with skin `margin`.
@@ -220,8 +232,10 @@ impl Broadphase {
             spheres,
             workspace: BvhWorkspace::default(),
             anchor: st.q.clone(),
+            sphere_anchor: st.q[st.particle_dofs()].to_vec(),
             reach,
-            searches: 0,
+            element_searches: 0,
+            sphere_searches: 0,
             element_sphere: vec![],
             sphere_sphere: vec![],
             near_elements: vec![],
@@ -230,14 +244,20 @@ impl Broadphase {
             grid: SphereGrid::new(st, margin),
         };
         b.grid.bin(st);
-        b.collect(st);
+        b.collect(st, Pairs::ElementSphere);
+        b.collect(st, Pairs::SphereSphere);
         b
     }
 
-    /// Bring the pairs up to date with `st`: nothing to do while every control point and
-    /// centre is within the skin of where it was at the last search; past it, refit the trees
-    /// and search again. Returns whether it searched.
+    /// Bring the pairs up to date with `st`. The two lists are kept apart: the element–sphere
+    /// pairs while every element's control points and every centre are within half the skin
+    /// of where they were at the last element search, the sphere pairs while every centre is
+    /// within it of where it was at the last sphere search. A net's threads whip and strain
+    /// far faster than the debris moves (the capture scene's elements call for a search every
+    /// ~12 steps, its spheres seldom), so the sphere pairs are not searched again each time.
+    /// Returns whether it searched.
     pub fn update(&mut self, st: &State) -> bool {
+        let elements = !st.elements.slots.is_empty();
         let moved = |slots: std::ops::Range<usize>| {
             let (mut position, mut gradient): (Real, Real) = (0.0, 0.0);
             for s in slots {
@@ -252,116 +272,161 @@ impl Broadphase {
         };
         let larger = |a: (Real, Real), b: (Real, Real)| (a.0.max(b.0), a.1.max(b.1));
         // The spheres (the last slots, all positions) in one flat pass over their coordinates,
-        // without a slot kind to look up.
+        // without a slot kind to look up: the motion since each list's search (since the
+        // element search only if there are elements).
         let dofs = st.particle_dofs();
-        let (x, anchor) = (
+        let (x, anchor, sphere_anchor) = (
             st.q[dofs.clone()].as_chunks::<3>().0,
             self.anchor[dofs.clone()].as_chunks::<3>().0,
+            self.sphere_anchor.as_chunks::<3>().0,
         );
         let spheres = |r: std::ops::Range<usize>| {
-            let (x, a) = (&x[r.clone()], &anchor[r]);
-            let d2 = |i: usize| (Vec3::from_array(x[i]) - Vec3::from_array(a[i])).length_squared();
-            (max_lanes(x.len(), d2), 0.0)
+            let x = &x[r.clone()];
+            let since = |a: &[[Real; 3]]| {
+                let d2 =
+                    |i: usize| (Vec3::from_array(x[i]) - Vec3::from_array(a[i])).length_squared();
+                max_lanes(x.len(), d2)
+            };
+            let for_elements = if elements {
+                since(&anchor[r.clone()])
+            } else {
+                0.0
+            };
+            (for_elements, since(&sphere_anchor[r]))
         };
-        let sphere_part = par::reduce(x.len(), par::CHUNK, (0.0, 0.0), spheres, larger);
+        let (for_elements, for_spheres) =
+            par::reduce(x.len(), par::CHUNK, (0.0, 0.0), spheres, larger);
         let threads = par::reduce(dofs.start / 3, par::CHUNK, (0.0, 0.0), moved, larger);
-        let (position, gradient) = larger(threads, sphere_part);
-        let (position, gradient) = (position.sqrt(), gradient.sqrt());
-        if position + self.reach * gradient < self.pad {
-            return false;
+        let control_points = threads.0.sqrt() + self.reach * threads.1.sqrt();
+        let search_elements = elements && control_points.max(for_elements.sqrt()) >= self.pad;
+        let search_spheres = for_spheres.sqrt() >= self.pad;
+        if search_elements {
+            self.search_elements(st);
         }
-        self.refit_and_search(st);
-        true
+        if search_spheres {
+            self.search_spheres(st);
+        }
+        search_elements || search_spheres
     }
 
-    /// Refit both trees to the boxes of `st` and search the pairs again (what
+    /// Refit both trees to the boxes of `st` and search both lists again (what
     /// [`Broadphase::update`] does past the skin; `benches/broadphase.rs` measures it against
     /// a rebuild from scratch, [`Broadphase::new`]).
     pub fn refit_and_search(&mut self, st: &State) {
+        self.search_elements(st);
+        self.search_spheres(st);
+    }
+
+    /// Refit the element tree to the boxes of `st` and search the element–sphere pairs.
+    fn search_elements(&mut self, st: &State) {
         for e in 0..st.elements.slots.len() {
             let fat = element_box(st, e, self.pad);
             self.elements.insert_or_update_partially(fat, e as u32, 0.0);
         }
         self.elements.refit(&mut self.workspace);
-        let optimize = (self.searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY);
-        if optimize {
+        if (self.element_searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY) {
             self.elements.optimize_incremental(&mut self.workspace);
         }
-        // The sphere tree only where the grid cannot bin the cloud (it refits every leaf, so
-        // it is current whenever it is used).
+        self.anchor.copy_from_slice(&st.q);
+        self.collect(st, Pairs::ElementSphere);
+    }
+
+    /// Bin the spheres of `st` (or, where the grid cannot bin the cloud, refit the sphere tree,
+    /// every leaf, so it is current whenever it is used) and search the sphere pairs.
+    fn search_spheres(&mut self, st: &State) {
         if !self.grid.bin(st) {
             for k in 0..st.particles.slots.len() {
                 let fat = sphere_box(st, k, self.pad);
                 self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
             }
             self.spheres.refit(&mut self.workspace);
-            if optimize {
+            if (self.sphere_searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY) {
                 self.spheres.optimize_incremental(&mut self.workspace);
             }
         }
-        self.anchor.copy_from_slice(&st.q);
-        self.collect(st);
+        self.sphere_anchor
+            .copy_from_slice(&st.q[st.particle_dofs()]);
+        self.collect(st, Pairs::SphereSphere);
     }
 
-    /// `q` at the last pair search (what a checkpoint saves).
-    pub fn anchor(&self) -> &[Real] {
-        &self.anchor
+    /// `q` at the last element search and the spheres' coordinates at the last sphere search
+    /// (what a checkpoint saves).
+    pub fn anchors(&self) -> (&[Real], &[Real]) {
+        (&self.anchor, &self.sphere_anchor)
     }
 
-    /// Search again at the coordinates `anchor` (from [`Broadphase::anchor`] of a run of the same
-    /// scene): the pairs and the skin test are then those of that run, whatever the trees'
-    /// shapes (a pair set does not depend on the tree).
-    pub fn restore_anchor(&mut self, st: &State, anchor: &[Real]) {
+    /// Search again at the coordinates of [`Broadphase::anchors`] (from a run of the same
+    /// scene; the spheres' at `anchor`'s if `sphere_anchor` is `None`): the pairs and the skin
+    /// tests are then those of that run, whatever the trees' shapes (a pair set does not
+    /// depend on the tree).
+    pub fn restore_anchors(&mut self, st: &State, anchor: &[Real], sphere_anchor: Option<&[Real]>) {
         let mut at = st.clone();
         at.q.copy_from_slice(anchor);
-        self.refit_and_search(&at);
+        self.search_elements(&at);
+        if let Some(a) = sphere_anchor {
+            at.q[st.particle_dofs()].copy_from_slice(a);
+        }
+        self.search_spheres(&at);
     }
 
-    /// Search the pairs of every sphere: chunks of spheres in parallel, each into its own
-    /// lists, joined in chunk order (the same lists whatever the thread count).
-    fn collect(&mut self, st: &State) {
-        self.searches += 1;
+    /// Search one list for every sphere: chunks of spheres in parallel, each into its own
+    /// list, joined in chunk order (the same list whatever the thread count).
+    fn collect(&mut self, st: &State, pairs: Pairs) {
         let n = st.particles.slots.len();
         let mut chunks = std::mem::take(&mut self.chunks);
         chunks.resize_with(n.div_ceil(SEARCH_CHUNK), SearchChunk::default);
         let this = &*self;
         par::for_chunks(&mut chunks, 1, |c, chunk| {
             let chunk = &mut chunk[0];
-            chunk.element_sphere.clear();
-            chunk.sphere_sphere.clear();
+            chunk.pairs.clear();
             for k in c * SEARCH_CHUNK..((c + 1) * SEARCH_CHUNK).min(n) {
-                this.search_sphere(st, k, chunk);
+                match pairs {
+                    Pairs::ElementSphere => this.elements_of(st, k, chunk),
+                    Pairs::SphereSphere => this.spheres_of(st, k, chunk),
+                }
             }
         });
-        self.element_sphere.clear();
-        self.sphere_sphere.clear();
+        let list = match pairs {
+            Pairs::ElementSphere => {
+                self.element_searches += 1;
+                &mut self.element_sphere
+            }
+            Pairs::SphereSphere => {
+                self.sphere_searches += 1;
+                &mut self.sphere_sphere
+            }
+        };
+        list.clear();
         for c in &chunks {
-            self.element_sphere.extend_from_slice(&c.element_sphere);
-            self.sphere_sphere.extend_from_slice(&c.sphere_sphere);
+            list.extend_from_slice(&c.pairs);
         }
         self.chunks = chunks;
-        self.near.clear();
-        self.near.resize(st.elements.slots.len(), false);
-        for &(e, _) in &self.element_sphere {
-            self.near[e as usize] = true;
+        if pairs == Pairs::ElementSphere {
+            self.near.clear();
+            self.near.resize(st.elements.slots.len(), false);
+            for &(e, _) in &self.element_sphere {
+                self.near[e as usize] = true;
+            }
+            self.near_elements.clear();
+            let near = self.near.iter().enumerate().filter(|(_, near)| **near);
+            (self.near_elements).extend(near.map(|(e, _)| e as u32));
         }
-        self.near_elements.clear();
-        let near = self.near.iter().enumerate().filter(|(_, near)| **near);
-        (self.near_elements).extend(near.map(|(e, _)| e as u32));
     }
 
-    /// The candidate pairs of sphere `k` into `out`: elements ascending, then the spheres
-    /// above `k` ascending.
-    fn search_sphere(&self, st: &State, k: usize, out: &mut SearchChunk) {
-        let found = &mut out.found;
-        let query = sphere_box(st, k, self.pad);
-        if !st.elements.slots.is_empty() {
-            found.clear();
-            found.extend(self.elements.intersect_aabb(&query));
-            found.sort_unstable();
-            out.element_sphere
-                .extend(found.iter().map(|&e| (e, k as u32)));
+    /// The candidate elements of sphere `k`, ascending, into `out` as `(element, k)`.
+    fn elements_of(&self, st: &State, k: usize, out: &mut SearchChunk) {
+        if st.elements.slots.is_empty() {
+            return;
         }
+        let found = &mut out.found;
+        found.clear();
+        found.extend(self.elements.intersect_aabb(&sphere_box(st, k, self.pad)));
+        found.sort_unstable();
+        out.pairs.extend(found.iter().map(|&e| (e, k as u32)));
+    }
+
+    /// The candidate spheres above `k`, ascending, into `out` as `(k, j)`.
+    fn spheres_of(&self, st: &State, k: usize, out: &mut SearchChunk) {
         // Sphere pairs by their centre distance, not their boxes (a box test keeps the 26
         // lattice neighbours, a distance test the 6 that can touch): they are candidates
         // while within `R_a + R_b` plus the skin, as each may move half the skin.
@@ -375,6 +440,7 @@ impl Broadphase {
             let reach = rk + radius[j] + 2.0 * self.pad;
             j > k && (Vec3::from_array(x[j]) - ck).length_squared() < reach * reach
         };
+        let found = &mut out.found;
         found.clear();
         if self.grid.binned {
             self.grid.neighbours(k, |j| {
@@ -383,10 +449,10 @@ impl Broadphase {
                 }
             });
         } else {
+            let query = sphere_box(st, k, self.pad);
             found.extend(self.spheres.intersect_aabb(&query).filter(near));
         }
         found.sort_unstable();
-        out.sphere_sphere
-            .extend(found.iter().map(|&j| (k as u32, j)));
+        out.pairs.extend(found.iter().map(|&j| (k as u32, j)));
     }
 }

@@ -457,7 +457,13 @@ impl ContactSystem {
         // that compute them; not in the audit's list (its power is taken from the totals).
         let b = &self.broadphase;
         let dofs = st.particle_dofs();
-        (self.spheres).evaluate(st, &b.sphere_sphere, b.searches, pen, &mut residual[dofs]);
+        (self.spheres).evaluate(
+            st,
+            &b.sphere_sphere,
+            b.sphere_searches,
+            pen,
+            &mut residual[dofs],
+        );
         energy += self.spheres.energy();
         if let Some(add) = blocks {
             for c in self.sphere_contacts(st) {
