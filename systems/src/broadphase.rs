@@ -181,17 +181,26 @@ enum Pairs {
     SphereSphere,
 }
 
-/// The box `(lo, hi)` of element `el`'s Bézier control points `r_i, r_i + l r'_i/3,
-/// r_j − l r'_j/3, r_j` at `st`, which holds its cubic (the broadphase pads it, the
-/// narrowphase rejects candidates by it).
-pub fn control_box(st: &State, el: usize) -> (Vec3, Vec3) {
+/// Element `el`'s Bézier control points `r_i, r_i + l r'_i/3, r_j − l r'_j/3, r_j` at `st`:
+/// the cubic is their Bézier curve, so it lies in their convex hull.
+pub fn control_points(st: &State, el: usize) -> [Vec3; 4] {
     let kind = &st.element_kinds[st.elements.kind[el] as usize];
     let [ri, gi, rj, gj] = st.gather(&st.q, el);
     let l = kind.cable.length / 3.0;
-    let pts = [ri, ri + l * gi, rj - l * gj, rj];
-    let lo = pts.iter().fold(Vec3::splat(Real::MAX), |a, p| a.min(*p));
-    let hi = pts.iter().fold(Vec3::splat(Real::MIN), |a, p| a.max(*p));
+    [ri, ri + l * gi, rj - l * gj, rj]
+}
+
+/// The box `(lo, hi)` of `points`.
+pub fn bounds(points: &[Vec3; 4]) -> (Vec3, Vec3) {
+    let lo = points.iter().fold(Vec3::splat(Real::MAX), |a, p| a.min(*p));
+    let hi = points.iter().fold(Vec3::splat(Real::MIN), |a, p| a.max(*p));
     (lo, hi)
+}
+
+/// The box of element `el`'s [`control_points`] at `st`, which holds its cubic (the
+/// broadphase pads it, the narrowphase rejects candidates by it).
+pub fn control_box(st: &State, el: usize) -> (Vec3, Vec3) {
+    bounds(&control_points(st, el))
 }
 
 fn element_box(st: &State, el: usize, pad: Real) -> Aabb {

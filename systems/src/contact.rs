@@ -18,7 +18,7 @@
 //! `φ_xx = r_x·r_x + u·r_xx`), present only for an interior `ξ_c`. Sphere–sphere is the same
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 
-use crate::broadphase::{Broadphase, control_box};
+use crate::broadphase::{Broadphase, bounds, control_box, control_points};
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
@@ -185,6 +185,34 @@ impl TunnelWatch {
     }
 }
 
+/// Whether `centre` lies `reach` or more outside the box `(lo, hi)`.
+fn apart((lo, hi): (Vec3, Vec3), centre: Vec3, reach: Real) -> bool {
+    let outside = (lo - centre).max(centre - hi).max(Vec3::ZERO);
+    outside.length_squared() >= reach * reach
+}
+
+/// How often [`apart_subdivided`] halves a candidate's cubic: into eighths, where needed. Of
+/// the capture scene's candidates inside their element's control box, 99 % turn out apart; the
+/// boxes of the halves prove 46 % of them so, of the quarters 68 %, of the eighths 82 %, of the
+/// sixteenths 91 %, each for a few box tests instead of a closest-point iteration; the
+/// contact stage is shortest from eighths on (`docs/performance.md`).
+const SUBDIVISIONS: u32 = 3;
+
+/// Whether the cubic Bézier curve of `points` lies `reach` or more from `centre`, proved by
+/// the boxes of its halves (de Casteljau at ½), of theirs, `depth` times: each piece lies in
+/// its own control points' box, and the pieces' boxes hug the curve ever closer. Exact: true
+/// only if no point of the curve is within `reach` (false may still be apart).
+fn apart_subdivided(points: &[Vec3; 4], centre: Vec3, reach: Real, depth: u32) -> bool {
+    let [p0, p1, p2, p3] = *points;
+    let (a, m, b) = ((p0 + p1) * 0.5, (p1 + p2) * 0.5, (p2 + p3) * 0.5);
+    let (a2, b1) = ((a + m) * 0.5, (m + b) * 0.5);
+    let mid = (a2 + b1) * 0.5;
+    [[p0, a, a2, mid], [mid, b1, b, p3]].iter().all(|half| {
+        apart(bounds(half), centre, reach)
+            || (depth > 1 && apart_subdivided(half, centre, reach, depth - 1))
+    })
+}
+
 /// The closest point of an element's cubic to `p`: `(ξ, interior)`.
 pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
     // The best of five samples, each distance computed once (ties to the lower ξ).
@@ -285,9 +313,12 @@ impl ContactSystem {
             // A pair apart is marked with a NaN ξ; its nodes are then apart too, so no
             // neighbour's node contact depends on it.
             let reach = kind.radius + st.particles.radius[p as usize];
-            let (lo, hi) = hulls[el as usize];
-            let outside = (lo - centre).max(centre - hi).max(Vec3::ZERO);
-            *c = if outside.length_squared() >= reach * reach {
+            // Past the element's box, the boxes of its pieces (most candidates left are apart
+            // too: `SUBDIVISIONS`).
+            let points = || control_points(st, el as usize);
+            *c = if apart(hulls[el as usize], centre, reach)
+                || apart_subdivided(&points(), centre, reach, SUBDIVISIONS)
+            {
                 (el, Real::NAN, false)
             } else {
                 let e = st.gather(&st.q, el as usize);
@@ -481,5 +512,58 @@ impl ContactSystem {
             }
         }
         energy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The subdivided boxes never call a touching pair apart. Over 4,000 curved cubics, a
+    /// centre just within `reach` of a point of the curve (0.99–0.999 of it: touching by
+    /// construction) is never rejected, and every centre farther off (up to 1.7 reach) that
+    /// [`apart_subdivided`] rejects is at least `reach` from the curve sampled at 4,097 points
+    /// (samples only overestimate a distance); and a good share of the pairs apart that the
+    /// whole control box keeps are rejected (else the pieces would be useless).
+    #[test]
+    fn subdivided_boxes_reject_only_pairs_apart() {
+        let (l, reach) = (0.5, 0.15);
+        let (mut rejected, mut apart_in_box) = (0, 0);
+        for n in 0..4000 {
+            let f = |k: u32| (n as Real * 0.731 + k as Real * 1.37).sin();
+            let e = [
+                Vec3::new(f(0), f(1), f(2)) * 0.1,
+                Vec3::new(1.0 + f(3), f(4), f(5)) * 1.5,
+                Vec3::new(0.5 + f(6) * 0.1, f(7) * 0.2, f(8) * 0.1),
+                Vec3::new(1.0 + f(9), f(10), f(11)) * 1.5,
+            ];
+            let third = l / 3.0;
+            let points = [e[0], e[0] + e[1] * third, e[2] - e[3] * third, e[2]];
+            let on = Shape::at(0.5 + 0.5 * f(12), l).position(&e);
+            let direction = Vec3::new(f(13), f(14), f(15)).normalize();
+            let scale = if n % 2 == 0 {
+                0.9945 + 0.0045 * f(16)
+            } else {
+                1.0 + 0.7 * f(16).abs()
+            };
+            let centre = on + direction * (reach * scale);
+            let rejects = apart_subdivided(&points, centre, reach, SUBDIVISIONS);
+            if scale < 1.0 {
+                assert!(!rejects, "case {n}: a touching centre rejected");
+                continue;
+            }
+            let distance = (0..=4096)
+                .map(|i| (Shape::at(i as Real / 4096.0, l).position(&e) - centre).length())
+                .fold(Real::INFINITY, Real::min);
+            if rejects {
+                assert!(distance >= reach, "case {n}: {distance} < {reach}");
+            }
+            if distance >= reach && !apart(bounds(&points), centre, reach) {
+                apart_in_box += 1;
+                rejected += usize::from(rejects);
+            }
+        }
+        println!("{rejected} of {apart_in_box} rejected");
+        assert!(rejected > apart_in_box / 4, "{rejected} of {apart_in_box}");
     }
 }
