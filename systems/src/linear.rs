@@ -271,7 +271,7 @@ impl NewtonSolver {
 /// 3×3 block a multiple of the identity, whole slots fixed), so the slot-level matrix `m`, a
 /// third the size and a ninth of the entries, is factored (faer: AMD ordering, forced
 /// simplicial, it is factored once) and the three coordinates of a slot are solved at once, as
-/// one `Vec3` of [`Triangular`]'s solves. The permuted right-hand side is kept: an explicit
+/// one `Vec3` of `Triangular`'s solves. The permuted right-hand side is kept: an explicit
 /// step solves with `M` every step and must not allocate.
 pub struct CholeskySolver {
     factor: Triangular,
