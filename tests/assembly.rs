@@ -167,8 +167,7 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
 
 /// The Newton solver factors a symmetric positive definite matrix by Cholesky, a nonsymmetric
 /// one (viscous damping's position Jacobian) and an indefinite symmetric one by LU, and each
-/// solve leaves a residual at round-off: `|S x - b| ≤ 1e-12 |S|∞ |x|` (a wrong triangle or a
-/// permutation error is off by O(1)).
+/// solve leaves a residual at round-off ([`check_solve`]).
 #[test]
 fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() {
     use snare::systems::linear::NewtonSolver;
@@ -202,23 +201,38 @@ fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() 
             cholesky,
             "damping {damping}, mass × {mass_factor}"
         );
-        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 2.3).cos()).collect();
-        let mut x = b.clone();
-        solver.solve(&mut x);
-        let mut sx = vec![0.0; n];
-        asm.pattern.mul(&s, &x, &mut sx);
-        let s_max = s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let x_max = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        for (a, b) in sx.iter().zip(&b) {
-            assert!((a - b).abs() <= 1e-12 * s_max * x_max, "{a} vs {b}");
-        }
+        check_solve(&asm.pattern, &s, |x| solver.solve(x));
     }
 }
 
+/// `x = A⁻¹ b` by `solve` for `b_i = cos(2.3 i)`, checked to leave a residual at round-off,
+/// `|A x − b| ≤ 1e-12 |A|∞ |x|∞` (a wrong triangle, a transposed entry or a permutation error
+/// is off by O(1)); returns `(b, x)`.
+fn check_solve(
+    pattern: &snare::systems::pattern::BlockPattern,
+    a: &[f64],
+    solve: impl FnOnce(&mut [f64]),
+) -> (Vec<f64>, Vec<f64>) {
+    let n = pattern.dim();
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 2.3).cos()).collect();
+    let mut x = b.clone();
+    solve(&mut x);
+    let mut ax = vec![0.0; n];
+    pattern.mul(a, &x, &mut ax);
+    let a_max = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let x_max = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (i, (l, r)) in ax.iter().zip(&b).enumerate() {
+        assert!(
+            (l - r).abs() <= 1e-12 * a_max * x_max,
+            "DOF {i}: {l} vs {r}"
+        );
+    }
+    (b, x)
+}
+
 /// The consistent mass solve (the slot-level Cholesky factor and its own triangular solves, on
-/// two threads sharing a knot, a bullet and a clamp) leaves a residual at round-off:
-/// `|M x − b| ≤ 1e-12 |M|∞ |x|∞` (a wrong triangle, a transposed entry or a permutation error
-/// is off by O(1)); the explicit stepper's `−M⁻¹ r` is the same solve, negated.
+/// two threads sharing a knot, a bullet and a clamp) leaves a residual at round-off
+/// ([`check_solve`]); the explicit stepper's `−M⁻¹ r` is the same solve, negated.
 #[test]
 fn consistent_mass_solve_inverts_the_mass_matrix() {
     use snare::systems::linear::MassSolver;
@@ -227,21 +241,8 @@ fn consistent_mass_solve_inverts_the_mass_matrix() {
     let m = asm.mass(&sim.state);
     let mut solver = MassSolver::new(&asm.pattern, &m, false).unwrap();
     assert!(matches!(solver, MassSolver::Cholesky(_)));
-    let n = sim.state.n_dofs();
-    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 2.3).cos()).collect();
-    let mut x = b.clone();
-    solver.solve(&mut x);
-    let mut mx = vec![0.0; n];
-    asm.pattern.mul(&m, &x, &mut mx);
-    let m_max = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let x_max = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    for (i, (a, b)) in mx.iter().zip(&b).enumerate() {
-        assert!(
-            (a - b).abs() <= 1e-12 * m_max * x_max,
-            "DOF {i}: {a} vs {b}"
-        );
-    }
-    let mut negated = vec![0.0; n];
+    let (b, x) = check_solve(&asm.pattern, &m, |x| solver.solve(x));
+    let mut negated = vec![0.0; b.len()];
     solver.solve_negated(&b, &mut negated);
     assert!(negated.iter().zip(&x).all(|(a, b)| *a == -b));
 }
