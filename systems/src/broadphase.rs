@@ -306,8 +306,8 @@ impl Broadphase {
         let (for_elements, for_spheres) =
             par::reduce(x.len(), par::CHUNK, (0.0, 0.0), spheres, larger);
         let threads = par::reduce(dofs.start / 3, par::CHUNK, (0.0, 0.0), moved, larger);
-        let control_points = threads.0.sqrt() + self.reach * threads.1.sqrt();
-        let search_elements = elements && control_points.max(for_elements.sqrt()) >= self.pad;
+        let elements_moved = threads.0.sqrt() + self.reach * threads.1.sqrt();
+        let search_elements = elements && elements_moved.max(for_elements.sqrt()) >= self.pad;
         let search_spheres = for_spheres.sqrt() >= self.pad;
         if search_elements {
             self.search_elements(st);
