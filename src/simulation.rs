@@ -139,6 +139,18 @@ pub struct NodeDisplacement {
     pub displacement: [f64; 3],
 }
 
+/// How often the broadphase searched its two candidate lists (scenes with contact), in this
+/// process: a resumed run counts from its resume. An element search every few steps means the
+/// threads' gradients sweep the skin (`contact.margin`) that fast; the contacts found do not
+/// depend on the margin, only the cost does (`docs/performance.md`).
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct PairSearches {
+    /// Element–sphere searches.
+    pub element_sphere: usize,
+    /// Sphere–sphere searches.
+    pub sphere_sphere: usize,
+}
+
 /// What a run reports in `summary.json`.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RunSummary {
@@ -162,6 +174,8 @@ pub struct RunSummary {
     pub systems: Vec<String>,
     /// Wall time per stage (s).
     pub stage_time_s: Vec<(String, f64)>,
+    /// Candidate pair searches (scenes with contact).
+    pub pair_searches: Option<PairSearches>,
     /// Number of DOFs and elements.
     pub dofs: usize,
     /// Number of cable elements.
@@ -591,6 +605,10 @@ impl Simulation {
                 .filter(|(s, _)| asm.schedule.has(*s))
                 .map(|(s, t)| (s.name().to_string(), t))
                 .collect(),
+            pair_searches: asm.contact.as_ref().map(|c| PairSearches {
+                element_sphere: c.broadphase.element_searches,
+                sphere_sphere: c.broadphase.sphere_searches,
+            }),
             dofs: self.state.n_dofs(),
             elements: self.state.elements.slots.len(),
             critical_step_s: self.critical.map(|c| c.dt),

@@ -200,6 +200,14 @@ fn contact_conserves_momentum_and_energy() {
     assert!(audit.integrator_error_j.abs() < 1e-3 * ke, "{audit:?}");
     assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12 * p0.length());
     assert!(summary.warnings.is_empty(), "{:?}", summary.warnings);
+    // The thread travels 0.5 m, ten times the half skin: its pairs are searched again and
+    // again, the spheres' (at rest until hit) far less often.
+    let searches = summary.pair_searches.unwrap();
+    assert!(searches.element_sphere >= 10, "{searches:?}");
+    assert!(
+        searches.sphere_sphere < searches.element_sphere,
+        "{searches:?}"
+    );
     let p1 = sim.momenta().0;
     assert!((p1 - p0).length() < 1e-12 * p0.length(), "{p0} -> {p1}");
     let sphere_speed = sim
