@@ -472,6 +472,7 @@ impl Simulation {
     fn checkpoint(&self, run: &RunState, stepper: &Stepper, start: Instant) -> Checkpoint {
         let mut run = run.clone();
         run.wall_s += start.elapsed().as_secs_f64();
+        let anchors = (self.assembler.contact.as_ref()).map(|c| c.broadphase.anchors());
         Checkpoint {
             format: FORMAT,
             version: env!("CARGO_PKG_VERSION").to_string(),
@@ -481,9 +482,8 @@ impl Simulation {
             v: self.state.v.clone(),
             stepper: stepper.save(),
             couplings: self.assembler.couplings().to_vec(),
-            anchor: (self.assembler.contact.as_ref()).map(|c| c.broadphase.anchors().0.to_vec()),
-            sphere_anchor: (self.assembler.contact.as_ref())
-                .map(|c| c.broadphase.anchors().1.to_vec()),
+            anchor: anchors.map(|(a, _)| a.to_vec()),
+            sphere_anchor: anchors.map(|(_, s)| s.to_vec()),
             estimator: self.estimator.as_ref().map(|e| e.iterate().to_vec()),
             deployment: self.deployment.clone(),
             capture: self.capture.clone(),
