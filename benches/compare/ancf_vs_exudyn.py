@@ -9,7 +9,9 @@ gradient fixed, gravity along -z) with its default modified Newton. Both report 
 of the time integration alone, in this process for Exudyn (`SolveDynamic`) and snare's own
 `wall_time_s`, and the tip deflection at t = 1 s. The accuracy of a run is its tip's
 distance from each code's own finest run (512 elements, h = 1e-4 s); a code's throughput is
-element-steps per second.
+element-steps per second. snare's peak memory per element (implicit: the Newton matrix and its
+factor included) comes from the difference of its two largest meshes at each step
+(`benches/peak.py`); Exudyn runs in this process, so its memory is not separated.
 
 usage: python3 benches/compare/ancf_vs_exudyn.py [--quick]   (--quick: 8 and 64 elements, h = 1e-3)
 Needs: a release build of snare (cargo build --release) and `python3 -m pip install exudyn`.
@@ -30,6 +32,8 @@ from exudyn.itemInterface import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benches"))
+import peak  # noqa: E402
 SNARE = ROOT / "target" / "release" / "snare"
 L, RHO_A, EI, EA, G, RHO_INF, T = 1.0, 1.0, 10.0, 1e5, 9.81, 0.9, 1.0
 
@@ -81,13 +85,14 @@ def snare_run(n, h, work):
 """)
     out = work / f"out_{n}_{h:g}"
     # The last frame's last polyline point is the tip (frames carry positions exactly).
-    subprocess.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet", "--frames-every", f"{T:e}",
-                    "--frame-samples", "1"], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rss = peak.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet", "--frames-every", f"{T:e}",
+                    "--frame-samples", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     summary = json.loads((out / "summary.json").read_text())
     frames = ET.parse(out / "frames.pvd").getroot().findall(".//DataSet")
     vtp = ET.parse(out / frames[-1].get("file")).getroot()
     points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
     tip = points[3 * n: 3 * n + 3]
+    summary["peak_memory_b"] = rss
     return summary["wall_time_s"], (tip[0], tip[2]), summary
 
 
@@ -99,7 +104,8 @@ def main():
         for n, h in cases:
             we, te = exudyn_run(n, h)
             ws, ts, summary = snare_run(n, h, Path(tmp))
-            rows.append((n, h, we, te, ws, ts, summary["newton_iterations"], summary["newton_factorizations"]))
+            rows.append((n, h, we, te, ws, ts, summary["newton_iterations"], summary["newton_factorizations"],
+                         summary["peak_memory_b"]))
             print(f"# {n} elements, h = {h:g}: exudyn {we:.3f} s tip {te}, snare {ws:.3f} s tip {ts}", flush=True)
     # Each code's reference: its finest run that finished (Exudyn's solver may stop).
     finished = lambda tip: tip[0] == tip[0]
@@ -108,10 +114,14 @@ def main():
     dist = lambda a, b: ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5
     print("| elements | h [s] | Exudyn [s] | snare [s] | Exudyn Mel-steps/s | snare Mel-steps/s | ratio | Exudyn tip error [m] | snare tip error [m] | snare Newton its / factorizations |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for n, h, we, te, ws, ts, its, fac in rows:
+    for n, h, we, te, ws, ts, its, fac, _ in rows:
         es = n * round(T / h) / 1e6
         print(f"| {n} | {h:g} | {we:.3f} | {ws:.3f} | {es / we:.3f} | {es / ws:.3f} | {we / ws:.2f} | "
               f"{dist(te, ref_e):.2e} | {dist(ts, ref_s):.2e} | {its} / {fac} |")
+    for h in sorted({r[1] for r in rows}, reverse=True):
+        (n0, b0), (n1, b1) = [(r[0], r[8]) for r in rows if r[1] == h][-2:]
+        print(f"snare peak memory per element, h = {h:g}: {peak.per_item((n0, b0), (n1, b1)):.0f} B "
+              f"(between {n0} and {n1} elements)")
     print(f"finest tips: Exudyn {ref_e}, snare {ref_s}, apart {dist(ref_e, ref_s):.2e} m")
 
 

@@ -13,7 +13,8 @@ same particles as a data file. Both run here, one after the other, on 1 and 2 th
 of runs is repeated (interleaved, so both codes see the same minutes of a shared machine) and
 the table gives the best and the median time of each code and the ratios of both: on a
 virtual machine one run of a 196-sphere problem varies by 2× (see docs/performance.md). The
-final kinetic energies are compared.
+final kinetic energies are compared, and the peak memory of each code's one-thread (one-rank)
+run, with what a particle adds to it between the two largest lattices run (`benches/peak.py`).
 
 usage: python3 benches/compare/dem_vs_liggghts.py [--repeat K] [SIZES...]   (e.g. 7x7x4 10x10x10; K = 5)
 Needs: a release build of snare (cargo build --release), `apt-get install liggghts`.
@@ -29,6 +30,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benches"))
+import peak  # noqa: E402
 SNARE = ROOT / "target" / "release" / "snare"
 SPACING, RADIUS, MASS, K, DT, STEPS = 0.29, 0.15, 0.1, 1e6, 1e-5, 1000
 
@@ -60,10 +63,10 @@ def run_snare(nx, ny, nz, work, threads):
     )
     out = work / f"snare_out_{threads}"
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    subprocess.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet"],
-                   check=True, env=env, stdout=subprocess.DEVNULL)
+    rss = peak.run([str(SNARE), "run", str(scene), "--out", str(out), "--quiet"],
+                   env=env, stdout=subprocess.DEVNULL)
     s = json.loads((out / "summary.json").read_text())
-    return s["wall_time_s"], s["kinetic_energy_j"], s
+    return s["wall_time_s"], s["kinetic_energy_j"], rss
 
 
 def run_liggghts(nx, ny, nz, work, ranks):
@@ -114,12 +117,16 @@ run {STEPS}
     if ranks > 1:
         cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks)] + cmd
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    res = subprocess.run(cmd, cwd=work, capture_output=True, text=True, env=env)
-    if res.returncode != 0:
-        raise SystemExit(f"liggghts failed:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}")
-    loop = float(re.search(r"Loop time of ([0-9.eE+-]+)", res.stdout).group(1))
-    rows = re.findall(rf"^\s*{STEPS}\s+{n}\s+([0-9.eE+-]+)", res.stdout, re.M)
-    return loop, float(rows[-1])
+    log = work / f"stdout.{ranks}"
+    with open(log, "w") as f:
+        try:
+            rss = peak.run(cmd, cwd=work, stdout=f, stderr=subprocess.STDOUT, env=env)
+        except subprocess.CalledProcessError:
+            raise SystemExit(f"liggghts failed:\n{log.read_text()[-3000:]}")
+    text = log.read_text()
+    loop = float(re.search(r"Loop time of ([0-9.eE+-]+)", text).group(1))
+    rows = re.findall(rf"^\s*{STEPS}\s+{n}\s+([0-9.eE+-]+)", text, re.M)
+    return loop, float(rows[-1]), rss
 
 
 def main():
@@ -130,26 +137,35 @@ def main():
     sizes = args or ["7x7x4", "10x10x10", "25x20x20", "50x50x40"]
     print(f"best and median of {repeat} interleaved runs each")
     print("| lattice | particles | threads | snare loop, best / median [s] | LIGGGHTS loop, best / median [s] | "
-          "snare Mpart-steps/s (best) | ratio of best | ratio of medians | KE snare [J] | KE LIGGGHTS [J] | rel. diff |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "snare Mpart-steps/s (best) | ratio of best | ratio of medians | KE snare [J] | KE LIGGGHTS [J] | rel. diff | "
+          "peak memory snare / LIGGGHTS [MB] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    memory = []
     for size in sizes:
         nx, ny, nz = (int(v) for v in size.split("x"))
         n = nx * ny * nz
         with tempfile.TemporaryDirectory() as tmp:
             work = Path(tmp)
             times = {(code, threads): [] for code in ("snare", "liggghts") for threads in (1, 2)}
+            rss = {}
             for _ in range(repeat):
                 for threads in (1, 2):
-                    ts, ke_s, _ = run_snare(nx, ny, nz, work, threads)
-                    tl, ke_l = run_liggghts(nx, ny, nz, work, threads)
+                    ts, ke_s, rss["snare", threads] = run_snare(nx, ny, nz, work, threads)
+                    tl, ke_l, rss["liggghts", threads] = run_liggghts(nx, ny, nz, work, threads)
                     times["snare", threads].append(ts)
                     times["liggghts", threads].append(tl)
+            memory.append((n, rss["snare", 1], rss["liggghts", 1]))
             for threads in (1, 2):
                 s, l = sorted(times["snare", threads]), sorted(times["liggghts", threads])
                 med = lambda t: t[len(t) // 2]
                 print(f"| {size} | {n} | {threads} | {s[0]:.4f} / {med(s):.4f} | {l[0]:.4f} / {med(l):.4f} | "
                       f"{n * STEPS / s[0] / 1e6:.2f} | {l[0] / s[0]:.2f} | {med(l) / med(s):.2f} | "
-                      f"{ke_s:.10g} | {ke_l:.10g} | {abs(ke_s - ke_l) / ke_l:.1e} |", flush=True)
+                      f"{ke_s:.10g} | {ke_l:.10g} | {abs(ke_s - ke_l) / ke_l:.1e} | "
+                      f"{rss['snare', threads] / 1e6:.1f} / {rss['liggghts', threads] / 1e6:.1f} |", flush=True)
+    if len(memory) > 1:
+        (n0, s0, l0), (n1, s1, l1) = memory[-2:]
+        print(f"peak memory per particle (one thread / one rank, between {n0} and {n1} particles): "
+              f"snare {peak.per_item((n0, s0), (n1, s1)):.0f} B, LIGGGHTS {peak.per_item((n0, l0), (n1, l1)):.0f} B")
 
 
 main()
