@@ -8,6 +8,52 @@ pub type Vec3 = glam::DVec3;
 /// A 3×3 matrix of the physics scalar (column major, as glam stores it).
 pub type Mat3 = glam::DMat3;
 
+/// Four lanes of the physics scalar: the element kernel evaluates four elements at once
+/// (`wide`'s SIMD type: SSE2 pairs on a baseline x86-64 build, AVX registers where the build
+/// enables them). Each lane does the scalar code's IEEE operations in the same order, with no
+/// fused multiply–add, so four elements at once give the bits of one at a time on any CPU.
+pub type Lanes = wide::f64x4;
+
+/// What the strain densities need of a number: the physics scalar, or [`Lanes`] of it.
+/// The formulas are written once, generic over this, so the scalar Jacobian kernel and the
+/// four-lane residual kernel run the same operations.
+pub trait Number:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Mul<Real, Output = Self>
+    + std::ops::Sub<Real, Output = Self>
+{
+    /// Every lane `x`.
+    fn splat(x: Real) -> Self;
+    /// `v` where `x ≥ 0` (or NaN), 0 where `x < 0`, lane by lane.
+    fn unless_negative(x: Self, v: Self) -> Self;
+}
+
+impl Number for Real {
+    #[inline]
+    fn splat(x: Real) -> Self {
+        x
+    }
+    #[inline]
+    fn unless_negative(x: Self, v: Self) -> Self {
+        if x < 0.0 { 0.0 } else { v }
+    }
+}
+
+impl Number for Lanes {
+    #[inline]
+    fn splat(x: Real) -> Self {
+        Lanes::splat(x)
+    }
+    #[inline]
+    fn unless_negative(x: Self, v: Self) -> Self {
+        x.simd_lt(Lanes::ZERO).select(Lanes::ZERO, v)
+    }
+}
+
 /// `a bᵀ`, the outer product of two 3-vectors.
 #[inline]
 pub fn outer(a: Vec3, b: Vec3) -> Mat3 {

@@ -89,6 +89,14 @@ fn fd_error(
     worst / scale.max(1e-300)
 }
 
+const BENDING_LAWS: [BendingLaw; 4] = [
+    BendingLaw::None,
+    BendingLaw::Linear,
+    BendingLaw::Paper,
+    BendingLaw::Exact,
+];
+const AXIAL_LAWS: [AxialLaw; 2] = [AxialLaw::Full, AxialLaw::Slack];
+
 fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
     CableElement::new(
         0.5,
@@ -103,13 +111,8 @@ fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
 #[test]
 fn stiffness_matches_finite_differences_for_every_law() {
     let mut rng = Lcg(7);
-    for bending in [
-        BendingLaw::None,
-        BendingLaw::Linear,
-        BendingLaw::Paper,
-        BendingLaw::Exact,
-    ] {
-        for axial in [AxialLaw::Full, AxialLaw::Slack] {
+    for bending in BENDING_LAWS {
+        for axial in AXIAL_LAWS {
             for trial in 0..5 {
                 // Bending and axial scales differ by ~1e6 here; test each law alone too.
                 let mut laws = vec![element(bending, axial, 0.0)];
@@ -124,6 +127,52 @@ fn stiffness_matches_finite_differences_for_every_law() {
                         err < 1e-6,
                         "{bending:?} {axial:?} trial {trial}: rel. error {err:e}"
                     );
+                }
+            }
+        }
+    }
+}
+
+/// The residual kernel runs four elements in SIMD lanes; the Jacobian kernel one at a time in
+/// scalars. They must be the same function to the bit (modified Newton mixes both, and the
+/// results are documented as independent of how elements are grouped): for every law, with
+/// and without damping, on strongly deformed elements (stretched and slack Gauss points
+/// mixed), each lane of a full or partial four equals the scalar kernel's energies, tension,
+/// dissipation and forces exactly. Reordering any one product or sum in either kernel fails.
+#[test]
+fn four_lanes_give_the_bits_of_the_scalar_kernel() {
+    use snare_engine::ancf::element_forces_lanes;
+    let mut rng = Lcg(13);
+    let bits = |o: &ElementForces| {
+        let mut b = vec![
+            o.axial_energy,
+            o.bending_energy,
+            o.max_tension,
+            o.dissipation,
+        ];
+        b.extend(flat(&o.force));
+        b.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+    };
+    for bending in BENDING_LAWS {
+        for axial in AXIAL_LAWS {
+            for damping in [0.0, 0.05] {
+                let el = CableElement::new(0.5, 40.0, 2.0, damping, axial, bending);
+                let e: Vec<Coords> = (0..4).map(|_| deformed(&mut rng, el.length)).collect();
+                let v: Vec<Coords> = (0..4)
+                    .map(|_| std::array::from_fn(|_| rng.vec() * 3.0))
+                    .collect();
+                for n in 1..=4 {
+                    let mut lanes = vec![ElementForces::default(); n];
+                    element_forces_lanes(&el, &e[..n], Some(&v[..n]), &mut lanes);
+                    for (i, lane) in lanes.iter().enumerate() {
+                        let mut one = ElementForces::default();
+                        element_forces(&el, &e[i], Some(&v[i]), true, &mut one);
+                        assert_eq!(
+                            bits(lane),
+                            bits(&one),
+                            "{bending:?} {axial:?} damping {damping}: lane {i} of {n}"
+                        );
+                    }
                 }
             }
         }
@@ -161,7 +210,7 @@ fn forces_are_gradients_of_the_energy() {
 #[test]
 fn damping_jacobians_match_finite_differences() {
     let mut rng = Lcg(3);
-    for axial in [AxialLaw::Full, AxialLaw::Slack] {
+    for axial in AXIAL_LAWS {
         let el = CableElement::new(0.5, 40.0, 0.0, 0.05, axial, BendingLaw::None);
         for _ in 0..5 {
             let e = deformed(&mut rng, el.length);
@@ -223,7 +272,7 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
 fn uniform_stretch_energy_matches_closed_form() {
     // r_x = s t everywhere: ε = (s² - 1)/2, U = EA l ε²/2, bending zero.
     for s in [0.9, 1.01, 1.3] {
-        for axial in [AxialLaw::Full, AxialLaw::Slack] {
+        for axial in AXIAL_LAWS {
             let el = element(BendingLaw::Exact, axial, 0.0);
             let rot = glam::DQuat::from_rotation_z(0.4);
             let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None);

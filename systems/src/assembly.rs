@@ -12,7 +12,7 @@ use crate::par;
 use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
-use snare_engine::ancf::{ElementForces, element_forces};
+use snare_engine::ancf::{Coords, ElementForces, LANES, element_forces, element_forces_lanes};
 use snare_engine::gravity::Gravity;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
@@ -237,14 +237,37 @@ impl Assembler {
                     let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
                     element_forces(&kind.cable, &e, edot.as_ref(), want, out);
                 };
+                // Without the Jacobian, four consecutive elements of one kind at once (the
+                // kernel's lanes; the same bits as one at a time); a four whose kinds differ
+                // goes one by one.
+                let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
+                    let els = LANES * four..LANES * four + outs.len();
+                    let kinds = &st.elements.kind[els.clone()];
+                    if want || kinds.iter().any(|&k| k != kinds[0]) {
+                        let each = els.zip(outs.iter_mut());
+                        return each.for_each(evaluate);
+                    }
+                    let kind = &st.element_kinds[kinds[0] as usize];
+                    let n = outs.len();
+                    let gather = |x: &[Real]| -> [Coords; LANES] {
+                        std::array::from_fn(|i| st.gather(x, els.start + i.min(n - 1)))
+                    };
+                    let e = gather(&st.q);
+                    let edot = (kind.cable.damping > 0.0).then(|| gather(&st.v));
+                    let edot = edot.as_ref().map(|v| &v[..n]);
+                    element_forces_lanes(&kind.cable, &e[..n], edot, outs);
+                };
                 if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
                     outputs
-                        .par_iter_mut()
+                        .par_chunks_mut(LANES)
                         .enumerate()
-                        .with_min_len(PARALLEL_ELEMENTS / 2)
-                        .for_each(evaluate);
+                        .with_min_len(PARALLEL_ELEMENTS / 2 / LANES)
+                        .for_each(evaluate_four);
                 } else {
-                    outputs.iter_mut().enumerate().for_each(evaluate);
+                    outputs
+                        .chunks_mut(LANES)
+                        .enumerate()
+                        .for_each(evaluate_four);
                 }
                 for (el, out) in outputs.iter().enumerate() {
                     let damped = st.element_kinds[st.elements.kind[el] as usize]

@@ -14,9 +14,13 @@
 //! Kelvin–Voigt damping (`σ = E (ε + α ε̇)`, not in the paper): the viscous force density
 //! `EA α ε̇ r_x` with `ε̇ = r_x · ṙ_x`, its position Jacobian `EA α (ε̇ I + r_x ṙ_xᵀ)` and its
 //! velocity Jacobian `EA α r_x r_xᵀ`. Under the slack law it acts only where the thread is taut.
+//!
+//! Two kernels: the residual ([`element_forces_lanes`], four elements in SIMD lanes) and the
+//! Jacobian (one element in scalars, its forces included), the same operations in the same
+//! order for what both compute; the strain laws ([`super::strain`]) are written once for both.
 
 use super::{AxialLaw, BendingLaw, Coords, Shape};
-use crate::math::{GAUSS5, Mat3, Real, Vec3, outer, scaled_identity};
+use crate::math::{GAUSS5, Lanes, Mat3, Real, Vec3, outer, scaled_identity};
 
 /// The parameters of one element, with what can be precomputed from them.
 #[derive(Debug, Clone, PartialEq)]
@@ -126,24 +130,10 @@ impl Default for ElementForces {
     }
 }
 
-impl ElementForces {
-    /// Zero what an evaluation accumulates: the matrices only if they are to be filled (they
-    /// are 2.3 kB, most of the cost of an explicit step's element loop if zeroed each time).
-    fn clear(&mut self, jacobian: bool) {
-        self.axial_energy = 0.0;
-        self.bending_energy = 0.0;
-        self.max_tension = 0.0;
-        self.dissipation = 0.0;
-        self.force = [Vec3::ZERO; 4];
-        if jacobian {
-            self.stiffness = [[Mat3::ZERO; 4]; 4];
-            self.damping = [[Mat3::ZERO; 4]; 4];
-        }
-    }
-}
-
 /// Evaluate one element at coordinates `e` and velocities `edot` (needed only when damped).
-/// With `jacobian` false only energies and forces are computed.
+/// With `jacobian` false only energies and forces are computed, by
+/// [`element_forces_lanes`] (one lane of four used); with `jacobian` true the scalar kernel
+/// computes them with the Hessian.
 pub fn element_forces(
     el: &CableElement,
     e: &Coords,
@@ -151,23 +141,137 @@ pub fn element_forces(
     jacobian: bool,
     out: &mut ElementForces,
 ) {
-    // Two compiled kernels: the residual-only one (explicit steps, modified Newton's
-    // iterations) carries none of the Hessian's arithmetic or branches.
     if jacobian {
-        kernel::<true>(el, e, edot, out)
+        with_jacobian(el, e, edot, out)
     } else {
-        kernel::<false>(el, e, edot, out)
+        let edot = edot.map(std::slice::from_ref);
+        element_forces_lanes(el, std::slice::from_ref(e), edot, std::slice::from_mut(out));
     }
 }
 
-fn kernel<const JACOBIAN: bool>(
+/// How many elements [`element_forces_lanes`] evaluates at once.
+pub const LANES: usize = 4;
+
+/// Energies and forces (no Jacobian) of up to four elements of one kind at once, element `i`
+/// at coordinates `e[i]` and velocities `edot[i]` into `out[i]` (`e`, `edot` and `out` of one
+/// length, 1 to 4; missing lanes repeat the last element and are dropped). This is the
+/// residual of explicit steps and of modified Newton's iterations. Lane by lane it does the
+/// scalar Jacobian kernel's operations for the forces and energies ([`element_forces`] with
+/// `jacobian`), in the same order, so the bits are the same as one element at a time
+/// (`engine/tests/ancf_element.rs` checks it). Where the scalar kernel branches (a slack
+/// point, the largest tension) a lane selects, which also spares a slack net the branch
+/// mispredictions of its points flipping between slack and taut. Element stage of the paper's
+/// capture scene 15 % shorter, of the Exudyn cantilever 21 % (docs/performance.md).
+pub fn element_forces_lanes(
     el: &CableElement,
-    e: &Coords,
-    edot: Option<&Coords>,
-    out: &mut ElementForces,
+    e: &[Coords],
+    edot: Option<&[Coords]>,
+    out: &mut [ElementForces],
 ) {
-    let jacobian = JACOBIAN;
-    out.clear(jacobian);
+    let n = out.len();
+    assert!((1..=LANES).contains(&n) && e.len() == n && edot.is_none_or(|v| v.len() == n));
+    let lanes = |c: &[Coords]| -> [[Lanes; 3]; 4] {
+        std::array::from_fn(|k| {
+            std::array::from_fn(|d| Lanes::new(std::array::from_fn(|i| c[i.min(n - 1)][k][d])))
+        })
+    };
+    let combine = |x: &[[Lanes; 3]; 4], s: &[Real; 4]| -> [Lanes; 3] {
+        std::array::from_fn(|d| x[0][d] * s[0] + x[1][d] * s[1] + x[2][d] * s[2] + x[3][d] * s[3])
+    };
+    let dot = |a: &[Lanes; 3], b: &[Lanes; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let x = lanes(e);
+    let v = edot.filter(|_| el.damping > 0.0).map(lanes);
+    let z = Lanes::ZERO;
+    let (mut axial_energy, mut bending_energy, mut stretch, mut dissipation) = (z, z, z, z);
+    let mut force = [[z; 3]; 4];
+    let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
+    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
+        let rx = combine(&x, &sh.dx);
+        let r = dot(&rx, &rx);
+        let eps = (r - 1.0) * 0.5;
+        let scale = w * el.length;
+        let axial = el.axial.density(el.ea, r);
+        axial_energy += axial.psi * scale;
+        let s2 = eps * eps * r;
+        stretch = (eps.simd_gt(z) & s2.simd_gt(stretch)).select(s2, stretch);
+        let mut d = axial.d;
+        let mut rxx = [z; 3];
+        if nonlinear_bending {
+            rxx = combine(&x, &sh.dxx);
+            let b = el
+                .bending
+                .density(el.ei, r, dot(&rx, &rxx), dot(&rxx, &rxx));
+            bending_energy += b.psi * scale;
+            d = std::array::from_fn(|i| d[i] + b.d[i]);
+        }
+        let g1: [Lanes; 3] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0) + rxx[c] * d[1]);
+        let g2: [Lanes; 3] = std::array::from_fn(|c| rx[c] * d[1] + rxx[c] * (d[2] * 2.0));
+        add_gradient_lanes(&mut force, sh, scale, &g1, &g2);
+        if let Some(v) = &v {
+            let c = el.ea * el.damping;
+            let rate = dot(&rx, &combine(v, &sh.dx));
+            // Kelvin–Voigt acts where the thread is taut (everywhere under the full law).
+            let rate = match el.axial {
+                AxialLaw::Full => rate,
+                AxialLaw::Slack => eps.simd_gt(z).select(rate, z),
+            };
+            dissipation += rate * (scale * c) * rate;
+            let g1: [Lanes; 3] = std::array::from_fn(|k| rx[k] * (rate * c));
+            add_gradient_lanes(&mut force, sh, scale, &g1, &[z; 3]);
+        }
+    }
+    let (axial_energy, bending_energy) = (axial_energy.to_array(), bending_energy.to_array());
+    let (stretch, dissipation) = (stretch.to_array(), dissipation.to_array());
+    let force = force.map(|f| f.map(|c| c.to_array()));
+    for (i, (out, e)) in out.iter_mut().zip(e).enumerate() {
+        out.axial_energy = axial_energy[i];
+        out.bending_energy = bending_energy[i];
+        out.max_tension = el.ea * stretch[i].sqrt();
+        out.dissipation = dissipation[i];
+        out.force =
+            std::array::from_fn(|k| Vec3::new(force[k][0][i], force[k][1][i], force[k][2][i]));
+        add_linear_bending(el, e, out, false);
+    }
+}
+
+/// `f_k += scale (S_k,x g1 + S_k,xx g2)` in every lane, `f` by slot then component.
+#[inline]
+fn add_gradient_lanes(
+    f: &mut [[Lanes; 3]; 4],
+    sh: &Shape,
+    scale: Real,
+    g1: &[Lanes; 3],
+    g2: &[Lanes; 3],
+) {
+    for (k, fk) in f.iter_mut().enumerate() {
+        for (c, fkc) in fk.iter_mut().enumerate() {
+            *fkc += (g1[c] * sh.dx[k] + g2[c] * sh.dxx[k]) * scale;
+        }
+    }
+}
+
+/// The linear bending law's constant stiffness (`Q = r_xx·r_xx`): its force, energy and (if
+/// `jacobian`) stiffness, added after the Gauss points.
+fn add_linear_bending(el: &CableElement, e: &Coords, out: &mut ElementForces, jacobian: bool) {
+    if el.bending != BendingLaw::Linear {
+        return;
+    }
+    for k in 0..4 {
+        for m in 0..4 {
+            let c = el.linear_bending[k][m];
+            out.force[k] += e[m] * c;
+            out.bending_energy += 0.5 * c * e[k].dot(e[m]);
+            if jacobian {
+                out.stiffness[k][m] += scaled_identity(c);
+            }
+        }
+    }
+}
+
+/// Energies, forces, the stiffness `K` and the damping matrix `C` of one element (the
+/// implicit steppers' Jacobian evaluations).
+fn with_jacobian(el: &CableElement, e: &Coords, edot: Option<&Coords>, out: &mut ElementForces) {
+    *out = ElementForces::default();
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
     let mut stretch: Real = 0.0;
@@ -195,58 +299,43 @@ fn kernel<const JACOBIAN: bool>(
         let g1 = rx * (2.0 * dens.d[0]) + rxx * dens.d[1];
         let g2 = rx * dens.d[1] + rxx * (2.0 * dens.d[2]);
         add_gradient(&mut out.force, sh, scale, g1, g2);
-        if jacobian {
-            let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
-            let mut h11 = scaled_identity(2.0 * dens.d[0]);
-            let mut h12 = scaled_identity(dens.d[1]);
-            let mut h22 = scaled_identity(2.0 * dens.d[2]);
-            for (a, ga) in grads.iter().enumerate() {
-                for (b, gb) in grads.iter().enumerate() {
-                    let c = dens.dd[a][b];
-                    if c != 0.0 {
-                        h11 += outer(ga.0, gb.0) * c;
-                        h12 += outer(ga.0, gb.1) * c;
-                        h22 += outer(ga.1, gb.1) * c;
-                    }
+        let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
+        let mut h11 = scaled_identity(2.0 * dens.d[0]);
+        let mut h12 = scaled_identity(dens.d[1]);
+        let mut h22 = scaled_identity(2.0 * dens.d[2]);
+        for (a, ga) in grads.iter().enumerate() {
+            for (b, gb) in grads.iter().enumerate() {
+                let c = dens.dd[a][b];
+                if c != 0.0 {
+                    h11 += outer(ga.0, gb.0) * c;
+                    h12 += outer(ga.0, gb.1) * c;
+                    h22 += outer(ga.1, gb.1) * c;
                 }
             }
-            add_hessian(
-                &mut out.stiffness,
-                sh,
-                scale,
-                h11,
-                h12,
-                h12.transpose(),
-                h22,
-            );
         }
+        add_hessian(
+            &mut out.stiffness,
+            sh,
+            scale,
+            h11,
+            h12,
+            h12.transpose(),
+            h22,
+        );
         if let (true, Some(v)) = (el.damping > 0.0 && taut, edot) {
             let vx = sh.gradient(v);
             let c = el.ea * el.damping;
             let rate = rx.dot(vx);
             out.dissipation += scale * c * rate * rate;
             add_gradient(&mut out.force, sh, scale, rx * (c * rate), Vec3::ZERO);
-            if jacobian {
-                let z = Mat3::ZERO;
-                let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-                add_hessian(&mut out.stiffness, sh, scale, hk, z, z, z);
-                add_hessian(&mut out.damping, sh, scale, outer(rx, rx) * c, z, z, z);
-            }
+            let z = Mat3::ZERO;
+            let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
+            add_hessian(&mut out.stiffness, sh, scale, hk, z, z, z);
+            add_hessian(&mut out.damping, sh, scale, outer(rx, rx) * c, z, z, z);
         }
     }
     out.max_tension = el.ea * stretch.sqrt();
-    if el.bending == BendingLaw::Linear {
-        for k in 0..4 {
-            for m in 0..4 {
-                let c = el.linear_bending[k][m];
-                out.force[k] += e[m] * c;
-                out.bending_energy += 0.5 * c * e[k].dot(e[m]);
-                if jacobian {
-                    out.stiffness[k][m] += scaled_identity(c);
-                }
-            }
-        }
-    }
+    add_linear_bending(el, e, out, true);
 }
 
 #[inline]

@@ -12,18 +12,42 @@
 //! | bending, paper | `EI/2 (Q - N²/R)` (the seed's eq. 10: `r_xx` normal to the tangent) |
 //! | bending, exact | `EI/2 (Q/R² - N²/R³) = EI/2 |r_x × r_xx|²/|r_x|⁶` |
 
-use crate::math::Real;
+//!
+//! The laws are generic over [`Number`] (one scalar, or four elements' lanes) and written with
+//! the scalar factors on the right of each product (`eps * (0.5 * ea)`): IEEE products and
+//! sums are commutative to the bit, so the order of the operations, not the operands, is
+//! what has to be the same in both kernels.
+
+use crate::math::{Number, Real};
 use serde::{Deserialize, Serialize};
 
 /// A density and its first and second derivatives with respect to `(R, N, Q)`.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Density {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Density<T = Real> {
     /// `ψ`, energy per unit reference length.
-    pub psi: Real,
+    pub psi: T,
     /// `(∂ψ/∂R, ∂ψ/∂N, ∂ψ/∂Q)`.
-    pub d: [Real; 3],
+    pub d: [T; 3],
     /// The symmetric Hessian with respect to `(R, N, Q)`.
-    pub dd: [[Real; 3]; 3],
+    pub dd: [[T; 3]; 3],
+}
+
+impl<T: Number> Density<T> {
+    /// All zero.
+    pub fn zero() -> Self {
+        let z = T::splat(0.0);
+        Density {
+            psi: z,
+            d: [z; 3],
+            dd: [[z; 3]; 3],
+        }
+    }
+}
+
+impl Default for Density {
+    fn default() -> Self {
+        Density::zero()
+    }
 }
 
 /// The axial constitutive law.
@@ -56,17 +80,17 @@ pub enum BendingLaw {
 impl AxialLaw {
     /// The axial density for axial stiffness `ea` at `R = r_x·r_x`.
     #[inline]
-    pub fn density(self, ea: Real, r: Real) -> Density {
-        let eps = 0.5 * (r - 1.0);
-        if self == AxialLaw::Slack && eps < 0.0 {
-            return Density::default();
+    pub fn density<T: Number>(self, ea: Real, r: T) -> Density<T> {
+        let eps = (r - 1.0) * 0.5;
+        let mut out = Density::zero();
+        out.psi = eps * (0.5 * ea) * eps;
+        out.d[0] = eps * (0.5 * ea);
+        out.dd[0][0] = T::splat(0.25 * ea);
+        if self == AxialLaw::Slack {
+            out.psi = T::unless_negative(eps, out.psi);
+            out.d[0] = T::unless_negative(eps, out.d[0]);
+            out.dd[0][0] = T::unless_negative(eps, out.dd[0][0]);
         }
-        let mut out = Density {
-            psi: 0.5 * ea * eps * eps,
-            ..Density::default()
-        };
-        out.d[0] = 0.5 * ea * eps;
-        out.dd[0][0] = 0.25 * ea;
         out
     }
 }
@@ -74,46 +98,41 @@ impl AxialLaw {
 impl BendingLaw {
     /// The bending density for bending stiffness `ei` at the invariants `(r, n, q)`.
     #[inline]
-    pub fn density(self, ei: Real, r: Real, n: Real, q: Real) -> Density {
+    pub fn density<T: Number>(self, ei: Real, r: T, n: T, q: T) -> Density<T> {
         let h = 0.5 * ei;
+        let (z, hh) = (T::splat(0.0), T::splat(h));
         match self {
-            BendingLaw::None => Density::default(),
+            BendingLaw::None => Density::zero(),
             BendingLaw::Linear => Density {
-                psi: h * q,
-                d: [0.0, 0.0, h],
-                dd: [[0.0; 3]; 3],
+                psi: q * h,
+                d: [z, z, hh],
+                dd: [[z; 3]; 3],
             },
             // One division per law, powers of `1/R` by products (the divisions were most of a
             // Gauss point's cost in the explicit element loop).
             BendingLaw::Paper => {
-                let ir = 1.0 / r;
+                let ir = T::splat(1.0) / r;
                 let t = n * ir;
+                let ti = t * ei * ir;
                 Density {
-                    psi: h * (q - n * t),
-                    d: [h * t * t, -ei * t, h],
-                    dd: [
-                        [-ei * t * t * ir, ei * t * ir, 0.0],
-                        [ei * t * ir, -ei * ir, 0.0],
-                        [0.0; 3],
-                    ],
+                    psi: (q - n * t) * h,
+                    d: [t * h * t, t * -ei, hh],
+                    dd: [[t * -ei * t * ir, ti, z], [ti, ir * -ei, z], [z; 3]],
                 }
             }
             BendingLaw::Exact => {
-                let i1 = 1.0 / r;
+                let i1 = T::splat(1.0) / r;
                 let i2 = i1 * i1;
                 let i3 = i2 * i1;
                 let i4 = i3 * i1;
                 let i5 = i4 * i1;
                 let nn = n * n;
-                let (q_rr, n_rr) = (6.0 * q * i4 - 12.0 * nn * i5, 6.0 * n * i4);
+                let (q_rr, n_rr) = (q * 6.0 * i4 - nn * 12.0 * i5, n * 6.0 * i4);
+                let e3 = i3 * -ei;
                 Density {
-                    psi: h * (q * i2 - nn * i3),
-                    d: [h * (-2.0 * q * i3 + 3.0 * nn * i4), -ei * n * i3, h * i2],
-                    dd: [
-                        [h * q_rr, h * n_rr, -ei * i3],
-                        [h * n_rr, -ei * i3, 0.0],
-                        [-ei * i3, 0.0, 0.0],
-                    ],
+                    psi: (q * i2 - nn * i3) * h,
+                    d: [(q * -2.0 * i3 + nn * 3.0 * i4) * h, n * -ei * i3, i2 * h],
+                    dd: [[q_rr * h, n_rr * h, e3], [n_rr * h, e3, z], [e3, z, z]],
                 }
             }
         }
