@@ -103,6 +103,13 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
             contact: true,
         }),
     );
+    // The residual alone (the element kernel's four lanes, split where the kind changes:
+    // this scene's two threads have elements of 1 m and 0.5 m) is the residual evaluated with
+    // the Jacobians (the scalar kernel, one element at a time), to the bit.
+    let mut alone = vec![0.0; n];
+    asm.residual(&sim.state, 1.0, &mut alone, None);
+    let bits = |r: &[f64]| r.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&alone), bits(&r));
     let dense = |vals: &[f64]| {
         let mut m = vec![vec![0.0; n]; n];
         let p = &asm.pattern;

@@ -237,25 +237,28 @@ impl Assembler {
                     let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
                     element_forces(&kind.cable, &e, edot.as_ref(), want, out);
                 };
-                // Without the Jacobian, four consecutive elements of one kind at once (the
-                // kernel's lanes; the same bits as one at a time); a four whose kinds differ
-                // goes one by one.
+                // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
+                // the same bits as one at a time), split where the kind changes (elements of a
+                // thread share one, so a four spans two kinds only at a thread's end).
                 let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
-                    let els = LANES * four..LANES * four + outs.len();
-                    let kinds = &st.elements.kind[els.clone()];
-                    if want || kinds.iter().any(|&k| k != kinds[0]) {
-                        let each = els.zip(outs.iter_mut());
-                        return each.for_each(evaluate);
+                    let first = LANES * four;
+                    if want {
+                        return (first..).zip(outs.iter_mut()).for_each(evaluate);
                     }
-                    let kind = &st.element_kinds[kinds[0] as usize];
-                    let n = outs.len();
-                    let gather = |x: &[Real]| -> [Coords; LANES] {
-                        std::array::from_fn(|i| st.gather(x, els.start + i.min(n - 1)))
-                    };
-                    let e = gather(&st.q);
-                    let edot = (kind.cable.damping > 0.0).then(|| gather(&st.v));
-                    let edot = edot.as_ref().map(|v| &v[..n]);
-                    element_forces_lanes(&kind.cable, &e[..n], edot, outs);
+                    let kinds = &st.elements.kind[first..first + outs.len()];
+                    let mut at = 0;
+                    for run in kinds.chunk_by(|a, b| a == b) {
+                        let (n, els) = (run.len(), first + at);
+                        let cable = &st.element_kinds[run[0] as usize].cable;
+                        let gather = |x: &[Real]| -> [Coords; LANES] {
+                            std::array::from_fn(|i| st.gather(x, els + i.min(n - 1)))
+                        };
+                        let e = gather(&st.q);
+                        let edot = (cable.damping > 0.0).then(|| gather(&st.v));
+                        let edot = edot.as_ref().map(|v| &v[..n]);
+                        element_forces_lanes(cable, &e[..n], edot, &mut outs[at..at + n]);
+                        at += n;
+                    }
                 };
                 if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
                     outputs
