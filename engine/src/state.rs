@@ -270,6 +270,10 @@ impl State {
     /// The element coordinates `e` (or rates, from `v`) of element `el` from buffer `buf`.
     #[inline]
     pub fn gather(&self, buf: &[Real], el: usize) -> [Vec3; 4] {
-        self.elements.slots[el].map(|s| Self::slot(buf, s))
+        // Written out: `array::map` was not inlined away in the element loop (~3 % of a
+        // capture step).
+        let [a, b, c, d] = self.elements.slots[el];
+        let slot = |s| Self::slot(buf, s);
+        [slot(a), slot(b), slot(c), slot(d)]
     }
 }

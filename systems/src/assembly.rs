@@ -250,8 +250,12 @@ impl Assembler {
                     for run in kinds.chunk_by(|a, b| a == b) {
                         let (n, els) = (run.len(), first + at);
                         let cable = &st.element_kinds[run[0] as usize].cable;
-                        let gather = |x: &[Real]| -> [Coords; LANES] {
-                            std::array::from_fn(|i| st.gather(x, els + i.min(n - 1)))
+                        let gather = |x: &[Real]| {
+                            let mut e = [Coords::default(); LANES];
+                            for (i, e) in e.iter_mut().enumerate() {
+                                *e = st.gather(x, els + i.min(n - 1));
+                            }
+                            e
                         };
                         let e = gather(&st.q);
                         let edot = (cable.damping > 0.0).then(|| gather(&st.v));
