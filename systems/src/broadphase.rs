@@ -197,14 +197,8 @@ pub fn bounds(points: &[Vec3; 4]) -> (Vec3, Vec3) {
     (lo, hi)
 }
 
-/// The box of element `el`'s [`control_points`] at `st`, which holds its cubic (the
-/// broadphase pads it, the narrowphase rejects candidates by it).
-pub fn control_box(st: &State, el: usize) -> (Vec3, Vec3) {
-    bounds(&control_points(st, el))
-}
-
 fn element_box(st: &State, el: usize, pad: Real) -> Aabb {
-    let (lo, hi) = control_box(st, el);
+    let (lo, hi) = bounds(&control_points(st, el));
     let r = Vec3::splat(st.element_kinds[st.elements.kind[el] as usize].radius + pad);
     Aabb::new(lo - r, hi + r)
 }

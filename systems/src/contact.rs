@@ -18,7 +18,7 @@
 //! `φ_xx = r_x·r_x + u·r_xx`), present only for an interior `ξ_c`. Sphere–sphere is the same
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 
-use crate::broadphase::{Broadphase, bounds, control_box, control_points};
+use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
@@ -256,9 +256,9 @@ pub struct ContactSystem {
     pub forces: Vec<(u32, Vec3)>,
     /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
     candidates: Vec<(u32, Real, bool)>,
-    /// Each element's [`control_box`] at the last detection (current for the broadphase's
-    /// `near_elements` only).
-    hulls: Vec<(Vec3, Vec3)>,
+    /// Each element's [`control_points`] and their box at the last detection (current for the
+    /// broadphase's `near_elements` only): taken once per step, not per candidate.
+    hulls: Vec<([Vec3; 4], (Vec3, Vec3))>,
     /// Partial sums of the spheres' contact power, per chunk.
     power_parts: Vec<Real>,
 }
@@ -301,10 +301,13 @@ impl ContactSystem {
         // is mostly such a pair, inside the broadphase's skin but apart). The boxes are taken
         // once per element in some candidate pair, not per candidate (such an element mostly
         // has a dozen candidates or more; the net's other elements are not boxed at all).
-        self.hulls
-            .resize(st.elements.slots.len(), (Vec3::ZERO, Vec3::ZERO));
+        self.hulls.resize(
+            st.elements.slots.len(),
+            ([Vec3::ZERO; 4], (Vec3::ZERO, Vec3::ZERO)),
+        );
         for &el in &self.broadphase.near_elements {
-            self.hulls[el as usize] = control_box(st, el as usize);
+            let points = control_points(st, el as usize);
+            self.hulls[el as usize] = (points, bounds(&points));
         }
         let hulls = &self.hulls;
         let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
@@ -315,9 +318,9 @@ impl ContactSystem {
             let reach = kind.radius + st.particles.radius[p as usize];
             // Past the element's box, the boxes of its pieces (most candidates left are apart
             // too: `SUBDIVISIONS`).
-            let points = || control_points(st, el as usize);
-            *c = if apart(hulls[el as usize], centre, reach)
-                || apart_subdivided(&points(), centre, reach, SUBDIVISIONS)
+            let (points, hull) = &hulls[el as usize];
+            *c = if apart(*hull, centre, reach)
+                || apart_subdivided(points, centre, reach, SUBDIVISIONS)
             {
                 (el, Real::NAN, false)
             } else {
