@@ -170,10 +170,19 @@ pub fn element_forces_lanes(
 ) {
     let n = out.len();
     assert!((1..=LANES).contains(&n) && e.len() == n && edot.is_none_or(|v| v.len() == n));
-    let lanes = |c: &[Coords]| -> [[Lanes; 3]; 4] {
-        std::array::from_fn(|k| {
-            std::array::from_fn(|d| Lanes::new(std::array::from_fn(|i| c[i.min(n - 1)][k][d])))
-        })
+    // Loops, not nested `array::from_fn`, which the compiler left as calls here.
+    let lanes = |c: &[Coords]| {
+        let mut x = [[Lanes::ZERO; 3]; 4];
+        for (k, xk) in x.iter_mut().enumerate() {
+            for (d, xkd) in xk.iter_mut().enumerate() {
+                let mut lane = [0.0; LANES];
+                for (i, l) in lane.iter_mut().enumerate() {
+                    *l = c[i.min(n - 1)][k][d];
+                }
+                *xkd = Lanes::new(lane);
+            }
+        }
+        x
     };
     let combine = |x: &[[Lanes; 3]; 4], s: &[Real; 4]| -> [Lanes; 3] {
         std::array::from_fn(|d| x[0][d] * s[0] + x[1][d] * s[1] + x[2][d] * s[2] + x[3][d] * s[3])
@@ -222,14 +231,20 @@ pub fn element_forces_lanes(
     }
     let (axial_energy, bending_energy) = (axial_energy.to_array(), bending_energy.to_array());
     let (stretch, dissipation) = (stretch.to_array(), dissipation.to_array());
-    let force = force.map(|f| f.map(|c| c.to_array()));
+    let mut lane_force = [[[0.0; LANES]; 3]; 4];
+    for (to, from) in lane_force.iter_mut().zip(&force) {
+        for (to, from) in to.iter_mut().zip(from) {
+            *to = from.to_array();
+        }
+    }
     for (i, (out, e)) in out.iter_mut().zip(e).enumerate() {
         out.axial_energy = axial_energy[i];
         out.bending_energy = bending_energy[i];
         out.max_tension = el.ea * stretch[i].sqrt();
         out.dissipation = dissipation[i];
-        out.force =
-            std::array::from_fn(|k| Vec3::new(force[k][0][i], force[k][1][i], force[k][2][i]));
+        for (f, lf) in out.force.iter_mut().zip(&lane_force) {
+            *f = Vec3::new(lf[0][i], lf[1][i], lf[2][i]);
+        }
         add_linear_bending(el, e, out, false);
     }
 }
