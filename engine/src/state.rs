@@ -268,10 +268,10 @@ impl State {
     }
 
     /// The element coordinates `e` (or rates, from `v`) of element `el` from buffer `buf`.
-    #[inline]
+    #[inline(always)]
     pub fn gather(&self, buf: &[Real], el: usize) -> [Vec3; 4] {
-        // Written out: `array::map` was not inlined away in the element loop (~3 % of a
-        // capture step).
+        // Written out (`array::map` was not inlined away in the element loop) and always
+        // inlined (as a call it was 6 % of a capture step: element stage −14 %).
         let [a, b, c, d] = self.elements.slots[el];
         let slot = |s| Self::slot(buf, s);
         [slot(a), slot(b), slot(c), slot(d)]
