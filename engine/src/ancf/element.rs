@@ -160,8 +160,9 @@ pub const LANES: usize = 4;
 /// `jacobian`), in the same order, so the bits are the same as one element at a time
 /// (`engine/tests/ancf_element.rs` checks it). Where the scalar kernel branches (a slack
 /// point, the largest tension) a lane selects, which also spares a slack net the branch
-/// mispredictions of its points flipping between slack and taut. Element stage of the paper's
-/// capture scene 15 % shorter, of the Exudyn cantilever 21 % (docs/performance.md).
+/// mispredictions of its points flipping between slack and taut. With the gather inlined, the
+/// element stage of the paper's capture scene is ~32 % shorter, of the Exudyn cantilever ~40 %
+/// (docs/performance.md).
 pub fn element_forces_lanes(
     el: &CableElement,
     e: &[Coords],
