@@ -250,15 +250,9 @@ impl Assembler {
                     for run in kinds.chunk_by(|a, b| a == b) {
                         let (n, els) = (run.len(), first + at);
                         let cable = &st.element_kinds[run[0] as usize].cable;
-                        let gather = |x: &[Real]| {
-                            let mut e = [Coords::default(); LANES];
-                            for (i, e) in e.iter_mut().enumerate() {
-                                *e = st.gather(x, els + i.min(n - 1));
-                            }
-                            e
-                        };
-                        let e = gather(&st.q);
-                        let edot = (cable.damping > 0.0).then(|| gather(&st.v));
+                        let e = gather_lanes(st, &st.q, els..els + n);
+                        let edot =
+                            (cable.damping > 0.0).then(|| gather_lanes(st, &st.v, els..els + n));
                         let edot = edot.as_ref().map(|v| &v[..n]);
                         element_forces_lanes(cable, &e[..n], edot, &mut outs[at..at + n]);
                         at += n;
@@ -454,6 +448,18 @@ fn gravity_terms(
             pattern.add(kv, pattern.diagonal[s], &kk);
         }
     }
+}
+
+/// The coordinates (or rates) of elements `els` (at most [`LANES`]) from `x`, the last one
+/// repeated into the lanes left over. A function, always inlined: as a closure it was left as
+/// a call (2.4 % of a capture step).
+#[inline(always)]
+fn gather_lanes(st: &State, x: &[Real], els: std::ops::Range<usize>) -> [Coords; LANES] {
+    let mut e = [Coords::default(); LANES];
+    for (i, e) in e.iter_mut().enumerate() {
+        *e = st.gather(x, (els.start + i).min(els.end - 1));
+    }
+    e
 }
 
 fn scatter(r: &mut [Real], slots: &[u32], f: &[Vec3], scale: Real) {
