@@ -36,6 +36,9 @@ pub struct Broadphase {
     sphere_anchor: Vec<Real>,
     /// Longest element length over 3: how far a control point moves per unit gradient change.
     reach: Real,
+    /// The slots below the spheres' (nodes, gradients, bullets): positions, then gradients
+    /// (listed once, so the skin test looks up no slot kind per slot and step).
+    thread_slots: [Vec<u32>; 2],
     /// Element–sphere searches so far.
     pub element_searches: usize,
     /// Sphere–sphere searches so far (the sphere kernel rebuilds its lists after each).
@@ -229,7 +232,15 @@ impl Broadphase {
             .iter()
             .map(|k| k.cable.length / 3.0)
             .fold(0.0, Real::max);
+        let below_spheres = 0..st.particle_dofs().start as u32 / 3;
+        let of_kind = |kind| {
+            let slots = below_spheres.clone();
+            slots
+                .filter(|&s| st.slot_kind[s as usize] == kind)
+                .collect()
+        };
         let mut b = Broadphase {
+            thread_slots: [of_kind(SlotKind::Position), of_kind(SlotKind::Gradient)],
             pad,
             elements,
             spheres,
@@ -261,17 +272,14 @@ impl Broadphase {
     /// Returns whether it searched.
     pub fn update(&mut self, st: &State) -> bool {
         let elements = !st.elements.slots.is_empty();
-        let moved = |slots: std::ops::Range<usize>| {
-            let (mut position, mut gradient): (Real, Real) = (0.0, 0.0);
-            for s in slots {
-                let d = (State::slot(&st.q, s as u32) - State::slot(&self.anchor, s as u32))
-                    .length_squared();
-                match st.slot_kind[s] {
-                    SlotKind::Position => position = position.max(d),
-                    SlotKind::Gradient => gradient = gradient.max(d),
-                }
-            }
-            (position, gradient)
+        // The largest squared motion of a list of slots since the last element search.
+        let moved = |slots: &[u32]| {
+            let d2 = |i: usize| {
+                let s = slots[i];
+                (State::slot(&st.q, s) - State::slot(&self.anchor, s)).length_squared()
+            };
+            let chunk = |r: std::ops::Range<usize>| max_lanes(r.len(), |i| d2(r.start + i));
+            par::reduce(slots.len(), par::CHUNK, 0.0, chunk, Real::max)
         };
         let larger = |a: (Real, Real), b: (Real, Real)| (a.0.max(b.0), a.1.max(b.1));
         // The spheres (the last slots, all positions) in one flat pass over their coordinates,
@@ -299,7 +307,8 @@ impl Broadphase {
         };
         let (for_elements, for_spheres) =
             par::reduce(x.len(), par::CHUNK, (0.0, 0.0), spheres, larger);
-        let threads = par::reduce(dofs.start / 3, par::CHUNK, (0.0, 0.0), moved, larger);
+        let [positions, gradients] = &self.thread_slots;
+        let threads = (moved(positions), moved(gradients));
         let elements_moved = threads.0.sqrt() + self.reach * threads.1.sqrt();
         let search_elements = elements && elements_moved.max(for_elements.sqrt()) >= self.pad;
         let search_spheres = for_spheres.sqrt() >= self.pad;
