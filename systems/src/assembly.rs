@@ -450,14 +450,14 @@ fn gravity_terms(
     }
 }
 
-/// The coordinates (or rates) of elements `els` (at most [`LANES`]) from `x`, the last one
-/// repeated into the lanes left over. A function, always inlined: as a closure it was left as
-/// a call (2.4 % of a capture step).
+/// The coordinates (or rates) of elements `els` (at most [`LANES`]) from `x`, in the first
+/// `els.len()` entries (the kernel fills its lanes left over itself). A function, always
+/// inlined: as a closure it was left as a call (2.4 % of a capture step).
 #[inline(always)]
 fn gather_lanes(st: &State, x: &[Real], els: std::ops::Range<usize>) -> [Coords; LANES] {
     let mut e = [Coords::default(); LANES];
-    for (i, e) in e.iter_mut().enumerate() {
-        *e = st.gather(x, (els.start + i).min(els.end - 1));
+    for (e, el) in e.iter_mut().zip(els) {
+        *e = st.gather(x, el);
     }
     e
 }
