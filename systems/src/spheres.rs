@@ -4,8 +4,12 @@
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`.
 //!
 //! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
-//! its spheres' neighbour lists, the task writing its spheres' forces straight into their
-//! stretch of the residual. A pair *inside* a chunk is listed and evaluated once, by its lower
+//! its spheres' candidate pairs, the task writing its spheres' forces straight into their
+//! stretch of the residual. The pass is one flat loop over the chunk's `(k, j)` pairs, not a
+//! loop over spheres with a loop over each one's few partners inside: in a cloud of touching
+//! neighbours a sphere lists ~3 partners, and the inner loop's varying trip count (a
+//! mispredicted exit per sphere) and per-sphere bookkeeping cost as much as the candidates
+//! (the 1,000-sphere benchmark lattice's kernel −13 %, `docs/performance.md`). A pair *inside* a chunk is listed and evaluated once, by its lower
 //! sphere, which gives the upper one its share in the chunk's own buffer (`newton on` in
 //! LAMMPS terms: the task owns both sums); a pair *across* two chunks is listed by both and
 //! evaluated from both sides (`newton off`), and the two evaluations are exact negatives
@@ -46,74 +50,75 @@ pub struct SpherePairs {
     /// The last evaluation, per chunk of [`CHUNK`] spheres in order (each chunk's own buffer:
     /// the task that computes a chunk writes its forces and its stretch of the residual).
     pub chunks: Vec<Chunk>,
-    /// Neighbour lists: sphere `k`'s candidates are `neighbour[start[k]..start[k + 1]]`,
-    /// ascending: every partner in another chunk and the partners above `k` in its own (a
-    /// pair inside a chunk is its lower sphere's to evaluate, so the upper one does not list
-    /// it: half the candidates a step of a cloud that fits one chunk).
+    /// Candidate pairs `(k, j)` by `k`, then `j` ascending; sphere `k`'s are
+    /// `list[start[k]..start[k + 1]]`: every partner in another chunk and the partners above
+    /// `k` in its own (a pair inside a chunk is its lower sphere's to evaluate, so the upper
+    /// one does not list it: half the candidates a step of a cloud that fits one chunk).
     start: Vec<u32>,
-    neighbour: Vec<u32>,
+    list: Vec<(u32, u32)>,
     /// Fill cursor per sphere (kept, so a pair search allocates nothing once warm).
     cursor: Vec<u32>,
     /// The pair search the lists were built for.
     built_for: Option<usize>,
 }
 
-/// What one chunk's task reads: the spheres' centres and radii and the neighbour lists.
-struct Lists<'a> {
+/// What one chunk's task reads: the spheres' centres and radii.
+struct Spheres<'a> {
     x: &'a [[Real; 3]],
     radius: &'a [Real],
-    start: &'a [u32],
-    neighbour: &'a [u32],
 }
 
-impl Lists<'_> {
-    /// The chunk of spheres from `lo` (as many as `force` holds): each sphere's total into
-    /// `force` and added to its three entries of `r`; returns the chunk's energy. The buffers
-    /// are arguments of their own (not captured by a closure), so the compiler knows the force
-    /// stores do not alias the centres and keeps the candidate loop's pointers in registers.
-    fn chunk(&self, lo: usize, penalty: Real, r: &mut [Real], force: &mut [Vec3]) -> Real {
+impl Spheres<'_> {
+    /// The chunk of spheres from `lo` (as many as `force` holds) over its candidate pairs
+    /// `pairs`: each sphere's total into `force` (zero on entry) and added to its three entries
+    /// of `r`; returns the chunk's energy. A sphere's sum takes its lower partners in the
+    /// chunk first (their pairs come earlier), then its own pairs ascending. The buffers are
+    /// arguments of their own (not captured by a closure), so the compiler knows the force
+    /// stores do not alias the centres.
+    fn chunk(
+        &self,
+        lo: usize,
+        pairs: &[(u32, u32)],
+        penalty: Real,
+        r: &mut [Real],
+        force: &mut [Vec3],
+    ) -> Real {
         let (x, radius) = (self.x, self.radius);
         let hi = lo + force.len();
         let mut energy = 0.0;
-        for (i, r) in r.chunks_exact_mut(3).enumerate() {
-            let k = lo + i;
-            let (xk, rk) = (Vec3::from_array(x[k]), radius[k]);
-            // What the chunk's lower partners already gave (pairs inside the chunk).
-            let mut sum = force[i];
-            for &j in &self.neighbour[self.start[k] as usize..self.start[k + 1] as usize] {
-                let j = j as usize;
+        for &(k, j) in pairs {
+            let (k, j) = (k as usize, j as usize);
+            let u = Vec3::from_array(x[k]) - Vec3::from_array(x[j]);
+            let d2 = u.length_squared();
+            let reach = radius[k] + radius[j];
+            // Only pairs that touch need the square root (a branch: computing it for every
+            // candidate was measured slower); a coincident pair has no normal and gets no
+            // force.
+            if d2 < reach * reach && d2 > 0.0 {
+                let d = d2.sqrt();
+                let gap = d - reach;
+                let f = u * (penalty * gap / d);
+                force[k - lo] += f;
                 // The only partners in the chunk listed are those above `k`.
-                let inside = j > k && j < hi;
-                let u = xk - Vec3::from_array(x[j]);
-                let d2 = u.length_squared();
-                let reach = rk + radius[j];
-                // Only pairs that touch need the square root (a branch: computing it for
-                // every candidate was measured slower); a coincident pair has no normal and
-                // gets no force.
-                if d2 < reach * reach && d2 > 0.0 {
-                    let d = d2.sqrt();
-                    let gap = d - reach;
-                    let f = u * (penalty * gap / d);
-                    sum += f;
-                    if inside {
-                        force[j - lo] -= f;
-                        energy += 0.5 * penalty * gap * gap;
-                    } else {
-                        energy += 0.25 * penalty * gap * gap;
-                    }
+                if j > k && j < hi {
+                    force[j - lo] -= f;
+                    energy += 0.5 * penalty * gap * gap;
+                } else {
+                    energy += 0.25 * penalty * gap * gap;
                 }
             }
-            force[i] = sum;
-            r[0] += sum.x;
-            r[1] += sum.y;
-            r[2] += sum.z;
+        }
+        for (r, f) in r.chunks_exact_mut(3).zip(force.iter()) {
+            r[0] += f.x;
+            r[1] += f.y;
+            r[2] += f.z;
         }
         energy
     }
 }
 
 impl SpherePairs {
-    /// Build the neighbour lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
+    /// Build the candidate lists of the candidate half list `pairs` (`(a, b)`, `a < b`,
     /// sorted by `a` then `b`, from pair search `search`) over `n` spheres, unless they are
     /// already those of that search.
     fn index(&mut self, pairs: &[(u32, u32)], n: usize, search: usize) {
@@ -132,16 +137,16 @@ impl SpherePairs {
         for k in 0..n {
             self.start[k + 1] += self.start[k];
         }
-        self.neighbour.resize(self.start[n] as usize, 0);
+        self.list.resize(self.start[n] as usize, (0, 0));
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.start[..n]);
         // In pair order, sphere b's lower partners a arrive ascending (and before any of its
         // upper ones, all of which come in b's own run later), and a's upper partners arrive
         // ascending: every list ends up sorted.
-        let (cursor, neighbour) = (&mut self.cursor, &mut self.neighbour);
+        let (cursor, entries) = (&mut self.cursor, &mut self.list);
         let mut list = |s: u32, other: u32| {
             let c = &mut cursor[s as usize];
-            neighbour[*c as usize] = other;
+            entries[*c as usize] = (s, other);
             *c += 1;
         };
         for &(a, b) in pairs {
@@ -166,16 +171,17 @@ impl SpherePairs {
         let n = st.particles.slots.len();
         self.index(pairs, n, search);
         self.chunks.resize_with(n.div_ceil(CHUNK), Chunk::default);
-        let lists = Lists {
+        let spheres = Spheres {
             x: st.q[st.particle_dofs()].as_chunks::<3>().0,
             radius: &st.particles.radius,
-            start: &self.start,
-            neighbour: &self.neighbour,
         };
+        let (start, list) = (&self.start, &self.list);
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
+            let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
+            let pairs = &list[start[lo] as usize..start[hi] as usize];
             out.force.clear();
-            out.force.resize(r.len() / 3, Vec3::ZERO);
-            out.energy = lists.chunk(c * CHUNK, penalty, r, &mut out.force);
+            out.force.resize(hi - lo, Vec3::ZERO);
+            out.energy = spheres.chunk(lo, pairs, penalty, r, &mut out.force);
         });
     }
 
