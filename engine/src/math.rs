@@ -78,6 +78,24 @@ pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
     m.iter().fold(tail, |a, &v| a.max(v))
 }
 
+/// `Σ_i f(i)` over `0..n`, summed in four independent lanes (lane `k` takes `i ≡ k mod 4`),
+/// added `(l0 + l1) + (l2 + l3)` and then the tail, in that fixed order: a single running sum is
+/// a chain of dependent additions (the contact power over a cloud's spheres runs every step and
+/// was as long as that chain, 7 % of a 1,000-sphere step). The same bits for a given `n` and
+/// `f`, but not those of a sequential sum.
+#[inline]
+pub fn sum_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
+    let mut s = [0.0; 4];
+    let whole = n / 4 * 4;
+    for i in (0..whole).step_by(4) {
+        for (k, s) in s.iter_mut().enumerate() {
+            *s += f(i + k);
+        }
+    }
+    let tail = (whole..n).fold(0.0, |a: Real, i| a + f(i));
+    ((s[0] + s[1]) + (s[2] + s[3])) + tail
+}
+
 /// `s I₃`.
 #[inline]
 pub fn scaled_identity(s: Real) -> Mat3 {
@@ -148,5 +166,20 @@ mod tests {
                 assert!((i4 - exact).abs() < 1e-15, "4-point, degree {k}");
             }
         }
+    }
+
+    /// The lane sum adds every term once (integers: exact for every length and tail) in its
+    /// stated grouping: with `1e16` in lane 0 and `1` in lanes 1–3, `(1e16 + 1) + (1 + 1)` loses
+    /// the first 1 (a sequential sum loses all three), which fails if the grouping changes.
+    #[test]
+    fn lane_sums_add_every_term_once_in_their_order() {
+        for n in 0..=13 {
+            let s = sum_lanes(n, |i| (i + 1) as Real);
+            assert_eq!(s, (n * (n + 1) / 2) as Real, "n = {n}");
+        }
+        let big = [1e16, 1.0, 1.0, 1.0];
+        assert_eq!(sum_lanes(4, |i| big[i]), 1e16 + 2.0);
+        assert_eq!(big.iter().sum::<Real>(), 1e16);
+        assert_eq!(max_lanes(5, |i| [1.0, 5.0, 2.0, 0.5, 3.0][i]), 5.0);
     }
 }

@@ -22,7 +22,7 @@ use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
-use snare_engine::math::{max_lanes, outer};
+use snare_engine::math::{max_lanes, outer, sum_lanes};
 use snare_engine::state::State;
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -428,9 +428,9 @@ impl ContactSystem {
             .sum();
         let (chunks, v) = (&self.spheres.chunks, &v[st.particle_dofs()]);
         let spheres = par::sum(chunks.len(), 1, &mut self.power_parts, |c| {
-            let v = v[3 * spheres::CHUNK * c.start..].chunks_exact(3);
-            let f = chunks[c.start].force.iter();
-            f.zip(v).map(|(f, v)| -f.dot(Vec3::from_slice(v))).sum()
+            let v = v[3 * spheres::CHUNK * c.start..].as_chunks::<3>().0;
+            let f = &chunks[c.start].force;
+            sum_lanes(f.len(), |i| -f[i].dot(Vec3::from_array(v[i])))
         });
         threads + spheres
     }
