@@ -14,6 +14,7 @@ use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
 use snare_engine::ancf::{Coords, ElementForces, LANES, element_forces, element_forces_lanes};
 use snare_engine::gravity::Gravity;
+use snare_engine::math::sum_lanes;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -323,10 +324,11 @@ impl Assembler {
             }
             let f = &self.uniform_gravity;
             self.timers.time(Stage::Gravity, || {
-                for (i, &fi) in f.iter().enumerate() {
-                    r[i] -= lambda * fi;
-                    en.gravity -= lambda * fi * st.q[i];
+                for (r, &fi) in r.iter_mut().zip(f) {
+                    *r -= lambda * fi;
                 }
+                // In four lanes: one running sum is a chain of additions over every DOF.
+                en.gravity -= lambda * sum_lanes(f.len(), |i| f[i] * st.q[i]);
             });
         } else if self.schedule.has(Stage::Gravity) {
             let g = self.gravity;
