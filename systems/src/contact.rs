@@ -88,6 +88,10 @@ pub struct TunnelWatch {
     /// `1/R²` of each sphere (the radii are fixed for a run; rebuilt after a checkpoint).
     #[serde(skip)]
     inv_r2: Vec<Real>,
+    /// The thread nodes' slots, ascending, each once (a knot is on two threads; rebuilt after
+    /// a checkpoint).
+    #[serde(skip)]
+    nodes: Vec<u32>,
 }
 
 impl TunnelWatch {
@@ -111,6 +115,7 @@ impl TunnelWatch {
             worst: (0.0, 0.0, 0),
             parts: vec![],
             inv_r2: vec![],
+            nodes: vec![],
         }
     }
 
@@ -125,12 +130,23 @@ impl TunnelWatch {
                 a
             }
         };
+        if self.nodes.is_empty() {
+            self.nodes = st.thread_nodes.iter().flatten().copied().collect();
+            self.nodes.sort_unstable();
+            self.nodes.dedup();
+        }
         let moved2 =
             |s: u32| (State::slot(&st.q, s) - State::slot(&self.q_prev, s)).length_squared();
         let node2 = self.node_size * self.node_size;
-        let mut worst = (0.0, 0);
-        for &s in st.thread_nodes.iter().flatten() {
-            worst = larger(worst, (moved2(s) / node2, s));
+        // The nodes' largest ratio as the spheres' below: in four lanes, which node only if over.
+        let nodes = &self.nodes;
+        let mut worst = (max_lanes(nodes.len(), |i| moved2(nodes[i])) / node2, 0);
+        if worst.0.sqrt() > TUNNEL_FRACTION {
+            worst.1 = nodes
+                .iter()
+                .copied()
+                .find(|&s| moved2(s) / node2 == worst.0)
+                .unwrap_or(0);
         }
         let dofs = st.particle_dofs();
         let (threads, spheres) = self.q_prev.split_at_mut(dofs.start);
