@@ -122,11 +122,13 @@ impl CaptureObserver {
         };
         let slots = &st.particles.slots;
         // Work stealing here, not `par`'s blocks: the cost is uneven (only spheres inside the
-        // net's box need the winding number) and the count is an observation, read once.
-        let n = if slots.len() >= 256 && crate::par::threads() {
+        // net's box need the winding number) and the count is an observation, read once. A
+        // sphere in the box costs a few µs (an arctangent per triangle: 160 for the paper's
+        // net), so 32 of them outweigh a handoff to another thread.
+        let n = if slots.len() >= 64 && crate::par::threads() {
             slots
                 .par_iter()
-                .with_min_len(64)
+                .with_min_len(32)
                 .filter(|s| captured(s))
                 .count()
         } else {
