@@ -272,47 +272,56 @@ impl Simulation {
             ));
         }
         let (mut estimator, mut critical) = (None, None);
-        if let Solver::Dynamic(d) = &scene.solver {
-            let mut est = CriticalStepEstimator::new(&state, &assembler)?;
-            let mut c = est.estimate(&state, &mut assembler);
-            // Slack or folded threads are soft now and taut later: also estimate at the design
-            // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch.
-            if state.q_reference != state.q {
-                let mut taut = state.clone();
-                taut.q.copy_from_slice(&taut.q_reference);
-                for (s, kind) in taut.slot_kind.iter().enumerate() {
-                    if *kind == SlotKind::Gradient {
-                        taut.q[3 * s..3 * s + 3]
-                            .iter_mut()
-                            .for_each(|g| *g *= 1.0 + 1e-6);
+        // Only threads and bullets (the DOFs below the spheres') have a critical step to
+        // estimate: a cloud alone gets none and no estimator (whose matrices span every DOF:
+        // a fifth of the peak memory of a 100,000-sphere cloud).
+        match &scene.solver {
+            Solver::Dynamic(_) if state.particle_dofs().start == 0 => {
+                critical = Some(CriticalStep::UNBOUNDED);
+            }
+            Solver::Dynamic(d) => {
+                let mut est = CriticalStepEstimator::new(&state, &assembler)?;
+                let mut c = est.estimate(&state, &mut assembler);
+                // Slack or folded threads are soft now and taut later: also estimate at the design
+                // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch.
+                if state.q_reference != state.q {
+                    let mut taut = state.clone();
+                    taut.q.copy_from_slice(&taut.q_reference);
+                    for (s, kind) in taut.slot_kind.iter().enumerate() {
+                        if *kind == SlotKind::Gradient {
+                            taut.q[3 * s..3 * s + 3]
+                                .iter_mut()
+                                .for_each(|g| *g *= 1.0 + 1e-6);
+                        }
+                    }
+                    let at_design = est.estimate(&taut, &mut assembler);
+                    if at_design.dt < c.dt {
+                        c = at_design;
                     }
                 }
-                let at_design = est.estimate(&taut, &mut assembler);
-                if at_design.dt < c.dt {
-                    c = at_design;
-                }
-            }
-            if d.integrator.is_explicit() && d.dt > c.dt && !d.force_step {
-                bail!(
-                    "solver.dt = {:e} s is above the explicit stability limit of this scene: the \
+                if d.integrator.is_explicit() && d.dt > c.dt && !d.force_step {
+                    bail!(
+                        "solver.dt = {:e} s is above the explicit stability limit of this scene: the \
                      critical step is about {:.3e} s (highest eigenfrequency {:.4e} rad/s, damping \
                      ratio {:.2e}). Use solver.dt <= {:.2e} s (0.9x the estimate), or an implicit \
                      integrator (newmark, generalized_alpha), or set solver.force_step: true to run \
                      anyway (the run is then stopped with a diagnosis when it blows up)",
-                    d.dt,
-                    c.dt,
-                    c.omega_max,
-                    c.damping_ratio,
-                    0.9 * c.dt
-                );
+                        d.dt,
+                        c.dt,
+                        c.omega_max,
+                        c.damping_ratio,
+                        0.9 * c.dt
+                    );
+                }
+                // Refreshes during the run start from the converged iterate and are reported, not
+                // enforced: a few dozen iterations keep them cheap on big scenes (each is a pattern
+                // product), at the price of a Rayleigh quotient from below (a step estimate from
+                // above) if the top mode moves far.
+                est.max_iterations = REFRESH_ITERATIONS;
+                estimator = Some(est);
+                critical = Some(c);
             }
-            // Refreshes during the run start from the converged iterate and are reported, not
-            // enforced: a few dozen iterations keep them cheap on big scenes (each is a pattern
-            // product), at the price of a Rayleigh quotient from below (a step estimate from
-            // above) if the top mode moves far.
-            est.max_iterations = REFRESH_ITERATIONS;
-            estimator = Some(est);
-            critical = Some(c);
+            Solver::Static(_) => {}
         }
         let deployment = scene.net.as_ref().map(|net| {
             let layout = net_layout(net, scene.threads.len());

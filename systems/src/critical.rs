@@ -34,6 +34,17 @@ pub struct CriticalStep {
     pub iterations: usize,
 }
 
+impl CriticalStep {
+    /// The estimate of a state with nothing stiff: no frequency, no limit (a cloud of spheres
+    /// alone, whose penalty contacts the estimate leaves out).
+    pub const UNBOUNDED: CriticalStep = CriticalStep {
+        omega_max: 0.0,
+        damping_ratio: 0.0,
+        dt: Real::INFINITY,
+        iterations: 0,
+    };
+}
+
 /// Power iteration on `M⁻¹ K` with its buffers; the last eigenvector warm-starts the next call.
 pub struct CriticalStepEstimator {
     mass: Vec<Real>,
@@ -139,10 +150,8 @@ impl CriticalStepEstimator {
         }
         if !(lambda > 0.0 && lambda.is_finite()) {
             return CriticalStep {
-                omega_max: 0.0,
-                damping_ratio: 0.0,
-                dt: Real::INFINITY,
                 iterations,
+                ..CriticalStep::UNBOUNDED
             };
         }
         let omega = lambda.sqrt();
