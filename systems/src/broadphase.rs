@@ -223,10 +223,6 @@ impl Broadphase {
             BvhBuildStrategy::Binned,
             (0..st.elements.slots.len()).map(|e| (e, element_box(st, e, pad))),
         );
-        let spheres = Bvh::from_iter(
-            BvhBuildStrategy::Binned,
-            (0..st.particles.slots.len()).map(|k| (k, sphere_box(st, k, pad))),
-        );
         let reach = st
             .element_kinds
             .iter()
@@ -243,7 +239,7 @@ impl Broadphase {
             thread_slots: [of_kind(SlotKind::Position), of_kind(SlotKind::Gradient)],
             pad,
             elements,
-            spheres,
+            spheres: Bvh::new(),
             workspace: BvhWorkspace::default(),
             anchor: st.q.clone(),
             sphere_anchor: st.q[st.particle_dofs()].to_vec(),
@@ -257,9 +253,8 @@ impl Broadphase {
             chunks: vec![],
             grid: SphereGrid::new(st, margin),
         };
-        b.grid.bin(st);
         b.collect(st, Pairs::ElementSphere);
-        b.collect(st, Pairs::SphereSphere);
+        b.search_spheres(st);
         b
     }
 
@@ -344,16 +339,26 @@ impl Broadphase {
     }
 
     /// Bin the spheres of `st` (or, where the grid cannot bin the cloud, refit the sphere tree,
-    /// every leaf, so it is current whenever it is used) and search the sphere pairs.
+    /// every leaf, so it is current whenever it is used; it is built the first time it is
+    /// needed, not before: a cloud the grid bins never needs it, ~150 B a sphere) and search
+    /// the sphere pairs.
     fn search_spheres(&mut self, st: &State) {
+        let n = st.particles.slots.len();
         if !self.grid.bin(st) {
-            for k in 0..st.particles.slots.len() {
-                let fat = sphere_box(st, k, self.pad);
-                self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
-            }
-            self.spheres.refit(&mut self.workspace);
-            if (self.sphere_searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY) {
-                self.spheres.optimize_incremental(&mut self.workspace);
+            if self.spheres.leaf_count() as usize != n {
+                self.spheres = Bvh::from_iter(
+                    BvhBuildStrategy::Binned,
+                    (0..n).map(|k| (k, sphere_box(st, k, self.pad))),
+                );
+            } else {
+                for k in 0..n {
+                    let fat = sphere_box(st, k, self.pad);
+                    self.spheres.insert_or_update_partially(fat, k as u32, 0.0);
+                }
+                self.spheres.refit(&mut self.workspace);
+                if (self.sphere_searches + 1).is_multiple_of(Self::OPTIMIZE_EVERY) {
+                    self.spheres.optimize_incremental(&mut self.workspace);
+                }
             }
         }
         self.sphere_anchor
@@ -466,5 +471,56 @@ impl Broadphase {
         }
         found.sort_unstable();
         out.pairs.extend(found.iter().map(|&j| (k as u32, j)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use snare_engine::build::build_world;
+    use snare_engine::scene::parse_scene;
+
+    /// Four spheres in a row, 0.32 m apart (R = 0.15 m, skin 0.05 m: neighbours are candidates,
+    /// the next but one are not).
+    fn row() -> State {
+        let text = r#"Scene(
+            name: "row",
+            debris: Some(DebrisSpec(
+                cloud: lattice(layers: 1, rows: 1, columns: 4, spacing: 0.32, layer_spacing: 1.0, distance: 0.0),
+                radius: 0.15,
+                mass: 0.1,
+            )),
+            contact: ContactSpec(penalty: 1e6, margin: 0.05),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5, output_every: 1)),
+        )"#;
+        State::pack(&build_world(&parse_scene(text, "row").unwrap()))
+    }
+
+    fn shift(st: &mut State, k: usize, dx: Real) {
+        let i = 3 * st.particles.slots[k] as usize;
+        st.q[i] += dx;
+    }
+
+    /// A cloud spread over 1,000 km needs cell keys past 2²⁰ an axis, so the grid gives way to
+    /// the sphere tree, built when first needed (a cloud the grid bins has none), then refitted
+    /// at each search: it finds the neighbours the grid finds in the compact row, and only
+    /// those, also for a sphere that came back (its leaf must have been refitted).
+    #[test]
+    fn a_cloud_too_wide_for_the_grid_is_searched_by_the_tree() {
+        let mut st = row();
+        let grid = Broadphase::new(&st, 0.05);
+        assert!(grid.grid.binned && grid.spheres.leaf_count() == 0);
+        assert_eq!(grid.sphere_sphere, [(0, 1), (1, 2), (2, 3)]);
+        shift(&mut st, 3, 1e6);
+        let mut tree = Broadphase::new(&st, 0.05);
+        assert!(!tree.grid.binned && tree.spheres.leaf_count() == 4);
+        assert_eq!(tree.sphere_sphere, [(0, 1), (1, 2)]);
+        shift(&mut st, 0, 1e6);
+        tree.refit_and_search(&st);
+        assert_eq!(tree.sphere_sphere, [(1, 2)]);
+        shift(&mut st, 3, -1e6);
+        tree.refit_and_search(&st);
+        assert!(!tree.grid.binned);
+        assert_eq!(tree.sphere_sphere, [(1, 2), (2, 3)]);
     }
 }
