@@ -780,7 +780,7 @@ impl Simulation {
         if let Some(s) = self.snapshots.as_mut() {
             s.observe(&self.state, dt);
         }
-        let momenta = self.isolated().then(|| self.momenta());
+        let momenta = self.isolated().then(|| self.momenta_with(stepper.mass()));
         let sample = SampleInfo {
             step: 0,
             steps: 0,
@@ -829,7 +829,7 @@ impl Simulation {
         failure: Option<String>,
     ) -> DynamicReport {
         let energies = stepper.energies();
-        let momenta = run.audit.momenta.map(|_| self.momenta());
+        let momenta = run.audit.momenta.map(|_| self.momenta_with(stepper.mass()));
         let audit = run.audit.finish(run.kinetic, &energies, momenta);
         let mut warnings: Vec<String> =
             run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
@@ -941,10 +941,15 @@ impl Simulation {
     /// `L = Σ_k e_k × (M v)_k` over all slots. Both hold for the consistent cable mass because it
     /// is a scalar matrix times I₃ (`∫ r × ṙ ρA dx = Σ_kj M_kj e_k × ė_j`).
     pub fn momenta(&self) -> (Vec3, Vec3) {
+        self.momenta_with(&self.assembler.mass(&self.state))
+    }
+
+    /// [`Simulation::momenta`] with the mass matrix `mass` at hand (a run's, from its stepper:
+    /// assembling another copy at the run's end was the peak of a big cloud's memory).
+    fn momenta_with(&self, mass: &[f64]) -> (Vec3, Vec3) {
         let st = &self.state;
-        let m = self.assembler.mass(st);
         let mut mv = vec![0.0; st.n_dofs()];
-        self.assembler.pattern.mul_mass(&m, &st.v, &mut mv);
+        self.assembler.pattern.mul_mass(mass, &st.v, &mut mv);
         let (mut p, mut l) = (Vec3::ZERO, Vec3::ZERO);
         for s in 0..st.n_slots() {
             let f = State::slot(&mv, s as u32);

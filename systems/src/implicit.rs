@@ -448,4 +448,9 @@ impl GeneralizedAlpha {
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
         asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp)
     }
+
+    /// The mass matrix values (the assembler's current pattern order).
+    pub fn mass(&self) -> &[Real] {
+        &self.mass
+    }
 }

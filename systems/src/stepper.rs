@@ -81,6 +81,14 @@ impl Stepper {
         }
     }
 
+    /// The mass matrix values the stepper holds (the assembler's pattern order).
+    pub fn mass(&self) -> &[Real] {
+        match self {
+            Stepper::Explicit(v) => v.mass(),
+            Stepper::Alpha(a) => a.mass(),
+        }
+    }
+
     /// Newton's counters so far: iterations, rejected steps, factorizations, … (implicit
     /// schemes only).
     pub fn newton_counters(&self) -> Option<NewtonCounters> {
