@@ -131,7 +131,17 @@ impl State {
             particles: Particles::default(),
             thread_nodes: Vec::new(),
         };
-        let mut slot_of: HashMap<Entity, u32> = HashMap::new();
+        // Every buffer sized once (grown by pushes it would hold up to twice its length: ~65 B a
+        // sphere of a big cloud's peak memory).
+        let n = world.query::<&Position>().iter().len() + world.query::<&Gradient>().iter().len();
+        for x in [&mut st.q, &mut st.q_reference, &mut st.v, &mut st.load] {
+            x.reserve_exact(3 * n);
+        }
+        st.fixed.reserve_exact(3 * n);
+        st.lumped_mass.reserve_exact(n);
+        st.slot_kind.reserve_exact(n);
+        st.slot_entity.reserve_exact(n);
+        let mut slot_of: HashMap<Entity, u32> = HashMap::with_capacity(n);
         let mut slot = |st: &mut State, e: Entity| -> u32 {
             *slot_of.entry(e).or_insert_with(|| {
                 let (kind, x, v) = if let Ok(p) = world.get::<&Position>(e) {
@@ -227,6 +237,8 @@ impl State {
             .map(|(e, p)| (e, *p))
             .collect();
         cloud.sort_by_key(|(_, p)| p.index);
+        st.particles.slots.reserve_exact(cloud.len());
+        st.particles.radius.reserve_exact(cloud.len());
         for (e, p) in cloud {
             let s = slot(&mut st, e);
             st.lumped_mass[s as usize] += p.mass;
