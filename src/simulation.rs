@@ -281,7 +281,7 @@ impl Simulation {
             }
             Solver::Dynamic(d) => {
                 let mut est = CriticalStepEstimator::new(&state, &assembler)?;
-                let mut c = est.estimate(&state, &mut assembler);
+                let mut c = est.estimate(&state);
                 // Slack or folded threads are soft now and taut later: also estimate at the design
                 // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch.
                 if state.q_reference != state.q {
@@ -294,7 +294,7 @@ impl Simulation {
                                 .for_each(|g| *g *= 1.0 + 1e-6);
                         }
                     }
-                    let at_design = est.estimate(&taut, &mut assembler);
+                    let at_design = est.estimate(&taut);
                     if at_design.dt < c.dt {
                         c = at_design;
                     }
@@ -720,7 +720,7 @@ impl Simulation {
                 && step % r == 0
             {
                 let start = Instant::now();
-                let c = est.estimate(&self.state, &mut self.assembler);
+                let c = est.estimate(&self.state);
                 run.critical_min = run.critical_min.map(|m| m.min(c.dt));
                 self.assembler.timers.add(Stage::Observe, start.elapsed());
             }

@@ -248,6 +248,30 @@ impl State {
         st
     }
 
+    /// This state without its spheres. They take the last slots, so every other slot keeps its
+    /// index (what the critical-step estimate iterates: a sphere has no stiffness of its own).
+    pub fn without_particles(&self) -> State {
+        let dofs = self.particle_dofs().start;
+        let slots = dofs / 3;
+        State {
+            time: self.time,
+            q: self.q[..dofs].to_vec(),
+            q_reference: self.q_reference[..dofs].to_vec(),
+            v: self.v[..dofs].to_vec(),
+            fixed: self.fixed[..dofs].to_vec(),
+            load: self.load[..dofs].to_vec(),
+            lumped_mass: self.lumped_mass[..slots].to_vec(),
+            slot_kind: self.slot_kind[..slots].to_vec(),
+            slot_entity: self.slot_entity[..slots].to_vec(),
+            elements: self.elements.clone(),
+            element_kinds: self.element_kinds.clone(),
+            springs: self.springs.clone(),
+            bullets: self.bullets.clone(),
+            particles: Particles::default(),
+            thread_nodes: self.thread_nodes.clone(),
+        }
+    }
+
     /// The DOFs of the spheres: `3 s₀ .. 3 (s₀ + n)`, the last ones of the state.
     pub fn particle_dofs(&self) -> std::ops::Range<usize> {
         let n = self.particles.slots.len();

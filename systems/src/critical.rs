@@ -12,9 +12,12 @@
 //! `ζ = xᵀCx / (2 ω xᵀMx)` is measured on the same eigenvector.
 //!
 //! Only the thread DOFs are iterated: `K` here omits contact, so a sphere's rows hold its mass
-//! and nothing else (eigenvalue 0, and no coupling to the net in `K`, `M` or `C`); the spheres
-//! take the state's last DOFs, so the products run over the leading block. A cloud of 100,000
-//! spheres otherwise made each estimate cost as much as hundreds of steps.
+//! and nothing else (eigenvalue 0, and no coupling to the net in `K`, `M` or `C`). The estimator
+//! therefore keeps a copy of the state without its spheres ([`State::without_particles`]: the
+//! spheres take the last slots, so the others keep their indices) and an assembler of its own
+//! for it: its matrices, evaluations and products are the threads' size, whatever the cloud (a
+//! cloud of 100,000 spheres made each estimate cost as much as hundreds of steps, and the
+//! full-size matrices a fifth of the run's peak memory).
 
 use crate::assembly::{Assembler, Jacobians};
 use crate::linear::{MassSolver, SolveError};
@@ -47,6 +50,10 @@ impl CriticalStep {
 
 /// Power iteration on `M⁻¹ K` with its buffers; the last eigenvector warm-starts the next call.
 pub struct CriticalStepEstimator {
+    /// The state without its spheres, at the last estimate.
+    threads: State,
+    /// The forces of `threads` (the scene's, without contact).
+    asm: Assembler,
     mass: Vec<Real>,
     factor: MassSolver,
     k: Vec<Real>,
@@ -65,15 +72,19 @@ fn dot(a: &[Real], b: &[Real]) -> Real {
 }
 
 impl CriticalStepEstimator {
-    /// Factor the mass matrix of `st` once and seed the iterate (deterministic, with a component
-    /// along every free DOF, so no mode is missed).
+    /// Factor the mass matrix of `st`'s threads once (with `asm`'s forces and mass model) and
+    /// seed the iterate (deterministic, with a component along every free DOF, so no mode is
+    /// missed).
     pub fn new(st: &State, asm: &Assembler) -> Result<Self, SolveError> {
-        let mass = asm.mass(st);
-        let factor = MassSolver::new(&asm.pattern, &mass, asm.lumped_mass)?;
-        let n = st.n_dofs();
+        let threads = st.without_particles();
+        let mut own = Assembler::new(&threads, asm.gravity, asm.schedule.clone());
+        own.lumped_mass = asm.lumped_mass;
+        let mass = own.mass(&threads);
+        let factor = MassSolver::new(&own.pattern, &mass, own.lumped_mass)?;
+        let n = threads.n_dofs();
         let x = (0..n)
             .map(|i| {
-                if st.fixed[i] {
+                if threads.fixed[i] {
                     0.0
                 } else {
                     (12.9898 * (i + 1) as Real).sin()
@@ -83,8 +94,10 @@ impl CriticalStepEstimator {
         Ok(CriticalStepEstimator {
             mass,
             factor,
-            k: asm.matrix(),
-            c: asm.matrix(),
+            k: own.matrix(),
+            c: own.matrix(),
+            threads,
+            asm: own,
             x,
             y: vec![0.0; n],
             r: vec![0.0; n],
@@ -98,13 +111,23 @@ impl CriticalStepEstimator {
         &self.x
     }
 
-    /// Warm-start from a saved iterate.
+    /// Warm-start from a saved iterate (its leading part: an iterate saved over every DOF,
+    /// the spheres' zero, before the estimator dropped them).
     pub fn restore_iterate(&mut self, x: &[Real]) {
-        self.x.copy_from_slice(x);
+        let n = self.x.len();
+        if x.len() >= n {
+            self.x.copy_from_slice(&x[..n]);
+        }
     }
 
-    /// Estimate the critical step at the state `st`.
-    pub fn estimate(&mut self, st: &State, asm: &mut Assembler) -> CriticalStep {
+    /// Estimate the critical step at the state `st` (its threads).
+    pub fn estimate(&mut self, st: &State) -> CriticalStep {
+        let (threads, asm) = (&mut self.threads, &mut self.asm);
+        let n = threads.n_dofs();
+        threads.time = st.time;
+        threads.q.copy_from_slice(&st.q[..n]);
+        threads.v.copy_from_slice(&st.v[..n]);
+        let st = &*threads;
         asm.residual(
             st,
             1.0,
@@ -123,24 +146,20 @@ impl CriticalStepEstimator {
                 .for_each(|(x, _)| *x = 0.0)
         };
         let p = &asm.pattern;
-        let n = st.particle_dofs().start;
-        // The spheres' part of the iterate stays zero (so the full mass solve leaves it zero).
-        self.x[n..].iter_mut().for_each(|v| *v = 0.0);
-        self.y[n..].iter_mut().for_each(|v| *v = 0.0);
         let (mut lambda, mut iterations) = (0.0, 0);
         for it in 1..=self.max_iterations {
             iterations = it;
-            p.mul_leading(&self.mass, &self.x, &mut self.y, n);
-            let m_norm = dot(&self.x[..n], &self.y[..n]).sqrt();
+            p.mul(&self.mass, &self.x, &mut self.y);
+            let m_norm = dot(&self.x, &self.y).sqrt();
             if !(m_norm > 0.0 && m_norm.is_finite()) {
                 break;
             }
-            self.x[..n].iter_mut().for_each(|v| *v /= m_norm);
-            p.mul_leading(&self.k, &self.x, &mut self.y, n);
-            free(&mut self.y[..n]);
-            let next = dot(&self.x[..n], &self.y[..n]).abs();
+            self.x.iter_mut().for_each(|v| *v /= m_norm);
+            p.mul(&self.k, &self.x, &mut self.y);
+            free(&mut self.y);
+            let next = dot(&self.x, &self.y).abs();
             self.factor.solve(&mut self.y);
-            free(&mut self.y[..n]);
+            free(&mut self.y);
             let converged = (next - lambda).abs() <= self.tolerance * next;
             lambda = next;
             if converged {
@@ -155,10 +174,10 @@ impl CriticalStepEstimator {
             };
         }
         let omega = lambda.sqrt();
-        p.mul_leading(&self.mass, &self.x, &mut self.y, n);
-        let xm = dot(&self.x[..n], &self.y[..n]);
-        p.mul_leading(&self.c, &self.x, &mut self.y, n);
-        let zeta = (dot(&self.x[..n], &self.y[..n]) / (2.0 * omega * xm)).max(0.0);
+        p.mul(&self.mass, &self.x, &mut self.y);
+        let xm = dot(&self.x, &self.y);
+        p.mul(&self.c, &self.x, &mut self.y);
+        let zeta = (dot(&self.x, &self.y) / (2.0 * omega * xm)).max(0.0);
         CriticalStep {
             omega_max: omega,
             damping_ratio: zeta,

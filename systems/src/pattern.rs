@@ -199,21 +199,6 @@ impl BlockPattern {
         self.block_rows.iter().all(|rows| rows.len() == 1)
     }
 
-    /// `y[..n] = A[..n, ..n] x[..n]` for a matrix with this pattern: the leading block, for a
-    /// matrix with no coupling between the first `n` DOFs and the rest (entries of the first `n`
-    /// columns below row `n` are skipped; `y[n..]` is left as it is).
-    pub fn mul_leading(&self, values: &[Real], x: &[Real], y: &mut [Real], n: usize) {
-        y[..n].iter_mut().for_each(|v| *v = 0.0);
-        for (col, &xc) in x[..n].iter().enumerate() {
-            for idx in self.col_ptr[col]..self.col_ptr[col + 1] {
-                let row = self.row_idx[idx];
-                if row < n {
-                    y[row] += values[idx] * xc;
-                }
-            }
-        }
-    }
-
     /// `y = M x` for a mass matrix `M = m ⊗ I₃` in this pattern (every block a multiple of the
     /// identity, see [`scalar_part`](Self::scalar_part)): one multiply per block and coordinate
     /// from each block's (x, x) entry, a third of [`mul`](Self::mul)'s and a ninth of its
