@@ -6,7 +6,7 @@
 
 use snare_engine::Vec3;
 use snare_engine::ancf::{
-    AxialLaw, BendingLaw, CableElement, Coords, ElementForces, element_forces,
+    AxialLaw, BendingLaw, CableElement, Coords, ElementForces, ElementJacobian, element_forces,
 };
 
 /// A small deterministic generator (no dependency needed for test data).
@@ -47,10 +47,11 @@ fn unflat(x: &[f64; 12]) -> Coords {
     std::array::from_fn(|k| Vec3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]))
 }
 
-fn eval(el: &CableElement, e: &Coords, v: Option<&Coords>) -> ElementForces {
-    let mut out = ElementForces::default();
-    element_forces(el, e, v, true, &mut out);
-    out
+/// The scalar kernel's forces and energies with its Jacobians.
+fn eval(el: &CableElement, e: &Coords, v: Option<&Coords>) -> (ElementForces, ElementJacobian) {
+    let (mut out, mut jac) = (ElementForces::default(), ElementJacobian::default());
+    element_forces(el, e, v, &mut out, Some(&mut jac));
+    (out, jac)
 }
 
 fn force_flat(f: &ElementForces) -> [f64; 12] {
@@ -121,8 +122,9 @@ fn stiffness_matches_finite_differences_for_every_law() {
                 }
                 for el in laws {
                     let e = deformed(&mut rng, el.length);
-                    let k = eval(&el, &e, None).stiffness;
-                    let err = fd_error(&k, flat(&e), |x| force_flat(&eval(&el, &unflat(x), None)));
+                    let k = eval(&el, &e, None).1.stiffness;
+                    let err =
+                        fd_error(&k, flat(&e), |x| force_flat(&eval(&el, &unflat(x), None).0));
                     assert!(
                         err < 1e-6,
                         "{bending:?} {axial:?} trial {trial}: rel. error {err:e}"
@@ -166,7 +168,8 @@ fn four_lanes_give_the_bits_of_the_scalar_kernel() {
                     element_forces_lanes(&el, &e[..n], Some(&v[..n]), &mut lanes);
                     for (i, lane) in lanes.iter().enumerate() {
                         let mut one = ElementForces::default();
-                        element_forces(&el, &e[i], Some(&v[i]), true, &mut one);
+                        let mut jac = ElementJacobian::default();
+                        element_forces(&el, &e[i], Some(&v[i]), &mut one, Some(&mut jac));
                         assert_eq!(
                             bits(lane),
                             bits(&one),
@@ -185,10 +188,10 @@ fn forces_are_gradients_of_the_energy() {
     for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
         let el = CableElement::new(0.7, 30.0, 2.0, 0.0, AxialLaw::Full, bending);
         let e = deformed(&mut rng, el.length);
-        let f = force_flat(&eval(&el, &e, None));
+        let f = force_flat(&eval(&el, &e, None).0);
         let x0 = flat(&e);
         let energy = |x: &[f64; 12]| {
-            let o = eval(&el, &unflat(x), None);
+            let o = eval(&el, &unflat(x), None).0;
             o.axial_energy + o.bending_energy
         };
         let scale = f.iter().fold(0.0f64, |a, b| a.max(b.abs()));
@@ -215,12 +218,12 @@ fn damping_jacobians_match_finite_differences() {
         for _ in 0..5 {
             let e = deformed(&mut rng, el.length);
             let v: Coords = std::array::from_fn(|_| rng.vec() * 3.0);
-            let out = eval(&el, &e, Some(&v));
-            let ek = fd_error(&out.stiffness, flat(&e), |x| {
-                force_flat(&eval(&el, &unflat(x), Some(&v)))
+            let jac = eval(&el, &e, Some(&v)).1;
+            let ek = fd_error(&jac.stiffness, flat(&e), |x| {
+                force_flat(&eval(&el, &unflat(x), Some(&v)).0)
             });
-            let ec = fd_error(&out.damping, flat(&v), |x| {
-                force_flat(&eval(&el, &e, Some(&unflat(x))))
+            let ec = fd_error(&jac.damping, flat(&v), |x| {
+                force_flat(&eval(&el, &e, Some(&unflat(x))).0)
             });
             assert!(ek < 1e-6 && ec < 1e-6, "{axial:?}: K {ek:e}, C {ec:e}");
         }
@@ -235,7 +238,7 @@ fn linear_bending_precomputed_matrix_equals_the_generic_kernel() {
     let mut rng = Lcg(5);
     let el = CableElement::new(0.6, 0.0, 3.0, 0.0, AxialLaw::Full, BendingLaw::Linear);
     let e = deformed(&mut rng, el.length);
-    let out = eval(&el, &e, None);
+    let out = eval(&el, &e, None).0;
     let mut direct = 0.0;
     // 5-point Gauss of EI/2 |r_xx|² (degree 2 in ξ: exact).
     for (xi, w) in [(0.2113248654051871, 0.5), (0.7886751345948129, 0.5)] {
@@ -256,7 +259,7 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
         let el = element(bending, AxialLaw::Full, 0.0);
         let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
         let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
-        let out = eval(&el, &e, None);
+        let out = eval(&el, &e, None).0;
         let fmax = out
             .force
             .iter()
@@ -275,7 +278,7 @@ fn uniform_stretch_energy_matches_closed_form() {
         for axial in AXIAL_LAWS {
             let el = element(BendingLaw::Exact, axial, 0.0);
             let rot = glam::DQuat::from_rotation_z(0.4);
-            let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None);
+            let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None).0;
             let eps: f64 = 0.5 * (s * s - 1.0);
             let expect = if axial == AxialLaw::Slack && eps < 0.0 {
                 0.0

@@ -12,7 +12,9 @@ use crate::par;
 use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
-use snare_engine::ancf::{Coords, ElementForces, LANES, element_forces, element_forces_lanes};
+use snare_engine::ancf::{
+    Coords, ElementForces, ElementJacobian, LANES, element_forces, element_forces_lanes,
+};
 use snare_engine::gravity::Gravity;
 use snare_engine::math::sum_lanes;
 use snare_engine::state::{SlotKind, State};
@@ -78,6 +80,8 @@ pub struct Assembler {
     pub lumped_mass: bool,
     /// One evaluation's output per element, filled in parallel and scattered in element order.
     outputs: Vec<ElementForces>,
+    /// The element Jacobians of the last evaluation that asked for them (empty until then).
+    jacobians: Vec<ElementJacobian>,
     /// The constant generalized force of uniform gravity (built on first use).
     uniform_gravity: Vec<Real>,
     /// The fixed DOFs (their residual is zero).
@@ -96,6 +100,7 @@ impl Assembler {
             couplings: vec![],
             lumped_mass: false,
             outputs: vec![ElementForces::default(); state.elements.slots.len()],
+            jacobians: vec![],
             uniform_gravity: vec![],
             fixed: (0..state.n_dofs() as u32)
                 .filter(|&i| state.fixed[i as usize])
@@ -223,6 +228,13 @@ impl Assembler {
         let want = jac.is_some();
         let pattern = &self.pattern;
         let outputs = &mut self.outputs;
+        // The Jacobian blocks, allocated by the first evaluation that asks for them (explicit
+        // runs never do).
+        if want {
+            self.jacobians
+                .resize_with(outputs.len(), ElementJacobian::default);
+        }
+        let jacobians = &mut self.jacobians;
         // Only a scheduled stage is timed (two clock reads a call are a few per cent of a
         // small cloud's step).
         if self.schedule.has(Stage::ElementForces) {
@@ -232,20 +244,18 @@ impl Assembler {
                 // Work stealing, not `par`'s blocks: the outputs are summed on this thread
                 // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
                 // stealing's 1.93 s.
-                let evaluate = |(el, out): (usize, &mut ElementForces)| {
+                type Both<'a> = (&'a mut ElementForces, &'a mut ElementJacobian);
+                let evaluate = |(el, (out, jac)): (usize, Both<'_>)| {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
                     let e = st.gather(&st.q, el);
                     let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
-                    element_forces(&kind.cable, &e, edot.as_ref(), want, out);
+                    element_forces(&kind.cable, &e, edot.as_ref(), out, Some(jac));
                 };
                 // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
                 // the same bits as one at a time), split where the kind changes (elements of a
                 // thread share one, so a four spans two kinds only at a thread's end).
                 let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
                     let first = LANES * four;
-                    if want {
-                        return (first..).zip(outs.iter_mut()).for_each(evaluate);
-                    }
                     let kinds = &st.elements.kind[first..first + outs.len()];
                     let mut at = 0;
                     for run in kinds.chunk_by(|a, b| a == b) {
@@ -259,17 +269,25 @@ impl Assembler {
                         at += n;
                     }
                 };
-                if outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1 {
-                    outputs
+                let parallel =
+                    outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1;
+                match (want, parallel) {
+                    (true, true) => (outputs.par_iter_mut().zip(jacobians.par_iter_mut()))
+                        .enumerate()
+                        .with_min_len(PARALLEL_ELEMENTS / 2)
+                        .for_each(evaluate),
+                    (true, false) => (outputs.iter_mut().zip(jacobians.iter_mut()))
+                        .enumerate()
+                        .for_each(evaluate),
+                    (false, true) => outputs
                         .par_chunks_mut(LANES)
                         .enumerate()
                         .with_min_len(PARALLEL_ELEMENTS / 2 / LANES)
-                        .for_each(evaluate_four);
-                } else {
-                    outputs
+                        .for_each(evaluate_four),
+                    (false, false) => outputs
                         .chunks_mut(LANES)
                         .enumerate()
-                        .for_each(evaluate_four);
+                        .for_each(evaluate_four),
                 }
                 for (el, out) in outputs.iter().enumerate() {
                     let damped = st.element_kinds[st.elements.kind[el] as usize]
@@ -282,10 +300,10 @@ impl Assembler {
                     en.dissipation += out.dissipation;
                     scatter(r, &st.elements.slots[el], &out.force, 1.0);
                     if let Some(j) = jac.as_mut() {
-                        let blocks = &pattern.element_blocks[el];
-                        add_blocks(pattern, j.stiffness, blocks, &out.stiffness, 1.0);
+                        let (blocks, ej) = (&pattern.element_blocks[el], &jacobians[el]);
+                        add_blocks(pattern, j.stiffness, blocks, &ej.stiffness, 1.0);
                         if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
-                            add_blocks(pattern, c, blocks, &out.damping, 1.0);
+                            add_blocks(pattern, c, blocks, &ej.damping, 1.0);
                         }
                     }
                 }

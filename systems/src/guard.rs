@@ -146,7 +146,7 @@ pub fn hotspot(st: &State) -> Hotspot {
     for el in 0..st.elements.slots.len() {
         let kind = &st.element_kinds[st.elements.kind[el] as usize];
         let e = st.gather(&st.q, el);
-        element_forces(&kind.cable, &e, None, false, &mut out);
+        element_forces(&kind.cable, &e, None, &mut out, None);
         let u = out.axial_energy + out.bending_energy;
         let t = st.elements.thread[el] as usize;
         if element.is_none_or(|(_, _, w)| worse(u, w)) {

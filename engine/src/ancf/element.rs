@@ -94,8 +94,10 @@ impl CableElement {
     }
 }
 
-/// What one element contributes. Reused across calls (no allocation: fixed-size arrays).
-#[derive(Debug, Clone, PartialEq)]
+/// What one element contributes to the residual. Reused across calls (no allocation:
+/// fixed-size arrays); 128 bytes, so an assembler's per-element outputs stay compact (the
+/// Jacobian blocks, 18 times as large, are [`ElementJacobian`]s, kept only where asked for).
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ElementForces {
     /// Axial strain energy (J).
     pub axial_energy: Real,
@@ -109,21 +111,21 @@ pub struct ElementForces {
     pub dissipation: Real,
     /// `Q = ∂U/∂e` plus the viscous force, per slot.
     pub force: [Vec3; 4],
-    /// `K = ∂Q/∂e`, 3×3 blocks per slot pair (only filled when asked).
+}
+
+/// What one element contributes to the Jacobians.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementJacobian {
+    /// `K = ∂Q/∂e`, 3×3 blocks per slot pair.
     pub stiffness: [[Mat3; 4]; 4],
-    /// `C = ∂Q/∂ė`, 3×3 blocks per slot pair (only filled when asked and damped).
+    /// `C = ∂Q/∂ė`, 3×3 blocks per slot pair (zero unless damped).
     pub damping: [[Mat3; 4]; 4],
 }
 
 /// All zero (written out: glam's `Mat3::default()` is the identity, not zero).
-impl Default for ElementForces {
+impl Default for ElementJacobian {
     fn default() -> Self {
-        ElementForces {
-            axial_energy: 0.0,
-            bending_energy: 0.0,
-            max_tension: 0.0,
-            dissipation: 0.0,
-            force: [Vec3::ZERO; 4],
+        ElementJacobian {
             stiffness: [[Mat3::ZERO; 4]; 4],
             damping: [[Mat3::ZERO; 4]; 4],
         }
@@ -131,18 +133,17 @@ impl Default for ElementForces {
 }
 
 /// Evaluate one element at coordinates `e` and velocities `edot` (needed only when damped).
-/// With `jacobian` false only energies and forces are computed, by
-/// [`element_forces_lanes`] (one lane of four used); with `jacobian` true the scalar kernel
-/// computes them with the Hessian.
+/// Without `jacobian` only energies and forces are computed, by [`element_forces_lanes`] (one
+/// lane of four used); with it the scalar kernel computes them with the Hessian.
 pub fn element_forces(
     el: &CableElement,
     e: &Coords,
     edot: Option<&Coords>,
-    jacobian: bool,
     out: &mut ElementForces,
+    jacobian: Option<&mut ElementJacobian>,
 ) {
-    if jacobian {
-        with_jacobian(el, e, edot, out)
+    if let Some(jac) = jacobian {
+        with_jacobian(el, e, edot, out, jac)
     } else {
         let edot = edot.map(std::slice::from_ref);
         element_forces_lanes(el, std::slice::from_ref(e), edot, std::slice::from_mut(out));
@@ -246,7 +247,7 @@ pub fn element_forces_lanes(
         for (f, lf) in out.force.iter_mut().zip(&lane_force) {
             *f = Vec3::new(lf[0][i], lf[1][i], lf[2][i]);
         }
-        add_linear_bending(el, e, out, false);
+        add_linear_bending(el, e, out, None);
     }
 }
 
@@ -267,8 +268,13 @@ fn add_gradient_lanes(
 }
 
 /// The linear bending law's constant stiffness (`Q = r_xx·r_xx`): its force, energy and (if
-/// `jacobian`) stiffness, added after the Gauss points.
-fn add_linear_bending(el: &CableElement, e: &Coords, out: &mut ElementForces, jacobian: bool) {
+/// `jacobian` is given) stiffness, added after the Gauss points.
+fn add_linear_bending(
+    el: &CableElement,
+    e: &Coords,
+    out: &mut ElementForces,
+    mut jacobian: Option<&mut ElementJacobian>,
+) {
     if el.bending != BendingLaw::Linear {
         return;
     }
@@ -277,8 +283,8 @@ fn add_linear_bending(el: &CableElement, e: &Coords, out: &mut ElementForces, ja
             let c = el.linear_bending[k][m];
             out.force[k] += e[m] * c;
             out.bending_energy += 0.5 * c * e[k].dot(e[m]);
-            if jacobian {
-                out.stiffness[k][m] += scaled_identity(c);
+            if let Some(j) = jacobian.as_deref_mut() {
+                j.stiffness[k][m] += scaled_identity(c);
             }
         }
     }
@@ -286,8 +292,15 @@ fn add_linear_bending(el: &CableElement, e: &Coords, out: &mut ElementForces, ja
 
 /// Energies, forces, the stiffness `K` and the damping matrix `C` of one element (the
 /// implicit steppers' Jacobian evaluations).
-fn with_jacobian(el: &CableElement, e: &Coords, edot: Option<&Coords>, out: &mut ElementForces) {
+fn with_jacobian(
+    el: &CableElement,
+    e: &Coords,
+    edot: Option<&Coords>,
+    out: &mut ElementForces,
+    jac: &mut ElementJacobian,
+) {
     *out = ElementForces::default();
+    *jac = ElementJacobian::default();
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
     let mut stretch: Real = 0.0;
@@ -330,7 +343,7 @@ fn with_jacobian(el: &CableElement, e: &Coords, edot: Option<&Coords>, out: &mut
             }
         }
         add_hessian(
-            &mut out.stiffness,
+            &mut jac.stiffness,
             sh,
             scale,
             h11,
@@ -346,12 +359,12 @@ fn with_jacobian(el: &CableElement, e: &Coords, edot: Option<&Coords>, out: &mut
             add_gradient(&mut out.force, sh, scale, rx * (c * rate), Vec3::ZERO);
             let z = Mat3::ZERO;
             let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-            add_hessian(&mut out.stiffness, sh, scale, hk, z, z, z);
-            add_hessian(&mut out.damping, sh, scale, outer(rx, rx) * c, z, z, z);
+            add_hessian(&mut jac.stiffness, sh, scale, hk, z, z, z);
+            add_hessian(&mut jac.damping, sh, scale, outer(rx, rx) * c, z, z, z);
         }
     }
     out.max_tension = el.ea * stretch.sqrt();
-    add_linear_bending(el, e, out, true);
+    add_linear_bending(el, e, out, Some(jac));
 }
 
 #[inline]

@@ -21,7 +21,9 @@ pub mod mass;
 pub mod shape;
 pub mod strain;
 
-pub use element::{CableElement, ElementForces, LANES, element_forces, element_forces_lanes};
+pub use element::{
+    CableElement, ElementForces, ElementJacobian, LANES, element_forces, element_forces_lanes,
+};
 pub use mass::element_mass;
 pub use shape::Shape;
 pub use strain::{AxialLaw, BendingLaw};
