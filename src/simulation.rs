@@ -318,7 +318,9 @@ impl Simulation {
                 // product), at the price of a Rayleigh quotient from below (a step estimate from
                 // above) if the top mode moves far.
                 est.max_iterations = REFRESH_ITERATIONS;
-                estimator = Some(est);
+                // Only explicit runs refresh it (an implicit step has no such limit to watch):
+                // an implicit run does not keep its matrices.
+                estimator = d.integrator.is_explicit().then_some(est);
                 critical = Some(c);
             }
             Solver::Static(_) => {}
