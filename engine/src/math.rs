@@ -66,16 +66,9 @@ pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
 /// every iteration or step. A NaN is skipped, as by `f64::max`.
 #[inline]
 pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
-    let mut m = [0.0; 4];
-    let whole = n / 4 * 4;
-    for i in (0..whole).step_by(4) {
-        for (k, m) in m.iter_mut().enumerate() {
-            let v = f(i + k);
-            *m = if v > *m { v } else { *m };
-        }
-    }
-    let tail = (whole..n).fold(0.0, |a: Real, i| a.max(f(i)));
-    m.iter().fold(tail, |a, &v| a.max(v))
+    let larger = |m: Real, v: Real| if v > m { v } else { m };
+    let (m, tail) = fold_lanes(n, f, larger);
+    m.iter().fold(tail, |a, &v| larger(a, v))
 }
 
 /// `Σ_i f(i)` over `0..n`, summed in four independent lanes (lane `k` takes `i ≡ k mod 4`),
@@ -85,15 +78,27 @@ pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
 /// `f`, but not those of a sequential sum.
 #[inline]
 pub fn sum_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
-    let mut s = [0.0; 4];
+    let (s, tail) = fold_lanes(n, f, |s, v| s + v);
+    ((s[0] + s[1]) + (s[2] + s[3])) + tail
+}
+
+/// `op`-folds from 0 of `f(i)` over `0..n`: of the whole fours in four lanes (lane `k` takes
+/// `i ≡ k mod 4`), and of the tail apart. The loop of [`max_lanes`] and [`sum_lanes`].
+#[inline]
+fn fold_lanes(
+    n: usize,
+    f: impl Fn(usize) -> Real,
+    op: impl Fn(Real, Real) -> Real,
+) -> ([Real; 4], Real) {
+    let mut lanes = [0.0; 4];
     let whole = n / 4 * 4;
     for i in (0..whole).step_by(4) {
-        for (k, s) in s.iter_mut().enumerate() {
-            *s += f(i + k);
+        for (k, lane) in lanes.iter_mut().enumerate() {
+            *lane = op(*lane, f(i + k));
         }
     }
-    let tail = (whole..n).fold(0.0, |a: Real, i| a + f(i));
-    ((s[0] + s[1]) + (s[2] + s[3])) + tail
+    let tail = (whole..n).fold(0.0, |a, i| op(a, f(i)));
+    (lanes, tail)
 }
 
 /// `s I₃`.
