@@ -283,9 +283,10 @@ impl Simulation {
                 let mut est = CriticalStepEstimator::new(&state, &assembler)?;
                 let mut c = est.estimate(&state);
                 // Slack or folded threads are soft now and taut later: also estimate at the design
-                // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch.
+                // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch
+                // (the threads only: the estimate reads no sphere).
                 if state.q_reference != state.q {
-                    let mut taut = state.clone();
+                    let mut taut = state.without_particles();
                     taut.q.copy_from_slice(&taut.q_reference);
                     for (s, kind) in taut.slot_kind.iter().enumerate() {
                         if *kind == SlotKind::Gradient {

@@ -120,7 +120,8 @@ impl CriticalStepEstimator {
         }
     }
 
-    /// Estimate the critical step at the state `st` (its threads).
+    /// Estimate the critical step at the threads of `st` (a whole state or one without its
+    /// spheres: only the DOFs below the spheres' are read).
     pub fn estimate(&mut self, st: &State) -> CriticalStep {
         let (threads, asm) = (&mut self.threads, &mut self.asm);
         let n = threads.n_dofs();

@@ -9,9 +9,11 @@
 //! loop over spheres with a loop over each one's few partners inside: in a cloud of touching
 //! neighbours a sphere lists ~3 partners, and the inner loop's varying trip count (a
 //! mispredicted exit per sphere) and per-sphere bookkeeping cost as much as the candidates
-//! (the 1,000-sphere benchmark lattice's kernel −13 %, `docs/performance.md`). A pair *inside* a chunk is listed and evaluated once, by its lower
-//! sphere, which gives the upper one its share in the chunk's own buffer (`newton on` in
-//! LAMMPS terms: the task owns both sums); a pair *across* two chunks is listed by both and
+//! (the 1,000-sphere benchmark lattice's kernel −13 %, `docs/performance.md`).
+//!
+//! A pair *inside* a chunk is listed and evaluated once, by its lower sphere, which gives the
+//! upper one its share in the chunk's own buffer (`newton on` in LAMMPS terms: the task owns
+//! both sums); a pair *across* two chunks is listed by both and
 //! evaluated from both sides (`newton off`), and the two evaluations are exact negatives
 //! (`x_b − x_a` is exactly `−(x_a − x_b)` in IEEE arithmetic, and the rest follows), so action
 //! equals reaction to the bit either way. A scatter over a half list writes spheres of other
