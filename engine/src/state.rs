@@ -272,6 +272,15 @@ impl State {
         }
     }
 
+    /// The slots of kind `kind` below the spheres' (the threads' nodes or gradients, bullets
+    /// included), ascending: the lists the skin test and the tunnelling watch run over.
+    pub fn thread_slots(&self, kind: SlotKind) -> Vec<u32> {
+        let below = 0..self.particle_dofs().start as u32 / 3;
+        below
+            .filter(|&s| self.slot_kind[s as usize] == kind)
+            .collect()
+    }
+
     /// The DOFs of the spheres: `3 s₀ .. 3 (s₀ + n)`, the last ones of the state.
     pub fn particle_dofs(&self) -> std::ops::Range<usize> {
         let n = self.particles.slots.len();

@@ -228,15 +228,8 @@ impl Broadphase {
             .iter()
             .map(|k| k.cable.length / 3.0)
             .fold(0.0, Real::max);
-        let below_spheres = 0..st.particle_dofs().start as u32 / 3;
-        let of_kind = |kind| {
-            let slots = below_spheres.clone();
-            slots
-                .filter(|&s| st.slot_kind[s as usize] == kind)
-                .collect()
-        };
         let mut b = Broadphase {
-            thread_slots: [of_kind(SlotKind::Position), of_kind(SlotKind::Gradient)],
+            thread_slots: [SlotKind::Position, SlotKind::Gradient].map(|k| st.thread_slots(k)),
             pad,
             elements,
             spheres: Bvh::new(),

@@ -23,7 +23,7 @@ use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
 use snare_engine::math::{max_lanes, outer, sum_lanes};
-use snare_engine::state::State;
+use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
 /// Candidate pairs per rayon task (fewer pairs are not worth a thread).
@@ -88,8 +88,8 @@ pub struct TunnelWatch {
     /// `1/R²` of each sphere (the radii are fixed for a run; rebuilt after a checkpoint).
     #[serde(skip)]
     inv_r2: Vec<Real>,
-    /// The thread nodes' slots, ascending, each once (a knot is on two threads; rebuilt after
-    /// a checkpoint).
+    /// The thread nodes' slots, ascending, each once (`State::thread_slots`; rebuilt after a
+    /// checkpoint).
     #[serde(skip)]
     nodes: Vec<u32>,
 }
@@ -131,9 +131,7 @@ impl TunnelWatch {
             }
         };
         if self.nodes.is_empty() {
-            self.nodes = st.thread_nodes.iter().flatten().copied().collect();
-            self.nodes.sort_unstable();
-            self.nodes.dedup();
+            self.nodes = st.thread_slots(SlotKind::Position);
         }
         let moved2 =
             |s: u32| (State::slot(&st.q, s) - State::slot(&self.q_prev, s)).length_squared();
