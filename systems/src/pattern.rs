@@ -175,22 +175,27 @@ impl BlockPattern {
         }
     }
 
-    /// The slot-level pattern and values of a matrix of the form `m ⊗ I₃` (the mass matrix:
-    /// every block a multiple of the identity, fixed slots included) from its full `values`:
-    /// `(col_ptr, row_idx, m)` over slots, `m` read from each block's (x, x) entry.
-    pub fn scalar_part(&self, values: &[Real]) -> (Vec<usize>, Vec<usize>, Vec<Real>) {
+    /// The slot-level pattern `(col_ptr, row_idx)`: one entry per block.
+    pub fn slot_pattern(&self) -> (Vec<usize>, Vec<usize>) {
         let mut col_ptr = Vec::with_capacity(self.block_rows.len() + 1);
-        let (mut row_idx, mut m) = (vec![], vec![]);
         col_ptr.push(0);
-        for (s, rows) in self.block_rows.iter().enumerate() {
-            let start = self.col_ptr[3 * s];
-            for (rank, &i) in rows.iter().enumerate() {
-                row_idx.push(i as usize);
-                m.push(values[start + 3 * rank]);
-            }
+        let mut row_idx = Vec::new();
+        for rows in &self.block_rows {
+            row_idx.extend(rows.iter().map(|&i| i as usize));
             col_ptr.push(row_idx.len());
         }
-        (col_ptr, row_idx, m)
+        (col_ptr, row_idx)
+    }
+
+    /// The slot-level values, in [`slot_pattern`](Self::slot_pattern)'s order, of a matrix of
+    /// the form `m ⊗ I₃` (the mass matrix: every block a multiple of the identity, fixed slots
+    /// included) from its full `values`: `m` read from each block's (x, x) entry.
+    pub fn scalar_part(&self, values: &[Real]) -> Vec<Real> {
+        let blocks = self.block_rows.iter().enumerate();
+        blocks
+            .flat_map(|(s, rows)| (0..rows.len()).map(move |rank| (s, rank)))
+            .map(|(s, rank)| values[self.col_ptr[3 * s] + 3 * rank])
+            .collect()
     }
 
     /// Whether every block is on the diagonal (no element or spring couples two slots: a
