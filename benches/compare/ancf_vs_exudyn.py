@@ -9,11 +9,13 @@ gradient fixed, gravity along -z) with its default modified Newton. Both report 
 of the time integration alone, in this process for Exudyn (`SolveDynamic`) and snare's own
 `wall_time_s`, and the tip deflection at t = 1 s. The accuracy of a run is its tip's
 distance from each code's own finest run (512 elements, h = 1e-4 s); a code's throughput is
-element-steps per second. snare's peak memory per element (implicit: the Newton matrix and its
+element-steps per second. Each pair of runs is repeated, interleaved (both codes see the same
+minutes of a shared machine, whose speed moves by up to 2x, docs/performance.md), and the
+table gives each code's best and median time and the ratios of both. snare's peak memory per element (implicit: the Newton matrix and its
 factor included) comes from the difference of its two largest meshes at each step
 (`benches/peak.py`); Exudyn runs in this process, so its memory is not separated.
 
-usage: python3 benches/compare/ancf_vs_exudyn.py [--quick]   (--quick: 8 and 64 elements, h = 1e-3)
+usage: python3 benches/compare/ancf_vs_exudyn.py [--quick] [--repeat K]   (--quick: 8 and 64 elements, h = 1e-3; K = 3)
 Needs: a release build of snare (cargo build --release) and `python3 -m pip install exudyn`.
 """
 
@@ -96,28 +98,42 @@ def snare_run(n, h, work):
     return summary["wall_time_s"], (tip[0], tip[2]), summary
 
 
+def best_median(times):
+    """The best and the median of a list of run times (NaN when a run stopped)."""
+    t = sorted(times)
+    return t[0], t[len(t) // 2]
+
+
 def main():
     quick = "--quick" in sys.argv
+    repeat = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 3
     cases = [(n, h) for h in ((1e-3,) if quick else (1e-3, 1e-4)) for n in ((8, 64) if quick else (8, 64, 512))]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n, h in cases:
-            we, te = exudyn_run(n, h)
-            ws, ts, summary = snare_run(n, h, Path(tmp))
-            rows.append((n, h, we, te, ws, ts, summary["newton_iterations"], summary["newton_factorizations"],
-                         summary["peak_memory_b"]))
-            print(f"# {n} elements, h = {h:g}: exudyn {we:.3f} s tip {te}, snare {ws:.3f} s tip {ts}", flush=True)
+            we, ws = [], []
+            for _ in range(repeat):
+                w, te = exudyn_run(n, h)
+                we.append(w)
+                w, ts, summary = snare_run(n, h, Path(tmp))
+                ws.append(w)
+            rows.append((n, h, best_median(we), te, best_median(ws), ts, summary["newton_iterations"],
+                         summary["newton_factorizations"], summary["peak_memory_b"]))
+            print(f"# {n} elements, h = {h:g}: exudyn {we} s tip {te}, snare {ws} s tip {ts}", flush=True)
     # Each code's reference: its finest run that finished (Exudyn's solver may stop).
     finished = lambda tip: tip[0] == tip[0]
     ref_e = [r[3] for r in rows if finished(r[3])][-1]
     ref_s = [r[5] for r in rows if finished(r[5])][-1]
     dist = lambda a, b: ((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2) ** 0.5
-    print("| elements | h [s] | Exudyn [s] | snare [s] | Exudyn Mel-steps/s | snare Mel-steps/s | ratio | Exudyn tip error [m] | snare tip error [m] | snare Newton its / factorizations |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for n, h, we, te, ws, ts, its, fac, _ in rows:
+    print(f"best and median of {repeat} interleaved runs each")
+    print("| elements | h [s] | Exudyn best / median [s] | snare best / median [s] | Exudyn Mel-steps/s (best) | "
+          "snare Mel-steps/s (best) | ratio of best | ratio of medians | Exudyn tip error [m] | snare tip error [m] | "
+          "snare Newton its / factorizations |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for n, h, (we, wem), te, (ws, wsm), ts, its, fac, _ in rows:
         es = n * round(T / h) / 1e6
-        print(f"| {n} | {h:g} | {we:.3f} | {ws:.3f} | {es / we:.3f} | {es / ws:.3f} | {we / ws:.2f} | "
-              f"{dist(te, ref_e):.2e} | {dist(ts, ref_s):.2e} | {its} / {fac} |")
+        print(f"| {n} | {h:g} | {we:.3f} / {wem:.3f} | {ws:.3f} / {wsm:.3f} | {es / we:.3f} | {es / ws:.3f} | "
+              f"{we / ws:.2f} | {wem / wsm:.2f} | {dist(te, ref_e):.2e} | {dist(ts, ref_s):.2e} | {its} / {fac} |")
     for h in sorted({r[1] for r in rows}, reverse=True):
         (n0, b0), (n1, b1) = [(r[0], r[8]) for r in rows if r[1] == h][-2:]
         print(f"snare peak memory per element, h = {h:g}: {peak.per_item((n0, b0), (n1, b1)):.0f} B "
