@@ -183,33 +183,55 @@ fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() 
     {
         let scene = SCENE.replace("damping: 0.01,", &format!("damping: {damping},"));
         let mut sim = Simulation::from_ron_str(&scene, "cross").unwrap();
-        let n = sim.state.n_dofs();
-        for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
-            sim.state.q[i] += 1e-3 * (i as f64 * 0.7).sin();
-            sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
-        }
-        let asm = &mut sim.assembler;
-        let (mut k, mut r) = (asm.matrix(), vec![0.0; n]);
-        let jac = snare::systems::assembly::Jacobians {
-            stiffness: &mut k,
-            damping: None,
-            contact: true,
-        };
-        asm.residual(&sim.state, 1.0, &mut r, Some(jac));
-        let m = asm.mass(&sim.state);
-        // M/β' + K of an implicit step (1/β' = 4e6 s⁻² at h = 1e-3 s), or with the mass term negated
-        // (indefinite).
-        let mut s: Vec<f64> = m.iter().zip(&k).map(|(m, k)| mass_factor * m + k).collect();
-        asm.pattern.apply_fixed(&mut s, 1.0);
-        let mut solver = NewtonSolver::new(&asm.pattern);
+        let s = newton_matrix(&mut sim, mass_factor);
+        let mut solver = NewtonSolver::new(&sim.assembler.pattern);
         solver.factor(&s).unwrap();
         assert_eq!(
             solver.is_cholesky(),
             cholesky,
             "damping {damping}, mass × {mass_factor}"
         );
-        check_solve(&asm.pattern, &s, |x| solver.solve(x));
+        check_solve(&sim.assembler.pattern, &s, |x| solver.solve(x));
     }
+}
+
+/// The block LDLᵀ factorization on a whole net (`scenes/paper_deploy.ron`: 144 elements, knots
+/// closing loops of the mesh, so the factor fills in beyond the pattern and the left-looking
+/// lists carry columns across many rows), at a large implicit step (`1/β' = 4e3 s⁻²`, where
+/// the stiffness weighs against the mass): a residual at round-off ([`check_solve`]).
+#[test]
+fn block_ldl_solves_a_nets_newton_matrix() {
+    use snare::systems::linear::NewtonSolver;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_deploy.ron");
+    let mut sim = Simulation::from_file(&path).unwrap();
+    let s = newton_matrix(&mut sim, 4e3);
+    let mut solver = NewtonSolver::new(&sim.assembler.pattern);
+    solver.factor(&s).unwrap();
+    assert!(solver.is_cholesky());
+    check_solve(&sim.assembler.pattern, &s, |x| solver.solve(x));
+}
+
+/// `M/β' + K` of an implicit step with `1/β' = mass_factor` (4e6 s⁻² at h = 1e-3 s; negative:
+/// an indefinite matrix), the fixed DOFs' rows and columns the identity's, at a deformed and
+/// moving state of `sim`.
+fn newton_matrix(sim: &mut Simulation, mass_factor: f64) -> Vec<f64> {
+    let n = sim.state.n_dofs();
+    for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
+        sim.state.q[i] += 1e-3 * (i as f64 * 0.7).sin();
+        sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
+    }
+    let asm = &mut sim.assembler;
+    let (mut k, mut r) = (asm.matrix(), vec![0.0; n]);
+    let jac = snare::systems::assembly::Jacobians {
+        stiffness: &mut k,
+        damping: None,
+        contact: true,
+    };
+    asm.residual(&sim.state, 1.0, &mut r, Some(jac));
+    let m = asm.mass(&sim.state);
+    let mut s: Vec<f64> = m.iter().zip(&k).map(|(m, k)| mass_factor * m + k).collect();
+    asm.pattern.apply_fixed(&mut s, 1.0);
+    s
 }
 
 /// `x = A⁻¹ b` by `solve` for `b_i = cos(2.3 i)`, checked to leave a residual at round-off,

@@ -1,15 +1,14 @@
-//! Sparse direct solves (faer). The symbolic analysis (ordering, elimination tree) depends only
-//! on the pattern, so it is done once per [`BlockPattern`] and every numeric factorization
-//! reuses it.
+//! Sparse direct solves: the mass by faer's Cholesky, a Newton matrix by this crate's block
+//! LDLᵀ (`BlockLdl`) or faer's LU, each factor's triangular solves by `Triangular`. The
+//! symbolic analysis (ordering, the factor's structure) depends only on the pattern, so it is
+//! done once per [`BlockPattern`] and every numeric factorization reuses it.
 
 use crate::pattern::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
@@ -91,8 +90,8 @@ impl Entry for Mat3 {
     }
 }
 
-/// The factor `L` of a simplicial sparse Cholesky `P A Pᵀ = L Lᵀ` (faer's), slot by slot, laid
-/// out for its two triangular solves, which are this crate's own: faer's general solve (a
+/// A sparse Cholesky factor `P A Pᵀ = L Lᵀ`, slot by slot, laid out for its two triangular
+/// solves, which are this crate's own: faer's general solve (a
 /// permuted copy into a column-major workspace, a loop per right-hand side, a reciprocal per
 /// column and solve, iterator adapters per entry) took ~18 µs a step on the capture scene's
 /// mass matrix (439 slots, 3,283 entries in `L`: a fifth of the run, `docs/performance.md`).
@@ -100,11 +99,11 @@ impl Entry for Mat3 {
 /// pairs read in one stream, and an entry updates a slot's whole `Vec3`. Two kinds of entry
 /// ([`Entry`]): the mass's scalar factor of `m` (faer's arithmetic in faer's order, `x_i −=
 /// l_ij x_j` down the columns, then `x_j = (x_j − Σ l_ij x_i) / l_jj` up them, the sum from the
-/// last entry: the same bits as faer's solve), and a Newton matrix's factor in 3×3 blocks: its
-/// ordering keeps a slot's three DOFs together ([`NewtonSolver::new`]), so the scalar factor is
-/// dense 3×3 blocks, and a block solve reads one row index per nine entries and keeps three
-/// independent sums where the scalar solve had one chain of additions per column (the
-/// 64-element Exudyn cantilever's solve stage −40 %, docs/performance.md).
+/// last entry: the same bits as faer's solve), and a Newton matrix's [`BlockLdl`] factor in 3×3
+/// blocks, whose solve reads one row index per nine entries and keeps three independent sums
+/// where a scalar solve has one chain of additions per column (with `L'` and `B⁻¹`, see
+/// [`Entry`] for `Mat3`, the 64-element Exudyn cantilever's solve stage −55 % against faer's
+/// scalar factor, docs/performance.md).
 struct Triangular<E: Entry> {
     /// What each column keeps of its diagonal.
     diagonal: Vec<E::Diagonal>,
@@ -181,78 +180,181 @@ impl Triangular<Real> {
     }
 }
 
-impl Triangular<Mat3> {
-    /// The block layout of faer's factor `symbolic` of a scalar matrix whose ordering keeps
-    /// each slot's three DOFs together and in order (scalar column `3J + c` of `L` is column
-    /// `c` of slot column `J`'s blocks), with where each of faer's values goes
-    /// ([`refill`](Self::refill)); `None` for a supernodal factor, which faer's own solve then
-    /// handles. Done once per pattern: the structure is the symbolic factor's.
-    fn layout(symbolic: &SymbolicCholesky<usize>) -> Option<(Self, Vec<u32>)> {
-        let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
-            return None;
+/// No column: the end of one of [`BlockLdl`]'s lists.
+const NONE: u32 = u32::MAX;
+
+/// A symmetric positive definite matrix of a [`BlockPattern`] factored in 3×3 blocks as
+/// `P A Pᵀ = L' B L'ᵀ` (`L'` unit block lower triangular, `B` block diagonal), this crate's own
+/// left-looking block LDLᵀ: column `J` gathers `A`'s blocks, subtracts `L'_IK B_K L'_JKᵀ` for
+/// every earlier column `K` with a block in row `J` (found by linked lists of the columns by
+/// their next row, as in Davis's left-looking Cholesky), and divides by its pivot `B_J`. Blocks
+/// instead of faer's scalar simplicial factorization: one row index per nine entries, the
+/// update a 3×3 product, no permuted copy of the matrix (faer's numeric factorization and its
+/// permutation were ~15 % of the 512-element cantilever's run at h = 1e-3 s), and the factor
+/// comes out as the solve wants it ([`Entry`] for `Mat3`: `L'` below the diagonal, `B_J⁻¹`
+/// on it). The ordering (AMD over the slots) and the factor's structure are faer's symbolic
+/// analysis of the slot-level pattern, done once per pattern.
+struct BlockLdl {
+    factor: Triangular<Mat3>,
+    /// The blocks of `P A Pᵀ` on and below the diagonal, column by column (`a_ptr`): their row
+    /// and where each of their three scalar columns starts in `A`'s values.
+    a_ptr: Vec<usize>,
+    a_blocks: Vec<(u32, [usize; 3])>,
+    /// The pivot blocks `B_J`.
+    pivots: Vec<Mat3>,
+    /// One column being factored, by row.
+    work: Vec<Mat3>,
+    /// `head[I]`: the first earlier column whose next block is in row `I`; `next[K]`: the next
+    /// column in the same list; `at[K]`: that block's index in `factor.below`.
+    head: Vec<u32>,
+    next: Vec<u32>,
+    at: Vec<usize>,
+}
+
+impl BlockLdl {
+    /// The ordering and structure of `pattern`'s factor.
+    fn new(pattern: &BlockPattern) -> Self {
+        let (slot_ptr, slot_rows) = pattern.slot_pattern();
+        let n = slot_ptr.len() - 1;
+        let slot_matrix =
+            SymbolicSparseColMat::new_checked(n, n, slot_ptr.clone(), None, slot_rows.clone());
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
         };
-        let (col_ptr, row_idx) = (l.col_ptr(), l.row_idx());
-        let slots = l.nrows() / 3;
-        let mut t = Triangular::<Mat3>::default();
-        let mut below_rows = Vec::new();
-        t.col_ptr.push(0);
-        for slot in 0..slots {
-            let rows = row_idx[col_ptr[3 * slot]..col_ptr[3 * slot + 3]].iter();
-            below_rows.clear();
-            below_rows.extend(rows.map(|i| i / 3).filter(|&i| i > slot));
-            below_rows.sort_unstable();
-            below_rows.dedup();
-            (t.below).extend(below_rows.iter().map(|&i| (i as u32, Mat3::ZERO)));
-            t.col_ptr.push(t.below.len());
+        let symbolic = factorize_symbolic_cholesky(
+            slot_matrix.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            params,
+        )
+        .expect("symbolic Cholesky of a square pattern");
+        let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
+            unreachable!("forced simplicial");
+        };
+        let mut factor = Triangular::<Mat3>::default();
+        factor.col_ptr.push(0);
+        for span in l.col_ptr().windows(2) {
+            // A column's first entry is its diagonal; the rest sorted (the lists need it).
+            let first = factor.below.len();
+            let rows = l.row_idx()[span[0] + 1..span[1]].iter();
+            (factor.below).extend(rows.map(|&i| (i as u32, Mat3::ZERO)));
+            factor.below[first..].sort_unstable_by_key(|b| b.0);
+            factor.col_ptr.push(factor.below.len());
         }
-        // A block entry goes to `9 b + 3 c + a` (column c, row a of block b), a diagonal one
-        // after all blocks, nine per slot likewise.
-        let diagonal_start = 9 * t.below.len();
-        let mut targets = vec![0u32; row_idx.len()];
-        for slot in 0..slots {
-            let blocks = &t.below[t.col_ptr[slot]..t.col_ptr[slot + 1]];
-            for c in 0..3 {
-                let span = col_ptr[3 * slot + c]..col_ptr[3 * slot + c + 1];
-                for (&i, target) in row_idx[span.clone()].iter().zip(&mut targets[span]) {
-                    let (row_slot, a) = (i / 3, i % 3);
-                    *target = if row_slot == slot {
-                        // Within the diagonal block (a ≥ c).
-                        diagonal_start + 9 * slot + 3 * c + a
-                    } else {
-                        let rank = blocks.partition_point(|b| (b.0 as usize) < row_slot);
-                        9 * (t.col_ptr[slot] + rank) + 3 * c + a
-                    } as u32;
-                }
+        let identity: Vec<usize> = (0..n).collect();
+        let (order, inverse) = symbolic
+            .perm()
+            .map_or((&identity[..], &identity[..]), |p| p.arrays());
+        factor.order = order.iter().map(|&s| s as u32).collect();
+        factor.diagonal = vec![Mat3::ZERO; n];
+        let (mut a_ptr, mut a_blocks) = (vec![0], Vec::new());
+        let col_ptr = pattern.col_ptr();
+        for &s in order {
+            let ranks = slot_rows[slot_ptr[s]..slot_ptr[s + 1]].iter().enumerate();
+            for (rank, &i) in ranks {
+                let starts = std::array::from_fn(|c| col_ptr[3 * s + c] + 3 * rank);
+                a_blocks.push((inverse[i] as u32, starts));
             }
+            a_ptr.push(a_blocks.len());
         }
-        t.diagonal = vec![Mat3::ZERO; slots];
-        let forward = forward_order(symbolic).expect("a slot ordering");
-        (t.order).extend(forward.iter().step_by(3).map(|&k| (k / 3) as u32));
-        Some((t, targets))
+        BlockLdl {
+            factor,
+            a_ptr,
+            a_blocks,
+            pivots: vec![Mat3::ZERO; n],
+            work: vec![Mat3::ZERO; n],
+            head: vec![NONE; n],
+            next: vec![NONE; n],
+            at: vec![0; n],
+        }
     }
 
-    /// Take faer's factor `values` into `L' = L D⁻¹` and `(D Dᵀ)⁻¹` (see [`Entry`] for
-    /// `Mat3`) at their `targets` (from [`layout`](Self::layout)).
-    fn refill(&mut self, targets: &[u32], values: &[Real]) {
-        self.diagonal.fill(Mat3::ZERO);
-        let diagonal_start = 9 * self.below.len() as u32;
-        for (&t, &v) in targets.iter().zip(values) {
-            let k = (t % 9) as usize;
-            let block = match t.checked_sub(diagonal_start) {
-                None => &mut self.below[t as usize / 9].1,
-                Some(d) => &mut self.diagonal[d as usize / 9],
-            };
-            block.col_mut(k / 3)[k % 3] = v;
-        }
-        let columns = self.col_ptr.windows(2).zip(&mut self.diagonal);
-        for (span, d) in columns {
-            let inverse = lower_inverse(d);
-            for (_, l) in &mut self.below[span[0]..span[1]] {
-                *l *= inverse;
+    /// Factor the matrix with these `values` (in the pattern's order, both triangles
+    /// stored); false if a pivot block is not positive definite.
+    fn factor(&mut self, values: &[Real]) -> bool {
+        let f = &mut self.factor;
+        let block = |starts: &[usize; 3]| {
+            Mat3::from_cols(
+                Vec3::from_slice(&values[starts[0]..]),
+                Vec3::from_slice(&values[starts[1]..]),
+                Vec3::from_slice(&values[starts[2]..]),
+            )
+        };
+        self.head.fill(NONE);
+        for j in 0..f.diagonal.len() {
+            for (i, starts) in &self.a_blocks[self.a_ptr[j]..self.a_ptr[j + 1]] {
+                if *i as usize >= j {
+                    self.work[*i as usize] = block(starts);
+                }
             }
-            *d = inverse.transpose() * inverse;
+            let mut k = self.head[j];
+            while k != NONE {
+                let (kk, at) = (k as usize, self.at[k as usize]);
+                k = self.next[kk];
+                let t = self.pivots[kk] * f.below[at].1.transpose();
+                let end = f.col_ptr[kk + 1];
+                for (i, l) in &f.below[at..end] {
+                    self.work[*i as usize] -= *l * t;
+                }
+                if at + 1 < end {
+                    link(&mut self.head, &mut self.next, &mut self.at, kk, at + 1, f);
+                }
+            }
+            let pivot = std::mem::replace(&mut self.work[j], Mat3::ZERO);
+            let Some(d) = cholesky3(&pivot) else {
+                return false;
+            };
+            let d_inverse = lower_inverse(&d);
+            let b_inverse = d_inverse.transpose() * d_inverse;
+            (self.pivots[j], f.diagonal[j]) = (pivot, b_inverse);
+            let span = f.col_ptr[j]..f.col_ptr[j + 1];
+            for (i, l) in &mut f.below[span.clone()] {
+                *l = std::mem::replace(&mut self.work[*i as usize], Mat3::ZERO) * b_inverse;
+            }
+            if !span.is_empty() {
+                link(
+                    &mut self.head,
+                    &mut self.next,
+                    &mut self.at,
+                    j,
+                    span.start,
+                    f,
+                );
+            }
         }
+        true
     }
+}
+
+/// Put column `k` in the list of the row of its block `at`.
+fn link(
+    head: &mut [u32],
+    next: &mut [u32],
+    at: &mut [usize],
+    k: usize,
+    block: usize,
+    f: &Triangular<Mat3>,
+) {
+    let row = f.below[block].0 as usize;
+    (at[k], next[k], head[row]) = (block, head[row], k as u32);
+}
+
+/// The lower triangular Cholesky factor of a symmetric 3×3 block; `None` unless it is positive
+/// definite.
+fn cholesky3(b: &Mat3) -> Option<Mat3> {
+    let at = |row: usize, col: usize| b.col(col)[row];
+    let root = |x: Real| (x > 0.0).then(|| x.sqrt());
+    let d00 = root(at(0, 0))?;
+    let (d10, d20) = (at(1, 0) / d00, at(2, 0) / d00);
+    let d11 = root(at(1, 1) - d10 * d10)?;
+    let d21 = (at(2, 1) - d20 * d10) / d11;
+    let d22 = root(at(2, 2) - d20 * d20 - d21 * d21)?;
+    Some(Mat3::from_cols(
+        Vec3::new(d00, d10, d20),
+        Vec3::new(0.0, d11, d21),
+        Vec3::new(0.0, 0.0, d22),
+    ))
 }
 
 /// The inverse of a lower triangular 3×3 block (a Cholesky factor's diagonal block: its
@@ -275,9 +377,10 @@ fn lower_inverse(l: &Mat3) -> Mat3 {
 /// `M/β' + K` is whenever the mass term dominates (hyperelastic threads, penalty contact and
 /// gravity all have symmetric Jacobians), and **LU** with partial pivoting otherwise (viscous
 /// damping's position Jacobian is not symmetric; an indefinite matrix fails Cholesky and falls
-/// back, and the pattern's later matrices go to LU directly). Cholesky needs no pivoting and
-/// half the work: the Newton-solve stage (factorizations and solves) of the Exudyn cantilever
-/// at 512 elements and h = 1e-3 s took 0.62 s against LU's 1.10 s (docs/performance.md).
+/// back, and the pattern's later matrices go to LU directly). Cholesky (here the block LDLᵀ,
+/// `BlockLdl`) needs no pivoting and half the work: the Newton-solve stage (factorizations
+/// and solves) of the Exudyn cantilever at 512 elements and h = 1e-3 s took 0.62 s with faer's
+/// scalar Cholesky against LU's 1.10 s, and 0.32 s with the block LDLᵀ (docs/performance.md).
 /// Both symbolic analyses are done once per pattern; the factors' storage and the workspace
 /// are allocated once, here, and reused by every factorization and solve (an implicit run
 /// factors and solves every Newton iteration).
@@ -287,12 +390,9 @@ pub struct NewtonSolver {
     transpose: Vec<usize>,
     symbolic: SymbolicLu<usize>,
     numeric: NumericLu<usize, Real>,
-    cholesky: SymbolicCholesky<usize>,
-    cholesky_values: Vec<Real>,
-    /// The Cholesky factor in blocks for [`Triangular`]'s solves, and where each of faer's
-    /// values goes in it, when faer's factor is simplicial.
-    blocks: Option<(Triangular<Mat3>, Vec<u32>)>,
-    /// The permuted right-hand side of those solves, a `Vec3` per slot.
+    /// The symmetric positive definite matrices' factor.
+    ldl: BlockLdl,
+    /// The permuted right-hand side of its solves, a `Vec3` per slot.
     work: Vec<Vec3>,
     /// A symmetric matrix of this pattern was not positive definite.
     indefinite: bool,
@@ -312,37 +412,6 @@ impl NewtonSolver {
         let symbolic_matrix = symbolic_of(pattern);
         let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
             .expect("symbolic LU of a square pattern");
-        // AMD on the slots, each slot's DOFs then taken together (so the factor is 3×3 blocks).
-        let (slot_ptr, slot_rows) = pattern.slot_pattern();
-        let slots = slot_ptr.len() - 1;
-        let slot_matrix =
-            SymbolicSparseColMat::new_checked(slots, slots, slot_ptr, None, slot_rows);
-        let (mut slot_order, mut slot_inverse) = (vec![0usize; slots], vec![0usize; slots]);
-        amd::order(
-            &mut slot_order,
-            &mut slot_inverse,
-            slot_matrix.as_ref(),
-            Default::default(),
-            MemStack::new(&mut MemBuffer::new(amd::order_scratch::<usize>(
-                slots,
-                slot_matrix.compute_nnz(),
-            ))),
-        )
-        .expect("AMD ordering of a square pattern");
-        let expand = |order: &[usize]| -> Box<[usize]> {
-            order
-                .iter()
-                .flat_map(|&s| [3 * s, 3 * s + 1, 3 * s + 2])
-                .collect()
-        };
-        let (forward, inverse) = (expand(&slot_order), expand(&slot_inverse));
-        let cholesky = factorize_symbolic_cholesky(
-            symbolic_matrix.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Custom(PermRef::new_checked(&forward, &inverse, 3 * slots)),
-            Default::default(),
-        )
-        .expect("symbolic Cholesky of a square pattern");
         let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
         let transpose = (0..pattern.dim())
             .flat_map(|col| (cp[col]..cp[col + 1]).map(move |idx| (ri[idx], col)))
@@ -354,18 +423,14 @@ impl NewtonSolver {
         let workspace = MemBuffer::new(StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
-            cholesky.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
-            cholesky.solve_in_place_scratch::<Real>(1, Par::Seq),
         ]));
         NewtonSolver {
             symbolic_matrix,
             transpose,
             symbolic,
             numeric: NumericLu::new(),
-            cholesky_values: vec![0.0; cholesky.len_val()],
-            blocks: Triangular::layout(&cholesky),
-            cholesky,
-            work: vec![Vec3::ZERO; slots],
+            ldl: BlockLdl::new(pattern),
+            work: vec![Vec3::ZERO; pattern.dim() / 3],
             indefinite: false,
             factored: Factored::None,
             workspace,
@@ -387,28 +452,12 @@ impl NewtonSolver {
         self.factored = Factored::None;
         // (No symmetry pass once the pattern is known to go to LU.)
         let symmetric = !self.indefinite && self.symmetric(values);
-        let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        let workspace = &mut self.workspace;
-        if symmetric
-            && self
-                .cholesky
-                .factorize_numeric_llt(
-                    &mut self.cholesky_values,
-                    m,
-                    Side::Lower,
-                    LltRegularization::default(),
-                    Par::Seq,
-                    MemStack::new(workspace),
-                    Default::default(),
-                )
-                .is_ok()
-        {
+        if symmetric && self.ldl.factor(values) {
             self.factored = Factored::Cholesky;
-            if let Some((blocks, targets)) = &mut self.blocks {
-                blocks.refill(targets, &self.cholesky_values);
-            }
             return Ok(());
         }
+        let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
+        let workspace = &mut self.workspace;
         // A symmetric matrix that failed Cholesky is indefinite (a load past buckling): the
         // later matrices of this pattern go to LU straight away.
         self.indefinite |= symmetric;
@@ -432,26 +481,31 @@ impl NewtonSolver {
 
     /// Overwrite `rhs` with the solution of `A x = rhs` for the last factored `A`.
     pub fn solve(&mut self, rhs: &mut [Real]) {
-        if let (Factored::Cholesky, Some((t, _))) = (self.factored, &self.blocks) {
-            for (x, &slot) in self.work.iter_mut().zip(&t.order) {
-                *x = Vec3::from_slice(&rhs[3 * slot as usize..]);
-            }
-            t.solve(&mut self.work);
-            for (x, &slot) in self.work.iter().zip(&t.order) {
-                x.write_to_slice(&mut rhs[3 * slot as usize..]);
-            }
-            return;
-        }
-        let rhs = faer::MatMut::from_column_major_slice_mut(rhs, self.symbolic_matrix.nrows(), 1);
-        let stack = MemStack::new(&mut self.workspace);
         match self.factored {
             Factored::None => panic!("factor before solve"),
-            Factored::Cholesky => LltRef::new(&self.cholesky, &self.cholesky_values)
-                .solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack),
+            Factored::Cholesky => {
+                let t = &self.ldl.factor;
+                for (x, &slot) in self.work.iter_mut().zip(&t.order) {
+                    *x = Vec3::from_slice(&rhs[3 * slot as usize..]);
+                }
+                t.solve(&mut self.work);
+                for (x, &slot) in self.work.iter().zip(&t.order) {
+                    x.write_to_slice(&mut rhs[3 * slot as usize..]);
+                }
+            }
             // `numeric` is the output of `factorize_numeric_lu` with `symbolic`, for a
             // matrix of `symbolic_matrix`'s structure (the only way `Lu` is set).
-            Factored::Lu => LuRef::new_unchecked(&self.symbolic, &self.numeric)
-                .solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack),
+            Factored::Lu => {
+                let n = self.symbolic_matrix.nrows();
+                let rhs = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
+                let stack = MemStack::new(&mut self.workspace);
+                LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    stack,
+                )
+            }
         }
     }
 }
