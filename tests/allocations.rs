@@ -119,7 +119,7 @@ fn peak_memory_per_particle_and_per_element() {
     let per_element = (long - short) as f64 / 1_000.0;
     println!(
         "peak memory: {per_particle:.0} B per particle (explicit, contact), {per_element:.0} B per \
-         element (implicit: LU of the Newton matrix included)"
+         element (implicit: the Newton matrix and its factor included)"
     );
     assert!(
         per_particle > 0.0 && per_particle < 4_096.0,
