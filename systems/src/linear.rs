@@ -67,13 +67,13 @@ impl Entry for Real {
     }
 }
 
-/// `L = L' D` with `D` the block diagonal of `L` (lower triangular 3×3 blocks) and `L'` unit
-/// block lower triangular: the entries are `L'_IJ = L_IJ D_J⁻¹`, the diagonal keeps
-/// `(D_J D_Jᵀ)⁻¹`, and `A = L' (D Dᵀ) L'ᵀ` is solved with no triangular block solve in either
-/// sweep (`w_J = b_J − Σ L'_JK w_K` down, `z_J = (D_J D_Jᵀ)⁻¹ w_J − Σ L'_IJᵀ z_I` up, the
-/// diagonal's product off the sweep's chain of dependent columns). On a thread (a chain of
-/// slots each column depends on the one before), a forward substitution in every block
-/// doubled that chain's length.
+/// A block LDLᵀ factor `A = L' B L'ᵀ` ([`BlockLdl`]: `L'` unit block lower triangular, `B`
+/// block diagonal, `B_J = D_J D_Jᵀ` with `D_J` the diagonal blocks of the Cholesky factor
+/// `L = L' D`): the entries are `L'_IJ`, the diagonal keeps `B_J⁻¹`, and neither sweep has a
+/// triangular block solve (`w_J = b_J − Σ L'_JK w_K` down, `z_J = B_J⁻¹ w_J − Σ L'_IJᵀ z_I`
+/// up, the diagonal's product off the sweep's chain of dependent columns). On a thread (a
+/// chain of slots, each column depending on the one before) a forward substitution in every
+/// diagonal block of `L` doubled that chain's length.
 impl Entry for Mat3 {
     type Diagonal = Mat3;
     fn down(_: &Mat3, x: Vec3) -> Vec3 {
@@ -90,8 +90,8 @@ impl Entry for Mat3 {
     }
 }
 
-/// A sparse Cholesky factor `P A Pᵀ = L Lᵀ`, slot by slot, laid out for its two triangular
-/// solves, which are this crate's own: faer's general solve (a
+/// A sparse Cholesky factor of `P A Pᵀ` (`L Lᵀ`, or `L' B L'ᵀ` in blocks), slot by slot, laid
+/// out for its two triangular solves, which are this crate's own: faer's general solve (a
 /// permuted copy into a column-major workspace, a loop per right-hand side, a reciprocal per
 /// column and solve, iterator adapters per entry) took ~18 µs a step on the capture scene's
 /// mass matrix (439 slots, 3,283 entries in `L`: a fifth of the run, `docs/performance.md`).
@@ -102,7 +102,7 @@ impl Entry for Mat3 {
 /// last entry: the same bits as faer's solve), and a Newton matrix's [`BlockLdl`] factor in 3×3
 /// blocks, whose solve reads one row index per nine entries and keeps three independent sums
 /// where a scalar solve has one chain of additions per column (with `L'` and `B⁻¹`, see
-/// [`Entry`] for `Mat3`, the 64-element Exudyn cantilever's solve stage −55 % against faer's
+/// [`Entry`] for `Mat3`: the 64-element Exudyn cantilever's solve stage −55 % against faer's
 /// scalar factor, docs/performance.md).
 struct Triangular<E: Entry> {
     /// What each column keeps of its diagonal.
@@ -150,11 +150,6 @@ impl<E: Entry> Triangular<E> {
     }
 }
 
-/// The ordering of faer's factor: row `k` of `L` is row `forward[k]` of `A`.
-fn forward_order(symbolic: &SymbolicCholesky<usize>) -> Option<&[usize]> {
-    symbolic.perm().map(|p| p.arrays().0)
-}
-
 impl Triangular<Real> {
     /// faer's simplicial factor (`values` of `symbolic`) of a slot-level matrix; `None` for a
     /// supernodal one.
@@ -172,15 +167,16 @@ impl Triangular<Real> {
             t.below.extend(entries.map(|(&i, &v)| (i as u32, v)));
             t.col_ptr.push(t.below.len());
         }
-        match forward_order(symbolic) {
-            Some(f) => t.order.extend(f.iter().map(|&k| k as u32)),
+        // Row `k` of `L` is row `forward[k]` of `A`.
+        match symbolic.perm() {
+            Some(p) => t.order.extend(p.arrays().0.iter().map(|&k| k as u32)),
             None => t.order.extend(0..l.nrows() as u32),
         }
         Some(t)
     }
 }
 
-/// No column: the end of one of [`BlockLdl`]'s lists.
+/// No column: the end of one of [`ColumnLists`]' lists.
 const NONE: u32 = u32::MAX;
 
 /// A symmetric positive definite matrix of a [`BlockPattern`] factored in 3×3 blocks as
@@ -204,11 +200,24 @@ struct BlockLdl {
     pivots: Vec<Mat3>,
     /// One column being factored, by row.
     work: Vec<Mat3>,
-    /// `head[I]`: the first earlier column whose next block is in row `I`; `next[K]`: the next
-    /// column in the same list; `at[K]`: that block's index in `factor.below`.
+    lists: ColumnLists,
+}
+
+/// The earlier columns by the row of their next block below the current column: `head[I]` the
+/// first column whose next block is in row `I`, `next[K]` the next column in the same list,
+/// `at[K]` that block's index in the factor's `below`.
+struct ColumnLists {
     head: Vec<u32>,
     next: Vec<u32>,
     at: Vec<usize>,
+}
+
+impl ColumnLists {
+    /// Put column `k` in the list of `row`, its block `at` being in that row.
+    fn push(&mut self, k: usize, at: usize, row: u32) {
+        let row = row as usize;
+        (self.at[k], self.next[k], self.head[row]) = (at, self.head[row], k as u32);
+    }
 }
 
 impl BlockLdl {
@@ -250,9 +259,9 @@ impl BlockLdl {
         factor.diagonal = vec![Mat3::ZERO; n];
         let (mut a_ptr, mut a_blocks) = (vec![0], Vec::new());
         let col_ptr = pattern.col_ptr();
-        for &s in order {
+        for (j, &s) in order.iter().enumerate() {
             let ranks = slot_rows[slot_ptr[s]..slot_ptr[s + 1]].iter().enumerate();
-            for (rank, &i) in ranks {
+            for (rank, &i) in ranks.filter(|&(_, &i)| inverse[i] >= j) {
                 let starts = std::array::from_fn(|c| col_ptr[3 * s + c] + 3 * rank);
                 a_blocks.push((inverse[i] as u32, starts));
             }
@@ -264,9 +273,11 @@ impl BlockLdl {
             a_blocks,
             pivots: vec![Mat3::ZERO; n],
             work: vec![Mat3::ZERO; n],
-            head: vec![NONE; n],
-            next: vec![NONE; n],
-            at: vec![0; n],
+            lists: ColumnLists {
+                head: vec![NONE; n],
+                next: vec![NONE; n],
+                at: vec![0; n],
+            },
         }
     }
 
@@ -281,24 +292,25 @@ impl BlockLdl {
                 Vec3::from_slice(&values[starts[2]..]),
             )
         };
-        self.head.fill(NONE);
+        let lists = &mut self.lists;
+        lists.head.fill(NONE);
+        // (A factorization that failed left a column here.)
+        self.work.fill(Mat3::ZERO);
         for j in 0..f.diagonal.len() {
             for (i, starts) in &self.a_blocks[self.a_ptr[j]..self.a_ptr[j + 1]] {
-                if *i as usize >= j {
-                    self.work[*i as usize] = block(starts);
-                }
+                self.work[*i as usize] = block(starts);
             }
-            let mut k = self.head[j];
+            let mut k = lists.head[j];
             while k != NONE {
-                let (kk, at) = (k as usize, self.at[k as usize]);
-                k = self.next[kk];
+                let (kk, at) = (k as usize, lists.at[k as usize]);
+                k = lists.next[kk];
                 let t = self.pivots[kk] * f.below[at].1.transpose();
                 let end = f.col_ptr[kk + 1];
                 for (i, l) in &f.below[at..end] {
                     self.work[*i as usize] -= *l * t;
                 }
                 if at + 1 < end {
-                    link(&mut self.head, &mut self.next, &mut self.at, kk, at + 1, f);
+                    lists.push(kk, at + 1, f.below[at + 1].0);
                 }
             }
             let pivot = std::mem::replace(&mut self.work[j], Mat3::ZERO);
@@ -313,31 +325,11 @@ impl BlockLdl {
                 *l = std::mem::replace(&mut self.work[*i as usize], Mat3::ZERO) * b_inverse;
             }
             if !span.is_empty() {
-                link(
-                    &mut self.head,
-                    &mut self.next,
-                    &mut self.at,
-                    j,
-                    span.start,
-                    f,
-                );
+                lists.push(j, span.start, f.below[span.start].0);
             }
         }
         true
     }
-}
-
-/// Put column `k` in the list of the row of its block `at`.
-fn link(
-    head: &mut [u32],
-    next: &mut [u32],
-    at: &mut [usize],
-    k: usize,
-    block: usize,
-    f: &Triangular<Mat3>,
-) {
-    let row = f.below[block].0 as usize;
-    (at[k], next[k], head[row]) = (block, head[row], k as u32);
 }
 
 /// The lower triangular Cholesky factor of a symmetric 3×3 block; `None` unless it is positive
