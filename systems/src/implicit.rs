@@ -156,6 +156,11 @@ pub struct GeneralizedAlpha {
     pseudo: Vec<Real>,
     r: Vec<Real>,
     tmp: Vec<Real>,
+    /// `M q̈` of the accepted acceleration `acc`, when `mass_acc_known`: the next step's first
+    /// iterate is the predictor `q̈' = q̈`, whose product the last iteration already formed
+    /// (one product of the ~5 a step at 1e-4 s, the same bits).
+    mass_acc: Vec<Real>,
+    mass_acc_known: bool,
     /// Step-start copies and Newton unknowns, kept so a step allocates nothing.
     scratch: Scratch,
     last_residual: Real,
@@ -210,6 +215,8 @@ impl GeneralizedAlpha {
             solver,
             r,
             tmp: vec![0.0; n],
+            mass_acc: vec![0.0; n],
+            mass_acc_known: false,
             scratch: Scratch {
                 q0: vec![0.0; n],
                 v0: vec![0.0; n],
@@ -326,6 +333,7 @@ impl GeneralizedAlpha {
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
                 self.mass = asm.mass(st);
+                self.mass_acc_known = false;
                 self.solver = NewtonSolver::new(&asm.pattern);
                 self.k = asm.matrix();
                 self.c = asm.matrix();
@@ -348,11 +356,16 @@ impl GeneralizedAlpha {
                     contact: true,
                 }),
             );
-            asm.pattern.mul_mass(&self.mass, x, &mut self.tmp);
+            // The predictor's product is the last accepted iterate's.
+            let known = it == 1 && self.mass_acc_known;
+            if !known {
+                asm.pattern.mul_mass(&self.mass, x, &mut self.tmp);
+            }
+            let mass_x = if known { &self.mass_acc } else { &self.tmp };
             // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
             // right-hand side -(M q̈' + r)/β' (solved below unless this iterate is accepted).
             let (mut rr, mut mm, mut ss) = (0.0, 0.0, 0.0);
-            for ((r, m), d) in self.r.iter_mut().zip(&self.tmp).zip(dx.iter_mut()) {
+            for ((r, m), d) in self.r.iter_mut().zip(mass_x).zip(dx.iter_mut()) {
                 rr += *r * *r;
                 mm += m * m;
                 *r += m;
@@ -389,6 +402,10 @@ impl GeneralizedAlpha {
                     self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
                 }
                 self.acc.copy_from_slice(x);
+                if !known {
+                    std::mem::swap(&mut self.tmp, &mut self.mass_acc);
+                }
+                self.mass_acc_known = true;
                 self.counters.last_iterations = it;
                 return Ok(true);
             }
@@ -428,6 +445,7 @@ impl GeneralizedAlpha {
     /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
     pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
         self.acc.copy_from_slice(&saved.acc);
+        self.mass_acc_known = false;
         if let Some(p) = &saved.pseudo {
             self.pseudo.copy_from_slice(p);
         }
