@@ -20,7 +20,11 @@ pub struct BlockPattern {
     n: usize,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
-    block_rows: Vec<Vec<u32>>,
+    /// The slot-level pattern: slot column `j`'s block rows are
+    /// `slot_rows[slot_ptr[j]..slot_ptr[j + 1]]`, ascending (one stream, not a `Vec` per slot:
+    /// ~50 B a sphere less).
+    slot_ptr: Vec<u32>,
+    slot_rows: Vec<u32>,
     /// For each element, the block of slot pair `(k, m)` at `[k][m]`.
     pub element_blocks: Vec<[[BlockId; 4]; 4]>,
     /// For each spring, the block of end pair `(k, m)` at `[k][m]`.
@@ -75,11 +79,19 @@ impl BlockPattern {
                 col_ptr.push(row_idx.len());
             }
         }
+        let mut slot_ptr = Vec::with_capacity(ns + 1);
+        slot_ptr.push(0);
+        let mut slot_rows = Vec::with_capacity(block_rows.iter().map(Vec::len).sum());
+        for rows in block_rows {
+            slot_rows.extend(rows);
+            slot_ptr.push(slot_rows.len() as u32);
+        }
         let mut p = BlockPattern {
             n,
             col_ptr,
             row_idx,
-            block_rows,
+            slot_ptr,
+            slot_rows,
             element_blocks: Vec::new(),
             spring_blocks: Vec::new(),
             diagonal: Vec::new(),
@@ -114,7 +126,7 @@ impl BlockPattern {
 
     /// The block of rows of slot `i` in the columns of slot `j`, if it is in the pattern.
     pub fn block(&self, i: u32, j: u32) -> Option<BlockId> {
-        let rank = self.block_rows[j as usize].binary_search(&i).ok()?;
+        let rank = self.rows(j as usize).binary_search(&i).ok()?;
         Some(BlockId {
             col: j,
             rank: rank as u32,
@@ -123,13 +135,19 @@ impl BlockPattern {
 
     /// The block of rows of slot `i` in the columns of slot `j` (must be in the pattern).
     fn find(&self, i: u32, j: u32) -> BlockId {
-        let rank = self.block_rows[j as usize]
+        let rank = self
+            .rows(j as usize)
             .binary_search(&i)
             .expect("block in pattern");
         BlockId {
             col: j,
             rank: rank as u32,
         }
+    }
+
+    /// The block rows of slot column `j`, ascending.
+    fn rows(&self, j: usize) -> &[u32] {
+        &self.slot_rows[self.slot_ptr[j] as usize..self.slot_ptr[j + 1] as usize]
     }
 
     /// Dimension (scalar DOFs).
@@ -177,23 +195,16 @@ impl BlockPattern {
 
     /// The slot-level pattern `(col_ptr, row_idx)`: one entry per block.
     pub fn slot_pattern(&self) -> (Vec<usize>, Vec<usize>) {
-        let mut col_ptr = Vec::with_capacity(self.block_rows.len() + 1);
-        col_ptr.push(0);
-        let mut row_idx = Vec::new();
-        for rows in &self.block_rows {
-            row_idx.extend(rows.iter().map(|&i| i as usize));
-            col_ptr.push(row_idx.len());
-        }
-        (col_ptr, row_idx)
+        let widen = |v: &[u32]| v.iter().map(|&i| i as usize).collect();
+        (widen(&self.slot_ptr), widen(&self.slot_rows))
     }
 
     /// The slot-level values, in [`slot_pattern`](Self::slot_pattern)'s order, of a matrix of
     /// the form `m ⊗ I₃` (the mass matrix: every block a multiple of the identity, fixed slots
     /// included) from its full `values`: `m` read from each block's (x, x) entry.
     pub fn scalar_part(&self, values: &[Real]) -> Vec<Real> {
-        let blocks = self.block_rows.iter().enumerate();
-        blocks
-            .flat_map(|(s, rows)| (0..rows.len()).map(move |rank| (s, rank)))
+        (0..self.slot_ptr.len() - 1)
+            .flat_map(|s| (0..self.rows(s).len()).map(move |rank| (s, rank)))
             .map(|(s, rank)| values[self.col_ptr[3 * s] + 3 * rank])
             .collect()
     }
@@ -201,7 +212,7 @@ impl BlockPattern {
     /// Whether every block is on the diagonal (no element or spring couples two slots: a
     /// scene of spheres and point masses only, before contact couplings).
     pub fn is_block_diagonal(&self) -> bool {
-        self.block_rows.iter().all(|rows| rows.len() == 1)
+        self.slot_ptr.windows(2).all(|w| w[1] - w[0] == 1)
     }
 
     /// `y = M x` for a mass matrix `M = m ⊗ I₃` in this pattern (every block a multiple of the
@@ -210,7 +221,8 @@ impl BlockPattern {
     /// index reads (the implicit steppers form `M q̈` every Newton iteration).
     pub fn mul_mass(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
         y.iter_mut().for_each(|v| *v = 0.0);
-        for (s, rows) in self.block_rows.iter().enumerate() {
+        for s in 0..self.slot_ptr.len() - 1 {
+            let rows = self.rows(s);
             let start = self.col_ptr[3 * s];
             let xs = [x[3 * s], x[3 * s + 1], x[3 * s + 2]];
             for (rank, &i) in rows.iter().enumerate() {
