@@ -113,10 +113,8 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
     let dense = |vals: &[f64]| {
         let mut m = vec![vec![0.0; n]; n];
         let p = &asm.pattern;
-        for (col, span) in p.col_ptr().windows(2).enumerate() {
-            for idx in span[0]..span[1] {
-                m[p.row_idx()[idx]][col] = vals[idx];
-            }
+        for (row, col, idx) in p.entries() {
+            m[row][col] = vals[idx];
         }
         m
     };

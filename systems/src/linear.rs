@@ -258,11 +258,10 @@ impl BlockLdl {
         factor.order = order.iter().map(|&s| s as u32).collect();
         factor.diagonal = vec![Mat3::ZERO; n];
         let (mut a_ptr, mut a_blocks) = (vec![0], Vec::new());
-        let col_ptr = pattern.col_ptr();
         for (j, &s) in order.iter().enumerate() {
             let ranks = slot_rows[slot_ptr[s]..slot_ptr[s + 1]].iter().enumerate();
             for (rank, &i) in ranks.filter(|&(_, &i)| inverse[i] >= j) {
-                let starts = std::array::from_fn(|c| col_ptr[3 * s + c] + 3 * rank);
+                let starts = std::array::from_fn(|c| pattern.column_start(3 * s + c) + 3 * rank);
                 a_blocks.push((inverse[i] as u32, starts));
             }
             a_ptr.push(a_blocks.len());
@@ -404,7 +403,7 @@ impl NewtonSolver {
         let symbolic_matrix = symbolic_of(pattern);
         let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
             .expect("symbolic LU of a square pattern");
-        let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+        let (cp, ri) = (symbolic_matrix.col_ptr(), symbolic_matrix.row_idx());
         let transpose = (0..pattern.dim())
             .flat_map(|col| (cp[col]..cp[col + 1]).map(move |idx| (ri[idx], col)))
             .map(|(row, col)| {
@@ -589,11 +588,9 @@ impl MassSolver {
         }
         let n = pattern.dim();
         let mut inv = vec![0.0; n];
-        for (col, span) in pattern.col_ptr().windows(2).enumerate() {
-            for idx in span[0]..span[1] {
-                if pattern.row_idx()[idx] == col {
-                    inv[col] = 1.0 / values[idx];
-                }
+        for (row, col, idx) in pattern.entries() {
+            if row == col {
+                inv[col] = 1.0 / values[idx];
             }
         }
         if let Some(i) = inv.iter().position(|v| !v.is_finite() || *v <= 0.0) {
@@ -638,11 +635,6 @@ impl MassSolver {
 }
 
 fn symbolic_of(p: &BlockPattern) -> SymbolicSparseColMat<usize> {
-    SymbolicSparseColMat::new_checked(
-        p.dim(),
-        p.dim(),
-        p.col_ptr().to_vec(),
-        None,
-        p.row_idx().to_vec(),
-    )
+    let (col_ptr, row_idx) = p.scalar_csc();
+    SymbolicSparseColMat::new_checked(p.dim(), p.dim(), col_ptr, None, row_idx)
 }

@@ -18,8 +18,6 @@ pub struct BlockId {
 #[derive(Debug, Clone)]
 pub struct BlockPattern {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
     /// The slot-level pattern: slot column `j`'s block rows are
     /// `slot_rows[slot_ptr[j]..slot_ptr[j + 1]]`, ascending (one stream, not a `Vec` per slot:
     /// ~50 B a sphere less).
@@ -68,17 +66,6 @@ impl BlockPattern {
             rows.dedup();
         }
         let n = 3 * ns;
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for rows in &block_rows {
-            for _ in 0..3 {
-                for &i in rows {
-                    row_idx.extend([3 * i as usize, 3 * i as usize + 1, 3 * i as usize + 2]);
-                }
-                col_ptr.push(row_idx.len());
-            }
-        }
         let mut slot_ptr = Vec::with_capacity(ns + 1);
         slot_ptr.push(0);
         let mut slot_rows = Vec::with_capacity(block_rows.iter().map(Vec::len).sum());
@@ -88,8 +75,6 @@ impl BlockPattern {
         }
         let mut p = BlockPattern {
             n,
-            col_ptr,
-            row_idx,
             slot_ptr,
             slot_rows,
             element_blocks: Vec::new(),
@@ -111,16 +96,15 @@ impl BlockPattern {
             .map(|s| std::array::from_fn(|k| std::array::from_fn(|m| p.find(s[k], s[m]))))
             .collect();
         p.diagonal = (0..ns as u32).map(|s| p.find(s, s)).collect();
-        for col in 0..n {
-            for idx in p.col_ptr[col]..p.col_ptr[col + 1] {
-                let row = p.row_idx[idx];
-                if row == col && state.fixed[col] {
-                    p.fixed_diagonal.push(idx);
-                } else if state.fixed[row] || state.fixed[col] {
-                    p.fixed_entries.push(idx);
-                }
+        let (mut fixed_diagonal, mut fixed_entries) = (vec![], vec![]);
+        for (row, col, idx) in p.entries() {
+            if row == col && state.fixed[col] {
+                fixed_diagonal.push(idx);
+            } else if state.fixed[row] || state.fixed[col] {
+                fixed_entries.push(idx);
             }
         }
+        (p.fixed_diagonal, p.fixed_entries) = (fixed_diagonal, fixed_entries);
         p
     }
 
@@ -155,26 +139,56 @@ impl BlockPattern {
         self.n
     }
 
-    /// Number of stored scalar entries.
+    /// Number of stored scalar entries (nine per block).
     pub fn nnz(&self) -> usize {
-        self.row_idx.len()
+        9 * self.slot_rows.len()
     }
 
-    /// Column pointers of the scalar CSC pattern.
-    pub fn col_ptr(&self) -> &[usize] {
-        &self.col_ptr
+    /// Where scalar column `col` (coordinate `col % 3` of slot `col / 3`) starts in the values:
+    /// the scalar CSC layout, derived from the slot-level pattern instead of stored (its column
+    /// pointers and row indices were ~100 B a sphere): every earlier slot's columns hold 9
+    /// entries a block, each of this slot's columns 3 a block.
+    #[inline]
+    pub fn column_start(&self, col: usize) -> usize {
+        let (s, c) = (col / 3, col % 3);
+        let (start, end) = (self.slot_ptr[s] as usize, self.slot_ptr[s + 1] as usize);
+        9 * start + 3 * c * (end - start)
     }
 
-    /// Row indices of the scalar CSC pattern.
-    pub fn row_idx(&self) -> &[usize] {
-        &self.row_idx
+    /// Every stored entry as `(row, col, index)`, in the scalar CSC order (column by column,
+    /// rows ascending).
+    pub fn entries(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.n).flat_map(move |col| {
+            let start = self.column_start(col);
+            let rows = self.rows(col / 3).iter().enumerate();
+            rows.flat_map(move |(rank, &i)| {
+                (0..3).map(move |a| (3 * i as usize + a, col, start + 3 * rank + a))
+            })
+        })
+    }
+
+    /// The scalar CSC pattern `(col_ptr, row_idx)`, what faer factors.
+    pub fn scalar_csc(&self) -> (Vec<usize>, Vec<usize>) {
+        let col_ptr = (0..=self.n)
+            .map(|col| match col {
+                col if col == self.n => self.nnz(),
+                col => self.column_start(col),
+            })
+            .collect();
+        (col_ptr, self.entries().map(|(row, _, _)| row).collect())
     }
 
     /// `values[block] += m`.
     #[inline]
     pub fn add(&self, values: &mut [Real], b: BlockId, m: &Mat3) {
+        // Column c of the block starts `3 c` blocks' entries after column 0's.
+        let (first, len) = (
+            self.slot_ptr[b.col as usize],
+            self.rows(b.col as usize).len(),
+        );
+        let first = 9 * first as usize + 3 * b.rank as usize;
         for c in 0..3 {
-            let start = self.col_ptr[3 * b.col as usize + c] + 3 * b.rank as usize;
+            let start = first + 3 * c * len;
             let col = m.col(c);
             values[start] += col.x;
             values[start + 1] += col.y;
@@ -205,7 +219,7 @@ impl BlockPattern {
     pub fn scalar_part(&self, values: &[Real]) -> Vec<Real> {
         (0..self.slot_ptr.len() - 1)
             .flat_map(|s| (0..self.rows(s).len()).map(move |rank| (s, rank)))
-            .map(|(s, rank)| values[self.col_ptr[3 * s] + 3 * rank])
+            .map(|(s, rank)| values[self.column_start(3 * s) + 3 * rank])
             .collect()
     }
 
@@ -223,7 +237,7 @@ impl BlockPattern {
         y.iter_mut().for_each(|v| *v = 0.0);
         for s in 0..self.slot_ptr.len() - 1 {
             let rows = self.rows(s);
-            let start = self.col_ptr[3 * s];
+            let start = self.column_start(3 * s);
             let xs = [x[3 * s], x[3 * s + 1], x[3 * s + 2]];
             for (rank, &i) in rows.iter().enumerate() {
                 let m = values[start + 3 * rank];
@@ -235,12 +249,23 @@ impl BlockPattern {
         }
     }
 
-    /// `y = A x` for a matrix with this pattern.
+    /// `y = A x` for a matrix with this pattern, block by block (each `y` entry takes its
+    /// terms in ascending columns, as a scalar CSC product would).
     pub fn mul(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
         y.iter_mut().for_each(|v| *v = 0.0);
-        for (col, &xc) in x.iter().enumerate() {
-            for idx in self.col_ptr[col]..self.col_ptr[col + 1] {
-                y[self.row_idx[idx]] += values[idx] * xc;
+        for s in 0..self.slot_ptr.len() - 1 {
+            let starts: [usize; 3] = std::array::from_fn(|c| self.column_start(3 * s + c));
+            for (rank, &i) in self.rows(s).iter().enumerate() {
+                let y = &mut y[3 * i as usize..3 * i as usize + 3];
+                for (c, start) in starts.iter().enumerate() {
+                    let (xc, v) = (
+                        x[3 * s + c],
+                        &values[start + 3 * rank..start + 3 * rank + 3],
+                    );
+                    for (y, v) in y.iter_mut().zip(v) {
+                        *y += v * xc;
+                    }
+                }
             }
         }
     }
