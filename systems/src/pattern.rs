@@ -181,12 +181,12 @@ impl BlockPattern {
     /// `values[block] += m`.
     #[inline]
     pub fn add(&self, values: &mut [Real], b: BlockId, m: &Mat3) {
-        // Column c of the block starts `3 c` blocks' entries after column 0's.
+        // Each of the slot's columns holds 3 entries a block.
+        let (slot, rank) = (b.col as usize, b.rank as usize);
         let (first, len) = (
-            self.slot_ptr[b.col as usize],
-            self.rows(b.col as usize).len(),
+            self.column_start(3 * slot) + 3 * rank,
+            self.rows(slot).len(),
         );
-        let first = 9 * first as usize + 3 * b.rank as usize;
         for c in 0..3 {
             let start = first + 3 * c * len;
             let col = m.col(c);
