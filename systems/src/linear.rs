@@ -150,6 +150,22 @@ impl<E: Entry> Triangular<E> {
     }
 }
 
+impl<E: Entry> Triangular<E> {
+    /// `work = scale · P rhs`, a slot's `Vec3` per row of `L` (the solve's right-hand side).
+    fn load(&self, work: &mut [Vec3], rhs: &[Real], scale: Real) {
+        for (x, &slot) in work.iter_mut().zip(&self.order) {
+            *x = Vec3::from_slice(&rhs[3 * slot as usize..]) * scale;
+        }
+    }
+
+    /// `out = Pᵀ work`, the solution back in the matrix's slot order.
+    fn store(&self, work: &[Vec3], out: &mut [Real]) {
+        for (x, &slot) in work.iter().zip(&self.order) {
+            x.write_to_slice(&mut out[3 * slot as usize..]);
+        }
+    }
+}
+
 impl Triangular<Real> {
     /// faer's simplicial factor (`values` of `symbolic`) of a slot-level matrix; `None` for a
     /// supernodal one.
@@ -225,8 +241,7 @@ impl BlockLdl {
     fn new(pattern: &BlockPattern) -> Self {
         let (slot_ptr, slot_rows) = pattern.slot_pattern();
         let n = slot_ptr.len() - 1;
-        let slot_matrix =
-            SymbolicSparseColMat::new_checked(n, n, slot_ptr.clone(), None, slot_rows.clone());
+        let slot_matrix = SymbolicSparseColMat::new_checked(n, n, slot_ptr, None, slot_rows);
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
@@ -259,6 +274,7 @@ impl BlockLdl {
         factor.diagonal = vec![Mat3::ZERO; n];
         let (mut a_ptr, mut a_blocks) = (vec![0], Vec::new());
         for (j, &s) in order.iter().enumerate() {
+            let (slot_ptr, slot_rows) = (slot_matrix.col_ptr(), slot_matrix.row_idx());
             let ranks = slot_rows[slot_ptr[s]..slot_ptr[s + 1]].iter().enumerate();
             for (rank, &i) in ranks.filter(|&(_, &i)| inverse[i] >= j) {
                 let starts = std::array::from_fn(|c| pattern.column_start(3 * s + c) + 3 * rank);
@@ -476,13 +492,9 @@ impl NewtonSolver {
             Factored::None => panic!("factor before solve"),
             Factored::Cholesky => {
                 let t = &self.ldl.factor;
-                for (x, &slot) in self.work.iter_mut().zip(&t.order) {
-                    *x = Vec3::from_slice(&rhs[3 * slot as usize..]);
-                }
+                t.load(&mut self.work, rhs, 1.0);
                 t.solve(&mut self.work);
-                for (x, &slot) in self.work.iter().zip(&t.order) {
-                    x.write_to_slice(&mut rhs[3 * slot as usize..]);
-                }
+                t.store(&self.work, rhs);
             }
             // `numeric` is the output of `factorize_numeric_lu` with `symbolic`, for a
             // matrix of `symbolic_matrix`'s structure (the only way `Lu` is set).
@@ -554,17 +566,13 @@ impl CholeskySolver {
     /// Take `scale · rhs` into the workspace, permuted, for [`CholeskySolver::solve_into`]
     /// (two steps, so one vector can be both the right-hand side and the solution).
     fn load(&mut self, rhs: &[Real], scale: Real) {
-        for (x, &slot) in self.work.iter_mut().zip(&self.factor.order) {
-            *x = Vec3::from_slice(&rhs[3 * slot as usize..]) * scale;
-        }
+        self.factor.load(&mut self.work, rhs, scale);
     }
 
     /// `out = M⁻¹ b` for the `b` [`CholeskySolver::load`] took.
     fn solve_into(&mut self, out: &mut [Real]) {
         self.factor.solve(&mut self.work);
-        for (x, &slot) in self.work.iter().zip(&self.factor.order) {
-            x.write_to_slice(&mut out[3 * slot as usize..]);
-        }
+        self.factor.store(&self.work, out);
     }
 }
 
