@@ -267,9 +267,10 @@ fn the_energy_audit_accounts_for_damping() {
 /// Modified Newton (the default: the factored matrix kept while it converges fast) reaches the
 /// answer of full Newton within the Newton tolerances, with far fewer factorizations: the
 /// Exudyn cantilever (docs/performance.md) swinging under gravity, 8 elements, h = 1e-3 s,
-/// 0.3 s. Measured: tips apart 1.8e-11 m (bound 1e-6 m); modified 1,649 residual evaluations
-/// with 24 factorizations, full 1,021 with 721 (one for every iterate it solves from: all but
-/// the accepted one of each of the 300 steps).
+/// 0.3 s. Measured: tips apart 1.7e-11 m (bound 1e-6 m); modified 1,437 residual evaluations
+/// with 23 factorizations, full 899 with 721 (one for every iterate it solves from: every
+/// evaluation but those a step ends at; most of the 300 steps end one increment past their last
+/// evaluation, which saves it).
 #[test]
 fn modified_newton_matches_full_newton_with_fewer_factorizations() {
     let run = |method: &str| {
@@ -290,8 +291,12 @@ fn modified_newton_matches_full_newton_with_fewer_factorizations() {
          tips apart {:.2e} m",
         (full - modified).length()
     );
-    // Full Newton factors for every iterate it solves from: all but the accepted one a step.
-    assert_eq!(full_factors, full_its - full_steps);
+    // Full Newton factors for every iterate it solves from: all evaluations but those a step
+    // ends at, fewer than one a step as most steps end past their last evaluation.
+    assert!(
+        full_its - full_steps < full_factors && full_factors <= full_its,
+        "{full_factors} factorizations for {full_its} evaluations in {full_steps} steps"
+    );
     assert!(
         factors * 10 < its,
         "{factors} factorizations for {its} iterations"

@@ -109,6 +109,7 @@ impl Explicit {
         StepperState {
             acc: self.acc.clone(),
             pseudo: None,
+            guess: None,
             energies: self.energies,
             counters: None,
             newton_matrix: None,

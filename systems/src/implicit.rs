@@ -12,12 +12,18 @@
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
 //! `γ' = h γ (1-αf)/(1-αm)`. The symbolic analyses ([`NewtonSolver`]'s Cholesky and LU) are
 //! reused for every iteration of every step.
-//! An iterate is accepted when both its residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
-//! the increment `Δq` that led to it, `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start), are
-//! within tolerance (the defaults of [`GeneralizedAlpha::residual_tolerance`] and
-//! `increment_tolerance`). The accepted iterate is the one whose residual was just evaluated,
-//! so its forces, energies and contact states are those of the accepted state with no further
-//! evaluation or solve. (Hairer & Wanner's estimate of the remaining error, `θ/(1-θ) |Δq|∞` for
+//! A step is accepted when an iterate's residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
+//! an increment `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start) are both within tolerance
+//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`): the
+//! iterate the increment leads to, not evaluated again, when the increment is the one solved
+//! from that residual and the residual not the predictor's (the usual end: the residual passes
+//! one solve before the increment does, and the evaluation of the last iterate was a quarter of
+//! a step's at 1e-4 s on the Exudyn cantilever); the iterate itself when the increment is the
+//! one that led to it. The forces,
+//! energies and contact states a step reports are therefore those of its last evaluated
+//! iterate, within the increment tolerance of the accepted state, and the next step's
+//! predictor is that iterate too (`q̈' = q̈` to the same tolerance), whose `M q̈'` was formed.
+//! (Hairer & Wanner's estimate of the remaining error, `θ/(1-θ) |Δq|∞` for
 //! the observed contraction `θ`, against the same tolerance saved a quarter of the iterations
 //! on the Exudyn cantilever but let the Newton error grow to the discretization error on the
 //! stiff paper thread: energy error 2e-7 → 6e-6 at twice the critical step, docs/tradeoff.md.)
@@ -156,11 +162,13 @@ pub struct GeneralizedAlpha {
     pseudo: Vec<Real>,
     r: Vec<Real>,
     tmp: Vec<Real>,
-    /// `M q̈` of the accepted acceleration `acc`, when `mass_acc_known`: the next step's first
-    /// iterate is the predictor `q̈' = q̈`, whose product the last iteration already formed
-    /// (one product of the ~5 a step at 1e-4 s, the same bits).
-    mass_acc: Vec<Real>,
-    mass_acc_known: bool,
+    /// The next step's predictor: the last evaluated iterate of the accepted step (`acc`
+    /// itself, or the iterate one increment within tolerance before it).
+    guess: Vec<Real>,
+    /// `M guess`, when `mass_guess_known`: formed by the iteration that evaluated `guess`
+    /// (one mass product of the ~4 a step at 1e-4 s).
+    mass_guess: Vec<Real>,
+    mass_guess_known: bool,
     /// Step-start copies and Newton unknowns, kept so a step allocates nothing.
     scratch: Scratch,
     last_residual: Real,
@@ -210,13 +218,14 @@ impl GeneralizedAlpha {
             c: asm.matrix(),
             s: asm.matrix(),
             pseudo: acc.clone(),
+            guess: acc.clone(),
             acc,
             mass,
             solver,
             r,
             tmp: vec![0.0; n],
-            mass_acc: vec![0.0; n],
-            mass_acc_known: false,
+            mass_guess: vec![0.0; n],
+            mass_guess_known: false,
             scratch: Scratch {
                 q0: vec![0.0; n],
                 v0: vec![0.0; n],
@@ -301,8 +310,8 @@ impl GeneralizedAlpha {
         q0.copy_from_slice(&st.q);
         v0.copy_from_slice(&st.v);
         pseudo0.copy_from_slice(&self.pseudo);
-        // Predictor: q̈' = q̈.
-        x.copy_from_slice(&self.acc);
+        // Predictor: q̈' = q̈ (its last evaluated iterate).
+        x.copy_from_slice(&self.guess);
         let [wx, wa, wp] = co.pseudo_weights();
         // q' = q + h v + h² ((1/2 - β) a + β a') and v' = v + h ((1-γ) a + γ a') with
         // a' = wx q̈' + wa q̈ + wp a: linear in q̈', `q_base + β' q̈'` and `v_base + γ' q̈'`.
@@ -327,13 +336,15 @@ impl GeneralizedAlpha {
         let mut previous = Real::INFINITY;
         // The increment that led to the current iterate (none to the predictor).
         let mut last_dq = Real::INFINITY;
+        // Once converged: the evaluations made and whether `guess`'s mass product was known.
+        let mut accepted = None;
         for it in 1..=self.max_iterations {
             self.counters.total_iterations += 1;
             update(st, x);
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
                 self.mass = asm.mass(st);
-                self.mass_acc_known = false;
+                self.mass_guess_known = false;
                 self.solver = NewtonSolver::new(&asm.pattern);
                 self.k = asm.matrix();
                 self.c = asm.matrix();
@@ -356,12 +367,12 @@ impl GeneralizedAlpha {
                     contact: true,
                 }),
             );
-            // The predictor's product is the last accepted iterate's.
-            let known = it == 1 && self.mass_acc_known;
+            // The predictor's product was formed when it was evaluated.
+            let known = it == 1 && self.mass_guess_known;
             if !known {
                 asm.pattern.mul_mass(&self.mass, x, &mut self.tmp);
             }
-            let mass_x = if known { &self.mass_acc } else { &self.tmp };
+            let mass_x = if known { &self.mass_guess } else { &self.tmp };
             // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
             // right-hand side -(M q̈' + r)/β' (solved below unless this iterate is accepted).
             let (mut rr, mut mm, mut ss) = (0.0, 0.0, 0.0);
@@ -396,18 +407,11 @@ impl GeneralizedAlpha {
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
             let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
-            if res <= self.residual_tolerance && settled {
-                // This iterate's residual, energies and contact states were just evaluated.
-                for i in 0..n {
-                    self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
-                }
-                self.acc.copy_from_slice(x);
-                if !known {
-                    std::mem::swap(&mut self.tmp, &mut self.mass_acc);
-                }
-                self.mass_acc_known = true;
-                self.counters.last_iterations = it;
-                return Ok(true);
+            let converged = res <= self.residual_tolerance;
+            if converged && settled {
+                self.guess.copy_from_slice(x);
+                accepted = Some((it, known));
+                break;
             }
             // A stale matrix that converges slowly is refreshed for the next iteration.
             if !refresh && res > REFRESH_RATIO * previous {
@@ -416,12 +420,37 @@ impl GeneralizedAlpha {
             previous = res;
             let solver = &mut self.solver;
             asm.timers.time(Stage::Solve, || solver.solve(dx));
-            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             let dq = bp * max_abs(dx);
             if !dq.is_finite() || !res.is_finite() {
                 break;
             }
+            // Not from the predictor: on a scene at rest every step would end there, the
+            // predictor would stay the first step's guess, and the energies reported would be
+            // a guess's (a stiff thread at rest: 1e-18 J of strain against the state's 1e-22 J,
+            // growth to the energy guard).
+            if it > 1 && converged && dq <= self.increment_tolerance * q_scale {
+                // The evaluated iterate is the next predictor; the step ends one increment on.
+                self.guess.copy_from_slice(x);
+                x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
+                update(st, x);
+                accepted = Some((it, known));
+                break;
+            }
+            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
             last_dq = dq;
+        }
+        if let Some((it, known)) = accepted {
+            for i in 0..n {
+                self.pseudo[i] = wx * x[i] + wa * self.acc[i] + wp * pseudo0[i];
+            }
+            self.acc.copy_from_slice(x);
+            // `guess`'s product, formed in its iteration, is the next predictor's.
+            if !known {
+                std::mem::swap(&mut self.tmp, &mut self.mass_guess);
+            }
+            self.mass_guess_known = true;
+            self.counters.last_iterations = it;
+            return Ok(true);
         }
         st.q.copy_from_slice(q0);
         st.v.copy_from_slice(v0);
@@ -436,6 +465,7 @@ impl GeneralizedAlpha {
         StepperState {
             acc: self.acc.clone(),
             pseudo: Some(self.pseudo.clone()),
+            guess: Some(self.guess.clone()),
             energies: self.energies,
             counters: Some(self.counters),
             newton_matrix: self.factored_for.map(|h| (self.s.clone(), h, self.s_max)),
@@ -445,7 +475,9 @@ impl GeneralizedAlpha {
     /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
     pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
         self.acc.copy_from_slice(&saved.acc);
-        self.mass_acc_known = false;
+        self.guess
+            .copy_from_slice(saved.guess.as_deref().unwrap_or(&saved.acc));
+        self.mass_guess_known = false;
         if let Some(p) = &saved.pseudo {
             self.pseudo.copy_from_slice(p);
         }

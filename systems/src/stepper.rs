@@ -28,6 +28,10 @@ pub struct StepperState {
     pub acc: Vec<Real>,
     /// Generalized-α's pseudo-acceleration `a` (implicit only).
     pub pseudo: Option<Vec<Real>>,
+    /// Generalized-α's next predictor, the last evaluated iterate (implicit only; `acc` in
+    /// checkpoints from before it was kept).
+    #[serde(default)]
+    pub guess: Option<Vec<Real>>,
     /// Energies of the last evaluation.
     pub energies: Energies,
     /// Newton's counters (implicit schemes).
