@@ -258,13 +258,17 @@ impl Assembler {
                     let first = LANES * four;
                     let kinds = &st.elements.kind[first..first + outs.len()];
                     let mut at = 0;
+                    let (mut e, mut edot) =
+                        ([Coords::default(); LANES], [Coords::default(); LANES]);
                     for run in kinds.chunk_by(|a, b| a == b) {
                         let (n, els) = (run.len(), first + at);
                         let cable = &st.element_kinds[run[0] as usize].cable;
-                        let e = gather_lanes(st, &st.q, els..els + n);
-                        let edot =
-                            (cable.damping > 0.0).then(|| gather_lanes(st, &st.v, els..els + n));
-                        let edot = edot.as_ref().map(|v| &v[..n]);
+                        gather_lanes(st, &st.q, els..els + n, &mut e);
+                        let damped = cable.damping > 0.0;
+                        if damped {
+                            gather_lanes(st, &st.v, els..els + n, &mut edot);
+                        }
+                        let edot = damped.then_some(&edot[..n]);
                         element_forces_lanes(cable, &e[..n], edot, &mut outs[at..at + n]);
                         at += n;
                     }
@@ -470,16 +474,16 @@ fn gravity_terms(
     }
 }
 
-/// The coordinates (or rates) of elements `els` (at most [`LANES`]) from `x`, in the first
-/// `els.len()` entries (the kernel fills its lanes left over itself). A function, always
-/// inlined: as a closure it was left as a call (2.4 % of a capture step).
+/// The coordinates (or rates) of elements `els` (at most [`LANES`]) from `x`, into the first
+/// `els.len()` entries of `e` (the kernel fills its lanes left over itself). A function, always
+/// inlined: as a closure it was left as a call (2.4 % of a capture step); into the caller's
+/// array, not returned: the returned 384 bytes were copied again (`memcpy`, 6 % of the Exudyn
+/// cantilever at 64 elements and 1e-4 s).
 #[inline(always)]
-fn gather_lanes(st: &State, x: &[Real], els: std::ops::Range<usize>) -> [Coords; LANES] {
-    let mut e = [Coords::default(); LANES];
+fn gather_lanes(st: &State, x: &[Real], els: std::ops::Range<usize>, e: &mut [Coords; LANES]) {
     for (e, el) in e.iter_mut().zip(els) {
         *e = st.gather(x, el);
     }
-    e
 }
 
 fn scatter(r: &mut [Real], slots: &[u32], f: &[Vec3], scale: Real) {
