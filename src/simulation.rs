@@ -669,13 +669,10 @@ impl Simulation {
             .integrator
             .is_explicit()
             .then_some((n / 20).max(REFRESH_MIN_STEPS));
-        // Energy checks cost one mass product: every 10 steps for explicit schemes (a blow-up
-        // needs dozens of steps to matter), every step for implicit ones (cheap beside Newton).
-        let check_every = if d.integrator.is_explicit() {
-            every.min(10)
-        } else {
-            1
-        };
+        // Energy checks cost one mass product: every 10 steps (a blow-up needs dozens of steps
+        // to matter, and a non-finite energy is checked at once). Implicit schemes too: with
+        // three evaluations a step (the Exudyn cantilever at 1e-4 s) the check was 4 % of a run.
+        let check_every = every.min(10);
         let mut next_checkpoint = self
             .checkpoints
             .as_ref()
