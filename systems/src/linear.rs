@@ -412,15 +412,16 @@ fn lower_inverse(l: &Mat3) -> Mat3 {
 /// `BlockLdl`) needs no pivoting and half the work: the Newton-solve stage (factorizations
 /// and solves) of the Exudyn cantilever at 512 elements and h = 1e-3 s took 0.62 s with faer's
 /// scalar Cholesky against LU's 1.10 s, and 0.32 s with the block LDLᵀ (docs/performance.md).
-/// Both symbolic analyses are done once per pattern; the factors' storage and the workspace
-/// are allocated once, here, and reused by every factorization and solve (an implicit run
-/// factors and solves every Newton iteration).
+/// Each symbolic analysis is done once per pattern, LU's only when a matrix of it first goes
+/// to LU (most patterns never do: with contact an implicit run builds a solver at every
+/// pattern rebuild); the factors' storage and the workspace are allocated once and reused by
+/// every factorization and solve (an implicit run factors and solves every Newton iteration).
 pub struct NewtonSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
     /// For each stored entry `(i, j)`, the index of `(j, i)` (the pattern is symmetric).
     transpose: Vec<usize>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, Real>,
+    /// LU's analysis, factor and workspace, once a matrix needed them.
+    lu: Option<Box<Lu>>,
     /// The symmetric positive definite matrices' factor.
     ldl: BlockLdl,
     /// The permuted right-hand side of its solves, a `Vec3` per slot.
@@ -428,7 +429,29 @@ pub struct NewtonSolver {
     /// A symmetric matrix of this pattern was not positive definite.
     indefinite: bool,
     factored: Factored,
+}
+
+/// faer's sparse LU of one pattern: the symbolic analysis, the numeric factor, their scratch.
+struct Lu {
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, Real>,
     workspace: MemBuffer,
+}
+
+impl Lu {
+    fn new(symbolic_matrix: &SymbolicSparseColMat<usize>) -> Self {
+        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
+            .expect("symbolic LU of a square pattern");
+        let workspace = MemBuffer::new(StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
+        ]));
+        Lu {
+            symbolic,
+            numeric: NumericLu::new(),
+            workspace,
+        }
+    }
 }
 
 /// A matrix is factored as symmetric when every entry is within this fraction of the largest
@@ -441,8 +464,6 @@ impl NewtonSolver {
     /// Analyse `pattern` once.
     pub fn new(pattern: &BlockPattern) -> Self {
         let symbolic_matrix = symbolic_of(pattern);
-        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), Default::default())
-            .expect("symbolic LU of a square pattern");
         let (cp, ri) = (symbolic_matrix.col_ptr(), symbolic_matrix.row_idx());
         let transpose = (0..pattern.dim())
             .flat_map(|col| (cp[col]..cp[col + 1]).map(move |idx| (ri[idx], col)))
@@ -451,20 +472,14 @@ impl NewtonSolver {
                 cp[row] + rows.binary_search(&col).expect("symmetric pattern")
             })
             .collect();
-        let workspace = MemBuffer::new(StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
-        ]));
         NewtonSolver {
             symbolic_matrix,
             transpose,
-            symbolic,
-            numeric: NumericLu::new(),
+            lu: None,
             ldl: BlockLdl::new(pattern),
             work: vec![Vec3::ZERO; pattern.dim() / 3],
             indefinite: false,
             factored: Factored::None,
-            workspace,
         }
     }
 
@@ -488,16 +503,19 @@ impl NewtonSolver {
             return Ok(());
         }
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        let workspace = &mut self.workspace;
         // A symmetric matrix that failed Cholesky is indefinite (a load past buckling): the
         // later matrices of this pattern go to LU straight away.
         self.indefinite |= symmetric;
-        self.symbolic
+        let symbolic_matrix = &self.symbolic_matrix;
+        let lu = self
+            .lu
+            .get_or_insert_with(|| Box::new(Lu::new(symbolic_matrix)));
+        lu.symbolic
             .factorize_numeric_lu(
-                &mut self.numeric,
+                &mut lu.numeric,
                 m,
                 Par::Seq,
-                MemStack::new(workspace),
+                MemStack::new(&mut lu.workspace),
                 Default::default(),
             )
             .map_err(|e| SolveError::Factor(format!("{e:?}")))?;
@@ -525,8 +543,9 @@ impl NewtonSolver {
             Factored::Lu => {
                 let n = self.symbolic_matrix.nrows();
                 let rhs = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
-                let stack = MemStack::new(&mut self.workspace);
-                LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
+                let lu = self.lu.as_mut().expect("an LU factor");
+                let stack = MemStack::new(&mut lu.workspace);
+                LuRef::new_unchecked(&lu.symbolic, &lu.numeric).solve_in_place_with_conj(
                     Conj::No,
                     rhs,
                     Par::Seq,
