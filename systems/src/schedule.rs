@@ -2,7 +2,7 @@
 //! and per-stage wall-clock timers (like rapier's counters).
 
 use snare_engine::scene::{Scene, ThreadKind};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The stages of one evaluation of the equations of motion, in execution order. A stage a scene
 /// does not need is not scheduled (see [`Schedule::for_scene`]).
@@ -87,31 +87,52 @@ impl Schedule {
     }
 }
 
-/// Accumulated wall time per stage.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// Accumulated wall time per stage. A stage call is timed by two raw readings of `quanta`'s
+/// clock (the CPU's time-stamp counter where it is invariant, calibrated once per process
+/// against the OS clock; the OS clock where it is not), summed as ticks and scaled when read:
+/// ~17 ns a reading on the Intel VM against ~33 ns for `Instant::now` with its `Duration`
+/// arithmetic, and a small implicit system times three stages an evaluation (the timers were
+/// 17 % of the 8-element Exudyn cantilever's run, docs/performance.md).
+#[derive(Debug, Clone)]
 pub struct StageTimers {
-    totals: [Duration; Stage::ALL.len()],
+    clock: quanta::Clock,
+    ticks: [u64; Stage::ALL.len()],
+    added: [Duration; Stage::ALL.len()],
+}
+
+impl Default for StageTimers {
+    fn default() -> Self {
+        StageTimers {
+            clock: quanta::Clock::new(),
+            ticks: [0; Stage::ALL.len()],
+            added: [Duration::ZERO; Stage::ALL.len()],
+        }
+    }
 }
 
 impl StageTimers {
     /// Time `f` as part of `stage`.
     pub fn time<T>(&mut self, stage: Stage, f: impl FnOnce() -> T) -> T {
-        let start = Instant::now();
+        let start = self.clock.raw();
         let out = f();
-        self.totals[stage as usize] += start.elapsed();
+        // Saturating: counters of two cores that disagree never subtract below zero.
+        self.ticks[stage as usize] += self.clock.raw().saturating_sub(start);
         out
     }
 
     /// Add an externally measured duration to `stage`.
     pub fn add(&mut self, stage: Stage, d: Duration) {
-        self.totals[stage as usize] += d;
+        self.added[stage as usize] += d;
     }
 
     /// Seconds spent in each stage so far.
     pub fn seconds(&self) -> Vec<(Stage, f64)> {
         Stage::ALL
             .iter()
-            .map(|&s| (s, self.totals[s as usize].as_secs_f64()))
+            .map(|&s| {
+                let timed = self.clock.delta(0, self.ticks[s as usize]);
+                (s, (timed + self.added[s as usize]).as_secs_f64())
+            })
             .collect()
     }
 }
