@@ -339,3 +339,32 @@ fn cantilever(duration: f64, method: &str) -> String {
     )"#
     )
 }
+
+/// A stiff thread at rest (the paper's Kevlar, 10 m on 400 elements, no load) stays at rest
+/// under generalized-α: its energies stay at round-off and the energy guard never fires. A step
+/// ends one increment past its last evaluated iterate only when that iterate is not the
+/// predictor: here every step's predictor already passes, and ending one increment past it
+/// would keep the first step's guess as every predictor and report a guess's energies
+/// (measured without that rule: the reported energy went from 1.7e-23 J to 5.3e-20 J in the
+/// first step and the guard stopped the run; with it the largest is 8.8e-23 J). Bound:
+/// 1e-20 J, the guard's own round-off floor.
+#[test]
+fn a_stiff_thread_at_rest_stays_at_rest_under_implicit_steps() {
+    let text = r#"Scene(
+        name: "rest",
+        thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0)),
+        threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (10.0, 0.0, 0.0), elements: 400)],
+        solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.8), dt: 1e-4,
+                                      duration: 5e-3, output_every: 1)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "rest").unwrap();
+    let summary = sim.run().unwrap();
+    let worst = column(&sim, "total_energy")
+        .iter()
+        .fold(0.0f64, |a, e| a.max(e.abs()));
+    println!(
+        "largest |total energy| {worst:.3e} J over {} steps",
+        summary.steps
+    );
+    assert!(worst < 1e-20, "{worst:e} J");
+}

@@ -19,10 +19,10 @@
 //! from that residual and the residual not the predictor's (the usual end: the residual passes
 //! one solve before the increment does, and the evaluation of the last iterate was a quarter of
 //! a step's at 1e-4 s on the Exudyn cantilever); the iterate itself when the increment is the
-//! one that led to it. The forces,
-//! energies and contact states a step reports are therefore those of its last evaluated
-//! iterate, within the increment tolerance of the accepted state, and the next step's
-//! predictor is that iterate too (`q̈' = q̈` to the same tolerance), whose `M q̈'` was formed.
+//! one that led to it. The forces, energies and contact states a step reports are therefore
+//! those of its last evaluated iterate, within the increment tolerance of the accepted state,
+//! and the next step's predictor is that iterate too (`q̈' = q̈` to the same tolerance), whose
+//! `M q̈'` was formed (tests/dynamics.rs: a stiff thread at rest, why not the predictor).
 //! (Hairer & Wanner's estimate of the remaining error, `θ/(1-θ) |Δq|∞` for
 //! the observed contraction `θ`, against the same tolerance saved a quarter of the iterations
 //! on the Exudyn cantilever but let the Newton error grow to the discretization error on the
