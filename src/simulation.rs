@@ -719,10 +719,10 @@ impl Simulation {
             if let (Some(r), Some(est)) = (refresh, self.estimator.as_mut())
                 && step % r == 0
             {
-                let start = Instant::now();
+                let start = self.assembler.timers.start();
                 let c = est.estimate(&self.state);
                 run.critical_min = run.critical_min.map(|m| m.min(c.dt));
-                self.assembler.timers.add(Stage::Observe, start.elapsed());
+                self.assembler.timers.stop(Stage::Observe, start);
             }
             let stop = self.stop.load(Ordering::Relaxed);
             if let Some(next) = next_checkpoint
@@ -851,9 +851,9 @@ impl Simulation {
 
     /// Kinetic energy now, timed as observation.
     fn observe(&mut self, stepper: &mut Stepper) -> f64 {
-        let start = Instant::now();
+        let start = self.assembler.timers.start();
         let ke = stepper.kinetic_energy(&self.state, &self.assembler);
-        self.assembler.timers.add(Stage::Observe, start.elapsed());
+        self.assembler.timers.stop(Stage::Observe, start);
         ke
     }
 

@@ -175,7 +175,8 @@ impl<E: Entry> Triangular<E> {
 }
 
 impl<E: Entry> Triangular<E> {
-    /// `work = scale · P rhs`, a slot's `Vec3` per row of `L` (the solve's right-hand side).
+    /// `work = scale · P rhs`, a slot's three coordinates per row of `L` (the solve's
+    /// right-hand side).
     fn load(&self, work: &mut [E::Vector], rhs: &[Real], scale: Real) {
         for (x, &slot) in work.iter_mut().zip(&self.order) {
             *x = E::read(&rhs[3 * slot as usize..], scale);

@@ -2,7 +2,6 @@
 //! and per-stage wall-clock timers (like rapier's counters).
 
 use snare_engine::scene::{Scene, ThreadKind};
-use std::time::Duration;
 
 /// The stages of one evaluation of the equations of motion, in execution order. A stage a scene
 /// does not need is not scheduled (see [`Schedule::for_scene`]).
@@ -97,7 +96,6 @@ impl Schedule {
 pub struct StageTimers {
     clock: quanta::Clock,
     ticks: [u64; Stage::ALL.len()],
-    added: [Duration; Stage::ALL.len()],
 }
 
 impl Default for StageTimers {
@@ -105,34 +103,40 @@ impl Default for StageTimers {
         StageTimers {
             clock: quanta::Clock::new(),
             ticks: [0; Stage::ALL.len()],
-            added: [Duration::ZERO; Stage::ALL.len()],
         }
     }
 }
 
+/// A reading of [`StageTimers`]' clock, for [`StageTimers::stop`].
+#[derive(Debug, Clone, Copy)]
+pub struct Started(u64);
+
 impl StageTimers {
     /// Time `f` as part of `stage`.
     pub fn time<T>(&mut self, stage: Stage, f: impl FnOnce() -> T) -> T {
-        let start = self.clock.raw();
+        let start = self.start();
         let out = f();
-        // Saturating: counters of two cores that disagree never subtract below zero.
-        self.ticks[stage as usize] += self.clock.raw().saturating_sub(start);
+        self.stop(stage, start);
         out
     }
 
-    /// Add an externally measured duration to `stage`.
-    pub fn add(&mut self, stage: Stage, d: Duration) {
-        self.added[stage as usize] += d;
+    /// Start timing work that [`StageTimers::time`] cannot wrap (it borrows what owns the
+    /// timers).
+    pub fn start(&self) -> Started {
+        Started(self.clock.raw())
+    }
+
+    /// Add the time since `start` to `stage`.
+    pub fn stop(&mut self, stage: Stage, start: Started) {
+        // Saturating: counters of two cores that disagree never subtract below zero.
+        self.ticks[stage as usize] += self.clock.raw().saturating_sub(start.0);
     }
 
     /// Seconds spent in each stage so far.
     pub fn seconds(&self) -> Vec<(Stage, f64)> {
         Stage::ALL
             .iter()
-            .map(|&s| {
-                let timed = self.clock.delta(0, self.ticks[s as usize]);
-                (s, (timed + self.added[s as usize]).as_secs_f64())
-            })
+            .map(|&s| (s, self.clock.delta(0, self.ticks[s as usize]).as_secs_f64()))
             .collect()
     }
 }
