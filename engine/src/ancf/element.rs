@@ -388,7 +388,10 @@ fn add_gradient(f: &mut [Vec3; 4], sh: &Shape, scale: Real, g1: Vec3, g2: Vec3) 
     }
 }
 
-/// `K_km += scale (S_k,x S_m,x H11 + S_k,x S_m,xx H12 + S_k,xx S_m,x H21 + S_k,xx S_m,xx H22)`.
+/// `K_km += scale (S_k,x S_m,x H11 + S_k,x S_m,xx H12 + S_k,xx S_m,x H21 + S_k,xx S_m,xx H22)`,
+/// as `K_km += P_k S_m,x + Q_k S_m,xx` with `P_k = scale (S_k,x H11 + S_k,xx H21)` and
+/// `Q_k = scale (S_k,x H12 + S_k,xx H22)` formed once per row: 88 scaled or summed 3×3 blocks a
+/// Gauss point instead of 128.
 fn add_hessian(
     k: &mut [[Mat3; 4]; 4],
     sh: &Shape,
@@ -400,9 +403,9 @@ fn add_hessian(
 ) {
     for (a, row) in k.iter_mut().enumerate() {
         let (xa, xxa) = (sh.dx[a] * scale, sh.dxx[a] * scale);
+        let (p, q) = (h11 * xa + h21 * xxa, h12 * xa + h22 * xxa);
         for (b, kab) in row.iter_mut().enumerate() {
-            let (xb, xxb) = (sh.dx[b], sh.dxx[b]);
-            *kab += h11 * (xa * xb) + h12 * (xa * xxb) + h21 * (xxa * xb) + h22 * (xxa * xxb);
+            *kab += p * sh.dx[b] + q * sh.dxx[b];
         }
     }
 }
