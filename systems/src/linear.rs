@@ -264,20 +264,9 @@ impl ColumnLists {
 impl BlockLdl {
     /// The ordering and structure of `pattern`'s factor.
     fn new(pattern: &BlockPattern) -> Self {
-        let (slot_ptr, slot_rows) = pattern.slot_pattern();
-        let n = slot_ptr.len() - 1;
-        let slot_matrix = SymbolicSparseColMat::new_checked(n, n, slot_ptr, None, slot_rows);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-            ..Default::default()
-        };
-        let symbolic = factorize_symbolic_cholesky(
-            slot_matrix.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            params,
-        )
-        .expect("symbolic Cholesky of a square pattern");
+        let (slot_matrix, symbolic) =
+            slot_symbolic(pattern).expect("symbolic Cholesky of a square pattern");
+        let n = slot_matrix.ncols();
         let SymbolicCholeskyRaw::Simplicial(l) = symbolic.raw() else {
             unreachable!("forced simplicial");
         };
@@ -298,8 +287,8 @@ impl BlockLdl {
         factor.order = order.iter().map(|&s| s as u32).collect();
         factor.diagonal = vec![Mat3::ZERO; n];
         let (mut a_ptr, mut a_blocks) = (vec![0], Vec::new());
+        let (slot_ptr, slot_rows) = (slot_matrix.col_ptr(), slot_matrix.row_idx());
         for (j, &s) in order.iter().enumerate() {
-            let (slot_ptr, slot_rows) = (slot_matrix.col_ptr(), slot_matrix.row_idx());
             let ranks = slot_rows[slot_ptr[s]..slot_ptr[s + 1]].iter().enumerate();
             for (rank, &i) in ranks.filter(|&(_, &i)| inverse[i] >= j) {
                 let starts = std::array::from_fn(|c| pattern.column_start(3 * s + c) + 3 * rank);
@@ -370,6 +359,24 @@ impl BlockLdl {
         }
         true
     }
+}
+
+/// The slot-level pattern of `pattern` (one entry per block) and its symbolic Cholesky analysis:
+/// AMD ordering, simplicial (the factors' solves and the block LDLᵀ read its column lists).
+/// Shared by the mass's scalar factor and the Newton matrices' block factor.
+fn slot_symbolic(
+    pattern: &BlockPattern,
+) -> Result<(SymbolicSparseColMat<usize>, SymbolicCholesky<usize>), faer::sparse::FaerError> {
+    let (slot_ptr, slot_rows) = pattern.slot_pattern();
+    let n = slot_ptr.len() - 1;
+    let matrix = SymbolicSparseColMat::new_checked(n, n, slot_ptr, None, slot_rows);
+    let params = CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+        ..Default::default()
+    };
+    let symbolic =
+        factorize_symbolic_cholesky(matrix.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)?;
+    Ok((matrix, symbolic))
 }
 
 /// The lower triangular Cholesky factor of a symmetric 3×3 block; `None` unless it is positive
@@ -572,18 +579,10 @@ impl CholeskySolver {
     /// Factor the SPD mass matrix with these `values` (in the pattern's order, both triangles
     /// stored; its slot-level part is factored, see the type's docs).
     pub fn new(pattern: &BlockPattern, values: &[Real]) -> Result<Self, SolveError> {
-        let (col_ptr, row_idx) = pattern.slot_pattern();
         let m = pattern.scalar_part(values);
-        let slots = col_ptr.len() - 1;
-        let sym = SymbolicSparseColMat::new_checked(slots, slots, col_ptr, None, row_idx);
         let fail = |e: &dyn std::fmt::Debug| SolveError::Factor(format!("{e:?}"));
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-            ..Default::default()
-        };
-        let symbolic =
-            factorize_symbolic_cholesky(sym.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
-                .map_err(|e| fail(&e))?;
+        let (sym, symbolic) = slot_symbolic(pattern).map_err(|e| fail(&e))?;
+        let slots = sym.ncols();
         let mut values = vec![0.0; symbolic.len_val()];
         let mut workspace = MemBuffer::new(
             symbolic.factorize_numeric_llt_scratch::<Real>(Par::Seq, Default::default()),
