@@ -728,7 +728,9 @@ impl Simulation {
             if let Some(next) = next_checkpoint
                 && (self.state.time + 0.5 * dt >= next || stop)
             {
+                let written = self.assembler.timers.start();
                 self.write_checkpoint(&run, &stepper, start)?;
+                self.assembler.timers.stop(Stage::Output, written);
                 next_checkpoint = self
                     .checkpoints
                     .as_ref()
@@ -881,7 +883,9 @@ impl Simulation {
             row.push(c.observe(&self.state) as f64);
         }
         if let Some(f) = self.frames.as_mut() {
+            let written = self.assembler.timers.start();
             f.observe(&self.state, info.dt)?;
+            self.assembler.timers.stop(Stage::Output, written);
         }
         observer(&Sample {
             state: &self.state,

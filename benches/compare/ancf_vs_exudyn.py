@@ -6,8 +6,10 @@ rho_inf = 0.9, steps h = 1e-3 and 1e-4 s, 8, 64 and 512 elements. Exudyn (PyPI `
 its planar ANCF cable `ObjectANCFCable2D` (clamp: x, y and the y-slope of node 0 fixed) with
 its default Newton and its sparse solver (EigenSparse); snare runs its 3D cable (`bending: exact`, clamp: node 0's position and
 gradient fixed, gravity along -z) with its default modified Newton. Both report the wall time
-of the time integration alone, in this process for Exudyn (`SolveDynamic`) and snare's own
-`wall_time_s`, and the tip deflection at t = 1 s. The accuracy of a run is its tip's
+of the time integration alone, in this process for Exudyn (`SolveDynamic`, told to write no
+solution file) and snare's own `wall_time_s` less its `output` stage (the two frames written
+during the run to read the tip from, each file made durable with `fsync`: 1.4-4.5 ms of an
+8-element run's 8-11 ms), and the tip deflection at t = 1 s. The accuracy of a run is its tip's
 distance from each code's own finest run (512 elements, h = 1e-4 s); a code's throughput is
 element-steps per second. Each pair of runs is repeated, interleaved (both codes see the same
 minutes of a shared machine, whose speed moves by up to 2x, docs/performance.md), and the
@@ -95,7 +97,8 @@ def snare_run(n, h, work):
     points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
     tip = points[3 * n: 3 * n + 3]
     summary["peak_memory_b"] = rss
-    return summary["wall_time_s"], (tip[0], tip[2]), summary
+    integration = summary["wall_time_s"] - dict(summary["stage_time_s"])["output"]
+    return integration, (tip[0], tip[2]), summary
 
 
 def best_median(times):

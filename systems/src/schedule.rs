@@ -20,13 +20,19 @@ pub enum Stage {
     Loads,
     /// The linear solves of the integrator or static solver.
     Solve,
-    /// Metrics, time series and outputs.
+    /// Metrics and time series: the energy checks, the recorded samples, the explicit
+    /// step's refreshed limit.
     Observe,
+    /// Files written while the run steps: frames and checkpoints, each written atomically and
+    /// made durable (`fsync`, 0.2–1 ms a file on the dev machine: two frames were 15–35 % of
+    /// the 8-element Exudyn cantilever's 7 ms, docs/performance.md). Apart from `observe`, so
+    /// that the time of the integration alone is the wall time less this one.
+    Output,
 }
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::ElementForces,
         Stage::SpringForces,
         Stage::Contact,
@@ -34,6 +40,7 @@ impl Stage {
         Stage::Loads,
         Stage::Solve,
         Stage::Observe,
+        Stage::Output,
     ];
 
     /// A short name for summaries.
@@ -46,6 +53,7 @@ impl Stage {
             Stage::Loads => "loads",
             Stage::Solve => "solve",
             Stage::Observe => "observe",
+            Stage::Output => "output",
         }
     }
 }
