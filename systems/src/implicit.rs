@@ -385,12 +385,14 @@ impl GeneralizedAlpha {
             }
             let scale = rr.max(mm).sqrt().max(Real::MIN_POSITIVE);
             if refresh {
-                let mut s_max: Real = 0.0;
-                for i in 0..self.s.len() {
-                    self.s[i] = self.mass[i] / bp + self.c[i] * (gp / bp) + self.k[i];
-                    s_max = s_max.max(self.s[i].abs());
+                // Two loops: the sum vectorizes and the maximum runs in lanes (one loop with a
+                // running maximum was a scalar chain, a sixth of this function's time).
+                let (m, c, k) = (&self.mass, &self.c, &self.k);
+                let damping = gp / bp;
+                for (s, ((m, c), k)) in self.s.iter_mut().zip(m.iter().zip(c).zip(k)) {
+                    *s = m / bp + c * damping + k;
                 }
-                self.s_max = s_max;
+                self.s_max = max_lanes(self.s.len(), |i| self.s[i].abs());
                 asm.pattern.apply_fixed(&mut self.s, 1.0);
                 let (solver, s) = (&mut self.solver, &self.s);
                 asm.timers
