@@ -14,7 +14,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Par, Side};
-use snare_engine::math::Lanes;
+use snare_engine::math::{Lanes, max_lanes};
 use snare_engine::{Mat3, Real, Vec3};
 
 /// Why a factorization failed.
@@ -426,8 +426,11 @@ fn lower_inverse(l: &Mat3) -> Mat3 {
 /// every factorization and solve (an implicit run factors and solves every Newton iteration).
 pub struct NewtonSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
-    /// For each stored entry `(i, j)`, the index of `(j, i)` (the pattern is symmetric).
-    transpose: Vec<usize>,
+    /// For each stored block `(i, s)` (row slot `i` of slot column `s`, in storage order), `i`
+    /// and the rank of `s` among column `i`'s row slots: where block `(s, i)` is (the pattern
+    /// is symmetric). One pair a block: a scalar entry's transpose index was 8 bytes for each
+    /// of its nine entries (~0.9 kB an element of a thread).
+    transpose: Vec<(u32, u32)>,
     /// LU's analysis, factor and workspace, once a matrix needed them.
     lu: Option<Box<Lu>>,
     /// The symmetric positive definite matrices' factor.
@@ -472,12 +475,17 @@ impl NewtonSolver {
     /// Analyse `pattern` once.
     pub fn new(pattern: &BlockPattern) -> Self {
         let symbolic_matrix = symbolic_of(pattern);
-        let (cp, ri) = (symbolic_matrix.col_ptr(), symbolic_matrix.row_idx());
-        let transpose = (0..pattern.dim())
-            .flat_map(|col| (cp[col]..cp[col + 1]).map(move |idx| (ri[idx], col)))
-            .map(|(row, col)| {
-                let rows = &ri[cp[row]..cp[row + 1]];
-                cp[row] + rows.binary_search(&col).expect("symmetric pattern")
+        let (slot_ptr, slot_rows) = pattern.slot_pattern();
+        let transpose = (0..slot_ptr.len() - 1)
+            .flat_map(|s| {
+                slot_rows[slot_ptr[s]..slot_ptr[s + 1]]
+                    .iter()
+                    .map(move |&i| (s, i))
+            })
+            .map(|(s, i)| {
+                let rows = &slot_rows[slot_ptr[i]..slot_ptr[i + 1]];
+                let rank = rows.binary_search(&s).expect("symmetric pattern");
+                (i as u32, rank as u32)
             })
             .collect();
         NewtonSolver {
@@ -491,14 +499,29 @@ impl NewtonSolver {
         }
     }
 
-    /// Whether `values` are symmetric to [`SYMMETRY_TOLERANCE`].
+    /// Whether `values` are symmetric to [`SYMMETRY_TOLERANCE`] (a NaN is not): entry `(r, c)`
+    /// of block `(i, s)`, at `3 rank + r` of scalar column `3 s + c`, against entry `(c, r)` of
+    /// block `(s, i)`.
     fn symmetric(&self, values: &[Real]) -> bool {
-        let scale = values.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
-        let tol = SYMMETRY_TOLERANCE * scale;
-        values
-            .iter()
-            .zip(&self.transpose)
-            .all(|(v, &t)| (v - values[t]).abs() <= tol)
+        let tol = SYMMETRY_TOLERANCE * max_lanes(values.len(), |i| values[i].abs());
+        // False for a NaN.
+        let close = |v: Real, t: Real| (v - t).abs() <= tol;
+        let cp = self.symbolic_matrix.col_ptr();
+        let mut blocks = self.transpose.iter();
+        for s in 0..cp.len() / 3 {
+            let count = (cp[3 * s + 1] - cp[3 * s]) / 3;
+            for (rank, &(i, rank_t)) in (0..count).zip(blocks.by_ref()) {
+                let (i, rank_t) = (i as usize, rank_t as usize);
+                for (c, r) in (0..3).flat_map(|c| (0..3).map(move |r| (c, r))) {
+                    let v = values[cp[3 * s + c] + 3 * rank + r];
+                    let t = values[cp[3 * i + r] + 3 * rank_t + c];
+                    if !close(v, t) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
 
     /// Factor the matrix with these `values` (in the pattern's order).
