@@ -426,10 +426,11 @@ fn lower_inverse(l: &Mat3) -> Mat3 {
 /// every factorization and solve (an implicit run factors and solves every Newton iteration).
 pub struct NewtonSolver {
     symbolic_matrix: SymbolicSparseColMat<usize>,
-    /// For each stored block `(i, s)` (row slot `i` of slot column `s`, in storage order), `i`
-    /// and the rank of `s` among column `i`'s row slots: where block `(s, i)` is (the pattern
-    /// is symmetric). One pair a block: a scalar entry's transpose index was 8 bytes for each
-    /// of its nine entries (~0.9 kB an element of a thread).
+    /// For each stored block `(i, s)` (row slot `i` of slot column `s`, in storage order) where
+    /// block `(s, i)` is: the index of its `(0, 0)` entry and the length of its slot's scalar
+    /// columns (its `(r, c)` entry is `r` on from the start of column `c`; the pattern is
+    /// symmetric). One pair a block: a scalar entry's transpose index was 8 bytes for each of
+    /// its nine entries (~0.9 kB an element of a thread).
     transpose: Vec<(u32, u32)>,
     /// LU's analysis, factor and workspace, once a matrix needed them.
     lu: Option<Box<Lu>>,
@@ -476,6 +477,8 @@ impl NewtonSolver {
     pub fn new(pattern: &BlockPattern) -> Self {
         let symbolic_matrix = symbolic_of(pattern);
         let (slot_ptr, slot_rows) = pattern.slot_pattern();
+        let cp = symbolic_matrix.col_ptr();
+        let index = |i: usize| u32::try_from(i).expect("fewer than 2³² stored entries");
         let transpose = (0..slot_ptr.len() - 1)
             .flat_map(|s| {
                 slot_rows[slot_ptr[s]..slot_ptr[s + 1]]
@@ -485,7 +488,10 @@ impl NewtonSolver {
             .map(|(s, i)| {
                 let rows = &slot_rows[slot_ptr[i]..slot_ptr[i + 1]];
                 let rank = rows.binary_search(&s).expect("symmetric pattern");
-                (i as u32, rank as u32)
+                (
+                    index(cp[3 * i] + 3 * rank),
+                    index(cp[3 * i + 1] - cp[3 * i]),
+                )
             })
             .collect();
         NewtonSolver {
@@ -509,15 +515,21 @@ impl NewtonSolver {
         let cp = self.symbolic_matrix.col_ptr();
         let mut blocks = self.transpose.iter();
         for s in 0..cp.len() / 3 {
-            let count = (cp[3 * s + 1] - cp[3 * s]) / 3;
-            for (rank, &(i, rank_t)) in (0..count).zip(blocks.by_ref()) {
-                let (i, rank_t) = (i as usize, rank_t as usize);
-                for (c, r) in (0..3).flat_map(|c| (0..3).map(move |r| (c, r))) {
-                    let v = values[cp[3 * s + c] + 3 * rank + r];
-                    let t = values[cp[3 * i + r] + 3 * rank_t + c];
-                    if !close(v, t) {
-                        return false;
+            // A slot's three scalar columns hold `stride` entries each, its blocks' in rank order.
+            let (start, stride) = (cp[3 * s], cp[3 * s + 1] - cp[3 * s]);
+            for (at, &(t_at, t_stride)) in (start..start + stride).step_by(3).zip(blocks.by_ref()) {
+                let (t_at, t_stride) = (t_at as usize, t_stride as usize);
+                // The block's columns and its transpose's.
+                let v: [&[Real]; 3] = std::array::from_fn(|c| &values[at + c * stride..][..3]);
+                let t: [&[Real]; 3] = std::array::from_fn(|r| &values[t_at + r * t_stride..][..3]);
+                let mut same = true;
+                for c in 0..3 {
+                    for r in 0..3 {
+                        same &= close(v[c][r], t[r][c]);
                     }
+                }
+                if !same {
+                    return false;
                 }
             }
         }
