@@ -231,6 +231,7 @@ pub fn element_forces_lanes(
             add_gradient_lanes(&mut force, sh, scale, &g1, &[z; 3]);
         }
     }
+    force[2] = force[0].map(|f| -f);
     let (axial_energy, bending_energy) = (axial_energy.to_array(), bending_energy.to_array());
     let (stretch, dissipation) = (stretch.to_array(), dissipation.to_array());
     let mut lane_force = [[[0.0; LANES]; 3]; 4];
@@ -251,7 +252,8 @@ pub fn element_forces_lanes(
     }
 }
 
-/// `f_k += scale (S_k,x g1 + S_k,xx g2)` in every lane, `f` by slot then component.
+/// `f_k += scale (S_k,x g1 + S_k,xx g2)` in every lane, `f` by slot then component, but for
+/// `f_2` (`f_2 = −f_0`, set after the Gauss points: [`OWN_SLOTS`]).
 #[inline]
 fn add_gradient_lanes(
     f: &mut [[Lanes; 3]; 4],
@@ -260,11 +262,31 @@ fn add_gradient_lanes(
     g1: &[Lanes; 3],
     g2: &[Lanes; 3],
 ) {
-    for (k, fk) in f.iter_mut().enumerate() {
-        for (c, fkc) in fk.iter_mut().enumerate() {
+    for k in OWN_SLOTS {
+        for (c, fkc) in f[k].iter_mut().enumerate() {
             *fkc += (g1[c] * sh.dx[k] + g2[c] * sh.dxx[k]) * scale;
         }
     }
+}
+
+/// The slots whose forces and stiffness blocks the kernels sum over the Gauss points: all but
+/// the second position's. `S_3 = 1 − S_1`, and `Shape::at` writes `S_3`'s derivatives as
+/// `S_1`'s with the operands of each subtraction swapped, so they are `S_1`'s negated exactly
+/// (IEEE rounding is symmetric in sign); then every product and sum of slot 2 is slot 0's
+/// negated, and `f_2 = −f_0`, `K_2m = −K_0m`, `K_k2 = −K_k0`, `K_22 = K_00` to the bit but
+/// for the sign of a zero (translation invariance), copied instead of summed: a quarter of the
+/// force sums and 7 of the 16 stiffness blocks a Gauss point (the Exudyn cantilever's element
+/// stage −10 %, the implicit deployment's −25 %; the capture, cantilever and deployment
+/// outputs unchanged to the bit).
+const OWN_SLOTS: [usize; 3] = [0, 1, 3];
+
+/// Row and column 2 of `k` from row and column 0 ([`OWN_SLOTS`]).
+fn mirror_second_position(k: &mut [[Mat3; 4]; 4]) {
+    for a in OWN_SLOTS {
+        k[a][2] = -k[a][0];
+        k[2][a] = -k[0][a];
+    }
+    k[2][2] = k[0][0];
 }
 
 /// The linear bending law's constant stiffness (`Q = r_xx·r_xx`): its force, energy and (if
@@ -363,6 +385,9 @@ fn with_jacobian(
             add_hessian(&mut jac.damping, sh, scale, outer(rx, rx) * c, z, z, z);
         }
     }
+    out.force[2] = -out.force[0];
+    mirror_second_position(&mut jac.stiffness);
+    mirror_second_position(&mut jac.damping);
     out.max_tension = el.ea * stretch.sqrt();
     add_linear_bending(el, e, out, Some(jac));
 }
@@ -380,18 +405,19 @@ fn add_density(acc: &mut Density, b: &Density) {
 
 use super::strain::Density;
 
-/// `f_k += scale (S_k,x g1 + S_k,xx g2)`.
+/// `f_k += scale (S_k,x g1 + S_k,xx g2)`, but for `f_2` ([`OWN_SLOTS`]).
 #[inline]
 fn add_gradient(f: &mut [Vec3; 4], sh: &Shape, scale: Real, g1: Vec3, g2: Vec3) {
-    for (k, fk) in f.iter_mut().enumerate() {
-        *fk += (g1 * sh.dx[k] + g2 * sh.dxx[k]) * scale;
+    for k in OWN_SLOTS {
+        f[k] += (g1 * sh.dx[k] + g2 * sh.dxx[k]) * scale;
     }
 }
 
 /// `K_km += scale (S_k,x S_m,x H11 + S_k,x S_m,xx H12 + S_k,xx S_m,x H21 + S_k,xx S_m,xx H22)`,
 /// as `K_km += P_k S_m,x + Q_k S_m,xx` with `P_k = scale (S_k,x H11 + S_k,xx H21)` and
-/// `Q_k = scale (S_k,x H12 + S_k,xx H22)` formed once per row: 88 scaled or summed 3×3 blocks a
-/// Gauss point instead of 128.
+/// `Q_k = scale (S_k,x H12 + S_k,xx H22)` formed once per row (88 scaled or summed 3×3 blocks
+/// a Gauss point instead of 128), for rows and columns [`OWN_SLOTS`] (the rest copied after the
+/// Gauss points: 54 blocks).
 fn add_hessian(
     k: &mut [[Mat3; 4]; 4],
     sh: &Shape,
@@ -401,11 +427,11 @@ fn add_hessian(
     h21: Mat3,
     h22: Mat3,
 ) {
-    for (a, row) in k.iter_mut().enumerate() {
+    for a in OWN_SLOTS {
         let (xa, xxa) = (sh.dx[a] * scale, sh.dxx[a] * scale);
         let (p, q) = (h11 * xa + h21 * xxa, h12 * xa + h22 * xxa);
-        for (b, kab) in row.iter_mut().enumerate() {
-            *kab += p * sh.dx[b] + q * sh.dxx[b];
+        for b in OWN_SLOTS {
+            k[a][b] += p * sh.dx[b] + q * sh.dxx[b];
         }
     }
 }

@@ -96,6 +96,20 @@ mod tests {
         assert!((b.gradient(&e) - e[3]).length() < 1e-14);
     }
 
+    /// `S_3 = 1 − S_1`: the kernels copy slot 2's force and stiffness from slot 0's
+    /// (`element::OWN_SLOTS`), the same values as summing them while this holds exactly (`==`:
+    /// a zero may differ in sign).
+    #[test]
+    fn second_position_derivatives_are_the_first_negated_exactly() {
+        for &l in &[0.05, 0.37, 1.0 / 3.0] {
+            for k in 0..=20 {
+                let sh = Shape::at(k as Real / 20.0, l);
+                assert_eq!(sh.dx[2], -sh.dx[0], "dx at {k}/20, l = {l}");
+                assert_eq!(sh.dxx[2], -sh.dxx[0], "dxx at {k}/20, l = {l}");
+            }
+        }
+    }
+
     #[test]
     fn derivatives_match_finite_differences() {
         let l = 0.37;
