@@ -323,14 +323,20 @@ impl GeneralizedAlpha {
         }
         // The increments' scale, `1 + |q|∞` at the step's start.
         let q_scale = 1.0 + max_abs(q0);
-        // q', v' of the unknown q̈' = x.
-        let update = |st: &mut State, x: &[Real]| {
+        // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (dx = 0: the
+        // predictor's).
+        let advance = |st: &mut State, x: &mut [Real], dx: Option<&[Real]>| {
             let qv = st.q.iter_mut().zip(st.v.iter_mut());
-            for (((q, v), x), (qb, vb)) in qv.zip(x).zip(q_base.iter().zip(v_base.iter())) {
-                *q = qb + bp * x;
-                *v = vb + gp * x;
+            let bases = q_base.iter().zip(v_base.iter());
+            for (i, ((q, v), (qb, vb))) in qv.zip(bases).enumerate() {
+                if let Some(dx) = dx {
+                    x[i] += dx[i];
+                }
+                *q = qb + bp * x[i];
+                *v = vb + gp * x[i];
             }
         };
+        advance(st, x, None);
         let inv_bp = 1.0 / bp;
         st.time = t0 + h;
         let mut previous = Real::INFINITY;
@@ -340,7 +346,6 @@ impl GeneralizedAlpha {
         let mut accepted = None;
         for it in 1..=self.max_iterations {
             self.counters.total_iterations += 1;
-            update(st, x);
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
                 self.mass = asm.mass(st);
@@ -433,12 +438,11 @@ impl GeneralizedAlpha {
             if it > 1 && converged && dq <= self.increment_tolerance * q_scale {
                 // The evaluated iterate is the next predictor; the step ends one increment on.
                 self.guess.copy_from_slice(x);
-                x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
-                update(st, x);
+                advance(st, x, Some(dx));
                 accepted = Some((it, known));
                 break;
             }
-            x.iter_mut().zip(dx.iter()).for_each(|(x, d)| *x += d);
+            advance(st, x, Some(dx));
             last_dq = dq;
         }
         if let Some((it, known)) = accepted {
