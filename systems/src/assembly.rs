@@ -294,16 +294,14 @@ impl Assembler {
                         .for_each(evaluate_four),
                 }
                 for (el, out) in outputs.iter().enumerate() {
-                    let damped = st.element_kinds[st.elements.kind[el] as usize]
-                        .cable
-                        .damping
-                        > 0.0;
                     en.axial += out.axial_energy;
                     en.bending += out.bending_energy;
                     en.max_tension = en.max_tension.max(out.max_tension);
                     en.dissipation += out.dissipation;
                     scatter(r, &st.elements.slots[el], &out.force, 1.0);
                     if let Some(j) = jac.as_mut() {
+                        let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                        let damped = kind.cable.damping > 0.0;
                         let (blocks, ej) = (&pattern.element_blocks[el], &jacobians[el]);
                         add_blocks(pattern, j.stiffness, blocks, &ej.stiffness, 1.0);
                         if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
@@ -487,11 +485,12 @@ fn gather_lanes(st: &State, x: &[Real], els: std::ops::Range<usize>, e: &mut [Co
 }
 
 fn scatter(r: &mut [Real], slots: &[u32], f: &[Vec3], scale: Real) {
+    let r = r.as_chunks_mut::<3>().0;
     for (s, fk) in slots.iter().zip(f) {
-        let i = 3 * *s as usize;
-        r[i] += scale * fk.x;
-        r[i + 1] += scale * fk.y;
-        r[i + 2] += scale * fk.z;
+        let r = &mut r[*s as usize];
+        r[0] += scale * fk.x;
+        r[1] += scale * fk.y;
+        r[2] += scale * fk.z;
     }
 }
 
