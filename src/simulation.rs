@@ -329,7 +329,7 @@ impl Simulation {
         let deployment = scene.net.as_ref().map(|net| {
             let layout = net_layout(net, scene.threads.len());
             let corners = layout.corners.map(|r| state.thread_nodes[r.thread][r.node]);
-            let mass = assembler.mass(&state);
+            let mass = assembler.pattern.scalar_part(&assembler.mass(&state));
             DeploymentObserver::new(
                 &state,
                 &assembler.pattern,
@@ -782,7 +782,9 @@ impl Simulation {
         if let Some(s) = self.snapshots.as_mut() {
             s.observe(&self.state, dt);
         }
-        let momenta = self.isolated().then(|| self.momenta_with(stepper.mass()));
+        let momenta = self
+            .isolated()
+            .then(|| self.momenta_with(stepper.mass_slots()));
         let sample = SampleInfo {
             step: 0,
             steps: 0,
@@ -831,7 +833,10 @@ impl Simulation {
         failure: Option<String>,
     ) -> DynamicReport {
         let energies = stepper.energies();
-        let momenta = run.audit.momenta.map(|_| self.momenta_with(stepper.mass()));
+        let momenta = run
+            .audit
+            .momenta
+            .map(|_| self.momenta_with(stepper.mass_slots()));
         let audit = run.audit.finish(run.kinetic, &energies, momenta);
         let mut warnings: Vec<String> =
             run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
@@ -945,10 +950,11 @@ impl Simulation {
     /// `L = Σ_k e_k × (M v)_k` over all slots. Both hold for the consistent cable mass because it
     /// is a scalar matrix times I₃ (`∫ r × ṙ ρA dx = Σ_kj M_kj e_k × ė_j`).
     pub fn momenta(&self) -> (Vec3, Vec3) {
-        self.momenta_with(&self.assembler.mass(&self.state))
+        let asm = &self.assembler;
+        self.momenta_with(&asm.pattern.scalar_part(&asm.mass(&self.state)))
     }
 
-    /// [`Simulation::momenta`] with the mass matrix `mass` at hand (a run's, from its stepper:
+    /// [`Simulation::momenta`] with the mass's slot-level values at hand (a run's, from its stepper:
     /// assembling another copy at the run's end was the peak of a big cloud's memory).
     fn momenta_with(&self, mass: &[f64]) -> (Vec3, Vec3) {
         let st = &self.state;

@@ -81,7 +81,8 @@ fn mass_matrix_total_mass_and_first_moment() {
     let x: Vec<f64> = (0..n).map(|i| (1.7 * i as f64).sin()).collect();
     let (mut full, mut kron) = (vec![0.0; n], vec![0.0; n]);
     sim.assembler.pattern.mul(&m, &x, &mut full);
-    sim.assembler.pattern.mul_mass(&m, &x, &mut kron);
+    let slots = sim.assembler.pattern.scalar_part(&m);
+    sim.assembler.pattern.mul_mass(&slots, &x, &mut kron);
     for (a, b) in full.iter().zip(&kron) {
         assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0), "{a} vs {b}");
     }

@@ -423,7 +423,8 @@ impl Assembler {
         f
     }
 
-    /// Kinetic energy `½ q̇ᵀ M q̇` for mass values `mass`; `tmp` is scratch of DOF length.
+    /// Kinetic energy `½ q̇ᵀ M q̇` for the mass's slot-level values `mass`; `tmp` is scratch of
+    /// DOF length.
     pub fn kinetic_energy(&self, mass: &[Real], v: &[Real], tmp: &mut [Real]) -> Real {
         self.pattern.mul_mass(mass, v, tmp);
         0.5 * v.iter().zip(tmp.iter()).map(|(a, b)| a * b).sum::<Real>()

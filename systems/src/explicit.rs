@@ -48,7 +48,8 @@ pub enum ExplicitScheme {
 /// Explicit stepping over a packed state.
 pub struct Explicit {
     scheme: ExplicitScheme,
-    mass: Vec<Real>,
+    /// The mass matrix's slot-level values `m` (`M = m ⊗ I₃`), for the kinetic energy.
+    mass_slots: Vec<Real>,
     factor: MassSolver,
     acc: Vec<Real>,
     r: Vec<Real>,
@@ -66,10 +67,11 @@ impl Explicit {
     ) -> Result<Self, SolveError> {
         let mass = asm.mass(st);
         let factor = MassSolver::new(&asm.pattern, &mass, asm.lumped_mass)?;
+        let mass_slots = asm.pattern.scalar_part(&mass);
         let n = st.n_dofs();
         let mut vv = Explicit {
             scheme,
-            mass,
+            mass_slots,
             factor,
             acc: vec![0.0; n],
             r: vec![0.0; n],
@@ -136,12 +138,12 @@ impl Explicit {
                         .sum()
                 })
             }
-            MassSolver::Cholesky(_) => asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp),
+            MassSolver::Cholesky(_) => asm.kinetic_energy(&self.mass_slots, &st.v, &mut self.tmp),
         }
     }
 
-    /// The mass matrix values (pattern order).
-    pub fn mass(&self) -> &[Real] {
-        &self.mass
+    /// The mass matrix's slot-level values (pattern order).
+    pub fn mass_slots(&self) -> &[Real] {
+        &self.mass_slots
     }
 }

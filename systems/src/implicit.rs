@@ -153,7 +153,10 @@ pub struct GeneralizedAlpha {
     pub max_iterations: usize,
     /// The smallest step tried before giving up (s).
     pub min_step: Real,
+    /// The mass matrix in the pattern (the Newton matrix's first term) and its slot-level
+    /// values `m` (`M = m ⊗ I₃`: its products).
     mass: Vec<Real>,
+    mass_slots: Vec<Real>,
     solver: NewtonSolver,
     k: Vec<Real>,
     c: Vec<Real>,
@@ -220,6 +223,7 @@ impl GeneralizedAlpha {
             pseudo: acc.clone(),
             guess: acc.clone(),
             acc,
+            mass_slots: asm.pattern.scalar_part(&mass),
             mass,
             solver,
             r,
@@ -349,6 +353,7 @@ impl GeneralizedAlpha {
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
                 self.mass = asm.mass(st);
+                self.mass_slots = asm.pattern.scalar_part(&self.mass);
                 self.mass_guess_known = false;
                 self.solver = NewtonSolver::new(&asm.pattern);
                 self.k = asm.matrix();
@@ -375,7 +380,7 @@ impl GeneralizedAlpha {
             // The predictor's product was formed when it was evaluated.
             let known = it == 1 && self.mass_guess_known;
             if !known {
-                asm.pattern.mul_mass(&self.mass, x, &mut self.tmp);
+                asm.pattern.mul_mass(&self.mass_slots, x, &mut self.tmp);
             }
             let mass_x = if known { &self.mass_guess } else { &self.tmp };
             // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
@@ -502,11 +507,11 @@ impl GeneralizedAlpha {
 
     /// Kinetic energy of `st`.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.mass, &st.v, &mut self.tmp)
+        asm.kinetic_energy(&self.mass_slots, &st.v, &mut self.tmp)
     }
 
-    /// The mass matrix values (the assembler's current pattern order).
-    pub fn mass(&self) -> &[Real] {
-        &self.mass
+    /// The mass matrix's slot-level values (the assembler's current pattern order).
+    pub fn mass_slots(&self) -> &[Real] {
+        &self.mass_slots
     }
 }

@@ -230,18 +230,18 @@ impl BlockPattern {
     }
 
     /// `y = M x` for a mass matrix `M = m ⊗ I₃` in this pattern (every block a multiple of the
-    /// identity, see [`scalar_part`](Self::scalar_part)): one multiply per block and coordinate
-    /// from each block's (x, x) entry, a third of [`mul`](Self::mul)'s and a ninth of its
-    /// index reads (the implicit steppers form `M q̈` every Newton iteration).
-    pub fn mul_mass(&self, values: &[Real], x: &[Real], y: &mut [Real]) {
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for s in 0..self.slot_ptr.len() - 1 {
-            let rows = self.rows(s);
-            let start = self.column_start(3 * s);
-            let xs = [x[3 * s], x[3 * s + 1], x[3 * s + 2]];
-            for (rank, &i) in rows.iter().enumerate() {
-                let m = values[start + 3 * rank];
-                let y = &mut y[3 * i as usize..3 * i as usize + 3];
+    /// identity) from `m`, its slot-level values ([`scalar_part`](Self::scalar_part)): one
+    /// multiply per block and coordinate, a third of [`mul`](Self::mul)'s, read in one stream
+    /// from a ninth of the memory (the implicit steppers form `M q̈` every Newton iteration:
+    /// from the blocks' (x, x) entries, a stride of three through the whole matrix, it was
+    /// 3.5 % slower on the 64-element Exudyn cantilever; the same bits).
+    pub fn mul_mass(&self, m: &[Real], x: &[Real], y: &mut [Real]) {
+        y.fill(0.0);
+        let (x, y) = (x.as_chunks::<3>().0, y.as_chunks_mut::<3>().0);
+        for (s, xs) in x.iter().enumerate().take(self.slot_ptr.len() - 1) {
+            let span = self.slot_ptr[s] as usize..self.slot_ptr[s + 1] as usize;
+            for (&i, &m) in self.slot_rows[span.clone()].iter().zip(&m[span]) {
+                let y = &mut y[i as usize];
                 y[0] += m * xs[0];
                 y[1] += m * xs[1];
                 y[2] += m * xs[2];

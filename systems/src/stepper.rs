@@ -85,11 +85,12 @@ impl Stepper {
         }
     }
 
-    /// The mass matrix values the stepper holds (the assembler's pattern order).
-    pub fn mass(&self) -> &[Real] {
+    /// The slot-level values `m` of the mass matrix `M = m ⊗ I₃` the stepper holds (the
+    /// assembler's pattern order, [`BlockPattern::scalar_part`](crate::pattern::BlockPattern::scalar_part)).
+    pub fn mass_slots(&self) -> &[Real] {
         match self {
-            Stepper::Explicit(v) => v.mass(),
-            Stepper::Alpha(a) => a.mass(),
+            Stepper::Explicit(v) => v.mass_slots(),
+            Stepper::Alpha(a) => a.mass_slots(),
         }
     }
 
