@@ -47,7 +47,7 @@ use crate::linear::{NewtonSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
 use snare_engine::Real;
-use snare_engine::math::max_lanes;
+use snare_engine::math::{Lanes, max_lanes};
 use snare_engine::scene::NewtonMethod;
 use snare_engine::state::State;
 
@@ -385,8 +385,27 @@ impl GeneralizedAlpha {
             let mass_x = if known { &self.mass_guess } else { &self.tmp };
             // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
             // right-hand side -(M q̈' + r)/β' (solved below unless this iterate is accepted).
-            let (mut rr, mut mm, mut ss) = (0.0, 0.0, 0.0);
-            for ((r, m), d) in self.r.iter_mut().zip(mass_x).zip(dx.iter_mut()) {
+            // Four DOFs at a time, each sum in four lanes (three running sums were three chains
+            // of dependent additions over every DOF).
+            let (mut rr, mut mm, mut ss) = (Lanes::ZERO, Lanes::ZERO, Lanes::ZERO);
+            let (r4, r_tail) = self.r.as_chunks_mut::<4>();
+            let (m4, m_tail) = mass_x.as_chunks::<4>();
+            let (d4, d_tail) = dx.as_chunks_mut::<4>();
+            for ((r, m), d) in r4.iter_mut().zip(m4).zip(d4) {
+                let (rv, mv) = (Lanes::new(*r), Lanes::new(*m));
+                let sv = rv + mv;
+                rr += rv * rv;
+                mm += mv * mv;
+                ss += sv * sv;
+                *r = sv.to_array();
+                *d = (-sv * inv_bp).to_array();
+            }
+            let total = |l: Lanes| {
+                let l = l.to_array();
+                (l[0] + l[1]) + (l[2] + l[3])
+            };
+            let (mut rr, mut mm, mut ss) = (total(rr), total(mm), total(ss));
+            for ((r, m), d) in r_tail.iter_mut().zip(m_tail).zip(d_tail) {
                 rr += *r * *r;
                 mm += m * m;
                 *r += m;
