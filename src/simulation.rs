@@ -954,8 +954,8 @@ impl Simulation {
         self.momenta_with(&asm.pattern.scalar_part(&asm.mass(&self.state)))
     }
 
-    /// [`Simulation::momenta`] with the mass's slot-level values at hand (a run's, from its stepper:
-    /// assembling another copy at the run's end was the peak of a big cloud's memory).
+    /// [`Simulation::momenta`] with the mass's slot-level values at hand (a run's, from its
+    /// stepper: assembling another copy at the run's end was the peak of a big cloud's memory).
     fn momenta_with(&self, mass: &[f64]) -> (Vec3, Vec3) {
         let st = &self.state;
         let mut mv = vec![0.0; st.n_dofs()];

@@ -47,8 +47,8 @@ pub struct DeploymentObserver {
 
 impl DeploymentObserver {
     /// Observe the net whose corner position slots are `corners` (counter-clockwise about `d`),
-    /// with axes `(e₁, e₂, d)` and design area `design_area`; `mass` holds the slot-level values of the
-    /// mass matrix in `pattern` ([`BlockPattern::scalar_part`]).
+    /// with axes `(e₁, e₂, d)` and design area `design_area`; `mass` holds the slot-level
+    /// values of the mass matrix in `pattern` ([`BlockPattern::scalar_part`]).
     pub fn new(
         st: &State,
         pattern: &BlockPattern,

@@ -327,8 +327,8 @@ impl GeneralizedAlpha {
         }
         // The increments' scale, `1 + |q|∞` at the step's start.
         let q_scale = 1.0 + max_abs(q0);
-        // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (dx = 0: the
-        // predictor's).
+        // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (`None`: x
+        // itself, the predictor).
         let advance = |st: &mut State, x: &mut [Real], dx: Option<&[Real]>| {
             let qv = st.q.iter_mut().zip(st.v.iter_mut());
             let bases = q_base.iter().zip(v_base.iter());

@@ -86,7 +86,7 @@ impl Stepper {
     }
 
     /// The slot-level values `m` of the mass matrix `M = m ⊗ I₃` the stepper holds (the
-    /// assembler's pattern order, [`BlockPattern::scalar_part`](crate::pattern::BlockPattern::scalar_part)).
+    /// assembler's pattern order: `BlockPattern::scalar_part`).
     pub fn mass_slots(&self) -> &[Real] {
         match self {
             Stepper::Explicit(v) => v.mass_slots(),
