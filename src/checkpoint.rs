@@ -26,7 +26,7 @@ use snare_systems::stepper::StepperState;
 use std::path::{Path, PathBuf};
 
 /// The checkpoint format this build writes and reads.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// When and where a run writes checkpoints.
 #[derive(Debug, Clone, PartialEq)]

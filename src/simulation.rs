@@ -693,7 +693,7 @@ impl Simulation {
             let en = stepper.energies();
             run.audit.integrate(&en, self.contact_power(), dt);
             if let Some(t) = run.tunnel.as_mut() {
-                t.observe(&self.state);
+                t.observe(&self.state, dt);
             }
             if let Some(s) = self.snapshots.as_mut() {
                 s.observe(&self.state, dt);

@@ -6,7 +6,7 @@
 
 mod common;
 use common::temp;
-use snare::checkpoint::CheckpointPlan;
+use snare::checkpoint::{CheckpointPlan, FORMAT};
 use snare::output::TimeSeries;
 use snare::simulation::{RunStatus, Simulation};
 use std::path::{Path, PathBuf};
@@ -98,13 +98,17 @@ fn a_checkpoint_of_another_format_is_refused() {
     });
     sim.run_until(0.015, &mut |_| {}).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    std::fs::write(&path, text.replacen("\"format\":1", "\"format\":99", 1)).unwrap();
+    std::fs::write(
+        &path,
+        text.replacen(&format!("\"format\":{FORMAT}"), "\"format\":99", 1),
+    )
+    .unwrap();
     let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
     assert!(
-        err.contains("format 99") && err.contains("reads format 1"),
+        err.contains("format 99") && err.contains(&format!("reads format {FORMAT}")),
         "{err}"
     );
-    std::fs::write(&path, "{\"format\":1,\"q\":[1.0]}").unwrap();
+    std::fs::write(&path, format!("{{\"format\":{FORMAT},\"q\":[1.0]}}")).unwrap();
     let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
     assert!(err.contains("damaged checkpoint"), "{err}");
     std::fs::remove_dir_all(&dir).ok();

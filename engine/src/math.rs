@@ -66,24 +66,57 @@ pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
 /// every iteration or step. A NaN is skipped, as by `f64::max`.
 #[inline]
 pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
-    let larger = |m: Real, v: Real| if v > m { v } else { m };
     let (m, tail) = fold_lanes(n, f, larger);
     m.iter().fold(tail, |a, &v| larger(a, v))
 }
 
-/// `Σ_i f(i)` over `0..n`, summed in four independent lanes (lane `k` takes `i ≡ k mod 4`),
-/// added `(l0 + l1) + (l2 + l3)` and then the tail, in that fixed order: a single running sum is
-/// a chain of dependent additions (the contact power over a cloud's spheres runs every step and
-/// was as long as that chain, 7 % of a 1,000-sphere step). The same bits for a given `n` and
-/// `f`, but not those of a sequential sum.
+/// `Σ_i a_i b_i` over two slices of one length, summed in four independent lanes (lane `k`
+/// takes `i ≡ k mod 4`), added `(l0 + l1) + (l2 + l3)` and then the tail, in that fixed order:
+/// a single running sum is a chain of dependent additions (the contact power over a cloud's
+/// spheres runs every step and was as long as that chain, 7 % of a 1,000-sphere step). The
+/// same bits for given slices, but not those of a sequential sum. The fours are read as
+/// arrays into one vector register each, not by index: an index into a captured slice kept
+/// four bounds checks a four and the lanes scalar (the contact power over a 1,000-sphere cloud
+/// twice as long).
 #[inline]
-pub fn sum_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
-    let (s, tail) = fold_lanes(n, f, |s, v| s + v);
+pub fn dot_lanes(a: &[Real], b: &[Real]) -> Real {
+    assert_eq!(a.len(), b.len(), "slices of one length");
+    let ((a4, a_tail), (b4, b_tail)) = (a.as_chunks::<4>(), b.as_chunks::<4>());
+    let s = (a4.iter().zip(b4))
+        .fold(Lanes::ZERO, |s, (a, b)| s + Lanes::new(*a) * Lanes::new(*b))
+        .to_array();
+    let tail = a_tail.iter().zip(b_tail).fold(0.0, |t, (a, b)| t + a * b);
     ((s[0] + s[1]) + (s[2] + s[3])) + tail
 }
 
+/// [`max_lanes`] of `f(a_i, b_i)` over two slices of one length, read as whole fours
+/// (arrays), not by index, so the loop has no bounds checks (the tunnelling watch over a
+/// 1,000-sphere cloud's velocities −35 %).
+#[inline]
+pub fn max_lanes_zip<A, B>(a: &[A], b: &[B], f: impl Fn(&A, &B) -> Real) -> Real {
+    assert_eq!(a.len(), b.len(), "slices of one length");
+    let ((a4, a_tail), (b4, b_tail)) = (a.as_chunks::<4>(), b.as_chunks::<4>());
+    let mut m = [0.0; 4];
+    for (a, b) in a4.iter().zip(b4) {
+        for (k, m) in m.iter_mut().enumerate() {
+            *m = larger(*m, f(&a[k], &b[k]));
+        }
+    }
+    let tail = a_tail
+        .iter()
+        .zip(b_tail)
+        .fold(0.0, |t, (a, b)| larger(t, f(a, b)));
+    m.iter().fold(tail, |a, &v| larger(a, v))
+}
+
+/// The larger of a running maximum `m` and a value `v`, `m` if `v` is NaN (as `f64::max`).
+#[inline]
+fn larger(m: Real, v: Real) -> Real {
+    if v > m { v } else { m }
+}
+
 /// `op`-folds from 0 of `f(i)` over `0..n`: of the whole fours in four lanes (lane `k` takes
-/// `i ≡ k mod 4`), and of the tail apart. The loop of [`max_lanes`] and [`sum_lanes`].
+/// `i ≡ k mod 4`), and of the tail apart. The loop of [`max_lanes`].
 #[inline]
 fn fold_lanes(
     n: usize,
@@ -178,13 +211,18 @@ mod tests {
     /// the first 1 (a sequential sum loses all three), which fails if the grouping changes.
     #[test]
     fn lane_sums_add_every_term_once_in_their_order() {
+        let ones = [1.0; 13];
         for n in 0..=13 {
-            let s = sum_lanes(n, |i| (i + 1) as Real);
+            let x: Vec<Real> = (1..=n).map(|i| i as Real).collect();
+            let s = dot_lanes(&x, &ones[..n]);
             assert_eq!(s, (n * (n + 1) / 2) as Real, "n = {n}");
         }
         let big = [1e16, 1.0, 1.0, 1.0];
-        assert_eq!(sum_lanes(4, |i| big[i]), 1e16 + 2.0);
+        assert_eq!(dot_lanes(&big, &ones[..4]), 1e16 + 2.0);
         assert_eq!(big.iter().sum::<Real>(), 1e16);
-        assert_eq!(max_lanes(5, |i| [1.0, 5.0, 2.0, 0.5, 3.0][i]), 5.0);
+        let x = [1.0, 5.0, 2.0, 0.5, 3.0, 7.0];
+        assert_eq!(max_lanes(5, |i| x[i]), 5.0);
+        assert_eq!(max_lanes_zip(&x, &ones[..6], |x, one| x * one), 7.0);
+        assert_eq!(max_lanes_zip(&x[..5], &ones[..5], |x, _| *x), 5.0);
     }
 }

@@ -16,7 +16,7 @@ use snare_engine::ancf::{
     Coords, ElementForces, ElementJacobian, LANES, element_forces, element_forces_lanes,
 };
 use snare_engine::gravity::Gravity;
-use snare_engine::math::sum_lanes;
+use snare_engine::math::dot_lanes;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -348,7 +348,7 @@ impl Assembler {
                     *r -= lambda * fi;
                 }
                 // In four lanes: one running sum is a chain of additions over every DOF.
-                en.gravity -= lambda * sum_lanes(f.len(), |i| f[i] * st.q[i]);
+                en.gravity -= lambda * dot_lanes(f, &st.q);
             });
         } else if self.schedule.has(Stage::Gravity) {
             let g = self.gravity;

@@ -20,7 +20,7 @@ use crate::par;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rayon::prelude::*;
-use snare_engine::math::max_lanes;
+use snare_engine::math::{max_lanes, max_lanes_zip};
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 
@@ -282,9 +282,9 @@ impl Broadphase {
         let spheres = |r: std::ops::Range<usize>| {
             let x = &x[r.clone()];
             let since = |a: &[[Real; 3]]| {
-                let d2 =
-                    |i: usize| (Vec3::from_array(x[i]) - Vec3::from_array(a[i])).length_squared();
-                max_lanes(x.len(), d2)
+                max_lanes_zip(x, a, |x, a| {
+                    (Vec3::from_array(*x) - Vec3::from_array(*a)).length_squared()
+                })
             };
             let for_elements = if elements {
                 since(&anchor[r.clone()])

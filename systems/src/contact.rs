@@ -22,7 +22,7 @@ use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
-use snare_engine::math::{max_lanes, outer, sum_lanes};
+use snare_engine::math::{dot_lanes, max_lanes, max_lanes_zip, outer};
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -74,9 +74,15 @@ pub const TUNNEL_FRACTION: Real = 0.25;
 /// [`TUNNEL_FRACTION`] of its own radius, or a thread node more than that fraction of
 /// `R_T + R_min` (thread radius plus the smallest sphere), in one step. The contact sizes are
 /// fixed for a run, so they are taken once, here, not every step.
+///
+/// A step's motion is measured as `h |v|` at its end, not as the change of position `q' − q`:
+/// the two differ by `h² |a|/2` (velocity Verlet: `q' − q = h v½ = h (v' − h a'/2)`), small
+/// beside the motion wherever the step resolves a contact at all, and the change of position
+/// needed a copy of `q` kept and renewed every step: reading `q`, the copy, and writing it was
+/// ~7 % of a 1,000-sphere lattice's step, the velocities' pass a third of that
+/// (`docs/performance.md`).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TunnelWatch {
-    q_prev: Vec<Real>,
     node_size: Real,
     /// Steps over the bound so far.
     pub steps: usize,
@@ -95,7 +101,7 @@ pub struct TunnelWatch {
 }
 
 impl TunnelWatch {
-    /// Start watching from the state `st`.
+    /// Start watching the state `st`.
     pub fn new(st: &State) -> Self {
         let r_min = st
             .particles
@@ -109,7 +115,6 @@ impl TunnelWatch {
             .map(|k| k.radius)
             .fold(0.0, Real::max);
         TunnelWatch {
-            q_prev: st.q.clone(),
             node_size: thread_radius + r_min,
             steps: 0,
             worst: (0.0, 0.0, 0),
@@ -119,9 +124,9 @@ impl TunnelWatch {
         }
     }
 
-    /// Measure the step that led to `st`. Ratios are compared squared (the square root only
-    /// for the worst); the spheres' DOF range is measured and renewed in parallel chunks.
-    pub fn observe(&mut self, st: &State) {
+    /// Measure the step of length `h` that led to `st`. Ratios are compared squared (the square
+    /// root only for the worst); the spheres' velocities are read in parallel chunks.
+    pub fn observe(&mut self, st: &State, h: Real) {
         // The largest ratio, ties to the lowest slot: the same whatever the thread split.
         let larger = |a: (Real, u32), b: (Real, u32)| {
             if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
@@ -133,8 +138,8 @@ impl TunnelWatch {
         if self.nodes.is_empty() {
             self.nodes = st.thread_slots(SlotKind::Position);
         }
-        let moved2 =
-            |s: u32| (State::slot(&st.q, s) - State::slot(&self.q_prev, s)).length_squared();
+        let h2 = h * h;
+        let moved2 = |s: u32| State::slot(&st.v, s).length_squared() * h2;
         let node2 = self.node_size * self.node_size;
         // The nodes' largest ratio as the spheres' below: in four lanes, which node only if over.
         let nodes = &self.nodes;
@@ -146,36 +151,29 @@ impl TunnelWatch {
                 .find(|&s| moved2(s) / node2 == worst.0)
                 .unwrap_or(0);
         }
-        let dofs = st.particle_dofs();
-        let (threads, spheres) = self.q_prev.split_at_mut(dofs.start);
-        threads.copy_from_slice(&st.q[..dofs.start]);
         let radius = &st.particles.radius;
         if self.inv_r2.len() != radius.len() {
             self.inv_r2 = radius.iter().map(|r| 1.0 / (r * r)).collect();
         }
-        let (q, inv_r2, first) = (&st.q[dofs.clone()], &self.inv_r2, dofs.start / 3);
+        let dofs = st.particle_dofs();
+        let (v, inv_r2, first) = (&st.v[dofs.clone()], &self.inv_r2, dofs.start / 3);
         let chunk = par::CHUNK;
         self.parts.resize(radius.len().div_ceil(chunk), (0.0, 0));
-        par::for_chunks_with(spheres, &mut self.parts, 3 * chunk, |c, prev, part| {
-            let q = &q[3 * c * chunk..][..prev.len()];
-            let n = prev.len() / 3;
-            let (p, x, inv_r2) = (
-                prev.as_chunks::<3>().0,
-                q.as_chunks::<3>().0,
-                &inv_r2[c * chunk..][..n],
-            );
-            let ratio2 = |i: usize| {
-                (Vec3::from_array(x[i]) - Vec3::from_array(p[i])).length_squared() * inv_r2[i]
-            };
+        par::for_chunks(&mut self.parts, 1, |c, part| {
+            let inv_r2 = &inv_r2[c * chunk..][..chunk.min(inv_r2.len() - c * chunk)];
+            let v = &v[3 * c * chunk..].as_chunks::<3>().0[..inv_r2.len()];
+            let ratio2 = |v: &[Real; 3], w: &Real| Vec3::from_array(*v).length_squared() * h2 * w;
             // The largest ratio in a pass without branches; which sphere it is (the first of
             // equals) only for a chunk over the bound.
-            let worst2 = max_lanes(n, ratio2);
-            *part = (worst2, first as u32);
+            let worst2 = max_lanes_zip(v, inv_r2, ratio2);
+            part[0] = (worst2, first as u32);
             if worst2.sqrt() > TUNNEL_FRACTION {
-                let i = (0..n).position(|i| ratio2(i) == worst2).unwrap_or(0);
-                part.1 = (first + c * chunk + i) as u32;
+                let over = v
+                    .iter()
+                    .zip(inv_r2)
+                    .position(|(v, w)| ratio2(v, w) == worst2);
+                part[0].1 = (first + c * chunk + over.unwrap_or(0)) as u32;
             }
-            prev.copy_from_slice(q);
         });
         let worst = self.parts.iter().fold(worst, |w, &p| larger(w, p));
         let worst = (worst.0.sqrt(), worst.1);
@@ -441,10 +439,11 @@ impl ContactSystem {
             .map(|&(s, f)| f.dot(State::slot(v, s)))
             .sum();
         let (chunks, v) = (&self.spheres.chunks, &v[st.particle_dofs()]);
+        // Over each chunk's coordinates as one flat slice (four lanes of one vector register).
         let spheres = par::sum(chunks.len(), 1, &mut self.power_parts, |c| {
-            let v = v[3 * spheres::CHUNK * c.start..].as_chunks::<3>().0;
-            let f = &chunks[c.start].force;
-            sum_lanes(f.len(), |i| -f[i].dot(Vec3::from_array(v[i])))
+            let f = chunks[c.start].force.as_flattened();
+            let v = &v[3 * spheres::CHUNK * c.start..][..f.len()];
+            -dot_lanes(f, v)
         });
         threads + spheres
     }

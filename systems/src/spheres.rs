@@ -39,8 +39,10 @@ pub const CHUNK: usize = par::CHUNK;
 /// One chunk of spheres' results.
 #[derive(Debug, Default, Clone)]
 pub struct Chunk {
-    /// Per sphere of the chunk: `Σ ∂V/∂x` over its contacts (N).
-    pub force: Vec<Vec3>,
+    /// Per sphere of the chunk: `Σ ∂V/∂x` over its contacts (N), as `[x, y, z]`, so that the
+    /// passes over a chunk's forces (into the residual, the contact power) run over one flat
+    /// slice of coordinates.
+    pub force: Vec<[Real; 3]>,
     /// Contact energy (J): pairs inside the chunk in full, pairs across chunks half (the other
     /// half is the other chunk's).
     pub energy: Real,
@@ -83,9 +85,10 @@ impl Spheres<'_> {
         pairs: &[(u32, u32)],
         penalty: Real,
         r: &mut [Real],
-        force: &mut [Vec3],
+        force: &mut [[Real; 3]],
     ) -> Real {
         let (x, radius) = (self.x, self.radius);
+        let add = |to: &mut [Real; 3], f: Vec3| *to = (Vec3::from_array(*to) + f).to_array();
         let hi = lo + force.len();
         let mut energy = 0.0;
         for &(k, j) in pairs {
@@ -100,20 +103,18 @@ impl Spheres<'_> {
                 let d = d2.sqrt();
                 let gap = d - reach;
                 let f = u * (penalty * gap / d);
-                force[k - lo] += f;
+                add(&mut force[k - lo], f);
                 // The only partners in the chunk listed are those above `k`.
                 if j > k && j < hi {
-                    force[j - lo] -= f;
+                    add(&mut force[j - lo], -f);
                     energy += 0.5 * penalty * gap * gap;
                 } else {
                     energy += 0.25 * penalty * gap * gap;
                 }
             }
         }
-        for (r, f) in r.chunks_exact_mut(3).zip(force.iter()) {
-            r[0] += f.x;
-            r[1] += f.y;
-            r[2] += f.z;
+        for (r, f) in r.iter_mut().zip(force.as_flattened()) {
+            *r += f;
         }
         energy
     }
@@ -182,14 +183,9 @@ impl SpherePairs {
             let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
             let pairs = &list[start[lo] as usize..start[hi] as usize];
             out.force.clear();
-            out.force.resize(hi - lo, Vec3::ZERO);
+            out.force.resize(hi - lo, [0.0; 3]);
             out.energy = spheres.chunk(lo, pairs, penalty, r, &mut out.force);
         });
-    }
-
-    /// Each sphere's total contact force of the last evaluation, in sphere order (N).
-    pub fn forces(&self) -> impl Iterator<Item = &Vec3> {
-        self.chunks.iter().flat_map(|c| &c.force)
     }
 
     /// The penalty energy of the last evaluation (J).
