@@ -167,8 +167,11 @@ impl SphereGrid {
     }
 }
 
-/// Spheres per task of the pair search.
-const SEARCH_CHUNK: usize = 256;
+/// Spheres per task of the pair search: the chunk of every loop over the spheres, so a cloud
+/// of one chunk is searched in place like its other loops (in 256-sphere tasks the 1,000-sphere
+/// lattice's search woke the other worker 24 times a run and took the run on two threads from
+/// 0.0186 to 0.0211 s, min of 9, `docs/performance.md`).
+const SEARCH_CHUNK: usize = par::CHUNK;
 
 /// One list's pairs of one chunk of spheres, and one query's hits.
 #[derive(Default)]
