@@ -118,26 +118,52 @@ impl SphereGrid {
         }
         self.dims = [span.x as u64, span.y as u64, span.z as u64];
         self.cells.clear();
-        self.sorted.clear();
         for k in 0..n {
             let c = ((centre(k) - lo) / h).floor();
-            let cell = [c.x as u64 + 1, c.y as u64 + 1, c.z as u64 + 1];
-            self.sorted.push((self.key(cell), k as u32));
-            self.cells.push(cell);
+            self.cells
+                .push([c.x as u64 + 1, c.y as u64 + 1, c.z as u64 + 1]);
         }
-        self.sorted.par_sort_unstable();
+        self.sorted.clear();
         self.starts.clear();
         let cells = self.dims.iter().product::<u64>();
         if cells <= Self::DENSE * n as u64 + 1024 {
-            let mut at = 0;
-            for key in 0..=cells {
-                while at < n && self.sorted[at].0 < key {
-                    at += 1;
-                }
-                self.starts.push(at as u32);
-            }
+            self.counting_sort(cells as usize);
+        } else {
+            let dims = self.dims;
+            let keyed =
+                (self.cells.iter().enumerate()).map(|(k, &c)| (cell_key(dims, c), k as u32));
+            self.sorted.extend(keyed);
+            self.sorted.par_sort_unstable();
         }
         true
+    }
+
+    /// `sorted` and the table `starts` by counting the spheres per cell (keys `0..cells`): a
+    /// pass to count, one to place each sphere at its cell's next free place, in sphere order
+    /// (so the same `(key, sphere)` order a sort gives); no comparison sort and no separate
+    /// pass for the table (the 1,000-sphere lattice's contact stage 10.8 → 10.0 ms, min of 21,
+    /// `docs/performance.md`).
+    fn counting_sort(&mut self, cells: usize) {
+        let (starts, dims) = (&mut self.starts, self.dims);
+        starts.resize(cells + 1, 0);
+        for &c in &self.cells {
+            starts[cell_key(dims, c) as usize] += 1;
+        }
+        // Exclusive prefix sums: `starts[c]` is where cell `c` begins.
+        let mut at = 0;
+        for s in starts.iter_mut() {
+            (*s, at) = (at, at + *s);
+        }
+        // Placing a sphere advances its cell's start, which ends as the next cell's start.
+        self.sorted.resize(self.cells.len(), (0, 0));
+        for (k, &c) in self.cells.iter().enumerate() {
+            let key = cell_key(dims, c);
+            let place = &mut starts[key as usize];
+            self.sorted[*place as usize] = (key, k as u32);
+            *place += 1;
+        }
+        starts.copy_within(..cells, 1);
+        starts[0] = 0;
     }
 
     /// The index range in `sorted` of the cells with keys `from..=to`.
@@ -151,8 +177,8 @@ impl SphereGrid {
         }
     }
 
-    fn key(&self, [x, y, z]: [u64; 3]) -> u64 {
-        x + self.dims[0] * (y + self.dims[1] * z)
+    fn key(&self, cell: [u64; 3]) -> u64 {
+        cell_key(self.dims, cell)
     }
 
     /// `visit(j)` for each sphere `j` in the 27 cells around sphere `k`'s (in key order).
@@ -165,6 +191,11 @@ impl SphereGrid {
             }
         }
     }
+}
+
+/// The key `ix + X (iy + Y iz)` of a cell of a grid of `dims = (X, Y, Z)` cells.
+fn cell_key(dims: [u64; 3], [x, y, z]: [u64; 3]) -> u64 {
+    x + dims[0] * (y + dims[1] * z)
 }
 
 /// Spheres per task of the pair search: the chunk of every loop over the spheres, so a cloud
