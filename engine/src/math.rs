@@ -70,6 +70,20 @@ pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
     m.iter().fold(tail, |a, &v| larger(a, v))
 }
 
+/// `max_i |x_i|` (0 for an empty `x`), in four lanes as [`max_lanes`] (a NaN is skipped), each
+/// four of `x` read as an array into one vector register: the index form kept a bounds check an
+/// entry and the lanes scalar (the Newton iteration's `|Δx|∞`, the Newton matrix's `max |S|`).
+#[inline]
+pub fn max_abs_lanes(x: &[Real]) -> Real {
+    let (x4, tail) = x.as_chunks::<4>();
+    let m = x4.iter().fold(Lanes::ZERO, |m, x| {
+        let x = Lanes::new(*x).abs();
+        x.simd_gt(m).select(x, m)
+    });
+    let tail = tail.iter().fold(0.0, |m, x| larger(m, x.abs()));
+    m.to_array().iter().fold(tail, |a, &v| larger(a, v))
+}
+
 /// `Σ_i a_i b_i` over two slices of one length, summed in four independent lanes (lane `k`
 /// takes `i ≡ k mod 4`), added `(l0 + l1) + (l2 + l3)` and then the tail, in that fixed order:
 /// a single running sum is a chain of dependent additions (the contact power over a cloud's
@@ -208,9 +222,10 @@ mod tests {
 
     /// The lane sum adds every term once (integers: exact for every length and tail) in its
     /// stated grouping: with `1e16` in lane 0 and `1` in lanes 1–3, `(1e16 + 1) + (1 + 1)` loses
-    /// the first 1 (a sequential sum loses all three), which fails if the grouping changes.
+    /// the first 1 (a sequential sum loses all three), which fails if the grouping changes. The
+    /// lane maxima see every entry, the tail's too, and skip a NaN.
     #[test]
-    fn lane_sums_add_every_term_once_in_their_order() {
+    fn lane_reductions_take_every_term_once_in_their_order() {
         let ones = [1.0; 13];
         for n in 0..=13 {
             let x: Vec<Real> = (1..=n).map(|i| i as Real).collect();
@@ -224,5 +239,9 @@ mod tests {
         assert_eq!(max_lanes(5, |i| x[i]), 5.0);
         assert_eq!(max_lanes_zip(&x, &ones[..6], |x, one| x * one), 7.0);
         assert_eq!(max_lanes_zip(&x[..5], &ones[..5], |x, _| *x), 5.0);
+        let signed = [1.0, -5.0, Real::NAN, 0.5, 3.0, -7.0];
+        assert_eq!(max_abs_lanes(&signed), 7.0);
+        assert_eq!(max_abs_lanes(&signed[..5]), 5.0);
+        assert_eq!(max_abs_lanes(&[]), 0.0);
     }
 }

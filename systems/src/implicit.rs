@@ -47,7 +47,7 @@ use crate::linear::{NewtonSolver, SolveError};
 use crate::schedule::Stage;
 use crate::stepper::StepperState;
 use snare_engine::Real;
-use snare_engine::math::{Lanes, max_lanes};
+use snare_engine::math::{Lanes, max_abs_lanes};
 use snare_engine::scene::NewtonMethod;
 use snare_engine::state::State;
 
@@ -133,13 +133,6 @@ pub const REFRESH_RATIO: Real = 0.25;
 /// The round-off floor of the residual is `ROUND_OFF_FACTOR · ε · (1 + |q|∞) · max|S| · √n`:
 /// the force error of representing `q` to working precision, with a margin of 10.
 const ROUND_OFF_FACTOR: Real = 10.0;
-
-/// `|x|∞` over four independent lanes ([`max_lanes`]: a single running maximum was most of a
-/// Newton iteration's vector work on a small system). A NaN is skipped: a NaN iterate shows in
-/// the next residual.
-fn max_abs(x: &[Real]) -> Real {
-    max_lanes(x.len(), |i| x[i].abs())
-}
 
 /// Generalized-α stepping over a packed state.
 pub struct GeneralizedAlpha {
@@ -326,7 +319,7 @@ impl GeneralizedAlpha {
             v_base[i] = v0[i] + h * ((1.0 - g) * pseudo0[i] + g * known);
         }
         // The increments' scale, `1 + |q|∞` at the step's start.
-        let q_scale = 1.0 + max_abs(q0);
+        let q_scale = 1.0 + max_abs_lanes(q0);
         // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (`None`: x
         // itself, the predictor).
         let advance = |st: &mut State, x: &mut [Real], dx: Option<&[Real]>| {
@@ -421,7 +414,7 @@ impl GeneralizedAlpha {
                 for (s, ((m, c), k)) in self.s.iter_mut().zip(m.iter().zip(c).zip(k)) {
                     *s = m / bp + c * damping + k;
                 }
-                self.s_max = max_lanes(self.s.len(), |i| self.s[i].abs());
+                self.s_max = max_abs_lanes(&self.s);
                 asm.pattern.apply_fixed(&mut self.s, 1.0);
                 let (solver, s) = (&mut self.solver, &self.s);
                 asm.timers
@@ -451,7 +444,8 @@ impl GeneralizedAlpha {
             previous = res;
             let solver = &mut self.solver;
             asm.timers.time(Stage::Solve, || solver.solve(dx));
-            let dq = bp * max_abs(dx);
+            // (A NaN entry is skipped here: a NaN iterate shows in the next residual.)
+            let dq = bp * max_abs_lanes(dx);
             if !dq.is_finite() || !res.is_finite() {
                 break;
             }

@@ -14,7 +14,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Par, Side};
-use snare_engine::math::{Lanes, max_lanes};
+use snare_engine::math::{Lanes, max_abs_lanes};
 use snare_engine::{Mat3, Real, Vec3};
 
 /// Why a factorization failed.
@@ -509,7 +509,7 @@ impl NewtonSolver {
     /// of block `(i, s)`, at `3 rank + r` of scalar column `3 s + c`, against entry `(c, r)` of
     /// block `(s, i)`.
     fn symmetric(&self, values: &[Real]) -> bool {
-        let tol = SYMMETRY_TOLERANCE * max_lanes(values.len(), |i| values[i].abs());
+        let tol = SYMMETRY_TOLERANCE * max_abs_lanes(values);
         // False for a NaN.
         let close = |v: Real, t: Real| (v - t).abs() <= tol;
         let cp = self.symbolic_matrix.col_ptr();
