@@ -266,7 +266,7 @@ fn consistent_mass_solve_inverts_the_mass_matrix() {
     let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
     let asm = &mut sim.assembler;
     let m = asm.mass(&sim.state);
-    let mut solver = MassSolver::new(&asm.pattern, &m, false).unwrap();
+    let mut solver = MassSolver::new(&asm.pattern, &asm.pattern.scalar_part(&m), false).unwrap();
     assert!(matches!(solver, MassSolver::Cholesky(_)));
     let (b, x) = check_solve(&asm.pattern, &m, |x| solver.solve(x));
     let mut negated = vec![0.0; b.len()];

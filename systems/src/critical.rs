@@ -54,6 +54,7 @@ pub struct CriticalStepEstimator {
     threads: State,
     /// The forces of `threads` (the scene's, without contact).
     asm: Assembler,
+    /// The threads' mass `m` (slot-level values, `M = m ⊗ I₃`).
     mass: Vec<Real>,
     factor: MassSolver,
     k: Vec<Real>,
@@ -79,7 +80,7 @@ impl CriticalStepEstimator {
         let threads = st.without_particles();
         let mut own = Assembler::new(&threads, asm.gravity, asm.schedule.clone());
         own.lumped_mass = asm.lumped_mass;
-        let mass = own.mass(&threads);
+        let mass = own.pattern.scalar_part(&own.mass(&threads));
         let factor = MassSolver::new(&own.pattern, &mass, own.lumped_mass)?;
         let n = threads.n_dofs();
         let x = (0..n)
@@ -150,7 +151,7 @@ impl CriticalStepEstimator {
         let (mut lambda, mut iterations) = (0.0, 0);
         for it in 1..=self.max_iterations {
             iterations = it;
-            p.mul(&self.mass, &self.x, &mut self.y);
+            p.mul_mass(&self.mass, &self.x, &mut self.y);
             let m_norm = dot(&self.x, &self.y).sqrt();
             if !(m_norm > 0.0 && m_norm.is_finite()) {
                 break;
@@ -175,7 +176,7 @@ impl CriticalStepEstimator {
             };
         }
         let omega = lambda.sqrt();
-        p.mul(&self.mass, &self.x, &mut self.y);
+        p.mul_mass(&self.mass, &self.x, &mut self.y);
         let xm = dot(&self.x, &self.y);
         p.mul(&self.c, &self.x, &mut self.y);
         let zeta = (dot(&self.x, &self.y) / (2.0 * omega * xm)).max(0.0);

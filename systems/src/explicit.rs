@@ -65,9 +65,8 @@ impl Explicit {
         st: &State,
         asm: &mut Assembler,
     ) -> Result<Self, SolveError> {
-        let mass = asm.mass(st);
-        let factor = MassSolver::new(&asm.pattern, &mass, asm.lumped_mass)?;
-        let mass_slots = asm.pattern.scalar_part(&mass);
+        let mass_slots = asm.pattern.scalar_part(&asm.mass(st));
+        let factor = MassSolver::new(&asm.pattern, &mass_slots, asm.lumped_mass)?;
         let n = st.n_dofs();
         let mut vv = Explicit {
             scheme,

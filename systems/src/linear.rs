@@ -611,10 +611,9 @@ pub struct CholeskySolver {
 }
 
 impl CholeskySolver {
-    /// Factor the SPD mass matrix with these `values` (in the pattern's order, both triangles
-    /// stored; its slot-level part is factored, see the type's docs).
-    pub fn new(pattern: &BlockPattern, values: &[Real]) -> Result<Self, SolveError> {
-        let m = pattern.scalar_part(values);
+    /// Factor the SPD mass matrix `M = m ⊗ I₃` of slot-level values `m`
+    /// ([`BlockPattern::scalar_part`], both triangles stored).
+    pub fn new(pattern: &BlockPattern, m: &[Real]) -> Result<Self, SolveError> {
         let fail = |e: &dyn std::fmt::Debug| SolveError::Factor(format!("{e:?}"));
         let (sym, symbolic) = slot_symbolic(pattern).map_err(|e| fail(&e))?;
         let slots = sym.ncols();
@@ -625,7 +624,7 @@ impl CholeskySolver {
         symbolic
             .factorize_numeric_llt(
                 &mut values,
-                SparseColMatRef::new(sym.as_ref(), &m),
+                SparseColMatRef::new(sym.as_ref(), m),
                 Side::Lower,
                 LltRegularization::default(),
                 Par::Seq,
@@ -664,25 +663,24 @@ pub enum MassSolver {
 }
 
 impl MassSolver {
-    /// Factor (or invert the diagonal of) the mass with these `values`; `lumped` says the
-    /// matrix is diagonal (it is also when the pattern is: spheres and point masses only).
-    pub fn new(pattern: &BlockPattern, values: &[Real], lumped: bool) -> Result<Self, SolveError> {
+    /// Factor (or invert the diagonal of) the mass `M = m ⊗ I₃` of slot-level values `m`
+    /// ([`BlockPattern::scalar_part`]); `lumped` says the matrix is diagonal (it is also when
+    /// the pattern is: spheres and point masses only).
+    pub fn new(pattern: &BlockPattern, m: &[Real], lumped: bool) -> Result<Self, SolveError> {
         if !lumped && !pattern.is_block_diagonal() {
             return Ok(MassSolver::Cholesky(Box::new(CholeskySolver::new(
-                pattern, values,
+                pattern, m,
             )?)));
         }
-        let n = pattern.dim();
-        let mut inv = vec![0.0; n];
-        for (row, col, idx) in pattern.entries() {
-            if row == col {
-                inv[col] = 1.0 / values[idx];
+        let mut inv = vec![0.0; pattern.dim()];
+        for (s, &diagonal) in pattern.diagonal.iter().enumerate() {
+            let v = 1.0 / m[pattern.slot_index(diagonal)];
+            if !v.is_finite() || v <= 0.0 {
+                return Err(SolveError::Factor(format!(
+                    "lumped mass of slot {s} is not positive"
+                )));
             }
-        }
-        if let Some(i) = inv.iter().position(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(SolveError::Factor(format!(
-                "lumped mass of DOF {i} is not positive"
-            )));
+            inv[3 * s..3 * s + 3].fill(v);
         }
         Ok(MassSolver::Diagonal(inv))
     }

@@ -223,6 +223,11 @@ impl BlockPattern {
             .collect()
     }
 
+    /// Where block `b` is among the slot-level values ([`scalar_part`](Self::scalar_part)).
+    pub fn slot_index(&self, b: BlockId) -> usize {
+        (self.slot_ptr[b.col as usize] + b.rank) as usize
+    }
+
     /// Whether every block is on the diagonal (no element or spring couples two slots: a
     /// scene of spheres and point masses only, before contact couplings).
     pub fn is_block_diagonal(&self) -> bool {
