@@ -79,7 +79,7 @@ pub const TUNNEL_FRACTION: Real = 0.25;
 /// the two differ by `h² |a|/2` (velocity Verlet: `q' − q = h v½ = h (v' − h a'/2)`), small
 /// beside the motion wherever the step resolves a contact at all, and the change of position
 /// needed a copy of `q` kept and renewed every step: reading `q`, the copy, and writing it was
-/// ~7 % of a 1,000-sphere lattice's step, the velocities' pass a third of that
+/// ~7 % of a 1,000-sphere lattice's step, the velocities' pass under half of that
 /// (`docs/performance.md`).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TunnelWatch {
