@@ -682,7 +682,12 @@ impl Simulation {
         while run.step < n {
             let step = run.step + 1;
             let t0 = self.state.time;
-            if let Err(e) = stepper.step(&mut self.state, &mut self.assembler, dt) {
+            let stepping = self.assembler.timers.around();
+            let stepped = stepper.step(&mut self.state, &mut self.assembler, dt);
+            self.assembler
+                .timers
+                .stop_around(Stage::Integrate, stepping);
+            if let Err(e) = stepped {
                 failure = Some(format!(
                     "run stopped in step {step} of {n} (from t = {t0:.6e} s, dt = {dt:e} s): {e}; {}",
                     hotspot(&self.state)
@@ -691,6 +696,7 @@ impl Simulation {
             }
             run.step = step;
             let en = stepper.energies();
+            let watched = self.assembler.timers.start();
             run.audit.integrate(&en, self.contact_power(), dt);
             if let Some(t) = run.tunnel.as_mut() {
                 t.observe(&self.state, dt);
@@ -698,6 +704,7 @@ impl Simulation {
             if let Some(s) = self.snapshots.as_mut() {
                 s.observe(&self.state, dt);
             }
+            self.assembler.timers.stop(Stage::Observe, watched);
             let output = step % every == 0 || step == n;
             if output || step % check_every == 0 || !en.potential().is_finite() {
                 let ke = self.observe(&mut stepper);
@@ -880,6 +887,7 @@ impl Simulation {
             ke + en.potential(),
             en.max_tension,
         ];
+        let measured = self.assembler.timers.start();
         if let Some(d) = self.deployment.as_mut() {
             let (ratio, travel) = d.observe(&self.state);
             row.extend([ratio, travel]);
@@ -887,6 +895,7 @@ impl Simulation {
         if let Some(c) = self.capture.as_mut() {
             row.push(c.observe(&self.state) as f64);
         }
+        self.assembler.timers.stop(Stage::Observe, measured);
         if let Some(f) = self.frames.as_mut() {
             let written = self.assembler.timers.start();
             f.observe(&self.state, info.dt)?;

@@ -20,8 +20,13 @@ pub enum Stage {
     Loads,
     /// The linear solves of the integrator or static solver.
     Solve,
-    /// Metrics and time series: the energy checks, the recorded samples, the explicit
-    /// step's refreshed limit.
+    /// The rest of a step: the integrator's vector updates, Newton norms and matrix sums,
+    /// pattern growth (each step's time less the stages timed inside it), so that the stages
+    /// together account for the whole run.
+    Integrate,
+    /// Metrics and time series: the energy checks, the recorded samples (deployment and
+    /// capture metrics included), the explicit step's refreshed limit, and each step's watches
+    /// (the audit's contact power, the tunnelling watch, snapshots).
     Observe,
     /// Files written while the run steps: frames and checkpoints, each written atomically and
     /// made durable (`fsync`, 0.2–1 ms a file on the dev machine: two frames were 15–35 % of
@@ -32,13 +37,14 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
         Stage::ElementForces,
         Stage::SpringForces,
         Stage::Contact,
         Stage::Gravity,
         Stage::Loads,
         Stage::Solve,
+        Stage::Integrate,
         Stage::Observe,
         Stage::Output,
     ];
@@ -52,6 +58,7 @@ impl Stage {
             Stage::Gravity => "gravity",
             Stage::Loads => "loads",
             Stage::Solve => "solve",
+            Stage::Integrate => "integrate",
             Stage::Observe => "observe",
             Stage::Output => "output",
         }
@@ -119,6 +126,14 @@ impl Default for StageTimers {
 #[derive(Debug, Clone, Copy)]
 pub struct Started(u64);
 
+/// A reading of [`StageTimers`]' clock and of the ticks of every stage so far, for
+/// [`StageTimers::stop_around`].
+#[derive(Debug, Clone, Copy)]
+pub struct Around {
+    start: Started,
+    nested: u64,
+}
+
 impl StageTimers {
     /// Time `f` as part of `stage`.
     pub fn time<T>(&mut self, stage: Stage, f: impl FnOnce() -> T) -> T {
@@ -138,6 +153,21 @@ impl StageTimers {
     pub fn stop(&mut self, stage: Stage, start: Started) {
         // Saturating: counters of two cores that disagree never subtract below zero.
         self.ticks[stage as usize] += self.clock.raw().saturating_sub(start.0);
+    }
+
+    /// Start timing work that contains timed stages (a step: its forces and solves).
+    pub fn around(&self) -> Around {
+        Around {
+            start: self.start(),
+            nested: self.ticks.iter().sum(),
+        }
+    }
+
+    /// Add to `stage` the time since `around` less that of the stages timed since.
+    pub fn stop_around(&mut self, stage: Stage, around: Around) {
+        let nested = self.ticks.iter().sum::<u64>().saturating_sub(around.nested);
+        let all = self.clock.raw().saturating_sub(around.start.0);
+        self.ticks[stage as usize] += all.saturating_sub(nested);
     }
 
     /// Seconds spent in each stage so far.
