@@ -62,8 +62,9 @@ pub fn outer(a: Vec3, b: Vec3) -> Mat3 {
 
 /// `max_i f(i)` over `0..n` of values `f(i) ≥ 0` (0 for `n = 0`), kept in four independent
 /// lanes: a single running maximum is a chain of dependent instructions, and such maxima over a
-/// state's DOFs or a cloud's spheres (Newton norms, the skin test, the tunnelling watch) run
-/// every iteration or step. A NaN is skipped, as by `f64::max`.
+/// net's slots (the skin test's and the tunnelling watch's thread slots, looked up through a
+/// slot list) run every step; over slices read straight, [`max_lanes_zip`] and
+/// [`max_abs_lanes`]. A NaN is skipped, as by `f64::max`.
 #[inline]
 pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
     let (m, tail) = fold_lanes(n, f, larger);
