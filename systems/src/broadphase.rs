@@ -528,6 +528,31 @@ mod tests {
         st.q[i] += dx;
     }
 
+    /// The grid's two ways to find a cell's spheres give the same pairs: the start table of
+    /// the counting sort in the compact row, binary searches of the sorted keys once a sphere
+    /// 50 m away leaves more than [`SphereGrid::DENSE`] cells a sphere (and the far sphere
+    /// pairs with none).
+    #[test]
+    fn the_start_table_and_the_binary_searches_find_the_same_pairs() {
+        let mut st = row();
+        let dense = Broadphase::new(&st, 0.05);
+        assert!(dense.grid.binned && !dense.grid.starts.is_empty());
+        assert_eq!(dense.sphere_sphere, [(0, 1), (1, 2), (2, 3)]);
+        let cells = dense.grid.dims.iter().product::<u64>() as usize;
+        assert_eq!(dense.grid.starts.len(), cells + 1);
+        assert!(dense.grid.starts.windows(2).all(|w| w[0] <= w[1]));
+        assert!(dense.grid.sorted.windows(2).all(|w| w[0] < w[1]));
+        shift(&mut st, 3, 50.0);
+        let sparse = Broadphase::new(&st, 0.05);
+        assert!(sparse.grid.binned && sparse.grid.starts.is_empty());
+        assert_eq!(sparse.sphere_sphere, [(0, 1), (1, 2)]);
+        shift(&mut st, 3, -50.0);
+        let mut back = sparse;
+        back.refit_and_search(&st);
+        assert!(!back.grid.starts.is_empty());
+        assert_eq!(back.sphere_sphere, dense.sphere_sphere);
+    }
+
     /// A cloud spread over 1,000 km needs cell keys past 2²⁰ an axis, so the grid gives way to
     /// the sphere tree, built when first needed (a cloud the grid bins has none), then refitted
     /// at each search: it finds the neighbours the grid finds in the compact row, and only
