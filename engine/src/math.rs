@@ -71,18 +71,29 @@ pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
     m.iter().fold(tail, |a, &v| larger(a, v))
 }
 
-/// `max_i |x_i|` (0 for an empty `x`), in four lanes as [`max_lanes`] (a NaN is skipped), each
-/// four of `x` read as an array into one vector register: the index form kept a bounds check an
-/// entry and the lanes scalar (the Newton iteration's `|Δx|∞`, the Newton matrix's `max |S|`).
+/// `max_i |x_i|` (0 for an empty `x`; a NaN is skipped, as by [`max_lanes`]), each four of
+/// `x` read as an array into one vector register, in four registers at a time: the index form
+/// kept a bounds check an entry and the lanes scalar, and one register is a chain of dependent
+/// compares and selects (the Newton iteration's `|Δx|∞` and the step's `|q|∞` were a third of
+/// the 64-element cantilever's step function at h = 1e-4 s). A maximum is exact, so the
+/// grouping does not change the result.
 #[inline]
 pub fn max_abs_lanes(x: &[Real]) -> Real {
-    let (x4, tail) = x.as_chunks::<4>();
-    let m = x4.iter().fold(Lanes::ZERO, |m, x| {
+    let keep = |m: Lanes, x: &[Real; 4]| {
         let x = Lanes::new(*x).abs();
         x.simd_gt(m).select(x, m)
-    });
+    };
+    let (x16, rest) = x.as_chunks::<16>();
+    let (x4, tail) = rest.as_chunks::<4>();
+    let mut m = [Lanes::ZERO; 4];
+    for x in x16 {
+        for (m, x) in m.iter_mut().zip(x.as_chunks::<4>().0) {
+            *m = keep(*m, x);
+        }
+    }
+    m[0] = x4.iter().fold(m[0], keep);
     let tail = tail.iter().fold(0.0, |m, x| larger(m, x.abs()));
-    m.to_array().iter().fold(tail, |a, &v| larger(a, v))
+    m.iter().flat_map(|m| m.to_array()).fold(tail, larger)
 }
 
 /// `Σ_i a_i b_i` over two slices of one length, summed in four independent lanes (lane `k`
@@ -244,5 +255,11 @@ mod tests {
         assert_eq!(max_abs_lanes(&signed), 7.0);
         assert_eq!(max_abs_lanes(&signed[..5]), 5.0);
         assert_eq!(max_abs_lanes(&[]), 0.0);
+        // Every position of a 16-, 4- and 1-wide part of 23 entries is seen.
+        for at in 0..23 {
+            let mut x = [-1.0; 23];
+            x[at] = -9.0;
+            assert_eq!(max_abs_lanes(&x), 9.0, "at {at}");
+        }
     }
 }
