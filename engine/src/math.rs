@@ -74,7 +74,7 @@ pub fn max_lanes(n: usize, f: impl Fn(usize) -> Real) -> Real {
 /// `max_i |x_i|` (0 for an empty `x`; a NaN is skipped, as by [`max_lanes`]), each four of
 /// `x` read as an array into one vector register, in four registers at a time: the index form
 /// kept a bounds check an entry and the lanes scalar, and one register is a chain of dependent
-/// compares and selects (the Newton iteration's `|Δx|∞` and the step's `|q|∞` were a third of
+/// compares and selects (the Newton iteration's `|Δx|∞` and the step's `|q|∞` were a fifth of
 /// the 64-element cantilever's step function at h = 1e-4 s). A maximum is exact, so the
 /// grouping does not change the result.
 #[inline]
