@@ -537,7 +537,10 @@ impl Simulation {
         let report = match self.scene.solver.clone() {
             Solver::Static(params) => {
                 let initial = self.energies_now();
-                let rep = solve_static(&mut self.state, &mut self.assembler, &params)?;
+                let solving = self.assembler.timers.around();
+                let rep = solve_static(&mut self.state, &mut self.assembler, &params);
+                self.assembler.timers.stop_around(Stage::Integrate, solving);
+                let rep = rep?;
                 DynamicReport {
                     status: RunStatus::Complete,
                     steps: rep.iterations,

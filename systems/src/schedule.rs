@@ -20,9 +20,9 @@ pub enum Stage {
     Loads,
     /// The linear solves of the integrator or static solver.
     Solve,
-    /// The rest of a step: the integrator's vector updates, Newton norms and matrix sums,
-    /// pattern growth (each step's time less the stages timed inside it), so that the stages
-    /// together account for the whole run.
+    /// The rest of a step (or of a static solve): the integrator's vector updates, Newton
+    /// norms and matrix sums, pattern growth (each step's time less the stages timed inside
+    /// it), so that the stages together account for the whole run.
     Integrate,
     /// Metrics and time series: the energy checks, the recorded samples (deployment and
     /// capture metrics included), the explicit step's refreshed limit, and each step's watches
