@@ -329,7 +329,7 @@ impl Simulation {
         let deployment = scene.net.as_ref().map(|net| {
             let layout = net_layout(net, scene.threads.len());
             let corners = layout.corners.map(|r| state.thread_nodes[r.thread][r.node]);
-            let mass = assembler.pattern.scalar_part(&assembler.mass(&state));
+            let mass = assembler.mass_slots(&state);
             DeploymentObserver::new(
                 &state,
                 &assembler.pattern,
@@ -962,8 +962,7 @@ impl Simulation {
     /// `L = Σ_k e_k × (M v)_k` over all slots. Both hold for the consistent cable mass because it
     /// is a scalar matrix times I₃ (`∫ r × ṙ ρA dx = Σ_kj M_kj e_k × ė_j`).
     pub fn momenta(&self) -> (Vec3, Vec3) {
-        let asm = &self.assembler;
-        self.momenta_with(&asm.pattern.scalar_part(&asm.mass(&self.state)))
+        self.momenta_with(&self.assembler.mass_slots(&self.state))
     }
 
     /// [`Simulation::momenta`] with the mass's slot-level values at hand (a run's, from its

@@ -165,6 +165,13 @@ impl Assembler {
         vec![0.0; self.pattern.nnz()]
     }
 
+    /// The slot-level values `m` of the mass matrix `M = m ⊗ I₃` ([`Assembler::mass`],
+    /// [`BlockPattern::scalar_part`]): what the mass solver, the products `M x` and the energy
+    /// and momentum sums read (the blocks are a temporary here).
+    pub fn mass_slots(&self, st: &State) -> Vec<Real> {
+        self.pattern.scalar_part(&self.mass(st))
+    }
+
     /// The mass matrix: consistent element masses (or their HRZ lumping, if
     /// [`Assembler::lumped_mass`]) plus the point masses, fixed DOFs as identity.
     pub fn mass(&self, st: &State) -> Vec<Real> {

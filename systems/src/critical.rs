@@ -80,7 +80,7 @@ impl CriticalStepEstimator {
         let threads = st.without_particles();
         let mut own = Assembler::new(&threads, asm.gravity, asm.schedule.clone());
         own.lumped_mass = asm.lumped_mass;
-        let mass = own.pattern.scalar_part(&own.mass(&threads));
+        let mass = own.mass_slots(&threads);
         let factor = MassSolver::new(&own.pattern, &mass, own.lumped_mass)?;
         let n = threads.n_dofs();
         let x = (0..n)

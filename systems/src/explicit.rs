@@ -65,7 +65,7 @@ impl Explicit {
         st: &State,
         asm: &mut Assembler,
     ) -> Result<Self, SolveError> {
-        let mass_slots = asm.pattern.scalar_part(&asm.mass(st));
+        let mass_slots = asm.mass_slots(st);
         let factor = MassSolver::new(&asm.pattern, &mass_slots, asm.lumped_mass)?;
         let n = st.n_dofs();
         let mut vv = Explicit {
