@@ -322,15 +322,17 @@ impl GeneralizedAlpha {
         let q_scale = 1.0 + max_abs_lanes(q0);
         // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (`None`: x
         // itself, the predictor).
+        // Two zipped passes, which vectorize (one indexed loop with the increment optional
+        // inside kept its bounds checks and ran scalar).
         let advance = |st: &mut State, x: &mut [Real], dx: Option<&[Real]>| {
+            if let Some(dx) = dx {
+                x.iter_mut().zip(dx).for_each(|(x, dx)| *x += dx);
+            }
             let qv = st.q.iter_mut().zip(st.v.iter_mut());
             let bases = q_base.iter().zip(v_base.iter());
-            for (i, ((q, v), (qb, vb))) in qv.zip(bases).enumerate() {
-                if let Some(dx) = dx {
-                    x[i] += dx[i];
-                }
-                *q = qb + bp * x[i];
-                *v = vb + gp * x[i];
+            for (((q, v), (qb, vb)), x) in qv.zip(bases).zip(x.iter()) {
+                *q = qb + bp * x;
+                *v = vb + gp * x;
             }
         };
         advance(st, x, None);

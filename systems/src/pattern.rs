@@ -239,18 +239,22 @@ impl BlockPattern {
     /// multiply per block and coordinate, a third of [`mul`](Self::mul)'s, read in one stream
     /// from a ninth of the memory (the implicit steppers form `M q̈` every Newton iteration:
     /// from the blocks' (x, x) entries, a stride of three through the whole matrix, it was
-    /// 3.5 % slower on the 64-element Exudyn cantilever; the same bits).
+    /// 3.5 % slower on the 64-element Exudyn cantilever; the same bits). `M` is symmetric, so
+    /// slot `s`'s column is its row: `y_s = Σ_i m_is x_i` is summed in registers, over `i`
+    /// ascending, the terms and order a column-by-column scatter gives each `y_s` (the scatter
+    /// stored and reloaded `y_i` once per term, a chain through memory).
     pub fn mul_mass(&self, m: &[Real], x: &[Real], y: &mut [Real]) {
-        y.fill(0.0);
         let (x, y) = (x.as_chunks::<3>().0, y.as_chunks_mut::<3>().0);
-        for (s, xs) in x.iter().enumerate().take(self.slot_ptr.len() - 1) {
+        for (s, ys) in y.iter_mut().enumerate().take(self.slot_ptr.len() - 1) {
             let span = self.slot_ptr[s] as usize..self.slot_ptr[s + 1] as usize;
+            let mut acc = [0.0; 3];
             for (&i, &m) in self.slot_rows[span.clone()].iter().zip(&m[span]) {
-                let y = &mut y[i as usize];
-                y[0] += m * xs[0];
-                y[1] += m * xs[1];
-                y[2] += m * xs[2];
+                let x = &x[i as usize];
+                acc[0] += m * x[0];
+                acc[1] += m * x[1];
+                acc[2] += m * x[2];
             }
+            *ys = acc;
         }
     }
 
