@@ -239,10 +239,13 @@ impl BlockPattern {
     /// multiply per block and coordinate, a third of [`mul`](Self::mul)'s, read in one stream
     /// from a ninth of the memory (the implicit steppers form `M q̈` every Newton iteration:
     /// from the blocks' (x, x) entries, a stride of three through the whole matrix, it was
-    /// 3.5 % slower on the 64-element Exudyn cantilever; the same bits). `M` is symmetric, so
-    /// slot `s`'s column is its row: `y_s = Σ_i m_is x_i` is summed in registers, over `i`
-    /// ascending, the terms and order a column-by-column scatter gives each `y_s` (the scatter
-    /// stored and reloaded `y_i` once per term, a chain through memory).
+    /// 3.5 % slower on the 64-element Exudyn cantilever). `M` is symmetric, so slot `s`'s
+    /// column is its row: `y_s = Σ_i m_is x_i` is summed in registers, over `i` ascending (a
+    /// scatter down the columns stored and reloaded `y_i` once per term, a chain through
+    /// memory: this is the Newton iteration's `integrate` stage −12 % at 64 elements, h =
+    /// 1e-3 s, min of 15). `m_is` and `m_si` may differ in the last bit (an element mass's
+    /// products are formed in either order), so `M x` moved at round-off (1e-14 relative)
+    /// against the scatter; the explicit steps never form it (only reported energies do).
     pub fn mul_mass(&self, m: &[Real], x: &[Real], y: &mut [Real]) {
         let (x, y) = (x.as_chunks::<3>().0, y.as_chunks_mut::<3>().0);
         for (s, ys) in y.iter_mut().enumerate().take(self.slot_ptr.len() - 1) {
