@@ -368,3 +368,78 @@ fn the_pair_lists_are_searched_apart_and_stay_supersets() {
     assert!(contains(&b.sphere_sphere, &exact.sphere_sphere));
     assert!(contains(&b.element_sphere, &exact.element_sphere));
 }
+
+/// The narrowphase keeps, per candidate pair, the clearance its boxes proved, and tests the
+/// pair again only once its element's travel and the spheres' motion could have used it up
+/// (`Candidate::until` in `systems/src/contact.rs`): an exact bound, so the contacts are
+/// those a narrowphase with nothing kept finds. The paper's capture scene from 0.25 to 0.45 s
+/// (the net, slack threads whipping, sweeping through the cloud to its peak capture): after
+/// every 10th step the running system's thread contacts equal, to the bit, those of a contact
+/// system built fresh at that state.
+#[test]
+fn kept_clearances_miss_no_contact() {
+    use snare::systems::contact::ContactSystem;
+    let text = std::fs::read_to_string("scenes/paper_capture.ron").unwrap();
+    let mut sim = Simulation::from_ron_str(&text, "capture").unwrap();
+    let (dt, mut st) = (1e-5, sim.state.clone());
+    let asm = &mut sim.assembler;
+    let mut stepper = Stepper::new(Integrator::VelocityVerlet, &st, asm).unwrap();
+    let (mut compared, mut touching) = (0, 0);
+    for step in 1..=45_000 {
+        stepper.step(&mut st, asm, dt).unwrap();
+        if step < 25_000 {
+            continue;
+        }
+        let running = asm.contact.as_ref().unwrap();
+        let mut fresh = ContactSystem::new(&st, running.penalty, 0.1);
+        fresh.detect(&st);
+        assert_eq!(
+            running.thread_contacts, fresh.thread_contacts,
+            "step {step}"
+        );
+        compared += 1;
+        touching += running.thread_contacts.len();
+    }
+    println!("{compared} states compared, {touching} thread contacts in them");
+    assert!(
+        touching > 1500,
+        "the net went through the cloud: {touching}"
+    );
+}
+
+/// The same bound on a controlled approach, with a skin of 1 m so no search renews the pairs
+/// (each keeps its bound the whole way): from the throw scene's start, a sphere moved onto the
+/// resting thread 0.5 mm a detection (the bound must take the spheres' motion), and the thread
+/// moved onto the resting spheres (its elements' travel): at every detection the contacts are
+/// a fresh system's, and each approach ends in contact. (Dropping the spheres' motion from
+/// the bound, halving the travel or taking 1.5× the proved clearance each fails it.)
+#[test]
+fn kept_clearances_follow_a_moving_sphere_and_a_moving_thread() {
+    use snare::engine::state::SlotKind;
+    use snare::systems::contact::ContactSystem;
+    let sim = Simulation::from_ron_str(&throw(), "throw").unwrap();
+    let start = &sim.state;
+    let sphere = 3 * start.particles.slots[1] as usize + 2;
+    let thread: Vec<usize> = (0..start.particle_dofs().start / 3)
+        .filter(|&s| start.slot_kind[s] == SlotKind::Position)
+        .map(|s| 3 * s + 2)
+        .collect();
+    for moving in [vec![sphere], thread] {
+        let mut st = start.clone();
+        let mut running = ContactSystem::new(&st, 1e4, 1.0);
+        let (dz, mut touching) = (if moving.len() == 1 { -5e-4 } else { 5e-4 }, 0);
+        for _ in 0..160 {
+            moving.iter().for_each(|&i| st.q[i] += dz);
+            running.detect(&st);
+            let mut fresh = ContactSystem::new(&st, 1e4, 1.0);
+            fresh.detect(&st);
+            assert_eq!(running.thread_contacts, fresh.thread_contacts);
+            touching += usize::from(!running.thread_contacts.is_empty());
+        }
+        assert!(touching > 20, "{touching} detections in contact");
+        assert_eq!(
+            running.broadphase.element_searches, 1,
+            "a search renewed the pairs"
+        );
+    }
+}

@@ -41,6 +41,9 @@ pub struct Broadphase {
     thread_slots: [Vec<u32>; 2],
     /// Element–sphere searches so far.
     pub element_searches: usize,
+    /// The largest distance a sphere centre has moved since the last element–sphere search,
+    /// as the last [`Broadphase::update`] measured it (m; 0 right after a search).
+    pub sphere_motion: Real,
     /// Sphere–sphere searches so far (the sphere kernel rebuilds its lists after each).
     pub sphere_searches: usize,
     /// Candidate `(element, particle)` pairs, particle-major, elements ascending.
@@ -272,6 +275,7 @@ impl Broadphase {
             sphere_anchor: st.q[st.particle_dofs()].to_vec(),
             reach,
             element_searches: 0,
+            sphere_motion: 0.0,
             sphere_searches: 0,
             element_sphere: vec![],
             sphere_sphere: vec![],
@@ -332,7 +336,8 @@ impl Broadphase {
         let [positions, gradients] = &self.thread_slots;
         let threads = (moved(positions), moved(gradients));
         let elements_moved = threads.0.sqrt() + self.reach * threads.1.sqrt();
-        let search_elements = elements && elements_moved.max(for_elements.sqrt()) >= self.pad;
+        self.sphere_motion = for_elements.sqrt();
+        let search_elements = elements && elements_moved.max(self.sphere_motion) >= self.pad;
         let search_spheres = for_spheres.sqrt() >= self.pad;
         if search_elements {
             self.search_elements(st);
@@ -362,6 +367,7 @@ impl Broadphase {
             self.elements.optimize_incremental(&mut self.workspace);
         }
         self.anchor.copy_from_slice(&st.q);
+        self.sphere_motion = 0.0;
         self.collect(st, Pairs::ElementSphere);
     }
 

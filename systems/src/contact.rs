@@ -197,33 +197,53 @@ impl TunnelWatch {
     }
 }
 
-/// Whether `centre` lies `reach` or more outside the box `(lo, hi)`.
-fn apart((lo, hi): (Vec3, Vec3), centre: Vec3, reach: Real) -> bool {
-    let outside = (lo - centre).max(centre - hi).max(Vec3::ZERO);
-    outside.length_squared() >= reach * reach
+/// The squared distance from `centre` to the box `(lo, hi)` (0 inside it).
+fn box_distance2((lo, hi): (Vec3, Vec3), centre: Vec3) -> Real {
+    (lo - centre)
+        .max(centre - hi)
+        .max(Vec3::ZERO)
+        .length_squared()
 }
 
-/// How often [`apart_subdivided`] halves a candidate's cubic: into eighths, where needed. Of
+/// How often [`apart_subdivided`] halves a candidate's cubic: into 32nds, where needed. Of
 /// the capture scene's candidates inside their element's control box, 99 % turn out apart; the
 /// boxes of the halves prove 46 % of them so, of the quarters 68 %, of the eighths 82 %, of the
-/// sixteenths 91 %, each for a few box tests instead of a closest-point iteration; the
-/// contact stage is shortest from eighths on (`docs/performance.md`).
-const SUBDIVISIONS: u32 = 3;
+/// sixteenths 91 %, each for a few box tests instead of a closest-point iteration. A proof is
+/// kept for as long as it holds ([`Candidate::until`]), so a deeper one is paid for once in
+/// many steps: with 32nds the capture scene's closest points fell from ~48 to ~14 a step
+/// (against eighths), its contact stage 15 % in all (16ths and 64ths the same within the
+/// machine's spread, 8ths and 128ths slower, `docs/performance.md`).
+const SUBDIVISIONS: u32 = 5;
 
-/// Whether the cubic Bézier curve of `points` lies `reach` or more from `centre`, proved by
-/// the boxes of its halves (de Casteljau at ½), of theirs, `depth` times: each piece lies in
-/// its own control points' box, and the pieces' boxes hug the curve ever closer. Exact: true
-/// only if no point of the curve is within `reach` (false may still be apart).
-fn apart_subdivided(points: &[Vec3; 4], centre: Vec3, reach: Real, depth: u32) -> bool {
+/// Whether the cubic Bézier curve of `points` lies `reach` (`reach2 = reach²`) or more from
+/// `centre`, proved by the boxes of its halves (de Casteljau at ½), of theirs, `depth` times:
+/// each piece lies in its own control points' box, and the pieces' boxes hug the curve ever
+/// closer. Exact: `Some` only if no point of the curve is within `reach` (`None` may still be
+/// apart), with the least squared distance of the proving boxes (the curve is no closer).
+fn apart_subdivided(points: &[Vec3; 4], centre: Vec3, reach2: Real, depth: u32) -> Option<Real> {
     let [p0, p1, p2, p3] = *points;
     let (a, m, b) = ((p0 + p1) * 0.5, (p1 + p2) * 0.5, (p2 + p3) * 0.5);
     let (a2, b1) = ((a + m) * 0.5, (m + b) * 0.5);
     let mid = (a2 + b1) * 0.5;
-    [[p0, a, a2, mid], [mid, b1, b, p3]].iter().all(|half| {
-        apart(bounds(half), centre, reach)
-            || (depth > 1 && apart_subdivided(half, centre, reach, depth - 1))
-    })
+    let mut least = Real::INFINITY;
+    for half in [[p0, a, a2, mid], [mid, b1, b, p3]] {
+        let d2 = box_distance2(bounds(&half), centre);
+        let d2 = if d2 >= reach2 {
+            d2
+        } else if depth > 1 {
+            apart_subdivided(&half, centre, reach2, depth - 1)?
+        } else {
+            return None;
+        };
+        least = least.min(d2);
+    }
+    Some(least)
 }
+
+/// The fraction of the contact reach a pair's proved clearance is shortened by before it is
+/// kept ([`Candidate::until`]), for the round-off of the distances and motions summed into it
+/// (~1e-14 m on distances of metres): a nanometre on the paper's 0.15 m.
+const CLEARANCE_ROUND_OFF: Real = 1e-8;
 
 /// The closest point of an element's cubic to `p`: `(ξ, interior)`.
 pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
@@ -266,13 +286,47 @@ pub struct ContactSystem {
     /// The generalized thread–sphere contact forces `(slot, −∂V/∂x)` of the last evaluation,
     /// for the energy audit's contact power ([`ContactSystem::power`]).
     pub forces: Vec<(u32, Vec3)>,
-    /// `(element, ξ, interior)` of each element–sphere candidate pair, in pair order.
-    candidates: Vec<(u32, Real, bool)>,
-    /// Each element's [`control_points`] and their box at the last detection (current for the
-    /// broadphase's `near_elements` only): taken once per step, not per candidate.
-    hulls: Vec<([Vec3; 4], (Vec3, Vec3))>,
+    /// Each element–sphere candidate pair's narrowphase, in pair order.
+    candidates: Vec<Candidate>,
+    /// [`Broadphase::element_searches`] when `candidates` was last filled anew (their
+    /// [`Candidate::until`] hold for that search's pairs only).
+    candidates_of: usize,
+    /// Each element's control points, their box and their travel (current for the
+    /// broadphase's `near_elements` only): taken once per detection, not per candidate.
+    hulls: Vec<Hull>,
     /// Partial sums of the spheres' contact power, per chunk.
     power_parts: Vec<Real>,
+}
+
+/// An element's Bézier [`control_points`] at its last detection, their box, and how far they
+/// have travelled over all its detections (each adds the largest distance a control point
+/// moved since the one before; m). Every point of the cubic is a weighted mean of the control
+/// points, so no point of it moves farther between two detections than the travel between
+/// them.
+#[derive(Debug, Clone, Copy, Default)]
+struct Hull {
+    points: [Vec3; 4],
+    bounds: (Vec3, Vec3),
+    travelled: Real,
+}
+
+/// The narrowphase of one element–sphere candidate pair.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    element: u32,
+    /// The closest point; NaN for a pair proved apart (its nodes are then apart too, so no
+    /// neighbour's node contact depends on it).
+    xi: Real,
+    /// Whether `xi` is inside the element.
+    interior: bool,
+    /// The pair stays apart while its element's travel plus the spheres' motion since the
+    /// element search ([`Broadphase::sphere_motion`]) is below this (m): proved apart by a
+    /// clearance `c` at a detection where they were `T` and `S`, the curve has since moved by
+    /// less than `travel − T` and the centre by less than `S + sphere_motion`, so it is
+    /// `c + T − S`; −∞ until proved. A pair the boxes proved apart is then tested only once
+    /// its element or a sphere has moved (the capture scene's box tests ran for every
+    /// candidate every step, ~40 % of its contact stage, `docs/performance.md`).
+    until: Real,
 }
 
 /// What a contact evaluation adds to: the residual, which takes the generalized forces
@@ -294,6 +348,7 @@ impl ContactSystem {
             spheres: SpherePairs::default(),
             forces: vec![],
             candidates: vec![],
+            candidates_of: usize::MAX,
             hulls: vec![],
             power_parts: vec![],
         }
@@ -307,39 +362,60 @@ impl ContactSystem {
         self.broadphase.update(st);
         self.thread_contacts.clear();
         let pairs = std::mem::take(&mut self.broadphase.element_sphere);
-        self.candidates.resize(pairs.len(), (0, 0.0, false));
+        let b = &self.broadphase;
+        let (searches, sphere_motion) = (b.element_searches, b.sphere_motion);
+        if self.candidates_of != searches || self.candidates.len() != pairs.len() {
+            let fresh = Candidate {
+                element: 0,
+                xi: Real::NAN,
+                interior: false,
+                until: Real::NEG_INFINITY,
+            };
+            self.candidates.clear();
+            self.candidates.resize(pairs.len(), fresh);
+            self.candidates_of = searches;
+        }
         // The cubic lies in the hull of its Bézier control points: a centre farther than
         // `R_T + R_P` outside their box cannot touch, and needs no closest point (a candidate
         // is mostly such a pair, inside the broadphase's skin but apart). The boxes are taken
         // once per element in some candidate pair, not per candidate (such an element mostly
         // has a dozen candidates or more; the net's other elements are not boxed at all).
-        self.hulls.resize(
-            st.elements.slots.len(),
-            ([Vec3::ZERO; 4], (Vec3::ZERO, Vec3::ZERO)),
-        );
+        self.hulls.resize(st.elements.slots.len(), Hull::default());
         for &el in &self.broadphase.near_elements {
             let points = control_points(st, el as usize);
-            self.hulls[el as usize] = (points, bounds(&points));
+            let hull = &mut self.hulls[el as usize];
+            let moved = (points.iter().zip(&hull.points))
+                .map(|(p, was)| (*p - *was).length_squared())
+                .fold(0.0, Real::max);
+            hull.travelled += moved.sqrt();
+            (hull.points, hull.bounds) = (points, bounds(&points));
         }
         let hulls = &self.hulls;
-        let closest = |(&(el, p), c): (&(u32, u32), &mut (u32, Real, bool))| {
+        let closest = |(&(el, p), c): (&(u32, u32), &mut Candidate)| {
+            let hull = &hulls[el as usize];
+            (c.element, c.xi) = (el, Real::NAN);
+            if hull.travelled + sphere_motion < c.until {
+                return;
+            }
             let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
             let centre = State::slot(&st.q, st.particles.slots[p as usize]);
-            // A pair apart is marked with a NaN ξ; its nodes are then apart too, so no
-            // neighbour's node contact depends on it.
             let reach = kind.radius + st.particles.radius[p as usize];
             // Past the element's box, the boxes of its pieces (most candidates left are apart
             // too: `SUBDIVISIONS`).
-            let (points, hull) = &hulls[el as usize];
-            *c = if apart(*hull, centre, reach)
-                || apart_subdivided(points, centre, reach, SUBDIVISIONS)
-            {
-                (el, Real::NAN, false)
+            let reach2 = reach * reach;
+            let d2 = box_distance2(hull.bounds, centre);
+            let apart = if d2 >= reach2 {
+                Some(d2)
+            } else {
+                apart_subdivided(&hull.points, centre, reach2, SUBDIVISIONS)
+            };
+            if let Some(d2) = apart {
+                let clearance = d2.sqrt() - reach * (1.0 + CLEARANCE_ROUND_OFF);
+                c.until = clearance + hull.travelled - sphere_motion;
             } else {
                 let e = st.gather(&st.q, el as usize);
-                let (xi, interior) = closest_point(&e, kind.cable.length, centre);
-                (el, xi, interior)
-            };
+                (c.xi, c.interior) = closest_point(&e, kind.cable.length, centre);
+            }
         };
         for_each_pair(&pairs, &mut self.candidates, closest);
         let mut i = 0;
@@ -388,26 +464,27 @@ impl ContactSystem {
         let p = State::slot(&st.q, st.particles.slots[particle as usize]);
         let rp = st.particles.radius[particle as usize];
         let candidates = &self.candidates[range];
-        let thread = st.elements.thread[candidates[0].0 as usize] as usize;
+        let thread = st.elements.thread[candidates[0].element as usize] as usize;
         let elements = st.elements.of_thread(thread);
         let (first, last) = (elements.start as u32, elements.end as u32 - 1);
-        for (k, &(el, xi, interior)) in candidates.iter().enumerate() {
+        for (k, c) in candidates.iter().enumerate() {
+            let (el, xi) = (c.element, c.xi);
             if xi.is_nan() {
                 continue;
             }
-            let keep = interior
+            let keep = c.interior
                 || if xi == 0.0 {
                     // Start node: a thread end, or a node whose lower neighbour is no
                     // candidate. A candidate lower neighbour either ends here too (and keeps
                     // the contact) or comes closer inside (so the node is no minimum).
-                    el == first || !(k > 0 && candidates[k - 1].0 == el - 1)
+                    el == first || !(k > 0 && candidates[k - 1].element == el - 1)
                 } else {
                     // End node: keep it here only if the upper neighbour is not a candidate
                     // pulling away from it.
                     el == last
                         || !(k + 1 < candidates.len()
-                            && candidates[k + 1].0 == el + 1
-                            && candidates[k + 1].1 > 0.0)
+                            && candidates[k + 1].element == el + 1
+                            && candidates[k + 1].xi > 0.0)
                 };
             if !keep {
                 continue;
@@ -539,7 +616,8 @@ mod tests {
     /// centre just within `reach` of a point of the curve (0.99–0.999 of it: touching by
     /// construction) is never rejected, and every centre farther off (up to 1.7 reach) that
     /// [`apart_subdivided`] rejects is at least `reach` from the curve sampled at 4,097 points
-    /// (samples only overestimate a distance); and a good share of the pairs apart that the
+    /// (samples only overestimate a distance), and at least the distance it proves; and a
+    /// good share of the pairs apart that the
     /// whole control box keeps are rejected (else the pieces would be useless).
     #[test]
     fn subdivided_boxes_reject_only_pairs_apart() {
@@ -563,7 +641,8 @@ mod tests {
                 1.0 + 0.7 * f(16).abs()
             };
             let centre = on + direction * (reach * scale);
-            let rejects = apart_subdivided(&points, centre, reach, SUBDIVISIONS);
+            let proved = apart_subdivided(&points, centre, reach * reach, SUBDIVISIONS);
+            let rejects = proved.is_some();
             if scale < 1.0 {
                 assert!(!rejects, "case {n}: a touching centre rejected");
                 continue;
@@ -571,10 +650,15 @@ mod tests {
             let distance = (0..=4096)
                 .map(|i| (Shape::at(i as Real / 4096.0, l).position(&e) - centre).length())
                 .fold(Real::INFINITY, Real::min);
-            if rejects {
+            if let Some(d2) = proved {
                 assert!(distance >= reach, "case {n}: {distance} < {reach}");
+                assert!(
+                    d2.sqrt() <= distance,
+                    "case {n}: {} > {distance}",
+                    d2.sqrt()
+                );
             }
-            if distance >= reach && !apart(bounds(&points), centre, reach) {
+            if distance >= reach && box_distance2(bounds(&points), centre) < reach * reach {
                 apart_in_box += 1;
                 rejected += usize::from(rejects);
             }
