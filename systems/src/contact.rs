@@ -313,7 +313,6 @@ struct Hull {
 /// The narrowphase of one element–sphere candidate pair.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
-    element: u32,
     /// The closest point; NaN for a pair proved apart (its nodes are then apart too, so no
     /// neighbour's node contact depends on it).
     xi: Real,
@@ -366,7 +365,6 @@ impl ContactSystem {
         let (searches, sphere_motion) = (b.element_searches, b.sphere_motion);
         if self.candidates_of != searches || self.candidates.len() != pairs.len() {
             let fresh = Candidate {
-                element: 0,
                 xi: Real::NAN,
                 interior: false,
                 until: Real::NEG_INFINITY,
@@ -393,7 +391,7 @@ impl ContactSystem {
         let hulls = &self.hulls;
         let closest = |(&(el, p), c): (&(u32, u32), &mut Candidate)| {
             let hull = &hulls[el as usize];
-            (c.element, c.xi) = (el, Real::NAN);
+            c.xi = Real::NAN;
             if hull.travelled + sphere_motion < c.until {
                 return;
             }
@@ -418,21 +416,7 @@ impl ContactSystem {
             }
         };
         for_each_pair(&pairs, &mut self.candidates, closest);
-        let mut i = 0;
-        while i < pairs.len() {
-            // One particle and one thread at a time: a run of consecutive candidate elements.
-            let particle = pairs[i].1;
-            let thread = st.elements.thread[pairs[i].0 as usize];
-            let mut j = i;
-            while j < pairs.len()
-                && pairs[j].1 == particle
-                && st.elements.thread[pairs[j].0 as usize] == thread
-            {
-                j += 1;
-            }
-            self.thread_region(st, particle, i..j);
-            i = j;
-        }
+        self.pick_contacts(st, &pairs);
         self.broadphase.element_sphere = pairs;
     }
 
@@ -458,37 +442,42 @@ impl ContactSystem {
             })
     }
 
-    /// The contacts of one particle with one thread, from the closest points of its run of
-    /// candidate elements `range` (indices into the candidate buffer).
-    fn thread_region(&mut self, st: &State, particle: u32, range: std::ops::Range<usize>) {
-        let p = State::slot(&st.q, st.particles.slots[particle as usize]);
-        let rp = st.particles.radius[particle as usize];
-        let candidates = &self.candidates[range];
-        let thread = st.elements.thread[candidates[0].element as usize] as usize;
-        let elements = st.elements.of_thread(thread);
-        let (first, last) = (elements.start as u32, elements.end as u32 - 1);
+    /// The thread contacts from the closest points of the candidates (`pairs`, in their
+    /// order). A particle's candidate elements along a thread are consecutive pairs (the pairs
+    /// are particle-major, elements ascending), so a closest point's neighbours on its thread
+    /// are the pairs beside it, when they are candidates; the many pairs proved apart are
+    /// passed over without a look at their thread.
+    fn pick_contacts(&mut self, st: &State, pairs: &[(u32, u32)]) {
+        let candidates = &self.candidates;
         for (k, c) in candidates.iter().enumerate() {
-            let (el, xi) = (c.element, c.xi);
+            let xi = c.xi;
             if xi.is_nan() {
                 continue;
             }
+            let (el, particle) = pairs[k];
+            let elements = st
+                .elements
+                .of_thread(st.elements.thread[el as usize] as usize);
+            let (first, last) = (elements.start as u32, elements.end as u32 - 1);
             let keep = c.interior
                 || if xi == 0.0 {
                     // Start node: a thread end, or a node whose lower neighbour is no
                     // candidate. A candidate lower neighbour either ends here too (and keeps
                     // the contact) or comes closer inside (so the node is no minimum).
-                    el == first || !(k > 0 && candidates[k - 1].element == el - 1)
+                    el == first || !(k > 0 && pairs[k - 1] == (el - 1, particle))
                 } else {
                     // End node: keep it here only if the upper neighbour is not a candidate
                     // pulling away from it.
                     el == last
                         || !(k + 1 < candidates.len()
-                            && candidates[k + 1].element == el + 1
+                            && pairs[k + 1] == (el + 1, particle)
                             && candidates[k + 1].xi > 0.0)
                 };
             if !keep {
                 continue;
             }
+            let p = State::slot(&st.q, st.particles.slots[particle as usize]);
+            let rp = st.particles.radius[particle as usize];
             let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
             let e = st.gather(&st.q, el as usize);
             let u = Shape::at(xi, kind.cable.length).position(&e) - p;
