@@ -606,8 +606,8 @@ mod tests {
     /// construction) is never rejected, and every centre farther off (up to 1.7 reach) that
     /// [`apart_subdivided`] rejects is at least `reach` from the curve sampled at 4,097 points
     /// (samples only overestimate a distance), and at least the distance it proves; and a
-    /// good share of the pairs apart that the
-    /// whole control box keeps are rejected (else the pieces would be useless).
+    /// good share of the pairs apart that the whole control box keeps are rejected (else the
+    /// pieces would be useless).
     #[test]
     fn subdivided_boxes_reject_only_pairs_apart() {
         let (l, reach) = (0.5, 0.15);
