@@ -354,9 +354,10 @@ impl ContactSystem {
     }
 
     /// Detect the thread contacts of `st` (broadphase refit included; the sphere pairs are
-    /// evaluated with their forces, [`ContactSystem::apply`]). The closest points run in
-    /// parallel into a buffer in pair order; the thread contacts are then picked from it in that order on one thread, so the
-    /// result does not depend on the thread count.
+    /// evaluated with their forces, [`ContactSystem::apply`]). The candidates' tests (kept
+    /// proofs, boxes, closest points) run in parallel into a buffer in pair order; the thread
+    /// contacts are then picked from it in that order on one thread, so the result does not
+    /// depend on the thread count.
     pub fn detect(&mut self, st: &State) {
         self.broadphase.update(st);
         self.thread_contacts.clear();
