@@ -424,10 +424,10 @@ fn kept_clearances_follow_a_moving_sphere_and_a_moving_thread() {
         .filter(|&s| start.slot_kind[s] == SlotKind::Position)
         .map(|s| 3 * s + 2)
         .collect();
-    for moving in [vec![sphere], thread] {
+    for (moving, dz) in [(vec![sphere], -5e-4), (thread, 5e-4)] {
         let mut st = start.clone();
         let mut running = ContactSystem::new(&st, 1e4, 1.0);
-        let (dz, mut touching) = (if moving.len() == 1 { -5e-4 } else { 5e-4 }, 0);
+        let mut touching = 0;
         for _ in 0..160 {
             moving.iter().for_each(|&i| st.q[i] += dz);
             running.detect(&st);

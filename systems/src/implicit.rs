@@ -320,10 +320,9 @@ impl GeneralizedAlpha {
         }
         // The increments' scale, `1 + |q|∞` at the step's start.
         let q_scale = 1.0 + max_abs_lanes(q0);
-        // q', v' of the unknown q̈' = x + dx, x advanced by dx in the same pass (`None`: x
-        // itself, the predictor).
-        // Two zipped passes, which vectorize (one indexed loop with the increment optional
-        // inside kept its bounds checks and ran scalar).
+        // q', v' of the unknown q̈' = x + dx, x first advanced by dx (`None`: x itself, the
+        // predictor): two zipped passes, which vectorize (one indexed loop with the increment
+        // optional inside kept its bounds checks and ran scalar).
         let advance = |st: &mut State, x: &mut [Real], dx: Option<&[Real]>| {
             if let Some(dx) = dx {
                 x.iter_mut().zip(dx).for_each(|(x, dx)| *x += dx);
