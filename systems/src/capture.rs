@@ -13,18 +13,59 @@
 //!
 //! `|w| ≥ ½` is inside: robust for the non-convex, self-folding envelope of a wrapping net,
 //! where a convex hull would count the particles the net only brushes past.
+//!
+//! The triangles are summed four at a time, in lanes, with `wide`'s arctangent (Agner Fog's
+//! vector-class polynomial, within a few ulp of libm's) instead of one libm `atan2` each: off
+//! the surface `w` is an integer, so the sum's order and the last bits of each angle cannot
+//! move a sphere across `½`. The count at each output sample cost ~6 % of the capture scene's
+//! run (196 spheres, 160 triangles, every 100 steps); in lanes it costs a fraction of that
+//! (`docs/performance.md`).
 
 use rayon::prelude::*;
+use snare_engine::math::Lanes;
 use snare_engine::state::State;
 use snare_engine::{Real, Vec3};
 
-/// Solid angle of the triangle `(a, b, c)` seen from `p` (signed by orientation).
-pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Real {
-    let (a, b, c) = (a - p, b - p, c - p);
-    let (la, lb, lc) = (a.length(), b.length(), c.length());
-    let num = a.dot(b.cross(c));
-    let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    2.0 * num.atan2(den)
+/// Four triangles, lane by lane: `t[k][d]` is coordinate `d` of vertex `k` of each.
+type Triangles = [[Lanes; 3]; 3];
+
+/// The four triangles of `t` (padding lanes repeat the last one's first vertex: no area,
+/// no angle).
+fn pack(t: &[[Vec3; 3]]) -> Triangles {
+    let lane = |i: usize, k: usize| match t.get(i) {
+        Some(tri) => tri[k],
+        None => t[t.len() - 1][0],
+    };
+    std::array::from_fn(|k| {
+        std::array::from_fn(|d| Lanes::new([0, 1, 2, 3].map(|i| lane(i, k)[d])))
+    })
+}
+
+/// The solid angles of the four triangles of `t` seen from `p` (signed by orientation; 0 for a
+/// triangle with a vertex at `p`, where `wide`'s `atan2(0, 0)` would be NaN).
+fn solid_angles(p: Vec3, t: &Triangles) -> Lanes {
+    let rel = |k: usize| std::array::from_fn::<Lanes, 3, _>(|d| t[k][d] - p[d]);
+    let (a, b, c) = (rel(0), rel(1), rel(2));
+    let dot = |u: &[Lanes; 3], v: &[Lanes; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let (la, lb, lc) = (dot(&a, &a).sqrt(), dot(&b, &b).sqrt(), dot(&c, &c).sqrt());
+    let cross = [
+        b[1] * c[2] - b[2] * c[1],
+        b[2] * c[0] - b[0] * c[2],
+        b[0] * c[1] - b[1] * c[0],
+    ];
+    let num = dot(&a, &cross);
+    let den = la * lb * lc + dot(&a, &b) * lc + dot(&a, &c) * lb + dot(&b, &c) * la;
+    let zero = Lanes::ZERO;
+    (num.simd_eq(zero) & den.simd_eq(zero)).select(zero, num.atan2(den) * 2.0)
+}
+
+/// The generalized winding number about `p` of the closed surface of `triangles`.
+fn winding_of(triangles: &[Triangles], p: Vec3) -> Real {
+    let total = triangles
+        .iter()
+        .map(|t| solid_angles(p, t))
+        .fold(Lanes::ZERO, |s, a| s + a);
+    total.reduce_add() / (4.0 * std::f64::consts::PI)
 }
 
 /// Counts the captured particles of a net.
@@ -36,7 +77,11 @@ pub struct CaptureObserver {
     /// The boundary knots, counter-clockwise about the travel (the orientation the cells
     /// induce): the rim of the lid.
     edge: Vec<u32>,
+    /// The closed surface of the last observation, and in lanes (rebuilt each time).
+    #[serde(skip)]
     triangles: Vec<[Vec3; 3]>,
+    #[serde(skip)]
+    lanes: Vec<Triangles>,
     /// Samples `(time, captured count)`.
     pub samples: Vec<(Real, usize)>,
 }
@@ -66,6 +111,7 @@ impl CaptureObserver {
             grid,
             corners,
             triangles: vec![],
+            lanes: vec![],
             samples: vec![],
         }
     }
@@ -94,16 +140,13 @@ impl CaptureObserver {
             let (a, b) = (x(edge[k]), x(edge[(k + 1) % edge.len()]));
             self.triangles.push([centre, b, a]);
         }
+        self.lanes.clear();
+        self.lanes.extend(self.triangles.chunks(4).map(pack));
     }
 
     /// Winding number of the closed surface (as last closed) about `p`.
     pub fn winding(&self, p: Vec3) -> Real {
-        let total: Real = self
-            .triangles
-            .iter()
-            .map(|t| solid_angle(p, t[0], t[1], t[2]))
-            .sum();
-        total / (4.0 * std::f64::consts::PI)
+        winding_of(&self.lanes, p)
     }
 
     /// Count and record the captured particles of `st`. A point outside the box of the closed
@@ -123,8 +166,8 @@ impl CaptureObserver {
         let slots = &st.particles.slots;
         // Work stealing here, not `par`'s blocks: the cost is uneven (only spheres inside the
         // net's box need the winding number) and the count is an observation, read once. A
-        // sphere in the box costs a few µs (an arctangent per triangle: 160 for the paper's
-        // net), so 32 of them outweigh a handoff to another thread.
+        // sphere in the box costs ~1 µs (40 packs of four triangles for the paper's net), so
+        // 32 of them outweigh a handoff to another thread.
         let n = if slots.len() >= 64 && crate::par::threads() {
             slots
                 .par_iter()
@@ -156,6 +199,20 @@ impl CaptureObserver {
 mod tests {
     use super::*;
 
+    /// Solid angle of the triangle `(a, b, c)` seen from `p` by Van Oosterom & Strackee with
+    /// libm's `atan2`, one triangle at a time: the reference for the lanes.
+    fn solid_angle(p: Vec3, [a, b, c]: [Vec3; 3]) -> Real {
+        let (a, b, c) = (a - p, b - p, c - p);
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        let num = a.dot(b.cross(c));
+        let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+        2.0 * num.atan2(den)
+    }
+
+    fn packed(triangles: &[[Vec3; 3]]) -> Vec<Triangles> {
+        triangles.chunks(4).map(pack).collect()
+    }
+
     /// A closed unit cube of 12 triangles: winding 1 inside, 0 outside.
     #[test]
     fn winding_number_of_a_cube() {
@@ -178,18 +235,48 @@ mod tests {
             [2, 3, 7, 6],
             [3, 0, 4, 7],
         ];
-        let w = |p: Vec3| {
-            faces
-                .iter()
-                .map(|f| {
-                    solid_angle(p, c[f[0]], c[f[1]], c[f[2]])
-                        + solid_angle(p, c[f[0]], c[f[2]], c[f[3]])
-                })
-                .sum::<f64>()
-                / (4.0 * std::f64::consts::PI)
-        };
+        let triangles: Vec<[Vec3; 3]> = (faces.iter())
+            .flat_map(|f| [[c[f[0]], c[f[1]], c[f[2]]], [c[f[0]], c[f[2]], c[f[3]]]])
+            .collect();
+        let w = |p: Vec3| winding_of(&packed(&triangles), p);
         assert!((w(v(0.5, 0.4, 0.3)) - 1.0).abs() < 1e-12);
         assert!(w(v(1.5, 0.4, 0.3)).abs() < 1e-12);
         assert!(w(v(0.5, 0.5, -3.0)).abs() < 1e-12);
+        // A vertex is no NaN (its three faces' triangles through it add nothing).
+        assert!(w(c[6]).is_finite());
+    }
+
+    /// The lanes give each triangle libm's angle to a few ulp, at every distance and in every
+    /// quadrant of the arctangent: 10 triangles (so the last pack has padding lanes) of a
+    /// crumpled strip, seen from 2,000 points from 1e-9 to 10 triangle sizes away. A wrong
+    /// quadrant or sign would be off by up to 2π; a padding lane with an angle, by its angle.
+    #[test]
+    fn lanes_match_one_atan2_per_triangle() {
+        let mut seed = 12345u64;
+        let mut rand = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut random3 = || Vec3::new(rand(), rand(), rand());
+        let triangles: Vec<[Vec3; 3]> = (0..10)
+            .map(|k| {
+                let base = Vec3::new(k as f64 * 0.3, 0.0, 0.0);
+                [base + random3(), base + random3(), base + random3()]
+            })
+            .collect();
+        let lanes = packed(&triangles);
+        for n in 0..2000 {
+            let t = triangles[n % 10];
+            let scale = 10f64.powf(-9.0 + 10.0 * (n as f64 / 2000.0));
+            let p = (t[0] + t[1] + t[2]) / 3.0 + random3() * scale;
+            let reference: Real = triangles.iter().map(|&t| solid_angle(p, t)).sum();
+            let w = winding_of(&lanes, p) * (4.0 * std::f64::consts::PI);
+            assert!(
+                (w - reference).abs() < 1e-12,
+                "at {p}: {w} against {reference}"
+            );
+        }
     }
 }
