@@ -17,9 +17,9 @@
 //! The triangles are summed four at a time, in lanes, with `wide`'s arctangent (Agner Fog's
 //! vector-class polynomial, within a few ulp of libm's) instead of one libm `atan2` each: off
 //! the surface `w` is an integer, so the sum's order and the last bits of each angle cannot
-//! move a sphere across `½`. The count at each output sample cost ~6 % of the capture scene's
-//! run (196 spheres, 160 triangles, every 100 steps); in lanes it costs a fraction of that
-//! (`docs/performance.md`).
+//! move a sphere across `½`. The count at each output sample was ~6 % of the capture scene's
+//! run (196 spheres, 160 triangles, every 100 steps); in lanes under half of that, the same
+//! counts (`docs/performance.md`).
 
 use rayon::prelude::*;
 use snare_engine::math::Lanes;
