@@ -300,7 +300,14 @@ fn main() -> ExitCode {
                     sim.state.n_dofs()
                 );
                 match sim.critical {
-                    Some(c) => println!(", explicit critical step {:.3e} s", c.dt),
+                    Some(c) if c.dt.is_finite() => {
+                        print!(", explicit critical step {:.3e} s", c.dt)
+                    }
+                    Some(_) => print!(", no thread to limit an explicit step"),
+                    None => {}
+                }
+                match sim.contact_step {
+                    Some(c) => println!(", penalty contact ({}) limit {:.3e} s", c.pair, c.dt),
                     None => println!(),
                 }
                 if let Some(note) = sim.step_note() {

@@ -17,7 +17,7 @@ use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::audit::{AuditState, EnergyAudit};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
 use snare_systems::contact::{ContactSystem, TunnelWatch};
-use snare_systems::critical::{CriticalStep, CriticalStepEstimator};
+use snare_systems::critical::{ContactStep, CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::implicit::NewtonCounters;
@@ -41,8 +41,12 @@ pub struct Simulation {
     pub assembler: Assembler,
     /// Time series recorded by the last run.
     pub series: TimeSeries,
-    /// The explicit critical step estimated at the initial state (dynamic scenes).
+    /// The explicit critical step of the threads estimated at the initial state (dynamic
+    /// scenes).
     pub critical: Option<CriticalStep>,
+    /// The explicit limit penalty contact sets (dynamic scenes with debris): a bound the
+    /// threads' estimate cannot see, since no contact is closed when it runs.
+    pub contact_step: Option<ContactStep>,
     estimator: Option<CriticalStepEstimator>,
     /// The net's deployment observer (scenes with a net).
     pub deployment: Option<DeploymentObserver>,
@@ -180,8 +184,11 @@ pub struct RunSummary {
     pub dofs: usize,
     /// Number of cable elements.
     pub elements: usize,
-    /// Explicit critical step at the initial state (s), dynamic runs.
+    /// Explicit critical step of the threads at the initial state (s), dynamic runs.
     pub critical_step_s: Option<f64>,
+    /// The explicit limit of penalty contact: which pair, `ω` (rad/s) and `2/ω` (s), dynamic
+    /// runs with debris.
+    pub contact_step: Option<ContactStep>,
     /// Smallest critical step seen during an explicit run (s), refreshed 20 times a run.
     pub critical_step_min_s: Option<f64>,
     /// Highest eigenfrequency at the initial state (rad/s), dynamic runs.
@@ -271,16 +278,21 @@ impl Simulation {
                 scene.contact.margin,
             ));
         }
-        let (mut estimator, mut critical) = (None, None);
+        let (mut estimator, mut critical, mut contact_step) = (None, None, None);
+        let penalty = scene.contact.penalty;
         // Only threads and bullets (the DOFs below the spheres') have a critical step to
         // estimate: a cloud alone gets none and no estimator (whose matrices span every DOF:
         // a fifth of the peak memory of a 100,000-sphere cloud).
         match &scene.solver {
             Solver::Dynamic(_) if state.particle_dofs().start == 0 => {
                 critical = Some(CriticalStep::UNBOUNDED);
+                contact_step = ContactStep::of(&state, penalty, 0.0);
             }
             Solver::Dynamic(d) => {
                 let mut est = CriticalStepEstimator::new(&state, &assembler)?;
+                if scene.debris.is_some() {
+                    contact_step = ContactStep::of(&state, penalty, est.thread_mobility());
+                }
                 let mut c = est.estimate(&state);
                 // Slack or folded threads are soft now and taut later: also estimate at the design
                 // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch
@@ -325,6 +337,26 @@ impl Simulation {
                 critical = Some(c);
             }
             Solver::Static(_) => {}
+        }
+        if let (Solver::Dynamic(d), Some(c)) = (&scene.solver, contact_step)
+            && d.integrator.is_explicit()
+            && d.dt > c.dt
+            && !d.force_step
+        {
+            bail!(
+                "solver.dt = {:e} s is above the explicit stability limit of penalty contact: a \
+                 {} contact (contact.penalty = {:e} N/m) oscillates at {:.4e} rad/s or faster, \
+                 which explicit steps follow only below 2/ω = {:.3e} s. Use solver.dt <= {:.2e} \
+                 s (0.9x the limit), a smaller contact.penalty, or an implicit integrator \
+                 (newmark, generalized_alpha), or set solver.force_step: true to run anyway (the \
+                 run is then stopped with a diagnosis when it blows up)",
+                d.dt,
+                c.pair,
+                penalty,
+                c.omega,
+                c.dt,
+                0.9 * c.dt
+            );
         }
         let deployment = scene.net.as_ref().map(|net| {
             let layout = net_layout(net, scene.threads.len());
@@ -372,6 +404,7 @@ impl Simulation {
             assembler,
             series: TimeSeries::default(),
             critical,
+            contact_step,
             estimator,
             deployment,
             snapshots: None,
@@ -383,20 +416,30 @@ impl Simulation {
         Self::from_scene(parse_scene(text, name)?).with_context(|| format!("scene {name}"))
     }
 
-    /// A note for an explicit run of a slack net above half the linear critical step, or
-    /// `None`. Threads that start slack and snap taut as the net unfolds are a stiffness that
-    /// switches on, which the linear estimate does not see: the paper's slack deployment and
-    /// capture gain energy from 0.5× and blow up at 0.64–0.76× of it (docs/reliability.md).
-    /// `snare check` prints it; the scene stays valid (the paper's own step, 0.51×, gets the
-    /// note: its deployment gains 3.7 % of its energy in 0.3 s).
+    /// Notes for an explicit run above half of a limit that is not the whole story, one a
+    /// line, or `None`:
+    /// - a slack net above half the threads' linear critical step. Threads that start slack
+    ///   and snap taut as the net unfolds are a stiffness that switches on, which the linear
+    ///   estimate does not see: the paper's slack deployment and capture gain energy from 0.5×
+    ///   and blow up at 0.64–0.76× of it (docs/reliability.md); the paper's own step, 0.51×,
+    ///   gets the note (its deployment gains 3.7 % of its energy in 0.3 s);
+    /// - above half the contact's limit ([`ContactStep`]), which is that of one contact:
+    ///   several on one body raise the frequency (a sphere cradled by a string at two points
+    ///   blows up at 0.9×, `tests/stability.rs`).
+    ///
+    /// `snare check` prints them; the scene stays valid.
     pub fn step_note(&self) -> Option<String> {
-        let (Solver::Dynamic(d), Some(c)) = (&self.scene.solver, self.critical.as_ref()) else {
+        let Solver::Dynamic(d) = &self.scene.solver else {
             return None;
         };
+        if !d.integrator.is_explicit() {
+            return None;
+        }
+        let mut notes = vec![];
         let slack =
             self.scene.thread.axial == AxialLaw::Slack && !self.state.elements.slots.is_empty();
-        (d.integrator.is_explicit() && slack && d.dt > 0.5 * c.dt).then(|| {
-            format!(
+        if let Some(c) = self.critical.filter(|c| slack && d.dt > 0.5 * c.dt) {
+            notes.push(format!(
                 "note: solver.dt = {:e} s is {:.2}x the linear critical step, and slack threads \
                  snapping taut are a stiffness that estimate does not see: the paper's slack \
                  deployment gains 3.7 % of its energy in 0.3 s at 0.51x and 0.26 % at 0.25x, and \
@@ -404,8 +447,20 @@ impl Simulation {
                 d.dt,
                 d.dt / c.dt,
                 0.25 * c.dt
-            )
-        })
+            ));
+        }
+        if let Some(c) = self.contact_step.filter(|c| d.dt > 0.5 * c.dt) {
+            notes.push(format!(
+                "note: solver.dt = {:e} s is {:.2}x the {} contact's explicit limit, which is \
+                 that of one contact: several on one body raise the frequency (a sphere resting \
+                 on a string at two points blows up at 0.9x); use solver.dt <= {:.2e} s (0.5x)",
+                d.dt,
+                d.dt / c.dt,
+                c.pair,
+                0.5 * c.dt
+            ));
+        }
+        (!notes.is_empty()).then(|| notes.join("\n"))
     }
 
     /// Load, validate and build from a RON file.
@@ -627,6 +682,7 @@ impl Simulation {
             dofs: self.state.n_dofs(),
             elements: self.state.elements.slots.len(),
             critical_step_s: self.critical.map(|c| c.dt),
+            contact_step: self.contact_step,
             critical_step_min_s: report.critical_min,
             omega_max_rad_s: self.critical.map(|c| c.omega_max),
             newton_iterations: report.newton.map(|n| n.total_iterations),
@@ -925,28 +981,46 @@ impl Simulation {
         dt: f64,
         critical: Option<f64>,
     ) -> String {
-        let advice = match (&self.scene.solver, critical) {
-            (Solver::Dynamic(d), Some(c)) if d.integrator.is_explicit() && dt > 0.9 * c => {
+        // The tighter of the threads' linear limit and the contact's.
+        // Each with what its linearization does not see, and a remedy of its own.
+        let threads = critical.filter(|c| c.is_finite()).map(|c| {
+            let unseen = "slack threads snapping taut, contact onsets";
+            (c, "the explicit critical step".to_string(), unseen, "")
+        });
+        let contact = self.contact_step.map(|c| {
+            let what = format!("the {} contact's explicit limit", c.pair);
+            let unseen = "several contacts on one body, slack threads snapping taut";
+            (c.dt, what, unseen, ", lower contact.penalty")
+        });
+        let limit = [threads, contact]
+            .into_iter()
+            .flatten()
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let advice = match (&self.scene.solver, limit) {
+            (Solver::Dynamic(d), Some((c, what, _, penalty)))
+                if d.integrator.is_explicit() && dt > 0.9 * c =>
+            {
                 format!(
-                    "the explicit critical step is about {c:.3e} s (dt/critical = {:.2}): \
-                     reduce solver.dt below {:.2e} s or use an implicit integrator",
+                    "{what} is about {c:.3e} s (dt/critical = {:.2}): reduce solver.dt below \
+                     {:.2e} s{penalty} or use an implicit integrator",
                     dt / c,
                     0.9 * c
                 )
             }
-            // Below the linear limit the energy came from what a linearization does not see:
+            // Below the linear limits the energy came from what a linearization does not see:
             // slack threads snapping taut (a stiffness that switches on), contact onsets. The
             // paper's slack deployment gains energy steadily at 0.5–0.64× and blows up at 0.76×
             // (docs/reliability.md): advising "below 0.9×" there would send the user round in
             // circles.
-            (Solver::Dynamic(d), Some(c)) if d.integrator.is_explicit() => format!(
-                "dt is within the explicit critical step of about {c:.3e} s (dt/critical = \
-                 {:.2}), so the energy came from what that linear limit does not see (slack \
-                 threads snapping taut, contact onsets): halve solver.dt (to {:.2e} s) or use \
-                 an implicit integrator",
-                dt / c,
-                0.5 * dt
-            ),
+            (Solver::Dynamic(d), Some((c, what, unseen, _))) if d.integrator.is_explicit() => {
+                format!(
+                    "dt is within {what} of about {c:.3e} s (dt/critical = {:.2}), so the energy \
+                 came from what that linear limit does not see ({unseen}): halve solver.dt (to \
+                 {:.2e} s) or use an implicit integrator",
+                    dt / c,
+                    0.5 * dt
+                )
+            }
             _ => "reduce solver.dt, add damping, or check loads, supports and material values"
                 .to_string(),
         };

@@ -1,7 +1,9 @@
 //! The speed–accuracy trade, measured: a work–precision study of one dynamic scene.
 //!
 //! Every integrator runs the scene at a ladder of steps (explicit ones up to 0.9× the critical
-//! step of the consistent mass, 1.8× with the lumped mass, implicit ones far beyond it); each run's error is the largest node position difference
+//! step of the consistent mass, 1.8× with the lumped mass, implicit ones far beyond it; the
+//! critical step is the threads' or, if shorter, penalty contact's, and a rung above either
+//! limit is run and measured, not refused); each run's error is the largest node position difference
 //! at the final time from a reference run (velocity Verlet at 1/20 of the critical step, or
 //! finer if the ladder needs it), and its work is its wall time. Steps divide the duration
 //! exactly, so every run ends at the same time.
@@ -68,6 +70,7 @@ fn run_once(
     d.mass = mass;
     d.dt = dt;
     d.output_every = 100;
+    d.force_step = true;
     let mut sim = Simulation::from_scene(scene)?;
     let start = Instant::now();
     let (newton, failure) = match sim.run() {
@@ -109,16 +112,20 @@ pub fn study(scene: &Scene) -> Result<Vec<TradeoffRow>> {
         bail!("the trade-off study needs a dynamic scene (solver: dynamic(...))");
     };
     let duration = d.duration;
-    let critical = Simulation::from_scene({
+    let probe = Simulation::from_scene({
         let mut s = scene.clone();
         if let Solver::Dynamic(d) = &mut s.solver {
             d.integrator = Integrator::Newmark;
         }
         s
-    })?
-    .critical
-    .map(|c| c.dt)
-    .unwrap_or(f64::INFINITY);
+    })?;
+    let critical = [
+        probe.critical.map(|c| c.dt),
+        probe.contact_step.map(|c| c.dt),
+    ]
+    .into_iter()
+    .flatten()
+    .fold(f64::INFINITY, f64::min);
     if !critical.is_finite() {
         bail!("the scene has no stiffness: nothing limits the step, no trade to measure");
     }

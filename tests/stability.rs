@@ -5,6 +5,7 @@ use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
 use snare::engine::state::State;
 use snare::simulation::RunFailed;
+use snare::systems::critical::ContactPair;
 use snare::systems::stepper::Stepper;
 
 /// A 4 m paper thread pinned at one end, released horizontally under gravity: the axial modes
@@ -341,4 +342,128 @@ fn verlet_energy_does_not_drift_over_a_hundred_thousand_steps() {
     );
     assert!(worst < 3e-5, "{worst:e}");
     assert!(drift.abs() < 1e-6, "{drift:e}");
+}
+
+/// A 1 kg sphere dropped onto a string (two threads of 1 m, 8 elements each, EA = 100 N,
+/// ρA = 1 g/m, knotted at the middle, each with its own gradient there, pinned at the ends)
+/// comes to rest on it at two points beside the knot. The threads' own linear limit is
+/// 8.3e-5 s; the contact's, the knot's mobility against p = 1e6 N/m, is ten times shorter,
+/// and no estimate of the threads alone sees it (no contact is closed at the start).
+fn string_under_a_sphere(dt: f64, duration: f64, force: bool) -> Scene {
+    let text = format!(
+        r#"Scene(
+        name: "string",
+        thread: ThreadModel(section: properties(ea: 1e2, ei: 0.0, rho_a: 1e-3, radius: 0.001), bending: none),
+        threads: [
+            ThreadSpec(start: (-1.0, 0.0, 0.0), end: (0.0, 0.0, 0.0), elements: 8),
+            ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8),
+        ],
+        supports: [
+            Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
+            Support(at: NodeRef(thread: 1, node: 8), kind: pinned),
+        ],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 0.1012), radius: 0.1, mass: 1.0)),
+        contact: ContactSpec(penalty: 1e6),
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: {dt:e}, duration: {duration:e},
+                                      output_every: 100, force_step: {force})),
+    )"#
+    );
+    parse_scene(&text, "string").unwrap()
+}
+
+/// The contact's limit (`ContactStep`: `ω² = p (μ_knot + 1/m)`, a lower bound on the
+/// frequency in contact) against the exact knot mobility, 6.92424/(ρA l) from the dense
+/// inverse of the whole mass (numpy, 2,001 points an element): ω = 2.35361e5 rad/s, the bound
+/// within 1 % below it. Then what it is for: at 0.5× the sphere rests on the string with the
+/// energy kept to 1e-3; at 1.5× an explicit run is refused by name, and forced, it blows up
+/// with a diagnosis that blames the contact's limit and names the sphere; at 0.9× (two
+/// contacts on the sphere, so a frequency above the one-contact bound) it blows up too, which
+/// is what `snare check`'s note above 0.5× says.
+#[test]
+fn penalty_contact_has_an_explicit_limit_that_is_checked() {
+    let probe = Simulation::from_scene(string_under_a_sphere(1.0, 1.0, true)).unwrap();
+    let c = probe.contact_step.expect("a contact limit");
+    let threads = probe.critical.unwrap().dt;
+    println!("contact {c:?}, threads' critical step {threads:.4e} s");
+    assert_eq!(c.pair, ContactPair::ThreadSphere);
+    let exact = 2.353613e5;
+    assert!(c.omega <= exact && c.omega >= 0.99 * exact, "{}", c.omega);
+    assert!(threads > 5.0 * c.dt);
+
+    let mut sim = Simulation::from_scene(string_under_a_sphere(0.5 * c.dt, 0.3, false)).unwrap();
+    let summary = sim.run().unwrap();
+    assert!(summary.audit.unwrap().relative_error.abs() < 1e-3);
+    assert_eq!(summary.contact_step, Some(c));
+    assert!(sim.step_note().is_none());
+
+    let refused = Simulation::from_scene(string_under_a_sphere(1.5 * c.dt, 0.3, false));
+    let message = format!("{:#}", refused.err().expect("1.5x must be refused"));
+    for needle in [
+        "stability limit of penalty contact",
+        "thread–sphere",
+        "contact.penalty",
+    ] {
+        assert!(message.contains(needle), "{needle:?}: {message}");
+    }
+    let mut forced = Simulation::from_scene(string_under_a_sphere(1.5 * c.dt, 0.3, true)).unwrap();
+    blow_up(
+        &mut forced,
+        "the string at 1.5x the contact's limit",
+        &[
+            "the thread–sphere contact's explicit limit",
+            "dt/critical = 1.50",
+            "lower contact.penalty",
+            "fastest sphere: 0",
+        ],
+    );
+
+    let mut near = Simulation::from_scene(string_under_a_sphere(0.9 * c.dt, 0.5, false)).unwrap();
+    assert!(
+        near.step_note()
+            .unwrap()
+            .contains("0.90x the thread–sphere contact's")
+    );
+    blow_up(
+        &mut near,
+        "the string at 0.9x",
+        &["dt/critical = 0.90", "halve solver.dt"],
+    );
+}
+
+/// A cloud alone has no thread to estimate, but its contacts have a limit: two 0.1 kg spheres
+/// at p = 1e6 N/m oscillate at `ω = √(2p/m)` = 4,472 rad/s (PHYSICS.md §4: `dt < 2/ω`,
+/// 4.5e-4 s). An explicit step above it is refused, naming the pair.
+#[test]
+fn a_cloud_alone_is_limited_by_its_contacts() {
+    let scene = |dt: f64| {
+        let text = format!(
+            r#"Scene(
+            name: "pair",
+            debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 2, spacing: 0.35,
+                                                layer_spacing: 1.0, distance: 0.0), radius: 0.15, mass: 0.1)),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: {dt:e}, duration: 1e-2)),
+        )"#
+        );
+        Simulation::from_scene(parse_scene(&text, "pair").unwrap())
+    };
+    let sim = scene(1e-5).unwrap();
+    let c = sim.contact_step.unwrap();
+    let omega = (2.0 * 1e6 / 0.1f64).sqrt();
+    assert_eq!(c.pair, ContactPair::SphereSphere);
+    assert!((c.omega - omega).abs() < 1e-12 * omega && (c.dt - 2.0 / omega).abs() < 1e-15);
+    assert!(sim.critical.unwrap().dt.is_infinite() && sim.step_note().is_none());
+    let message = format!(
+        "{:#}",
+        scene(5e-4).err().expect("above 2/ω must be refused")
+    );
+    assert!(message.contains("sphere–sphere contact"), "{message}");
+    assert!(
+        scene(3e-4)
+            .unwrap()
+            .step_note()
+            .unwrap()
+            .contains("0.67x the sphere–sphere")
+    );
 }

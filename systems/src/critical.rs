@@ -21,7 +21,10 @@
 
 use crate::assembly::{Assembler, Jacobians};
 use crate::linear::{MassSolver, SolveError};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
 use snare_engine::Real;
+use snare_engine::ancf::shape::Shape;
 use snare_engine::state::State;
 
 /// One estimate.
@@ -46,6 +49,79 @@ impl CriticalStep {
         dt: Real::INFINITY,
         iterations: 0,
     };
+}
+
+/// The two bodies of a penalty contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactPair {
+    /// Two spheres.
+    SphereSphere,
+    /// A point of a thread element and a sphere.
+    ThreadSphere,
+}
+
+impl std::fmt::Display for ContactPair {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ContactPair::SphereSphere => "sphere–sphere",
+            ContactPair::ThreadSphere => "thread–sphere",
+        })
+    }
+}
+
+/// The explicit stability limit that a penalty contact sets, which the linear estimate of
+/// the threads ([`CriticalStepEstimator`]) cannot see: no contact is closed when it runs.
+///
+/// A contact is a spring of stiffness `p` along the normal `n` between two points; with the
+/// force direction `g` (`n` at one point, `−n` at the other) the stiffness is `p g gᵀ` and
+/// `x = M⁻¹ g` in Rayleigh's quotient gives `λ_max(M⁻¹ (K + p g gᵀ)) ≥ p gᵀ M⁻¹ g` for any
+/// `K ⪰ 0`. So `ω² = p (μ_a + μ_b)`, with `μ` the mobility of each point (`1/m` for a sphere,
+/// `sᵀ m⁻¹ s` for the point `ξ` of an element with shape functions `s`, `m` the threads'
+/// slot-level mass: PHYSICS.md §4's "stability facts"), is a *lower* bound on the highest
+/// frequency of the scene in that contact, and an explicit step above `2/ω` is unstable in
+/// every such contact (Verlet's limit for the linear spring). Several contacts on one body (a
+/// packed cloud) raise the frequency further: a chain of spheres by `√2`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ContactStep {
+    /// Which contact sets the limit (the most mobile pair).
+    pub pair: ContactPair,
+    /// `ω = √(p (μ_a + μ_b))` (rad/s).
+    pub omega: Real,
+    /// `2/ω` (s).
+    pub dt: Real,
+}
+
+impl ContactStep {
+    /// The limit of penalty `penalty` over the contacts `st` can close: the two lightest
+    /// spheres, and the lightest sphere against the most mobile point of a thread
+    /// (`thread_mobility`, [`CriticalStepEstimator::thread_mobility`]; 0 without elements).
+    /// `None` when no contact can close (fewer than two spheres and no thread to touch).
+    pub fn of(st: &State, penalty: Real, thread_mobility: Real) -> Option<Self> {
+        let mut light = (Real::INFINITY, Real::INFINITY);
+        for &s in &st.particles.slots {
+            let m = st.lumped_mass[s as usize];
+            if m < light.0 {
+                light = (m, light.0);
+            } else if m < light.1 {
+                light.1 = m;
+            }
+        }
+        let spheres = (light.1.is_finite())
+            .then(|| (ContactPair::SphereSphere, 1.0 / light.0 + 1.0 / light.1));
+        let thread = (light.0.is_finite() && thread_mobility > 0.0)
+            .then(|| (ContactPair::ThreadSphere, thread_mobility + 1.0 / light.0));
+        let (pair, mobility) = [spheres, thread]
+            .into_iter()
+            .flatten()
+            .max_by(|a, b| a.1.total_cmp(&b.1))?;
+        let omega = (penalty * mobility).sqrt();
+        Some(ContactStep {
+            pair,
+            omega,
+            dt: 2.0 / omega,
+        })
+    }
 }
 
 /// Power iteration on `M⁻¹ K` with its buffers; the last eigenvector warm-starts the next call.
@@ -105,6 +181,77 @@ impl CriticalStepEstimator {
             tolerance: 1e-6,
             max_iterations: 500,
         })
+    }
+
+    /// Points of an element at which [`CriticalStepEstimator::thread_mobility`] evaluates its
+    /// mobility: `ξ = k/16`. The mobility is a polynomial of degree 6 in `ξ`, largest at a free
+    /// end or inside an element: on a free chain of 8 elements these points find the ends'
+    /// maxima exactly and the inner elements' within 0.8 % (against 2,001 points), which moves
+    /// `2/ω` by under 0.4 %.
+    const MOBILITY_POINTS: usize = 17;
+
+    /// The most mobile point of the threads: a lower bound (1/kg) on the largest mobility
+    /// `sᵀ m⁻¹ s` of a point of an element (0 without elements), how fast a unit force there
+    /// accelerates it ([`ContactStep`]). Rayleigh's quotient again: for any `x`, `gᵀ m⁻¹ g ≥
+    /// (gᵀ x)² / (xᵀ m x)`, and over the `x` that vanish outside a set of slots `P` its largest
+    /// value is `gᵀ m_P⁻¹ g`, with `m_P` the block of the threads' whole mass on `P`: the
+    /// mobility with everything outside `P` held still. `P` is the element's patch, its slots
+    /// and those of every element that shares one (at a knot, the crossing thread's elements
+    /// with their own gradients: with only the element's own slots, a knot of two threads
+    /// came out 2.6× too heavy). A small dense factor an element instead of a solve with the
+    /// whole mass per slot (which took 1.9 s for the 3,280 elements of the scale study's
+    /// net). On a free chain of 8 elements the bound is within 0.3 % of the exact mobility
+    /// (`tests` below). Fixed slots take no force and are left out.
+    pub fn thread_mobility(&self) -> Real {
+        let st = &self.threads;
+        let pattern = &self.asm.pattern;
+        let free = |s: &u32| !st.fixed[3 * *s as usize];
+        // The elements of each slot.
+        let mut of_slot = vec![vec![]; st.n_slots()];
+        for (e, slots) in st.elements.slots.iter().enumerate() {
+            slots.iter().for_each(|&s| of_slot[s as usize].push(e));
+        }
+        // An element's largest mobility.
+        let element = |e: usize| {
+            let slots = st.elements.slots[e];
+            let mut patch: Vec<u32> = (slots.iter())
+                .flat_map(|&s| &of_slot[s as usize])
+                .flat_map(|&near| st.elements.slots[near])
+                .filter(free)
+                .collect();
+            patch.sort_unstable();
+            patch.dedup();
+            let entry = |i: usize, j: usize| {
+                (pattern.block(patch[i], patch[j]))
+                    .map_or(0.0, |b| self.mass[pattern.slot_index(b)])
+            };
+            let n = patch.len();
+            // A principal block of the (factored, so positive definite) mass is positive
+            // definite: the factor cannot fail but for a mass beyond f64's range.
+            let Ok(llt) = Mat::from_fn(n, n, entry).llt(Side::Lower) else {
+                return 0.0;
+            };
+            // Columns of `m_P⁻¹` at the element's free slots.
+            let at = slots.map(|s| patch.binary_search(&s).ok());
+            let mut columns = Mat::from_fn(n, 4, |i, k| Real::from(u8::from(at[k] == Some(i))));
+            llt.solve_in_place(&mut columns);
+            let l = st.element_kinds[st.elements.kind[e] as usize].cable.length;
+            let mobility = |i: usize| {
+                let s = Shape::at(i as Real / (Self::MOBILITY_POINTS - 1) as Real, l).s;
+                let row = |j: usize, r: usize| {
+                    s[j] * (0..4).map(|k| columns[(r, k)] * s[k]).sum::<Real>()
+                };
+                (0..4)
+                    .filter_map(|j| at[j].map(|r| row(j, r)))
+                    .sum::<Real>()
+            };
+            (0..Self::MOBILITY_POINTS)
+                .map(mobility)
+                .fold(0.0, Real::max)
+        };
+        // Independent elements, a maximum: the same bits in any order, on any thread count.
+        let chunk = |r: std::ops::Range<usize>| r.map(element).fold(0.0, Real::max);
+        crate::par::reduce(st.elements.slots.len(), 64, 0.0, chunk, Real::max)
     }
 
     /// The power iterate, which warm-starts the next estimate (what a checkpoint saves).
@@ -186,5 +333,101 @@ impl CriticalStepEstimator {
             dt: 2.0 * ((1.0 + zeta * zeta).sqrt() - zeta) / omega,
             iterations,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::schedule::Schedule;
+    use snare_engine::build::build_world;
+    use snare_engine::scene::parse_scene;
+
+    /// The threads' mobility bound of a scene of straight threads (`ρA = 2 kg/m`, 0.5 m
+    /// elements: `ρA l = 1 kg`) and its state.
+    fn mobility(threads: &str, supports: &str) -> Real {
+        let text = format!(
+            r#"Scene(
+                name: "mobility",
+                thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 2.0, radius: 0.001)),
+                threads: [{threads}],
+                supports: [{supports}],
+                solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
+            )"#
+        );
+        let scene = parse_scene(&text, "mobility").unwrap();
+        let st = State::pack(&build_world(&scene));
+        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(&scene));
+        CriticalStepEstimator::new(&st, &asm)
+            .unwrap()
+            .thread_mobility()
+    }
+
+    /// A free element alone is its own patch, so the bound is exact: the consistent mass's
+    /// end mobility `(M_e⁻¹)₀₀ = 16/(ρA l)` (the cubic-Hermite mass `ρA l/420 [156 …]`).
+    #[test]
+    fn a_free_element_has_the_closed_form_end_mobility() {
+        let mu = mobility(
+            "ThreadSpec(start: (0.0, 0.0, 0.0), end: (0.5, 0.0, 0.0), elements: 1)",
+            "",
+        );
+        assert!((mu - 16.0).abs() < 1e-12 * 16.0, "{mu}");
+    }
+
+    /// Against the exact largest mobility (the dense inverse of the whole assembled mass, at
+    /// 2,001 points an element, computed apart in numpy): a free chain of 8 elements, 13.8485
+    /// at its ends, and two threads of 4 knotted end to end, each with its own gradient at the
+    /// knot, their far ends pinned, 6.9245 at the knot. The patch bound is below each and
+    /// within 0.3 % and 0.7 %; the element's own slots alone would give 13.68 and 2.62.
+    #[test]
+    fn the_patch_bound_is_close_below_the_exact_mobility() {
+        let chain = mobility(
+            "ThreadSpec(start: (0.0, 0.0, 0.0), end: (4.0, 0.0, 0.0), elements: 8)",
+            "",
+        );
+        let knot = mobility(
+            "ThreadSpec(start: (0.0, 0.0, 0.0), end: (2.0, 0.0, 0.0), elements: 4),
+             ThreadSpec(start: (2.0, 0.0, 0.0), end: (4.0, 0.0, 0.0), elements: 4)",
+            "Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
+             Support(at: NodeRef(thread: 1, node: 4), kind: pinned)",
+        );
+        println!("chain {chain}, knot {knot}");
+        for (mu, exact, within) in [(chain, 13.848484665, 3e-3), (knot, 6.924497168, 7e-3)] {
+            assert!(
+                mu <= exact && mu >= (1.0 - within) * exact,
+                "{mu} against {exact}"
+            );
+        }
+    }
+
+    /// The limit of the two lightest spheres (`ω² = p (1/m_a + 1/m_b)`), or of the lightest
+    /// against a thread's most mobile point when that is the faster; nothing to touch, none.
+    #[test]
+    fn the_contact_limit_takes_the_most_mobile_pair() {
+        let text = r#"Scene(
+            name: "cloud",
+            debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 1.0,
+                                                layer_spacing: 1.0, distance: 0.0), radius: 0.1, mass: 0.3)),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
+        )"#;
+        let mut st = State::pack(&build_world(&parse_scene(text, "cloud").unwrap()));
+        for (&s, m) in st.particles.slots.clone().iter().zip([0.3, 0.1, 0.2]) {
+            st.lumped_mass[s as usize] = m;
+        }
+        let p = 1e6;
+        let spheres = ContactStep::of(&st, p, 0.0).unwrap();
+        let omega = (p * (1.0 / 0.1 + 1.0 / 0.2)).sqrt();
+        assert_eq!(spheres.pair, ContactPair::SphereSphere);
+        assert!((spheres.omega - omega).abs() < 1e-12 * omega);
+        assert!((spheres.dt - 2.0 / omega).abs() < 1e-12 * spheres.dt);
+        let thread = ContactStep::of(&st, p, 20.0).unwrap();
+        assert_eq!(thread.pair, ContactPair::ThreadSphere);
+        assert!((thread.omega - (p * 30.0f64).sqrt()).abs() < 1e-9 * thread.omega);
+        st.particles.slots.truncate(1);
+        assert!(ContactStep::of(&st, p, 0.0).is_none());
+        assert_eq!(
+            ContactStep::of(&st, p, 20.0).unwrap().pair,
+            ContactPair::ThreadSphere
+        );
     }
 }

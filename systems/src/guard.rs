@@ -102,14 +102,16 @@ impl EnergyGuard {
     }
 }
 
-/// Where a failing state is worst: the element with the largest (or a non-finite) strain energy
-/// and the position slot with the largest (or a non-finite) speed.
+/// Where a failing state is worst: the element with the largest (or a non-finite) strain
+/// energy, the thread node and the sphere with the largest (or a non-finite) speed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hotspot {
     /// Thread, element index along it, and that element's strain energy (J).
     pub element: Option<(usize, usize, Real)>,
     /// Thread, node index along it, position (m) and speed (m/s) of the fastest node.
     pub node: Option<(usize, usize, Vec3, Real)>,
+    /// Index, centre (m) and speed (m/s) of the fastest sphere.
+    pub sphere: Option<(usize, Vec3, Real)>,
 }
 
 impl std::fmt::Display for Hotspot {
@@ -126,8 +128,14 @@ impl std::fmt::Display for Hotspot {
                 x.x, x.y, x.z
             ));
         }
+        if let Some((k, x, s)) = self.sphere {
+            parts.push(format!(
+                "fastest sphere: {k} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
+                x.x, x.y, x.z
+            ));
+        }
         if parts.is_empty() {
-            return write!(f, "no element or node to blame");
+            return write!(f, "no element, node or sphere to blame");
         }
         write!(f, "{}", parts.join("; "))
     }
@@ -164,5 +172,16 @@ pub fn hotspot(st: &State) -> Hotspot {
             }
         }
     }
-    Hotspot { element, node }
+    let mut sphere: Option<(usize, Vec3, Real)> = None;
+    for (k, &s) in st.particles.slots.iter().enumerate() {
+        let speed = State::slot(&st.v, s).length();
+        if sphere.is_none_or(|(_, _, w)| worse(speed, w)) {
+            sphere = Some((k, State::slot(&st.q, s), speed));
+        }
+    }
+    Hotspot {
+        element,
+        node,
+        sphere,
+    }
 }
