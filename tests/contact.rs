@@ -2,6 +2,8 @@
 //! sphere's weight, a sphere sliding along a thread across element ends, momentum and energy
 //! through contact, and explicit against implicit as the step shrinks.
 
+mod common;
+
 use snare::Simulation;
 use snare::engine::Vec3;
 use snare::engine::scene::{Integrator, Solver, parse_scene};
@@ -66,23 +68,12 @@ fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
 /// penalty force off by its factor would move the sag by the penetration, the tension by %).
 #[test]
 fn string_under_a_sphere_matches_the_closed_form() {
-    let text = r#"Scene(
-        name: "string",
-        thread: ThreadModel(section: properties(ea: 1e4, ei: 0.0, rho_a: 1e-9, radius: 0.001), bending: none),
-        threads: [
-            ThreadSpec(start: (-1.0, 0.0, 0.0), end: (0.0, 0.0, 0.0), elements: 8),
-            ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8),
-        ],
-        supports: [
-            Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
-            Support(at: NodeRef(thread: 1, node: 8), kind: pinned),
-        ],
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
-                                            layer_spacing: 1.0, distance: 1.0), radius: 0.1, mass: 1.0)),
-        gravity: uniform(g: (0.0, 0.0, -9.81)),
-        solver: static(StaticSolver(load_steps: 10)),
-    )"#;
-    let mut sim = Simulation::from_ron_str(text, "string").unwrap();
+    let text = common::string_under_a_sphere(
+        "properties(ea: 1e4, ei: 0.0, rho_a: 1e-9, radius: 0.001)",
+        1.0,
+        "solver: static(StaticSolver(load_steps: 10)),",
+    );
+    let mut sim = Simulation::from_ron_str(&text, "string").unwrap();
     let a = 1.01;
     let st = &mut sim.state;
     // Stretch along x: positions and gradients alike.

@@ -1,6 +1,8 @@
 //! Stability at the extremes (issue 3) with the paper's thread (E = 131 GPa, d = 1 mm,
 //! ρ = 1440 kg/m³, c = √(E/ρ) ≈ 9,540 m/s), and the conservation laws of the free thread.
 
+mod common;
+
 use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
 use snare::engine::state::State;
@@ -350,25 +352,15 @@ fn verlet_energy_does_not_drift_over_a_hundred_thousand_steps() {
 /// 8.3e-5 s; the contact's, the knot's mobility against p = 1e6 N/m, is ten times shorter,
 /// and no estimate of the threads alone sees it (no contact is closed at the start).
 fn string_under_a_sphere(dt: f64, duration: f64, force: bool) -> Scene {
-    let text = format!(
-        r#"Scene(
-        name: "string",
-        thread: ThreadModel(section: properties(ea: 1e2, ei: 0.0, rho_a: 1e-3, radius: 0.001), bending: none),
-        threads: [
-            ThreadSpec(start: (-1.0, 0.0, 0.0), end: (0.0, 0.0, 0.0), elements: 8),
-            ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8),
-        ],
-        supports: [
-            Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
-            Support(at: NodeRef(thread: 1, node: 8), kind: pinned),
-        ],
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
-                                            layer_spacing: 1.0, distance: 0.1012), radius: 0.1, mass: 1.0)),
-        contact: ContactSpec(penalty: 1e6),
-        gravity: uniform(g: (0.0, 0.0, -9.81)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: {dt:e}, duration: {duration:e},
-                                      output_every: 100, force_step: {force})),
-    )"#
+    let text = common::string_under_a_sphere(
+        "properties(ea: 1e2, ei: 0.0, rho_a: 1e-3, radius: 0.001)",
+        0.1012,
+        &format!(
+            "contact: ContactSpec(penalty: 1e6),
+             solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: {dt:e},
+                                           duration: {duration:e}, output_every: 100,
+                                           force_step: {force})),"
+        ),
     );
     parse_scene(&text, "string").unwrap()
 }

@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-/// A fresh, empty scratch folder for test `name` of this process.
+/// A fresh, empty scratch folder for test `name` of this process (not every test crate uses
+/// every helper).
+#[allow(dead_code)]
 pub fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("snare-test-{name}-{}", std::process::id()));
     std::fs::remove_dir_all(&dir).ok();
@@ -44,4 +46,32 @@ pub fn dem_lattice(dir: &std::path::Path, [nx, ny, nz]: [usize; 3], steps: usize
     );
     std::fs::write(&scene, text).unwrap();
     scene
+}
+
+/// A string of two 1 m threads of 8 elements knotted at the middle (each keeps its own gradient
+/// there, so the string may kink), pinned at x = ±1 m, and a 1 kg sphere (R = 0.1 m) `distance`
+/// above the knot under g = 9.81 m/s²: the scene's text, the threads' section `section` (no
+/// bending), `rest` its remaining fields (contact, solver). Used by `tests/contact.rs` (the
+/// sphere resting on it, against the closed form) and `tests/stability.rs` (contact's
+/// explicit limit).
+#[allow(dead_code)]
+pub fn string_under_a_sphere(section: &str, distance: f64, rest: &str) -> String {
+    format!(
+        r#"Scene(
+        name: "string",
+        thread: ThreadModel(section: {section}, bending: none),
+        threads: [
+            ThreadSpec(start: (-1.0, 0.0, 0.0), end: (0.0, 0.0, 0.0), elements: 8),
+            ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 8),
+        ],
+        supports: [
+            Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
+            Support(at: NodeRef(thread: 1, node: 8), kind: pinned),
+        ],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: {distance:?}), radius: 0.1, mass: 1.0)),
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        {rest}
+    )"#
+    )
 }
