@@ -479,9 +479,9 @@ pub struct DynamicSolver {
     /// `consistent`.
     #[serde(default)]
     pub mass: MassMatrix,
-    /// Run an explicit integrator even when `dt` is above the estimated critical step (the run
-    /// is then watched for blow-up and stopped with a diagnosis). Default: false, such a scene
-    /// is refused.
+    /// Run an explicit integrator even when `dt` is above the estimated critical step or the
+    /// limit penalty contact sets (the run is then watched for blow-up and stopped with a
+    /// diagnosis). Default: false, such a scene is refused.
     #[serde(default)]
     pub force_step: bool,
     /// Newton's method of the implicit integrators: `modified` (the factored Newton matrix is
