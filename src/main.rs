@@ -135,6 +135,7 @@ fn progress_bar(quiet: bool) -> ProgressBar {
 }
 
 fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Result<ExitCode> {
+    snare::output::ready_dir(&out)?;
     if let Some(every_s) = options.checkpoint_every {
         sim.checkpoints = Some(CheckpointPlan {
             every_s,
@@ -231,6 +232,7 @@ fn resume(checkpoint: PathBuf, options: RunOptions) -> Result<ExitCode> {
 
 fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
     let parsed = snare::engine::scene::load_scene_file(&scene)?;
+    snare::output::ready_dir(&out)?;
     let rows = snare::tradeoff::study(&parsed)?;
     let csv = snare::tradeoff::to_csv(&rows);
     snare::output::write_atomic(&out.join("tradeoff.csv"), csv.as_bytes())?;
@@ -242,6 +244,7 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
 
 fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Result<ExitCode> {
     let (parsed, base) = snare::sweep::load(&study)?;
+    snare::output::ready_dir(&out)?;
     let results = snare::sweep::run(&parsed, &base, &out, shard)?;
     print!("{}", snare::sweep::table(&parsed, &results));
     eprintln!("wrote {}", out.display());

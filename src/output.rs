@@ -17,6 +17,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Make sure the folder `dir` exists and takes files, before a run that writes there at its
+/// end: create it, write a probe file and remove it. A folder that cannot be written then
+/// fails the command at once, not after hours of stepping whose results it cannot keep.
+pub fn ready_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating the output folder {}", dir.display()))?;
+    let probe = dir.join(format!(".probe{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("writing into the output folder {}", dir.display()))?;
+    std::fs::remove_file(&probe).ok();
+    Ok(())
+}
+
 /// Let `write` create a temporary file beside `path`, then rename it over `path` (for writers
 /// that want a path, such as the PNG encoder).
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {

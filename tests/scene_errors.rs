@@ -94,6 +94,26 @@ fn meaning_errors_name_path_value_and_range() {
             "loads[0].force",
             "finite",
         ),
+        // A mass per length that would underflow the mass matrix, given or derived; a huge
+        // value shown in exponent form, not as 301 digits.
+        (
+            GOOD.replace("rho_a: 1.0", "rho_a: 1e-300"),
+            "thread.section.rho_a: 1e-300",
+            "[1e-15, 1e6]",
+        ),
+        (
+            GOOD.replace(
+                "properties(ea: 1e6, ei: 1.0, rho_a: 1.0)",
+                "circular(young: 1e9, diameter: 1e-200, density: 1440.0)",
+            ),
+            "thread.section: density 1440 kg/m³ and diameter 1e-200 m",
+            "below the allowed 1e-15 kg/m",
+        ),
+        (
+            GOOD.replace("ea: 1e6", "ea: 1e300"),
+            "thread.section.ea: 1e300 is",
+            "(0e0, 1e15]",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();
@@ -137,6 +157,40 @@ fn check_command_exits_2_on_an_invalid_scene_and_0_on_a_valid_one() {
         .output()
         .unwrap();
     assert_eq!(ok.status.code(), Some(0));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// An output folder that cannot be written is an error before the run, not after it (the
+/// run's results would be lost): here a "folder" inside a plain file. A missing scene file is
+/// named with its cause, once.
+#[test]
+fn an_unwritable_output_folder_or_a_missing_scene_fails_at_once() {
+    let dir = std::env::temp_dir().join(format!("snare-unwritable-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["run", "scenes/pendulum.ron", "--quiet", "--out"])
+        .arg(file.join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("creating the output folder"), "{stderr}");
+    assert!(
+        out.stdout.is_empty(),
+        "it ran: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let missing = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["check"])
+        .arg(dir.join("missing.ron"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(missing.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("missing.ron: cannot read"), "{stderr}");
+    assert_eq!(stderr.matches("(os error").count(), 1, "{stderr}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

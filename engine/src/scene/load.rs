@@ -9,12 +9,13 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read: {cause}")]
     Io {
         /// The file.
         file: String,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause, in the message (not also a `source`, which error chains would print a
+        /// second time).
+        cause: std::io::Error,
     },
     /// RON syntax or schema (unknown field, unknown variant, wrong type) error.
     #[error("{file}:{line}:{column}: {message}\n{excerpt}")]
@@ -108,9 +109,9 @@ fn check(scene: Scene, file: &str) -> Result<Scene, SceneError> {
 /// Read, parse and validate a scene file.
 pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
         file: file.clone(),
-        source,
+        cause,
     })?;
     let mut scene: Scene = parse_ron(&text, &file)?;
     // Files a scene names are relative to the scene file.

@@ -109,7 +109,7 @@ pub enum Section {
         young: Real,
         /// Diameter d (m), `(0, 1]`.
         diameter: Real,
-        /// Density ρ (kg/m³), `(0, 1e5]`.
+        /// Density ρ (kg/m³), `(0, 1e5]`; `ρ π d²/4` at least 1e-15 kg/m.
         density: Real,
     },
     /// Section properties given directly (for benchmarks such as the elastica).
@@ -118,7 +118,7 @@ pub enum Section {
         ea: Real,
         /// Bending stiffness EI (N m²), `[0, 1e15]`.
         ei: Real,
-        /// Line density ρA (kg/m), `(0, 1e6]`.
+        /// Line density ρA (kg/m), `[1e-15, 1e6]`.
         rho_a: Real,
         /// Contact radius of the thread (m), `(0, 1]`. Default: 0.
         #[serde(default)]

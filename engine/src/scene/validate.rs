@@ -44,7 +44,10 @@ impl Checker {
             let open = if open_low { "(" } else { "[" };
             self.fail(
                 path,
-                format!("{x} is outside the allowed range {open}{lo:e}, {hi:e}]"),
+                format!(
+                    "{} is outside the allowed range {open}{lo:e}, {hi:e}]",
+                    shown(x)
+                ),
             );
         }
     }
@@ -67,6 +70,25 @@ impl Checker {
         }
     }
 }
+
+/// `x` as written in a message: plainly, or in exponent form when that is much the shorter
+/// (1e300 is not 301 digits, 2.5e-7 not 0.00000025).
+fn shown(x: Real) -> String {
+    let plain = format!("{x}");
+    let exponent = format!("{x:e}");
+    if exponent.len() + 3 < plain.len() {
+        exponent
+    } else {
+        plain
+    }
+}
+
+/// Smallest mass per length of a thread (kg/m): far below any fibre (a 1 µm one weighs
+/// ~1e-9 kg/m), large enough that the element masses `ρA l/420 · […]` stay normal f64 numbers.
+/// Below it the mass matrix underflows: a density of 1e-300 kg/m³ gave a critical step of
+/// 0.23 s for the paper's net (1.96e-5 s at its real density), a diameter of 1e-200 m a
+/// factorization failure that named no field.
+const MIN_RHO_A: Real = 1e-15;
 
 /// Largest coordinate magnitude accepted (m): far beyond a net, small enough that f64 still
 /// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
@@ -263,6 +285,19 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             c.real("thread.section.young", young, 0.0, 1e13, true);
             c.real("thread.section.diameter", diameter, 0.0, 1.0, true);
             c.real("thread.section.density", density, 0.0, 1e5, true);
+            let rho_a = density * std::f64::consts::PI * diameter * diameter / 4.0;
+            if rho_a < MIN_RHO_A && diameter > 0.0 && density > 0.0 {
+                c.fail(
+                    "thread.section",
+                    format!(
+                        "density {} kg/m³ and diameter {} m give a mass per length of {rho_a:.3e} \
+                         kg/m, below the allowed {MIN_RHO_A:e} kg/m (the mass matrix would \
+                         underflow)",
+                        shown(density),
+                        shown(diameter)
+                    ),
+                );
+            }
         }
         Section::Properties {
             ea,
@@ -272,7 +307,7 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         } => {
             c.real("thread.section.ea", ea, 0.0, 1e15, true);
             c.real("thread.section.ei", ei, 0.0, 1e15, false);
-            c.real("thread.section.rho_a", rho_a, 0.0, 1e6, true);
+            c.real("thread.section.rho_a", rho_a, MIN_RHO_A, 1e6, false);
             c.real("thread.section.radius", radius, 0.0, 1.0, false);
         }
     }
