@@ -327,6 +327,13 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
             && err.contains("radius -0.1"),
         "{err}"
     );
+    std::fs::write(
+        dir.join("cloud.csv"),
+        "id,x,y,z,vx,vy,vz,radius,mass\n7,0,0,0,0,0,0,0.1,0.2\n8,1,0,0,0,0,0,0.1,0.2\n7,2,0,0,0,0,0,0.1,0.2\n",
+    )
+    .unwrap();
+    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    assert!(err.contains("cloud.csv:4: id 7 repeats line 2"), "{err}");
     std::fs::write(dir.join("cloud.csv"), "id,x,y\n1,0,0\n").unwrap();
     let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
     assert!(err.contains("cloud.csv"), "{err}");

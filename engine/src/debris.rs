@@ -35,7 +35,6 @@ pub enum CloudError {
 /// One row of a CSV cloud.
 #[derive(Debug, serde::Deserialize)]
 struct CsvParticle {
-    #[allow(dead_code)]
     id: u64,
     x: Real,
     y: Real,
@@ -47,18 +46,24 @@ struct CsvParticle {
     mass: Real,
 }
 
-/// Read a CSV cloud; every value must be finite, radius in (0, 100] m, mass in (0, 1e9] kg.
+/// Read a CSV cloud; every value must be finite, radius in (0, 100] m, mass in (0, 1e9] kg,
+/// and every id its own (a repeated one is a file joined twice or a broken export; the spheres
+/// keep the file's order).
 fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     let fail = |line: u64, why: String| CloudError::Csv(format!("{path}:{line}: {why}"));
     let mut reader =
         csv::Reader::from_path(path).map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
     let mut out = vec![];
+    let mut lines = HashMap::new();
     for row in reader.deserialize::<CsvParticle>() {
         let row = row.map_err(|e| {
             let line = e.position().map_or(0, |p| p.line());
             fail(line, e.to_string())
         })?;
         let line = out.len() as u64 + 2;
+        if let Some(first) = lines.insert(row.id, line) {
+            return Err(fail(line, format!("id {} repeats line {first}", row.id)));
+        }
         let values = [
             row.x, row.y, row.z, row.vx, row.vy, row.vz, row.radius, row.mass,
         ];
