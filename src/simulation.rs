@@ -739,6 +739,11 @@ impl Simulation {
         let mut status = RunStatus::Complete;
         let mut failure = None;
         while run.step < n {
+            // Checked before a step, so a pause at `t` that is already reached takes none.
+            if self.until.is_some_and(|t| self.state.time + 0.5 * dt >= t) {
+                status = RunStatus::Paused;
+                break;
+            }
             let step = run.step + 1;
             let t0 = self.state.time;
             let stepping = self.assembler.timers.around();
@@ -804,10 +809,6 @@ impl Simulation {
             }
             if stop && run.step < n {
                 status = RunStatus::Interrupted;
-                break;
-            }
-            if self.until.is_some_and(|t| self.state.time + 0.5 * dt >= t) && run.step < n {
-                status = RunStatus::Paused;
                 break;
             }
         }

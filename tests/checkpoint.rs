@@ -72,15 +72,26 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `run_until` pauses and the next call continues: the same series as one run.
+/// `run_until` pauses and the next call continues: the same series as one run. A pause at a
+/// time already reached (again, or earlier) takes no step.
 #[test]
 fn paused_runs_continue_where_they_stopped() {
     let full = full_run(&throw());
     let mut sim = Simulation::from_ron_str(&throw(), "scene").unwrap();
-    for t in [0.01, 0.02, 0.05] {
+    for (t, reached) in [
+        (0.01, 0.01),
+        (0.02, 0.02),
+        (0.02, 0.02),
+        (0.015, 0.02),
+        (0.05, 0.05),
+    ] {
         let s = sim.run_until(t, &mut |_| {}).unwrap();
         assert_eq!(s.status, RunStatus::Paused);
-        assert!((s.sim_time_s - t).abs() < 1e-9, "{} vs {t}", s.sim_time_s);
+        assert!(
+            (s.sim_time_s - reached).abs() < 1e-9,
+            "{} vs {reached}",
+            s.sim_time_s
+        );
     }
     assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
     assert!(sim.series.to_csv() == full);
