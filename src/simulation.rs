@@ -62,6 +62,9 @@ pub struct Simulation {
     /// the current step: the run returns with status `interrupted`, its outputs valid, and a
     /// checkpoint if [`Simulation::checkpoints`] is set.
     pub stop: Arc<AtomicBool>,
+    /// How the run ended, once it has (complete or failed): a second run would start again
+    /// from the end state (or from a failed one), so it is refused instead.
+    ended: Option<RunStatus>,
     /// `q` as built from the scene (loaded-node displacements are measured from it).
     q_initial: Vec<f64>,
     /// The checkpoint a resumed run continues from.
@@ -396,6 +399,7 @@ impl Simulation {
             frames: None,
             checkpoints: None,
             stop: Arc::new(AtomicBool::new(false)),
+            ended: None,
             resume: None,
             until: None,
             scene,
@@ -588,6 +592,18 @@ impl Simulation {
     /// dynamic run with the packed state (read only), the row just recorded (columns as in
     /// [`Simulation::series`]'s header) and the step counters.
     pub fn run_with(&mut self, observer: &mut dyn FnMut(&Sample<'_>)) -> Result<RunSummary> {
+        if let Some(status) = self.ended {
+            bail!(
+                "scene {}: its run is over ({}); build a new Simulation (from_scene, from_file, \
+                 resume) to run it again",
+                self.scene.name,
+                if status == RunStatus::Failed {
+                    "failed"
+                } else {
+                    "complete"
+                }
+            );
+        }
         let start = Instant::now();
         let report = match self.scene.solver.clone() {
             Solver::Static(params) => {
@@ -595,6 +611,11 @@ impl Simulation {
                 let solving = self.assembler.timers.around();
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params);
                 self.assembler.timers.stop_around(Stage::Integrate, solving);
+                self.ended = Some(if rep.is_ok() {
+                    RunStatus::Complete
+                } else {
+                    RunStatus::Failed
+                });
                 let rep = rep?;
                 DynamicReport {
                     status: RunStatus::Complete,
@@ -612,6 +633,9 @@ impl Simulation {
             }
             Solver::Dynamic(d) => self.run_dynamic(&d, observer, start)?,
         };
+        if matches!(report.status, RunStatus::Complete | RunStatus::Failed) {
+            self.ended = Some(report.status);
+        }
         let summary = self.summarize(&report, start);
         match report.failure {
             Some(message) => Err(RunFailed {

@@ -73,7 +73,8 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
 }
 
 /// `run_until` pauses and the next call continues: the same series as one run. A pause at a
-/// time already reached (again, or earlier) takes no step.
+/// time already reached (again, or earlier) takes no step, and a complete run does not run
+/// again.
 #[test]
 fn paused_runs_continue_where_they_stopped() {
     let full = full_run(&throw());
@@ -94,6 +95,10 @@ fn paused_runs_continue_where_they_stopped() {
         );
     }
     assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
+    assert!(sim.series.to_csv() == full);
+    // Once complete, another run would start over from the end state: refused.
+    let again = format!("{:#}", sim.run().expect_err("a second run is refused"));
+    assert!(again.contains("its run is over (complete)"), "{again}");
     assert!(sim.series.to_csv() == full);
 }
 

@@ -422,6 +422,9 @@ fn penalty_contact_has_an_explicit_limit_that_is_checked() {
         "the string at 0.9x",
         &["dt/critical = 0.90", "halve solver.dt"],
     );
+    // A failed run is not started again from its blown-up state.
+    let again = format!("{:#}", near.run().err().unwrap());
+    assert!(again.contains("its run is over (failed)"), "{again}");
 }
 
 /// A cloud alone has no thread to estimate, but its contacts have a limit: two 0.1 kg spheres
