@@ -583,7 +583,8 @@ impl Simulation {
     /// Run the scene's solver to the end (or on from where a paused or interrupted run
     /// stopped). A dynamic run that blows up (non-finite state, energy
     /// growth, Newton failure at the smallest step) returns [`RunFailed`], which carries the
-    /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows.
+    /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows. A run
+    /// that is over (complete or failed) does not start again: that call is an error.
     pub fn run(&mut self) -> Result<RunSummary> {
         self.run_with(&mut |_| {})
     }
