@@ -1007,8 +1007,8 @@ impl Simulation {
         dt: f64,
         critical: Option<f64>,
     ) -> String {
-        // The tighter of the threads' linear limit and the contact's.
-        // Each with what its linearization does not see, and a remedy of its own.
+        // The tighter of the threads' linear limit and the contact's, each with what it does
+        // not see and a remedy of its own.
         let threads = critical.filter(|c| c.is_finite()).map(|c| {
             let unseen = "slack threads snapping taut, contact onsets";
             (c, "the explicit critical step".to_string(), unseen, "")

@@ -130,7 +130,7 @@ impl std::fmt::Display for Hotspot {
         }
         if let Some((k, x, s)) = self.sphere {
             parts.push(format!(
-                "fastest sphere: {k} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
+                "fastest sphere: {k} (in the cloud's order) at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
                 x.x, x.y, x.z
             ));
         }
