@@ -1,5 +1,6 @@
 //! Stability at the extremes (issue 3) with the paper's thread (E = 131 GPa, d = 1 mm,
-//! ρ = 1440 kg/m³, c = √(E/ρ) ≈ 9,540 m/s), and the conservation laws of the free thread.
+//! ρ = 1440 kg/m³, c = √(E/ρ) ≈ 9,540 m/s), the conservation laws of the free thread, and the
+//! explicit limit of penalty contact (a sphere on a string, a pair of spheres).
 
 mod common;
 
