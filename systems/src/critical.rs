@@ -190,6 +190,12 @@ impl CriticalStepEstimator {
     /// `2/ω` by under 0.4 %.
     const MOBILITY_POINTS: usize = 17;
 
+    /// Most slots in a patch of [`CriticalStepEstimator::thread_mobility`] (a net's knot of
+    /// four threads gives 18): a hub where hundreds of threads meet would make a dense factor
+    /// of thousands of slots for each of its elements, so there the element's own slots are
+    /// the patch (a lower bound still, if a looser one).
+    const MOST_PATCH: usize = 64;
+
     /// The most mobile point of the threads: a lower bound (1/kg) on the largest mobility
     /// `sᵀ m⁻¹ s` of a point of an element (0 without elements), how fast a unit force there
     /// accelerates it ([`ContactStep`]). Rayleigh's quotient again: for any `x`, `gᵀ m⁻¹ g ≥
@@ -221,6 +227,10 @@ impl CriticalStepEstimator {
                 .collect();
             patch.sort_unstable();
             patch.dedup();
+            if patch.len() > Self::MOST_PATCH {
+                // A hub of many threads: the element's own slots, a looser bound still.
+                patch.retain(|s| slots.contains(s));
+            }
             let entry = |i: usize, j: usize| {
                 (pattern.block(patch[i], patch[j]))
                     .map_or(0.0, |b| self.mass[pattern.slot_index(b)])
