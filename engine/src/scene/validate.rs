@@ -285,7 +285,7 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             c.real("thread.section.young", young, 0.0, 1e13, true);
             c.real("thread.section.diameter", diameter, 0.0, 1.0, true);
             c.real("thread.section.density", density, 0.0, 1e5, true);
-            let rho_a = density * std::f64::consts::PI * diameter * diameter / 4.0;
+            let rho_a = t.section.properties().rho_a;
             if rho_a < MIN_RHO_A && diameter > 0.0 && density > 0.0 {
                 c.fail(
                     "thread.section",
