@@ -258,8 +258,9 @@ pub fn cases(study: &Study, base: &Scene) -> Result<Vec<(Params, Scene)>> {
         .collect()
 }
 
-/// Run every case (in parallel), or those of one `shard`, and write `DIR/sweep.csv`,
-/// `DIR/cases/*/`, the plots and the snapshots (of case 0).
+/// Build every case, then run them (in parallel), or those of one `shard`, and write
+/// `DIR/cases/*/` as each case ends, then `DIR/sweep.csv`, the plots and the snapshots (of
+/// case 0).
 pub fn run(
     study: &Study,
     base: &Scene,
@@ -271,11 +272,18 @@ pub fn run(
         .enumerate()
         .filter(|(k, _)| shard.is_none_or(|s| s.has(*k)))
         .collect();
+    let context = |k: usize| format!("study {} case {k}", study.name);
+    // Every case is built (validated, its explicit limits checked) before any runs: a bad case
+    // found only when its turn came would cost the runs of all the others.
+    cases.par_iter().try_for_each(|(k, (_, scene))| {
+        Simulation::from_scene(scene.clone())
+            .map(drop)
+            .with_context(|| context(*k))
+    })?;
     let results: Vec<Result<CaseResult>> = cases
         .into_par_iter()
         .map(|(k, (params, scene))| {
-            let mut sim = Simulation::from_scene(scene)
-                .with_context(|| format!("study {} case {k}", study.name))?;
+            let mut sim = Simulation::from_scene(scene).with_context(|| context(k))?;
             if k == 0 && !study.snapshots.is_empty() {
                 sim.snapshots = Some(SnapshotSchedule::new(study.snapshots.clone()));
             }
@@ -286,6 +294,10 @@ pub fn run(
                     Err(e) => return Err(e),
                 },
             };
+            // Each case's outputs as soon as it ends: a sweep stopped later keeps them.
+            let dir = out.join("cases").join(format!("{k:03}"));
+            write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
+            write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv().as_bytes())?;
             if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene.net) {
                 render(
                     &shots.taken,
@@ -304,11 +316,6 @@ pub fn run(
         })
         .collect();
     let results: Vec<CaseResult> = results.into_iter().collect::<Result<_>>()?;
-    for r in &results {
-        let dir = out.join("cases").join(format!("{:03}", r.case));
-        write_atomic(&dir.join("summary.json"), r.summary.to_json().as_bytes())?;
-        write_atomic(&dir.join("timeseries.csv"), r.series.to_csv().as_bytes())?;
-    }
     write_atomic(&out.join("sweep.csv"), table(study, &results).as_bytes())?;
     let plotted: Vec<Plotted> = results
         .iter()

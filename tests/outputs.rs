@@ -151,5 +151,23 @@ fn sweep_shards_merge_into_the_whole_study() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&twice.stderr).contains("case 0 is in two shards"));
+    // A case whose step is above the critical one is refused before any case runs.
+    std::fs::write(
+        dir.join("bad.ron"),
+        r#"Study(name: "bad", scene: "pendulum.ron", axes: [dt([2e-5, 1e-3])])"#,
+    )
+    .unwrap();
+    let refused = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["sweep", "bad.ron", "--out", "bad"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("study bad case 1") && stderr.contains("solver.dt"),
+        "{stderr}"
+    );
+    assert!(!dir.join("bad").join("cases").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
