@@ -4,7 +4,8 @@
 //! A frame holds every thread as a polyline sampled on its cubic (`samples` points per element,
 //! so the curvature between nodes shows), with point data `tension` (the axial force
 //! `EA ε |r_x|`, N), `radius` (m) and `velocity` (m/s, three components); and every debris sphere
-//! as a vertex at its centre with its `radius` and `velocity` (`tension` 0). Mass–spring threads
+//! as a vertex at its centre with its `radius`, `velocity` and `id` (the cloud's number of the
+//! sphere, a CSV cloud's own; −1 on threads; `tension` 0). Mass–spring threads
 //! are polylines through their nodes with the spring tensions averaged onto the nodes. The
 //! simulated time is in the field data `TimeValue`. Files are ASCII with shortest round-trip
 //! numbers (readers get the values exactly) and written atomically; the collection is rewritten
@@ -41,6 +42,8 @@ struct Frame {
     tension: Vec<Real>,
     radius: Vec<Real>,
     velocity: Vec<Vec3>,
+    /// A sphere's number ([`State`]'s `particles.id`); −1 on a thread.
+    id: Vec<i64>,
     lines: Vec<Vec<usize>>,
     verts: Vec<usize>,
 }
@@ -99,12 +102,15 @@ impl FrameWriter {
             }
             f.lines.push((first..f.points.len()).collect());
         }
+        // The threads' points carry no sphere number.
+        f.id.resize(f.points.len(), -1);
         for (k, &s) in st.particles.slots.iter().enumerate() {
             f.verts.push(f.points.len());
             f.points.push(State::slot(&st.q, s));
             f.velocity.push(State::slot(&st.v, s));
             f.tension.push(0.0);
             f.radius.push(st.particles.radius[k]);
+            f.id.push(st.particles.id[k] as i64);
         }
         f
     }
@@ -216,6 +222,7 @@ impl Frame {
         data_array(&mut s, "tension", "Float64", 1, &join(self.tension.iter()));
         data_array(&mut s, "radius", "Float64", 1, &join(self.radius.iter()));
         data_array(&mut s, "velocity", "Float64", 3, &vec3s(&self.velocity));
+        data_array(&mut s, "id", "Int64", 1, &join(self.id.iter()));
         s.push_str("</PointData>\n<Points>\n");
         data_array(&mut s, "Points", "Float64", 3, &vec3s(&self.points));
         s.push_str("</Points>\n");

@@ -59,7 +59,7 @@ fn paraview_frames_read_back_with_vtk() {
     assert_eq!(last["lines"], threads);
     assert_eq!(last["line_points"], threads * per_thread);
     assert_eq!(last["verts"], spheres);
-    for (name, components) in [("tension", 1), ("radius", 1), ("velocity", 3)] {
+    for (name, components) in [("tension", 1), ("radius", 1), ("velocity", 3), ("id", 1)] {
         assert_eq!(last["arrays"][name], components, "{name}");
     }
     let st = &sim.state;
@@ -70,7 +70,14 @@ fn paraview_frames_read_back_with_vtk() {
         assert_eq!(x, State::slot(&st.q, s).to_array().to_vec(), "sphere {k}");
         assert_eq!(v, State::slot(&st.v, s).to_array().to_vec(), "sphere {k}");
         assert_eq!(sphere["radius"].as_f64().unwrap(), 0.15);
+        // A lattice numbers its spheres from 1, as LIGGGHTS does.
+        assert_eq!(sphere["id"].as_u64().unwrap(), k as u64 + 1, "sphere {k}");
     }
+    assert_eq!(
+        last["line_ids"],
+        serde_json::json!([-1]),
+        "thread points carry no id"
+    );
     // The sampled tension is the thread's: positive (the spheres stretch the threads) and of
     // the size of the largest Gauss-point tension (samples and Gauss points differ).
     let sampled = last["max_line_tension"].as_f64().unwrap();

@@ -304,12 +304,14 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     .unwrap();
     std::fs::write(
         dir.join("cloud.csv"),
-        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,1,0,0,0.1,0.2\n2,0.5,0,0,-1,0,0,0.15,0.3\n3,0,2,0,0,0,0,0.05,0.01\n",
+        "id,x,y,z,vx,vy,vz,radius,mass\n30,0,0,0,1,0,0,0.1,0.2\n10,0.5,0,0,-1,0,0,0.15,0.3\n20,0,2,0,0,0,0,0.05,0.01\n",
     )
     .unwrap();
     let sim = snare::Simulation::from_file(&scene).unwrap();
     let st = &sim.state;
     assert_eq!(st.particles.radius, vec![0.1, 0.15, 0.05]);
+    // The file's ids, in the file's order.
+    assert_eq!(st.particles.id, vec![30, 10, 20]);
     let s1 = st.particles.slots[1] as usize;
     assert_eq!(&st.q[3 * s1..3 * s1 + 3], &[0.5, 0.0, 0.0]);
     assert_eq!(st.v[3 * s1], -1.0);

@@ -408,7 +408,7 @@ fn penalty_contact_has_an_explicit_limit_that_is_checked() {
             "the thread–sphere contact's explicit limit",
             "dt/critical = 1.50",
             "lower contact.penalty",
-            "fastest sphere: 0",
+            "fastest sphere: id 1",
         ],
     );
 

@@ -142,6 +142,7 @@ pub fn build_world(scene: &Scene) -> World {
             Reference(p.position),
             Particle {
                 index,
+                id: p.id,
                 radius: p.radius,
                 mass: p.mass,
             },

@@ -53,6 +53,8 @@ pub struct Bullet {
 pub struct Particle {
     /// Order in the cloud (numbering is by this, not by hecs row).
     pub index: usize,
+    /// The sphere's number in the user's terms ([`crate::debris::ParticleInit::id`]).
+    pub id: u64,
     /// Radius (m).
     pub radius: Real,
     /// Mass (kg).

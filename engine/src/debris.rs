@@ -10,6 +10,9 @@ use std::collections::HashMap;
 /// One sphere's initial state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParticleInit {
+    /// The sphere's number: a CSV cloud's `id`, else 1 + its place in the cloud (LIGGGHTS's
+    /// numbering), so outputs name spheres as the user's files do.
+    pub id: u64,
     /// Centre (m).
     pub position: Vec3,
     /// Velocity (m/s).
@@ -83,6 +86,7 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
             ));
         }
         out.push(ParticleInit {
+            id: row.id,
             position: Vec3::new(row.x, row.y, row.z),
             velocity: Vec3::new(row.vx, row.vy, row.vz),
             radius: row.radius,
@@ -162,6 +166,7 @@ fn lattice(
                     + (i as Real * spacing - half(columns)) * e1
                     + (j as Real * spacing - half(rows)) * e2;
                 out.push(ParticleInit {
+                    id: out.len() as u64 + 1,
                     position,
                     velocity: spec.velocity,
                     radius: spec.radius,
@@ -211,6 +216,7 @@ fn random(
         };
         grid.entry(k).or_default().push(out.len());
         out.push(ParticleInit {
+            id: out.len() as u64 + 1,
             position,
             velocity: spec.velocity,
             radius,

@@ -72,6 +72,8 @@ pub struct Particles {
     pub slots: Vec<u32>,
     /// Radius of each sphere (m).
     pub radius: Vec<Real>,
+    /// Each sphere's number ([`crate::components::Particle::id`]), for outputs and messages.
+    pub id: Vec<u64>,
 }
 
 /// The packed state.
@@ -239,11 +241,13 @@ impl State {
         cloud.sort_by_key(|(_, p)| p.index);
         st.particles.slots.reserve_exact(cloud.len());
         st.particles.radius.reserve_exact(cloud.len());
+        st.particles.id.reserve_exact(cloud.len());
         for (e, p) in cloud {
             let s = slot(&mut st, e);
             st.lumped_mass[s as usize] += p.mass;
             st.particles.slots.push(s);
             st.particles.radius.push(p.radius);
+            st.particles.id.push(p.id);
         }
         st
     }

@@ -110,8 +110,8 @@ pub struct Hotspot {
     pub element: Option<(usize, usize, Real)>,
     /// Thread, node index along it, position (m) and speed (m/s) of the fastest node.
     pub node: Option<(usize, usize, Vec3, Real)>,
-    /// Index, centre (m) and speed (m/s) of the fastest sphere.
-    pub sphere: Option<(usize, Vec3, Real)>,
+    /// Number (the cloud's `id`), centre (m) and speed (m/s) of the fastest sphere.
+    pub sphere: Option<(u64, Vec3, Real)>,
 }
 
 impl std::fmt::Display for Hotspot {
@@ -130,7 +130,7 @@ impl std::fmt::Display for Hotspot {
         }
         if let Some((k, x, s)) = self.sphere {
             parts.push(format!(
-                "fastest sphere: {k} (in the cloud's order) at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
+                "fastest sphere: id {k} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
                 x.x, x.y, x.z
             ));
         }
@@ -172,11 +172,11 @@ pub fn hotspot(st: &State) -> Hotspot {
             }
         }
     }
-    let mut sphere: Option<(usize, Vec3, Real)> = None;
-    for (k, &s) in st.particles.slots.iter().enumerate() {
+    let mut sphere: Option<(u64, Vec3, Real)> = None;
+    for (&s, &id) in st.particles.slots.iter().zip(&st.particles.id) {
         let speed = State::slot(&st.v, s).length();
         if sphere.is_none_or(|(_, _, w)| worse(speed, w)) {
-            sphere = Some((k, State::slot(&st.q, s), speed));
+            sphere = Some((id, State::slot(&st.q, s), speed));
         }
     }
     Hotspot {

@@ -7,7 +7,8 @@ Reads OUT_DIR/frames.pvd (as XML: the collection format is VTK's, the reader Par
 and every frame it lists with vtkXMLPolyDataReader; for each frame prints its time (from the
 collection and from the TimeValue field data), the number of points, vertices and lines, the
 point-data arrays with their component counts, and for the vertices (the debris spheres) their
-coordinates, radii and velocities; for the lines, the largest tension.
+coordinates, radii, velocities and ids; for the lines, the largest tension and the ids their
+points carry.
 """
 
 import json
@@ -36,6 +37,7 @@ def frame(path):
     radius = vtk_to_numpy(pd.GetArray("radius"))
     velocity = vtk_to_numpy(pd.GetArray("velocity"))
     tension = vtk_to_numpy(pd.GetArray("tension"))
+    ids = vtk_to_numpy(pd.GetArray("id"))
     lines = poly.GetLines()
     line_ids = vtk_to_numpy(lines.GetConnectivityArray()) if poly.GetNumberOfLines() else []
     field = poly.GetFieldData().GetArray("TimeValue")
@@ -51,10 +53,12 @@ def frame(path):
                 "x": points[i].tolist(),
                 "radius": float(radius[i]),
                 "velocity": velocity[i].tolist(),
+                "id": int(ids[i]),
             }
             for i in verts
         ],
         "max_line_tension": float(max(tension[i] for i in line_ids)) if len(line_ids) else 0.0,
+        "line_ids": sorted({int(ids[i]) for i in line_ids}),
     }
 
 
