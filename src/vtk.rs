@@ -110,6 +110,7 @@ impl FrameWriter {
             f.velocity.push(State::slot(&st.v, s));
             f.tension.push(0.0);
             f.radius.push(st.particles.radius[k]);
+            // At most i64::MAX: CSV clouds refuse larger ids, lattices count from 1.
             f.id.push(st.particles.id[k] as i64);
         }
         f

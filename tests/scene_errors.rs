@@ -336,6 +336,16 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     .unwrap();
     let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
     assert!(err.contains("cloud.csv:4: id 7 repeats line 2"), "{err}");
+    std::fs::write(
+        dir.join("cloud.csv"),
+        "id,x,y,z,vx,vy,vz,radius,mass\n9223372036854775808,0,0,0,0,0,0,0.1,0.2\n",
+    )
+    .unwrap();
+    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    assert!(
+        err.contains("cloud.csv:2: id 9223372036854775808 is above"),
+        "{err}"
+    );
     std::fs::write(dir.join("cloud.csv"), "id,x,y\n1,0,0\n").unwrap();
     let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
     assert!(err.contains("cloud.csv"), "{err}");

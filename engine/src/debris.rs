@@ -50,7 +50,7 @@ struct CsvParticle {
 }
 
 /// Read a CSV cloud; every value must be finite, radius in (0, 100] m, mass in (0, 1e9] kg,
-/// and every id its own (a repeated one is a file joined twice or a broken export; the spheres
+/// and every id its own and at most 2⁶³ − 1 (a repeated one is a file joined twice or a broken export; the spheres
 /// keep the file's order).
 fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     let fail = |line: u64, why: String| CloudError::Csv(format!("{path}:{line}: {why}"));
@@ -66,6 +66,10 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
         let line = out.len() as u64 + 2;
         if let Some(first) = lines.insert(row.id, line) {
             return Err(fail(line, format!("id {} repeats line {first}", row.id)));
+        }
+        // Frames carry ids as VTK's Int64 (−1 marks a thread's point).
+        if row.id > i64::MAX as u64 {
+            return Err(fail(line, format!("id {} is above {}", row.id, i64::MAX)));
         }
         let values = [
             row.x, row.y, row.z, row.vx, row.vy, row.vz, row.radius, row.mass,

@@ -128,9 +128,9 @@ impl std::fmt::Display for Hotspot {
                 x.x, x.y, x.z
             ));
         }
-        if let Some((k, x, s)) = self.sphere {
+        if let Some((id, x, s)) = self.sphere {
             parts.push(format!(
-                "fastest sphere: id {k} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
+                "fastest sphere: id {id} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
                 x.x, x.y, x.z
             ));
         }
