@@ -245,7 +245,8 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
 fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Result<ExitCode> {
     let (parsed, base) = snare::sweep::load(&study)?;
     snare::output::ready_dir(&out)?;
-    let results = snare::sweep::run(&parsed, &base, &out, shard)?;
+    let results = snare::sweep::run(&parsed, &base, &out, shard)
+        .with_context(|| study.display().to_string())?;
     print!("{}", snare::sweep::table(&parsed, &results));
     eprintln!("wrote {}", out.display());
     Ok(ExitCode::SUCCESS)
