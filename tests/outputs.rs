@@ -172,7 +172,7 @@ fn sweep_shards_merge_into_the_whole_study() {
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(!refused.status.success());
     assert!(
-        stderr.contains("study bad case 1") && stderr.contains("solver.dt"),
+        stderr.contains("bad.ron: study bad case 1") && stderr.contains("solver.dt"),
         "{stderr}"
     );
     assert!(!dir.join("bad").join("cases").exists());
