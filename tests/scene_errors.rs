@@ -317,37 +317,33 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     assert_eq!(st.v[3 * s1], -1.0);
     assert_eq!(st.lumped_mass[s1], 0.3);
 
-    std::fs::write(
-        dir.join("cloud.csv"),
-        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,0,0,0,0.1,0.2\n2,1,0,0,0,0,0,-0.1,0.2\n",
-    )
-    .unwrap();
-    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    // A cloud file that must be refused: the error, with the scene's context.
+    let refused = |csv: &str| {
+        std::fs::write(dir.join("cloud.csv"), csv).unwrap();
+        format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap())
+    };
+    let header = "id,x,y,z,vx,vy,vz,radius,mass\n";
+    let err = refused(&format!(
+        "{header}1,0,0,0,0,0,0,0.1,0.2\n2,1,0,0,0,0,0,-0.1,0.2\n"
+    ));
     assert!(
         err.contains("debris.cloud.path")
             && err.contains("cloud.csv:3")
             && err.contains("radius -0.1"),
         "{err}"
     );
-    std::fs::write(
-        dir.join("cloud.csv"),
-        "id,x,y,z,vx,vy,vz,radius,mass\n7,0,0,0,0,0,0,0.1,0.2\n8,1,0,0,0,0,0,0.1,0.2\n7,2,0,0,0,0,0,0.1,0.2\n",
-    )
-    .unwrap();
-    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    let err = refused(&format!(
+        "{header}7,0,0,0,0,0,0,0.1,0.2\n8,1,0,0,0,0,0,0.1,0.2\n7,2,0,0,0,0,0,0.1,0.2\n"
+    ));
     assert!(err.contains("cloud.csv:4: id 7 repeats line 2"), "{err}");
-    std::fs::write(
-        dir.join("cloud.csv"),
-        "id,x,y,z,vx,vy,vz,radius,mass\n9223372036854775808,0,0,0,0,0,0,0.1,0.2\n",
-    )
-    .unwrap();
-    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    let err = refused(&format!(
+        "{header}9223372036854775808,0,0,0,0,0,0,0.1,0.2\n"
+    ));
     assert!(
         err.contains("cloud.csv:2: id 9223372036854775808 is above"),
         "{err}"
     );
-    std::fs::write(dir.join("cloud.csv"), "id,x,y\n1,0,0\n").unwrap();
-    let err = format!("{:#}", snare::Simulation::from_file(&scene).err().unwrap());
+    let err = refused("id,x,y\n1,0,0\n");
     assert!(err.contains("cloud.csv"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
