@@ -176,6 +176,38 @@ impl std::str::FromStr for Shard {
     }
 }
 
+/// What a sweep's folder holds, written to `DIR/sweep.json` before its cases run, so that
+/// [`merge`] can tell shards of one study from those of another and see which are missing.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The study's name.
+    pub study: String,
+    /// How many cases the whole study has.
+    pub cases: usize,
+    /// Which shard this folder holds, `(K, N)`: `(1, 1)` for a whole sweep.
+    pub shard: (usize, usize),
+}
+
+impl Manifest {
+    /// The manifest's file in a sweep folder.
+    fn path(dir: &Path) -> PathBuf {
+        dir.join("sweep.json")
+    }
+
+    /// Read a sweep folder's manifest.
+    fn read(dir: &Path) -> Result<Self> {
+        let path = Self::path(dir);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "reading {}: is {} a folder `snare sweep` wrote?",
+                path.display(),
+                dir.display()
+            )
+        })?;
+        serde_json::from_str(&text).with_context(|| format!("{}: damaged", path.display()))
+    }
+}
+
 impl Shard {
     /// Whether case `c` belongs to this shard.
     pub fn has(&self, c: usize) -> bool {
@@ -267,7 +299,13 @@ pub fn run(
     out: &Path,
     shard: Option<Shard>,
 ) -> Result<Vec<CaseResult>> {
-    let cases: Vec<(usize, (Params, Scene))> = cases(study, base)?
+    let all = cases(study, base)?;
+    let manifest = Manifest {
+        study: study.name.clone(),
+        cases: all.len(),
+        shard: shard.map_or((1, 1), |s| (s.index, s.count)),
+    };
+    let cases: Vec<(usize, (Params, Scene))> = all
         .into_iter()
         .enumerate()
         .filter(|(k, _)| shard.is_none_or(|s| s.has(*k)))
@@ -280,6 +318,8 @@ pub fn run(
             .map(drop)
             .with_context(|| context(*k))
     })?;
+    let text = serde_json::to_string_pretty(&manifest).context("serializing sweep.json")?;
+    write_atomic(&Manifest::path(out), text.as_bytes())?;
     let results: Vec<Result<CaseResult>> = cases
         .into_par_iter()
         .map(|(k, (params, scene))| {
@@ -358,15 +398,54 @@ fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
 
 /// Join the outputs of sweep shards (`snare sweep --shard K/N`, each into its own folder):
 /// one `OUT/sweep.csv` with every case once, in case order, the case folders copied to
-/// `OUT/cases/`, and the plots redrawn from them. Refuses shards of different studies (their
-/// headers differ) and a case found twice; returns the table.
+/// `OUT/cases/`, and the plots redrawn from them. Everything is read and checked before anything
+/// is written: shards of different studies (their `sweep.json` manifests or headers differ), a
+/// shard or a case given twice, and an incomplete set (a shard missing, or a shard that stopped
+/// before its cases ended) are refused, naming the shards and cases missing; returns the table.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
     let mut header: Option<String> = None;
-    let mut rows: Vec<(usize, String)> = vec![];
+    let mut rows: Vec<(usize, String, PathBuf)> = vec![];
+    let mut first: Option<(Manifest, &Path)> = None;
+    let mut seen: Vec<usize> = vec![];
     for dir in shards {
+        let manifest = Manifest::read(dir)?;
+        if let Some((m, at)) = &first {
+            if (&m.study, m.cases, m.shard.1) != (&manifest.study, manifest.cases, manifest.shard.1)
+            {
+                bail!(
+                    "{}: shard {}/{} of study {:?} ({} cases), but {} holds shard {}/{} of \
+                     study {:?} ({} cases): shards of different studies or splits",
+                    dir.display(),
+                    manifest.shard.0,
+                    manifest.shard.1,
+                    manifest.study,
+                    manifest.cases,
+                    at.display(),
+                    m.shard.0,
+                    m.shard.1,
+                    m.study,
+                    m.cases
+                );
+            }
+        }
+        if seen.contains(&manifest.shard.0) {
+            bail!(
+                "{}: shard {}/{} is given twice",
+                dir.display(),
+                manifest.shard.0,
+                manifest.shard.1
+            );
+        }
+        seen.push(manifest.shard.0);
         let path = dir.join("sweep.csv");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("reading {}", path.display()))?;
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "reading {}: shard {}/{} has not finished",
+                path.display(),
+                manifest.shard.0,
+                manifest.shard.1
+            )
+        })?;
         let mut lines = text.lines();
         let head = lines.next().unwrap_or_default().to_string();
         match &header {
@@ -383,25 +462,65 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                 .next()
                 .and_then(|c| c.parse().ok())
                 .with_context(|| format!("{}:{}: no case number", path.display(), n + 2))?;
-            if rows.iter().any(|(c, _)| *c == case) {
+            if rows.iter().any(|(c, _, _)| *c == case) {
                 bail!("{}: case {case} is in two shards", path.display());
             }
-            let (from, to) = (
-                dir.join("cases").join(format!("{case:03}")),
-                out.join("cases").join(format!("{case:03}")),
+            rows.push((case, line.to_string(), dir.clone()));
+        }
+        first.get_or_insert((manifest, dir));
+    }
+    if let Some((m, _)) = &first {
+        let missing: Vec<usize> = (0..m.cases)
+            .filter(|c| !rows.iter().any(|(r, _, _)| r == c))
+            .collect();
+        if !missing.is_empty() {
+            let count = m.shard.1;
+            let absent: Vec<String> = (1..=count)
+                .filter(|k| !seen.contains(k))
+                .map(|k| format!("{k}/{count}"))
+                .collect();
+            let listed: Vec<String> = missing.iter().take(20).map(usize::to_string).collect();
+            let more = if missing.len() > 20 {
+                format!(", … ({} in all)", missing.len())
+            } else {
+                String::new()
+            };
+            bail!(
+                "study {:?}: no results for case {}{more} of its {} (shards not given: {}): run \
+                 `snare sweep` for them (`--shard K/N`) and merge all {count}",
+                m.study,
+                listed.join(", "),
+                m.cases,
+                if absent.is_empty() {
+                    "none".to_string()
+                } else {
+                    absent.join(", ")
+                },
             );
-            for file in ["summary.json", "timeseries.csv"] {
-                let bytes = std::fs::read(from.join(file))
-                    .with_context(|| format!("reading {}", from.join(file).display()))?;
-                write_atomic(&to.join(file), &bytes)?;
-            }
-            rows.push((case, line.to_string()));
+        }
+        // The merged folder is a whole sweep's.
+        let whole = Manifest {
+            shard: (1, 1),
+            ..m.clone()
+        };
+        let text = serde_json::to_string_pretty(&whole).context("serializing sweep.json")?;
+        write_atomic(&Manifest::path(out), text.as_bytes())?;
+    }
+    for (case, _, dir) in &rows {
+        let (from, to) = (
+            dir.join("cases").join(format!("{case:03}")),
+            out.join("cases").join(format!("{case:03}")),
+        );
+        for file in ["summary.json", "timeseries.csv"] {
+            let bytes = std::fs::read(from.join(file))
+                .with_context(|| format!("reading {}", from.join(file).display()))?;
+            write_atomic(&to.join(file), &bytes)?;
         }
     }
-    rows.sort_by_key(|(c, _)| *c);
+    rows.sort_by_key(|(c, _, _)| *c);
     let header = header.unwrap_or_default();
     let mut table = format!("{header}\n");
-    for (_, line) in &rows {
+    for (_, line, _) in &rows {
         table.push_str(line);
         table.push('\n');
     }
@@ -413,7 +532,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
         .position(|c| c.starts_with("max_area_ratio"))
         .unwrap_or(1);
     let mut series = vec![];
-    for (case, line) in &rows {
+    for (case, line, _) in &rows {
         let cells: Vec<&str> = line.split(',').collect();
         let params: Params = (1..axes)
             .map(|i| (columns[i].to_string(), cells[i].to_string()))

@@ -135,6 +135,12 @@ fn sweep_shards_merge_into_the_whole_study() {
     let (whole, merged) = (table("whole"), table("merged"));
     assert_eq!(whole.len(), 4, "header and three cases");
     assert_eq!(whole, merged);
+    let manifest = |d: &str| std::fs::read_to_string(dir.join(d).join("sweep.json")).unwrap();
+    assert_eq!(
+        manifest("whole"),
+        manifest("merged"),
+        "a whole sweep's manifest"
+    );
     assert_eq!(table("s1").len(), 3, "cases 0 and 2");
     for case in ["000", "001", "002"] {
         let read =
@@ -157,7 +163,30 @@ fn sweep_shards_merge_into_the_whole_study() {
         .args(["merge", "s1", "s1"])
         .output()
         .unwrap();
-    assert!(String::from_utf8_lossy(&twice.stderr).contains("case 0 is in two shards"));
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("shard 1/2 is given twice"));
+    // An incomplete set (shard 2/2 not run, or its folder not given) is refused before
+    // anything is written, naming the missing case and shard.
+    let alone = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["merge", "s1", "--out", "alone"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&alone.stderr);
+    assert!(!alone.status.success());
+    assert!(
+        stderr.contains("no results for case 1 of its 3") && stderr.contains("2/2"),
+        "{stderr}"
+    );
+    assert!(!dir.join("alone").exists());
+    // Shards of another split of the same study are refused.
+    snare(&["sweep", "study.ron", "--out", "t2", "--shard", "2/3"]);
+    let mixed = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["merge", "s1", "t2", "--out", "mixed"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&mixed.stderr);
+    assert!(stderr.contains("different studies or splits"), "{stderr}");
     // A case whose step is above the critical one is refused before any case runs.
     std::fs::write(
         dir.join("bad.ron"),
