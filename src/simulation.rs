@@ -498,6 +498,22 @@ impl Simulation {
                 path.display()
             );
         }
+        // A checkpoint is at the end of a step: `time` is `step · dt` (summed, so to round-off
+        // far below half a step) and no later than the run's last step.
+        if let Solver::Dynamic(d) = &sim.scene.solver {
+            let n = (d.duration / d.dt).round().max(1.0) as usize;
+            let at = c.run.step as f64 * d.dt;
+            if c.run.step > n || !((c.time - at).abs() <= 0.5 * d.dt) {
+                bail!(
+                    "{}: the checkpoint is at t = {:e} s after step {} of {n}, which a run of dt \
+                     = {:e} s reaches at t = {at:e} s: damaged checkpoint",
+                    path.display(),
+                    c.time,
+                    c.run.step,
+                    d.dt
+                );
+            }
+        }
         sim.resume = Some(Box::new(c));
         Ok(sim)
     }

@@ -103,7 +103,7 @@ fn paused_runs_continue_where_they_stopped() {
 }
 
 #[test]
-fn a_checkpoint_of_another_format_is_refused() {
+fn a_checkpoint_of_another_format_or_damaged_is_refused() {
     let dir = temp("format");
     let path = dir.join("checkpoint.json");
     let mut sim = Simulation::from_ron_str(&throw(), "scene").unwrap();
@@ -124,6 +124,20 @@ fn a_checkpoint_of_another_format_is_refused() {
         err.contains("format 99") && err.contains(&format!("reads format {FORMAT}")),
         "{err}"
     );
+    // A time that is not its step's (a hand edit, a bit flipped in a digit) is refused too:
+    // resumed, it would report a run ending at another time.
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let time = json["time"].as_f64().unwrap();
+    for shifted in [-1.0, time + 0.01, 1e300] {
+        let mut edited = json.clone();
+        edited["time"] = shifted.into();
+        std::fs::write(&path, edited.to_string()).unwrap();
+        let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+        assert!(
+            err.contains("damaged checkpoint") && err.contains("after step 1000 of 10000"),
+            "{err}"
+        );
+    }
     std::fs::write(&path, format!("{{\"format\":{FORMAT},\"q\":[1.0]}}")).unwrap();
     let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
     assert!(err.contains("damaged checkpoint"), "{err}");
