@@ -124,14 +124,14 @@ impl std::fmt::Display for Hotspot {
         }
         if let Some((t, n, x, s)) = self.node {
             parts.push(format!(
-                "fastest node: thread {t} node {n} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
-                x.x, x.y, x.z
+                "fastest node: thread {t} node {n} at {} m moving {s:.3e} m/s",
+                position(x)
             ));
         }
         if let Some((id, x, s)) = self.sphere {
             parts.push(format!(
-                "fastest sphere: id {id} at ({:.4}, {:.4}, {:.4}) m moving {s:.3e} m/s",
-                x.x, x.y, x.z
+                "fastest sphere: id {id} at {} m moving {s:.3e} m/s",
+                position(x)
             ));
         }
         if parts.is_empty() {
@@ -139,6 +139,19 @@ impl std::fmt::Display for Hotspot {
         }
         write!(f, "{}", parts.join("; "))
     }
+}
+
+/// `(x, y, z)` to 0.1 mm, each coordinate from 1e5 m on in exponent form (a blown-up state
+/// reaches 1e300: 300 digits in fixed form).
+fn position(x: Vec3) -> String {
+    let c = x.to_array().map(|c| {
+        if c.abs() < 1e5 {
+            format!("{c:.4}")
+        } else {
+            format!("{c:.4e}")
+        }
+    });
+    format!("({}, {}, {})", c[0], c[1], c[2])
 }
 
 /// `a` is worse than `b`: NaN beats everything, then larger.
@@ -183,5 +196,31 @@ pub fn hotspot(st: &State) -> Hotspot {
         element,
         node,
         sphere,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Ordinary positions keep four decimals; a blown-up one is written in exponent form, so
+    /// the diagnosis stays a line (a coordinate of 1e300 was 300 digits).
+    #[test]
+    fn a_blown_up_position_is_written_short() {
+        let spot = Hotspot {
+            element: None,
+            node: Some((0, 3, Vec3::new(1e300, -0.1001, Real::NAN), Real::NAN)),
+            sphere: Some((7, Vec3::new(0.35081, 0.0, 99_999.0), 1.0)),
+        };
+        let text = spot.to_string();
+        assert!(
+            text.contains("node 3 at (1.0000e300, -0.1001, NaN) m moving NaN m/s"),
+            "{text}"
+        );
+        assert!(
+            text.contains("id 7 at (0.3508, 0.0000, 99999.0000) m"),
+            "{text}"
+        );
+        assert!(text.len() < 200, "{text}");
     }
 }
