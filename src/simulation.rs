@@ -584,12 +584,16 @@ impl Simulation {
     /// Run a dynamic scene until simulated time `t` (or its end) and pause there: the next
     /// `run_until`, [`Simulation::run`] or [`Simulation::run_with`] continues from that step,
     /// with results identical to an uninterrupted run. The summary's status is `paused` until
-    /// the end is reached.
+    /// the end is reached. A NaN `t` is an error (it would never be reached, and the run would
+    /// go on to its end unasked).
     pub fn run_until(
         &mut self,
         t: f64,
         observer: &mut dyn FnMut(&Sample<'_>),
     ) -> Result<RunSummary> {
+        if t.is_nan() {
+            bail!("run_until: the pause time is NaN; give a time in seconds");
+        }
         self.until = Some(t);
         let result = self.run_with(observer);
         self.until = None;

@@ -73,8 +73,8 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
 }
 
 /// `run_until` pauses and the next call continues: the same series as one run. A pause at a
-/// time already reached (again, or earlier) takes no step, and a complete run does not run
-/// again.
+/// time already reached (again, or earlier) takes no step, a NaN one is refused, and a complete
+/// run does not run again.
 #[test]
 fn paused_runs_continue_where_they_stopped() {
     let full = full_run(&throw());
@@ -94,6 +94,9 @@ fn paused_runs_continue_where_they_stopped() {
             s.sim_time_s
         );
     }
+    // A NaN pause would never be reached (the run would go on to its end): refused, no step.
+    let nan = format!("{:#}", sim.run_until(f64::NAN, &mut |_| {}).unwrap_err());
+    assert!(nan.contains("pause time is NaN"), "{nan}");
     assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
     assert!(sim.series.to_csv() == full);
     // Once complete, another run would start over from the end state: refused.
