@@ -344,6 +344,38 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
         "{err}"
     );
     let err = refused("id,x,y\n1,0,0\n");
-    assert!(err.contains("cloud.csv"), "{err}");
+    assert!(
+        err.contains("cloud.csv:1: the header has no column z, vx, vy, vz, radius, mass"),
+        "{err}"
+    );
+    // Lines are the file's own after blank lines and with CRLF ends (csv's drift: it said 3).
+    let err = refused(&format!(
+        "{header}\r\n1,0,0,0,0,0,0,0.1,0.2\r\n\r\n2,1,0,0,0,0,0,0.1\r\n"
+    ));
+    assert!(
+        err.contains("cloud.csv:5: 8 values, the header has 9"),
+        "{err}"
+    );
+    // A bad value names its column and text; a non-finite one its column.
+    let err = refused(&format!("{header}1,0,0,0,0,0,0,abc,0.2\n"));
+    assert!(
+        err.contains("cloud.csv:2: column `radius` = \"abc\""),
+        "{err}"
+    );
+    let err = refused(&format!("{header}1,0,0,1e999,0,0,0,0.1,0.2\n"));
+    assert!(err.contains("cloud.csv:2: z = inf"), "{err}");
+    // Spaces around names and values, and columns in another order, are read as meant.
+    std::fs::write(
+        dir.join("cloud.csv"),
+        "mass, radius, id, x, y, z, vx, vy, vz\n 0.2, 0.1, 4, 0, 0, 0, 1, 0, 0\n",
+    )
+    .unwrap();
+    let sim = snare::Simulation::from_file(&scene).unwrap();
+    assert_eq!(sim.state.particles.id, vec![4]);
+    assert_eq!(sim.state.particles.radius, vec![0.1]);
+    assert_eq!(
+        sim.state.lumped_mass[sim.state.particles.slots[0] as usize],
+        0.2
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -53,39 +53,103 @@ struct CsvParticle {
 /// and every id its own and at most 2⁶³ − 1 (a repeated one is a file joined twice or a broken export; the spheres
 /// keep the file's order).
 fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
-    let fail = |line: u64, why: String| CloudError::Csv(format!("{path}:{line}: {why}"));
-    let mut reader =
-        csv::Reader::from_path(path).map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
+    // csv's own line numbers drift after a blank line (it skips them, and counts a CRLF
+    // file's first blank line as none): a record's line is counted from its first byte, in
+    // the file read again, only for an error (a cloud of 1e7 spheres is ~1 GB of text).
+    let line_at = |byte: u64| {
+        let Ok(text) = std::fs::read(path) else {
+            return 0;
+        };
+        let mut b = (byte as usize).min(text.len());
+        while b < text.len() && (text[b] == b'\n' || text[b] == b'\r') {
+            b += 1;
+        }
+        1 + text[..b].iter().filter(|&&c| c == b'\n').count() as u64
+    };
+    let fail = |byte: u64, why: String| CloudError::Csv(format!("{path}:{}: {why}", line_at(byte)));
+    let csv_fail = |e: &csv::Error| {
+        let byte = e.position().map_or(0, |p| p.byte());
+        let why = match e.kind() {
+            csv::ErrorKind::UnequalLengths {
+                expected_len, len, ..
+            } => format!("{len} values, the header has {expected_len}"),
+            _ => e.to_string(),
+        };
+        fail(byte, why)
+    };
+    // Spaces around names and values are allowed (`id, x, y`: a hand-written or spreadsheet
+    // export); the header names the columns, in any order (others are ignored).
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
+    let header = reader.headers().map_err(|e| csv_fail(&e))?.clone();
+    const COLUMNS: [&str; 9] = ["id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass"];
+    let absent: Vec<&str> = COLUMNS
+        .into_iter()
+        .filter(|c| !header.iter().any(|h| h == *c))
+        .collect();
+    if !absent.is_empty() {
+        return Err(fail(
+            0,
+            format!(
+                "the header has no column {} (it needs {})",
+                absent.join(", "),
+                COLUMNS.join(",")
+            ),
+        ));
+    }
     let mut out = vec![];
-    let mut lines = HashMap::new();
-    for row in reader.deserialize::<CsvParticle>() {
-        let row = row.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            fail(line, e.to_string())
+    let mut starts = HashMap::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| csv_fail(&e))?;
+        let byte = record.position().map_or(0, |p| p.byte());
+        let row: CsvParticle = record.deserialize(Some(&header)).map_err(|e| {
+            // Name the column and its text, not csv's field index.
+            let why = match e.kind() {
+                csv::ErrorKind::Deserialize { err, .. } => {
+                    let field = err.field().map(|f| f as usize);
+                    let name = field.and_then(|f| header.get(f)).unwrap_or("?");
+                    let text = field.and_then(|f| record.get(f)).unwrap_or("");
+                    format!("column `{name}` = {text:?}: {}", err.kind())
+                }
+                _ => e.to_string(),
+            };
+            fail(byte, why)
         })?;
-        let line = out.len() as u64 + 2;
-        if let Some(first) = lines.insert(row.id, line) {
-            return Err(fail(line, format!("id {} repeats line {first}", row.id)));
+        if let Some(first) = starts.insert(row.id, byte) {
+            let first = line_at(first);
+            return Err(fail(byte, format!("id {} repeats line {first}", row.id)));
         }
         // Frames carry ids as VTK's Int64 (−1 marks a thread's point).
         if row.id > i64::MAX as u64 {
-            return Err(fail(line, format!("id {} is above {}", row.id, i64::MAX)));
+            return Err(fail(byte, format!("id {} is above {}", row.id, i64::MAX)));
         }
         let values = [
-            row.x, row.y, row.z, row.vx, row.vy, row.vz, row.radius, row.mass,
+            ("x", row.x),
+            ("y", row.y),
+            ("z", row.z),
+            ("vx", row.vx),
+            ("vy", row.vy),
+            ("vz", row.vz),
+            ("radius", row.radius),
+            ("mass", row.mass),
         ];
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(fail(line, "every value must be finite".into()));
+        if let Some((name, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(fail(
+                byte,
+                format!("{name} = {v}: every value must be finite"),
+            ));
         }
         if !(row.radius > 0.0 && row.radius <= 100.0) {
             return Err(fail(
-                line,
+                byte,
                 format!("radius {} is outside (0, 100] m", row.radius),
             ));
         }
         if !(row.mass > 0.0 && row.mass <= 1e9) {
             return Err(fail(
-                line,
+                byte,
                 format!("mass {} is outside (0, 1e9] kg", row.mass),
             ));
         }

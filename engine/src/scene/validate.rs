@@ -179,7 +179,7 @@ fn check_clear_of_threads(c: &mut Checker, scene: &Scene, cloud: &[crate::debris
         (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
         |(a, b), x| (a.min(x), b.max(x)),
     );
-    for (i, p) in cloud.iter().enumerate() {
+    for p in cloud {
         let reach = p.radius + thread_radius;
         if (p.position - lo).min_element() < -reach || (hi - p.position).min_element() < -reach {
             continue;
@@ -192,7 +192,7 @@ fn check_clear_of_threads(c: &mut Checker, scene: &Scene, cloud: &[crate::debris
                     .clamp(0.0, 1.0);
                 if (a + f * ab - p.position).length() < reach {
                     c.fail(
-                        format!("debris.cloud (sphere {i})"),
+                        format!("debris.cloud (sphere id {})", p.id),
                         format!(
                             "the sphere at {} m (radius {} m) starts touching thread {t}: move the \
                              cloud away from the net",
