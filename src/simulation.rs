@@ -503,7 +503,7 @@ impl Simulation {
         if let Solver::Dynamic(d) = &sim.scene.solver {
             let n = (d.duration / d.dt).round().max(1.0) as usize;
             let at = c.run.step as f64 * d.dt;
-            if c.run.step > n || !((c.time - at).abs() <= 0.5 * d.dt) {
+            if c.run.step > n || !c.time.is_finite() || (c.time - at).abs() > 0.5 * d.dt {
                 bail!(
                     "{}: the checkpoint is at t = {:e} s after step {} of {n}, which a run of dt \
                      = {:e} s reaches at t = {at:e} s: damaged checkpoint",
