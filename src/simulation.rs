@@ -11,13 +11,15 @@ use snare_engine::Vec3;
 use snare_engine::ancf::AxialLaw;
 use snare_engine::build::build_world;
 use snare_engine::net::{cells, net_layout};
-use snare_engine::scene::{DynamicSolver, MassMatrix, Scene, Solver, load_scene_file, parse_scene};
+use snare_engine::scene::{
+    DynamicSolver, MassMatrix, Scene, Solver, ThreadContactModel, load_scene_file, parse_scene,
+};
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::audit::{AuditState, EnergyAudit};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
 use snare_systems::contact::{ContactSystem, TunnelWatch};
-use snare_systems::critical::{ContactStep, CriticalStep, CriticalStepEstimator};
+use snare_systems::critical::{ContactPair, ContactStep, CriticalStep, CriticalStepEstimator};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::implicit::NewtonCounters;
@@ -275,26 +277,28 @@ impl Simulation {
         assembler.lumped_mass =
             matches!(&scene.solver, Solver::Dynamic(d) if d.mass == MassMatrix::Lumped);
         if scene.debris.is_some() {
-            assembler.contact = Some(ContactSystem::new(
-                &state,
-                scene.contact.penalty,
-                scene.contact.margin,
-            ));
+            let mut contact =
+                ContactSystem::new(&state, scene.contact.penalty, scene.contact.margin);
+            contact.thread_model = scene.contact.thread;
+            assembler.contact = Some(contact);
         }
         let (mut estimator, mut critical, mut contact_step) = (None, None, None);
         let penalty = scene.contact.penalty;
+        let thread_penalty =
+            (assembler.contact.as_ref()).map_or(penalty, |c| c.thread_point_stiffness(&state));
         // Only threads and bullets (the DOFs below the spheres') have a critical step to
         // estimate: a cloud alone gets none and no estimator (whose matrices span every DOF:
         // a fifth of the peak memory of a 100,000-sphere cloud).
         match &scene.solver {
             Solver::Dynamic(_) if state.particle_dofs().start == 0 => {
                 critical = Some(CriticalStep::UNBOUNDED);
-                contact_step = ContactStep::of(&state, penalty, 0.0);
+                contact_step = ContactStep::of(&state, penalty, thread_penalty, 0.0);
             }
             Solver::Dynamic(d) => {
                 let mut est = CriticalStepEstimator::new(&state, &assembler)?;
                 if scene.debris.is_some() {
-                    contact_step = ContactStep::of(&state, penalty, est.thread_mobility());
+                    let mobility = est.thread_mobility();
+                    contact_step = ContactStep::of(&state, penalty, thread_penalty, mobility);
                 }
                 let mut c = est.estimate(&state);
                 // Slack or folded threads are soft now and taut later: also estimate at the design
@@ -346,16 +350,16 @@ impl Simulation {
             && d.dt > c.dt
             && !d.force_step
         {
+            let (field, value) = penalty_field(&scene, c.pair);
             bail!(
                 "solver.dt = {:e} s is above the explicit stability limit of penalty contact: a \
-                 {} contact (contact.penalty = {:e} N/m) oscillates at {:.4e} rad/s or faster, \
-                 which explicit steps follow only below 2/ω = {:.3e} s. Use solver.dt <= {:.2e} \
-                 s (0.9x the limit), a smaller contact.penalty, or an implicit integrator \
-                 (newmark, generalized_alpha), or set solver.force_step: true to run anyway (the \
-                 run is then stopped with a diagnosis when it blows up)",
+                 {} contact ({field} = {value}) oscillates at {:.4e} rad/s or faster, which \
+                 explicit steps follow only below 2/ω = {:.3e} s. Use solver.dt <= {:.2e} s \
+                 (0.9x the limit), a smaller {field}, or an implicit integrator (newmark, \
+                 generalized_alpha), or set solver.force_step: true to run anyway (the run is \
+                 then stopped with a diagnosis when it blows up)",
                 d.dt,
                 c.pair,
-                penalty,
                 c.omega,
                 c.dt,
                 0.9 * c.dt
@@ -1031,12 +1035,18 @@ impl Simulation {
         // not see and a remedy of its own.
         let threads = critical.filter(|c| c.is_finite()).map(|c| {
             let unseen = "slack threads snapping taut, contact onsets";
-            (c, "the explicit critical step".to_string(), unseen, "")
+            (
+                c,
+                "the explicit critical step".to_string(),
+                unseen,
+                String::new(),
+            )
         });
         let contact = self.contact_step.map(|c| {
             let what = format!("the {} contact's explicit limit", c.pair);
             let unseen = "several contacts on one body, slack threads snapping taut";
-            (c.dt, what, unseen, ", lower contact.penalty")
+            let lower = format!(", lower {}", penalty_field(&self.scene, c.pair).0);
+            (c.dt, what, unseen, lower)
         });
         let limit = [threads, contact]
             .into_iter()
@@ -1107,5 +1117,18 @@ impl Simulation {
         write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
         write_atomic(&dir.join("timeseries.csv"), self.series.to_csv().as_bytes())?;
         Ok(())
+    }
+}
+
+/// The scene field that sets the stiffness of a `pair` contact, and its value as written.
+fn penalty_field(scene: &Scene, pair: ContactPair) -> (&'static str, String) {
+    match (pair, scene.contact.thread) {
+        (ContactPair::ThreadSphere, ThreadContactModel::Distributed { penalty, .. }) => {
+            ("contact.thread.penalty", format!("{penalty:e} N/m²"))
+        }
+        _ => (
+            "contact.penalty",
+            format!("{:e} N/m", scene.contact.penalty),
+        ),
     }
 }

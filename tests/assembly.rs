@@ -4,6 +4,8 @@
 //! damping, a dead load and a clamp: every force the engine has, through the sparse assembly.
 
 use snare::Simulation;
+use snare::engine::state::State;
+use snare::systems::contact::ContactSystem;
 
 const SCENE: &str = r#"Scene(
     name: "cross",
@@ -32,7 +34,7 @@ fn crossing_threads_share_the_knot_position_but_not_its_gradients() {
 
 #[test]
 fn global_jacobians_match_finite_differences() {
-    check_jacobians(SCENE, |_| {});
+    check_jacobians(SCENE, |_| {}, |_, _| {});
 }
 
 /// The same through the mass–spring model (springs, lumped masses, pinned instead of clamped).
@@ -44,39 +46,80 @@ fn mass_spring_global_jacobians_match_finite_differences() {
     let sim = Simulation::from_ron_str(&scene, "cross").unwrap();
     assert_eq!(sim.state.n_slots(), 7, "positions only");
     assert_eq!(sim.state.springs.slots.len(), 6);
-    check_jacobians(&scene, |_| {});
+    check_jacobians(&scene, |_| {}, |_, _| {});
 }
 
-/// Contact in the Newton matrix: a sphere pressed into the middle of thread 1's second element
-/// (interior closest point, whose motion the Jacobian must carry), one pressed onto thread 0's
-/// free end node, and a third overlapping the second (sphere–sphere).
-#[test]
-fn contact_jacobians_match_finite_differences() {
-    let scene = SCENE
+/// [`SCENE`] with three spheres, pressed into it by [`press_spheres`].
+fn contact_scene(thread_contact: &str) -> String {
+    SCENE
         .replace(
             "solver: static(StaticSolver()),",
             "solver: dynamic(DynamicSolver(integrator: newmark, dt: 1e-3, duration: 1e-3)),",
         )
         .replace(
             "gravity:",
-            "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, spacing: 0.5, \
-         layer_spacing: 1.0, distance: 3.0), radius: 0.15, mass: 0.2)), \
-         contact: ContactSpec(penalty: 1e4), gravity:",
+            &format!(
+                "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 3, \
+                 spacing: 0.5, layer_spacing: 1.0, distance: 3.0), radius: 0.15, mass: 0.2)), \
+                 contact: ContactSpec(penalty: 1e4{thread_contact}), gravity:"
+            ),
+        )
+}
+
+/// A sphere pressed into the middle of thread 1's second element, one onto thread 0's free
+/// end node, and a third overlapping the second.
+fn press_spheres(st: &mut State) {
+    let p = &st.particles.slots;
+    let set = |q: &mut Vec<f64>, s: u32, x: [f64; 3]| {
+        q[3 * s as usize..3 * s as usize + 3].copy_from_slice(&x)
+    };
+    // Thread 1 runs along y from −1 to 1 (4 elements): its second element spans [−0.5, 0].
+    set(&mut st.q, p[0], [0.02, -0.27, 0.12]);
+    // Thread 0's far end (node 2) is at (1, 0, 0).
+    set(&mut st.q, p[1], [1.1, 0.05, 0.08]);
+    set(&mut st.q, p[2], [1.2, 0.25, 0.1]);
+}
+
+/// Contact in the Newton matrix: [`press_spheres`]' interior closest point (whose motion the
+/// Jacobian must carry), end node and sphere–sphere pair.
+#[test]
+fn contact_jacobians_match_finite_differences() {
+    check_jacobians(&contact_scene(""), press_spheres, |contact, st| {
+        let threads = &contact.thread_contacts;
+        let spheres: Vec<_> = contact.sphere_contacts(st).collect();
+        assert_eq!(threads.len(), 2, "{threads:?}");
+        assert!(
+            threads.iter().any(|c| c.xi > 0.0 && c.xi < 1.0),
+            "an interior contact"
         );
-    check_jacobians(&scene, |st| {
-        let p = &st.particles.slots;
-        let set = |q: &mut Vec<f64>, s: u32, x: [f64; 3]| {
-            q[3 * s as usize..3 * s as usize + 3].copy_from_slice(&x)
-        };
-        // Thread 1 runs along y from −1 to 1 (4 elements): its second element spans [−0.5, 0].
-        set(&mut st.q, p[0], [0.02, -0.27, 0.12]);
-        // Thread 0's far end (node 2) is at (1, 0, 0).
-        set(&mut st.q, p[1], [1.1, 0.05, 0.08]);
-        set(&mut st.q, p[2], [1.2, 0.25, 0.1]);
+        assert!(
+            threads.iter().any(|c| c.xi == 1.0),
+            "a contact at the end node"
+        );
+        assert_eq!(spheres.len(), 1);
     });
 }
 
-fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::State)) {
+/// The same with the distributed thread contact: each penetrating point of the midpoint rule
+/// a fixed point of the element (no closest-point motion term); two spheres press several
+/// points each.
+#[test]
+fn distributed_contact_jacobians_match_finite_differences() {
+    let scene = contact_scene(", thread: distributed(penalty: 1e6, points: 32)");
+    check_jacobians(&scene, press_spheres, |contact, st| {
+        let threads = &contact.thread_contacts;
+        let of = |p: u32| threads.iter().filter(|c| c.particle == p).count();
+        assert!(of(1) >= 2 && of(2) >= 2, "{threads:?}");
+        assert!(threads.iter().all(|c| !c.closest && c.stiffness > 0.0));
+        assert_eq!(contact.sphere_contacts(st).count(), 1);
+    });
+}
+
+fn check_jacobians(
+    scene: &str,
+    prepare: impl Fn(&mut State),
+    contacts: impl Fn(&ContactSystem, &State),
+) {
     let mut sim = Simulation::from_ron_str(scene, "cross").unwrap();
     prepare(&mut sim.state);
     // A strongly deformed, moving state.
@@ -119,18 +162,7 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
         m
     };
     if let Some(contact) = &asm.contact {
-        let threads = &contact.thread_contacts;
-        let spheres: Vec<_> = contact.sphere_contacts(&sim.state).collect();
-        assert_eq!(threads.len(), 2, "{threads:?}");
-        assert!(
-            threads.iter().any(|c| c.xi > 0.0 && c.xi < 1.0),
-            "an interior contact"
-        );
-        assert!(
-            threads.iter().any(|c| c.xi == 1.0),
-            "a contact at the end node"
-        );
-        assert_eq!(spheres.len(), 1);
+        contacts(contact, &sim.state);
     }
     let (kd, cd) = (dense(&k), dense(&c));
     let mut st = sim.state.clone();
@@ -143,7 +175,7 @@ fn check_jacobians(scene: &str, prepare: impl Fn(&mut snare::engine::state::Stat
         ] {
             let x0 = if buf == 0 { st.q[j] } else { st.v[j] };
             let h = 1e-6 * (1.0 + x0.abs());
-            let set = |st: &mut snare::engine::state::State, x: f64| {
+            let set = |st: &mut State, x: f64| {
                 if buf == 0 { st.q[j] = x } else { st.v[j] = x }
             };
             set(&mut st, x0 + h);

@@ -164,6 +164,77 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
     assert!(worst < 1e-9, "worst relative deviation {worst:e}");
 }
 
+/// The distributed law (`contact.thread: distributed`) on a straight thread: a sphere whose
+/// centre is `h = R − δ` from the axis (`R = R_P + R_T`) is pushed by `∫ k (R − d) h/d ds`
+/// over the penetrating arc `|s| < s_m = √(R² − h²)`, `d = √(h² + s²)`: `F = 2 k h (R
+/// asinh(s_m/h) − s_m)`, `≈ (4/3) k δ √(2Rδ)` for `δ ≪ R`. With 256 points per 0.5 m element
+/// (1.95 mm apart; a 1 cm overlap's arc is 8.8 cm), the midpoint rule meets it within 2e-3
+/// (its error at the arc's two kinks, ~4e-4) at every one of 1801 positions of a slide across
+/// the element ends: a node counted twice, or a piece's weight `l/n` wrong, would be off by
+/// a point's share or by the factor. Along the thread the force is the rule's ripple only.
+#[test]
+fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
+    let (k, rp, rt, delta): (f64, f64, f64, f64) = (1e7, 0.1, 0.001, 0.01);
+    let text = format!(
+        r#"Scene(
+        name: "slide",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 0.01, radius: {rt})),
+        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 4)],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
+        contact: ContactSpec(penalty: 1e5, thread: distributed(penalty: {k:e}, points: 256)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
+    )"#
+    );
+    let mut sim = Simulation::from_ron_str(&text, "slide").unwrap();
+    let sphere = sim.state.particles.slots[0] as usize;
+    let mut r = vec![0.0; sim.state.n_dofs()];
+    let reach = rp + rt;
+    let h = reach - delta;
+    let sm = (reach * reach - h * h).sqrt();
+    let expected = 2.0 * k * h * (reach * (sm / h).asinh() - sm);
+    let (mut worst, mut along): (f64, f64) = (0.0, 0.0);
+    for i in 0..=1800 {
+        let x = -0.9 + 1.8 * i as f64 / 1800.0;
+        let mut st = sim.state.clone();
+        set(&mut st, sphere as u32, Vec3::new(x, 0.0, h));
+        sim.assembler.residual(&st, 1.0, &mut r, None);
+        let f = -Vec3::new(r[3 * sphere], r[3 * sphere + 1], r[3 * sphere + 2]);
+        worst = worst.max((f.z - expected).abs() / expected);
+        along = along.max(f.x.abs() / expected);
+        assert_eq!(f.y, 0.0);
+    }
+    println!("F = {expected:.6e} N: worst {worst:.2e}, along the thread {along:.2e}");
+    assert!(worst < 2e-3, "worst relative deviation {worst:e}");
+    assert!(along < 1e-3, "along the thread {along:e}");
+}
+
+/// The paper's 4 m capture to 0.5 s (`scenes/paper_capture_4m.ron`, docs/paper_capture.md).
+/// With the paper's point contact, a 0.5 m element bent around a 0.3 m sphere penetrates it at
+/// a second point unseen until that one becomes the nearer: contact injects 132 J by 0.5 s
+/// (of 530 J; the audit's `W_c + ΔV_contact`). With the distributed contact (`k = 1e7` N/m²),
+/// which pushes wherever the thread penetrates, it injects −0.43 J: bounds 50 J and 2 J.
+#[test]
+fn distributed_contact_stops_the_capture_injecting_energy() {
+    let scene = std::fs::read_to_string("scenes/paper_capture_4m.ron")
+        .unwrap()
+        .replace("duration: 1.2", "duration: 0.5");
+    let injected = |contact: &str| {
+        let text = scene.replace(
+            "contact: ContactSpec(penalty: 1e6, margin: 0.1),",
+            &format!("contact: ContactSpec(penalty: 1e6, margin: 0.1{contact}),"),
+        );
+        let mut sim = Simulation::from_ron_str(&text, "capture").unwrap();
+        let audit = sim.run().unwrap().audit.unwrap();
+        println!("{contact:?}: {audit:?}");
+        audit.contact_injected_j
+    };
+    let point = injected("");
+    let distributed = injected(", thread: distributed(penalty: 1e7)");
+    assert!(point > 50.0, "the point contact's injection: {point} J");
+    assert!(distributed.abs() < 2.0, "{distributed} J");
+}
+
 /// `scenes/throw.ron`: a thread thrown at 5 m/s into three spheres at rest.
 fn throw() -> String {
     std::fs::read_to_string("scenes/throw.ron").unwrap()

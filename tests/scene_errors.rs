@@ -114,6 +114,22 @@ fn meaning_errors_name_path_value_and_range() {
             "thread.section.ea: 1e300 is",
             "(0e0, 1e15]",
         ),
+        (
+            GOOD.replace(
+                "solver:",
+                "contact: ContactSpec(thread: distributed(penalty: 0.0)), solver:",
+            ),
+            "contact.thread.penalty: 0 is",
+            "(0e0, 1e15]",
+        ),
+        (
+            GOOD.replace(
+                "solver:",
+                "contact: ContactSpec(thread: distributed(penalty: 1e7, points: 0)), solver:",
+            ),
+            "contact.thread.points: 0 is",
+            "[1, 256]",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();

@@ -5,7 +5,7 @@
 mod common;
 
 use snare::Simulation;
-use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
+use snare::engine::scene::{Integrator, Scene, Solver, ThreadContactModel, parse_scene};
 use snare::engine::state::State;
 use snare::simulation::RunFailed;
 use snare::systems::critical::ContactPair;
@@ -426,6 +426,33 @@ fn penalty_contact_has_an_explicit_limit_that_is_checked() {
     // A failed run is not started again from its blown-up state.
     let again = format!("{:#}", near.run().err().unwrap());
     assert!(again.contains("its run is over (failed)"), "{again}");
+}
+
+/// A distributed contact's limit is that of one of its points, whose stiffness is `k l/n`: on
+/// the string's 0.125 m elements, `k = 8e7` N/m² at 10 points is 1e6 N/m a point, the point
+/// contact's limit to round-off; four times that `k` halves the limit, and a step between the
+/// two is refused naming `contact.thread.penalty`.
+#[test]
+fn a_distributed_contact_is_limited_by_one_of_its_points() {
+    let with = |k: f64, dt: f64| {
+        let mut scene = string_under_a_sphere(dt, 0.3, false);
+        scene.contact.thread = ThreadContactModel::Distributed {
+            penalty: k,
+            points: 10,
+        };
+        Simulation::from_scene(scene)
+    };
+    let point = Simulation::from_scene(string_under_a_sphere(1e-6, 0.3, false)).unwrap();
+    let point = point.contact_step.unwrap();
+    let same = with(8e7, 1e-6).unwrap().contact_step.unwrap();
+    assert!((same.omega - point.omega).abs() < 1e-12 * point.omega);
+    let stiff = with(3.2e8, 1e-6).unwrap().contact_step.unwrap();
+    assert!((stiff.omega - 2.0 * point.omega).abs() < 1e-12 * point.omega);
+    let message = format!("{:#}", with(3.2e8, 0.75 * point.dt).err().unwrap());
+    assert!(
+        message.contains("contact.thread.penalty = 3.2e8 N/m²"),
+        "{message}"
+    );
 }
 
 /// A cloud alone has no thread to estimate, but its contacts have a limit: two 0.1 kg spheres

@@ -23,6 +23,7 @@ use crate::par;
 use crate::spheres::{self, SpherePairs};
 use snare_engine::ancf::Shape;
 use snare_engine::math::{dot_lanes, max_lanes, max_lanes_zip, outer};
+use snare_engine::scene::ThreadContactModel;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
 
@@ -53,6 +54,12 @@ pub struct ThreadContact {
     pub gap: Real,
     /// Unit normal from the sphere centre to the thread point.
     pub normal: Vec3,
+    /// The contact's stiffness (N/m): `contact.penalty` at a closest point, `k l/n` at a
+    /// point of a distributed contact.
+    pub stiffness: Real,
+    /// Whether `xi` is a closest point (moving with the state: the Hessian's second term) and
+    /// not a fixed point of a distributed contact.
+    pub closest: bool,
 }
 
 /// One active sphere–sphere contact.
@@ -277,6 +284,8 @@ pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
 pub struct ContactSystem {
     /// Penalty stiffness (N/m).
     pub penalty: Real,
+    /// How threads press on spheres (the paper's point contact unless set).
+    pub thread_model: ThreadContactModel,
     /// The broadphase.
     pub broadphase: Broadphase,
     /// Active thread–sphere contacts of the last evaluation.
@@ -342,6 +351,7 @@ impl ContactSystem {
     pub fn new(st: &State, penalty: Real, margin: Real) -> Self {
         ContactSystem {
             penalty,
+            thread_model: ThreadContactModel::Point,
             broadphase: Broadphase::new(st, margin),
             thread_contacts: vec![],
             spheres: SpherePairs::default(),
@@ -390,6 +400,7 @@ impl ContactSystem {
             (hull.points, hull.bounds) = (points, bounds(&points));
         }
         let hulls = &self.hulls;
+        let distributed = matches!(self.thread_model, ThreadContactModel::Distributed { .. });
         let closest = |(&(el, p), c): (&(u32, u32), &mut Candidate)| {
             let hull = &hulls[el as usize];
             c.xi = Real::NAN;
@@ -411,13 +422,21 @@ impl ContactSystem {
             if let Some(d2) = apart {
                 let clearance = d2.sqrt() - reach * (1.0 + CLEARANCE_ROUND_OFF);
                 c.until = clearance + hull.travelled - sphere_motion;
+            } else if distributed {
+                // Not proved apart: its points are tested in `pick_distributed`.
+                (c.xi, c.interior) = (0.5, true);
             } else {
                 let e = st.gather(&st.q, el as usize);
                 (c.xi, c.interior) = closest_point(&e, kind.cable.length, centre);
             }
         };
         for_each_pair(&pairs, &mut self.candidates, closest);
-        self.pick_contacts(st, &pairs);
+        match self.thread_model {
+            ThreadContactModel::Point => self.pick_contacts(st, &pairs),
+            ThreadContactModel::Distributed { penalty, points } => {
+                self.pick_distributed(st, &pairs, penalty, points)
+            }
+        }
         self.broadphase.element_sphere = pairs;
     }
 
@@ -491,7 +510,57 @@ impl ContactSystem {
                     xi,
                     gap,
                     normal: u / d,
+                    stiffness: self.penalty,
+                    closest: true,
                 });
+            }
+        }
+    }
+
+    /// The distributed contacts of the candidates not proved apart (`pairs`, in their order):
+    /// each element's midpoints `ξ_i = (i + ½)/n` that penetrate, each a fixed point of
+    /// stiffness `k l/n` (the midpoint rule of `∫ k g²/2 ds` over the element). The points
+    /// are fixed in the element, so the potential is exact for the rule (energy is conserved
+    /// as with any conservative force), its Hessian has no closest-point motion term, and the
+    /// elements' pieces tile each thread: no node is counted twice.
+    fn pick_distributed(&mut self, st: &State, pairs: &[(u32, u32)], penalty: Real, n: u32) {
+        for (c, &(el, particle)) in self.candidates.iter().zip(pairs) {
+            if c.xi.is_nan() {
+                continue;
+            }
+            let p = State::slot(&st.q, st.particles.slots[particle as usize]);
+            let reach = st.particles.radius[particle as usize];
+            let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
+            let (l, reach) = (kind.cable.length, reach + kind.radius);
+            let e = st.gather(&st.q, el as usize);
+            for i in 0..n {
+                let xi = (i as Real + 0.5) / n as Real;
+                let u = Shape::at(xi, l).position(&e) - p;
+                let d = u.length();
+                let gap = d - reach;
+                if gap < 0.0 && d > 0.0 {
+                    self.thread_contacts.push(ThreadContact {
+                        element: el,
+                        particle,
+                        xi,
+                        gap,
+                        normal: u / d,
+                        stiffness: penalty * l / n as Real,
+                        closest: false,
+                    });
+                }
+            }
+        }
+    }
+
+    /// The stiffness (N/m) of one thread–sphere contact point: `contact.penalty`, or a
+    /// distributed contact's `k l/n` on the longest element (for the explicit limit).
+    pub fn thread_point_stiffness(&self, st: &State) -> Real {
+        match self.thread_model {
+            ThreadContactModel::Point => self.penalty,
+            ThreadContactModel::Distributed { penalty, points } => {
+                let l = st.element_kinds.iter().map(|k| k.cable.length);
+                penalty * l.fold(0.0, Real::max) / points as Real
             }
         }
     }
@@ -534,6 +603,7 @@ impl ContactSystem {
         let pen = self.penalty;
         let mut energy = 0.0;
         for c in &self.thread_contacts {
+            let k = c.stiffness;
             let kind = &st.element_kinds[st.elements.kind[c.element as usize] as usize];
             let e = st.gather(&st.q, c.element as usize);
             let sh = Shape::at(c.xi, kind.cable.length);
@@ -542,27 +612,27 @@ impl ContactSystem {
             slots[4] = st.particles.slots[c.particle as usize];
             let s = [sh.s[0], sh.s[1], sh.s[2], sh.s[3], -1.0];
             let n = c.normal;
-            energy += 0.5 * pen * c.gap * c.gap;
-            for k in 0..5 {
-                forces(slots[k], n * (pen * c.gap * s[k]));
+            energy += 0.5 * k * c.gap * c.gap;
+            for i in 0..5 {
+                forces(slots[i], n * (k * c.gap * s[i]));
             }
             if let Some(add) = blocks.as_deref_mut() {
                 let p = State::slot(&st.q, slots[4]);
                 let u = sh.position(&e) - p;
                 let d = u.length();
-                let core = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (pen / d);
+                let core = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (k / d);
                 let rx = sh.gradient(&e);
                 let phi_xx = rx.dot(rx) + u.dot(sh.curvature_vector(&e));
-                let moving = c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
+                let moving = c.closest && c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
                 let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
-                let b: [Vec3; 5] = std::array::from_fn(|k| rx * s[k] + u * dx[k]);
-                for k in 0..5 {
+                let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
+                for i in 0..5 {
                     for m in 0..5 {
-                        let mut h = core * (s[k] * s[m]);
+                        let mut h = core * (s[i] * s[m]);
                         if moving {
-                            h -= outer(b[k], b[m]) * (pen * c.gap / (d * phi_xx));
+                            h -= outer(b[i], b[m]) * (k * c.gap / (d * phi_xx));
                         }
-                        add(slots[k], slots[m], h);
+                        add(slots[i], slots[m], h);
                     }
                 }
             }

@@ -93,11 +93,18 @@ pub struct ContactStep {
 }
 
 impl ContactStep {
-    /// The limit of penalty `penalty` over the contacts `st` can close: the two lightest
-    /// spheres, and the lightest sphere against the most mobile point of a thread
-    /// (`thread_mobility`, [`CriticalStepEstimator::thread_mobility`]; 0 without elements).
-    /// `None` when no contact can close (fewer than two spheres and no thread to touch).
-    pub fn of(st: &State, penalty: Real, thread_mobility: Real) -> Option<Self> {
+    /// The limit over the contacts `st` can close: the two lightest spheres (stiffness
+    /// `penalty`), and the lightest sphere against the most mobile point of a thread
+    /// (`thread_mobility`, [`CriticalStepEstimator::thread_mobility`]; 0 without elements) with
+    /// the stiffness of one thread contact point, `thread_penalty`
+    /// ([`crate::contact::ContactSystem::thread_point_stiffness`]). `None` when no contact can
+    /// close (fewer than two spheres and no thread to touch).
+    pub fn of(
+        st: &State,
+        penalty: Real,
+        thread_penalty: Real,
+        thread_mobility: Real,
+    ) -> Option<Self> {
         let mut light = (Real::INFINITY, Real::INFINITY);
         for &s in &st.particles.slots {
             let m = st.lumped_mass[s as usize];
@@ -107,15 +114,22 @@ impl ContactStep {
                 light.1 = m;
             }
         }
-        let spheres = (light.1.is_finite())
-            .then(|| (ContactPair::SphereSphere, 1.0 / light.0 + 1.0 / light.1));
-        let thread = (light.0.is_finite() && thread_mobility > 0.0)
-            .then(|| (ContactPair::ThreadSphere, thread_mobility + 1.0 / light.0));
-        let (pair, mobility) = [spheres, thread]
+        // ω² = stiffness × mobility of each pair; the largest sets the limit.
+        let spheres = (light.1.is_finite()).then(|| {
+            (
+                ContactPair::SphereSphere,
+                penalty * (1.0 / light.0 + 1.0 / light.1),
+            )
+        });
+        let thread = (light.0.is_finite() && thread_mobility > 0.0).then(|| {
+            let mobility = thread_mobility + 1.0 / light.0;
+            (ContactPair::ThreadSphere, thread_penalty * mobility)
+        });
+        let (pair, omega2) = [spheres, thread]
             .into_iter()
             .flatten()
             .max_by(|a, b| a.1.total_cmp(&b.1))?;
-        let omega = (penalty * mobility).sqrt();
+        let omega = omega2.sqrt();
         Some(ContactStep {
             pair,
             omega,
@@ -425,18 +439,22 @@ mod tests {
             st.lumped_mass[s as usize] = m;
         }
         let p = 1e6;
-        let spheres = ContactStep::of(&st, p, 0.0).unwrap();
+        let spheres = ContactStep::of(&st, p, p, 0.0).unwrap();
         let omega = (p * (1.0 / 0.1 + 1.0 / 0.2)).sqrt();
         assert_eq!(spheres.pair, ContactPair::SphereSphere);
         assert!((spheres.omega - omega).abs() < 1e-12 * omega);
         assert!((spheres.dt - 2.0 / omega).abs() < 1e-12 * spheres.dt);
-        let thread = ContactStep::of(&st, p, 20.0).unwrap();
+        let thread = ContactStep::of(&st, p, p, 20.0).unwrap();
         assert_eq!(thread.pair, ContactPair::ThreadSphere);
         assert!((thread.omega - (p * 30.0f64).sqrt()).abs() < 1e-9 * thread.omega);
+        // A softer thread contact point (a distributed contact's `k l/n`) leaves the spheres'.
+        let soft = ContactStep::of(&st, p, p / 100.0, 20.0).unwrap();
+        assert_eq!(soft.pair, ContactPair::SphereSphere);
+        assert_eq!(soft.omega, spheres.omega);
         st.particles.slots.truncate(1);
-        assert!(ContactStep::of(&st, p, 0.0).is_none());
+        assert!(ContactStep::of(&st, p, p, 0.0).is_none());
         assert_eq!(
-            ContactStep::of(&st, p, 20.0).unwrap().pair,
+            ContactStep::of(&st, p, p, 20.0).unwrap().pair,
             ContactPair::ThreadSphere
         );
     }

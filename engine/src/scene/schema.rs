@@ -347,6 +347,9 @@ pub struct ContactSpec {
     /// small motions. Default: 0.05.
     #[serde(default = "default_margin")]
     pub margin: Real,
+    /// How a thread presses on a sphere. Default: `point` (the paper's).
+    #[serde(default)]
+    pub thread: ThreadContactModel,
 }
 
 fn default_penalty() -> Real {
@@ -355,14 +358,41 @@ fn default_penalty() -> Real {
 fn default_margin() -> Real {
     0.05
 }
+fn default_points() -> u32 {
+    16
+}
 
 impl Default for ContactSpec {
     fn default() -> Self {
         ContactSpec {
             penalty: default_penalty(),
             margin: default_margin(),
+            thread: ThreadContactModel::default(),
         }
     }
+}
+
+/// The thread–sphere contact model (PHYSICS.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ThreadContactModel {
+    /// The paper's: one force `−p g n` at each local minimum of the distance along a thread,
+    /// with `contact.penalty` (N/m).
+    #[default]
+    Point,
+    /// Beyond the paper: a penalty per length along the thread, `V = ∫ (k/2) g² ds` over the
+    /// penetrating part, by the midpoint rule on `points` equal pieces of each element. A
+    /// thread bent around a sphere is pushed out wherever it penetrates, not at one point
+    /// only (which let a second penetration grow unseen and then inject its energy,
+    /// docs/paper_capture.md).
+    Distributed {
+        /// `k` (N/m², force per length per penetration), `(0, 1e15]`.
+        penalty: Real,
+        /// Points per element, `[1, 256]`: a sphere of radius `R` sinks at most `(l/n)²/(8R)`
+        /// between two of them before one engages. Default: 16.
+        #[serde(default = "default_points")]
+        points: u32,
+    },
 }
 
 /// A node of a thread: `node` counts from 0 at `start` to `elements` at `end`.

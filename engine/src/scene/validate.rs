@@ -372,6 +372,10 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     }
     c.real("contact.penalty", scene.contact.penalty, 0.0, 1e13, true);
     c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
+    if let ThreadContactModel::Distributed { penalty, points } = scene.contact.thread {
+        c.real("contact.thread.penalty", penalty, 0.0, 1e15, true);
+        c.count("contact.thread.points", points as usize, 1, 256);
+    }
     // The cloud is placed against the threads only once they (net included) are valid: an
     // invalid net has no layout to test against.
     if let Some(d) = &scene.debris
