@@ -21,7 +21,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
-use snare_engine::scene::{Cloud, Fold, Scene, Solver, ThreadKind, load_scene_file, parse_ron};
+use snare_engine::scene::{
+    Cloud, Fold, Scene, Solver, ThreadContactModel, ThreadKind, load_scene_file, parse_ron,
+};
 use std::path::{Path, PathBuf};
 
 /// A study file.
@@ -63,6 +65,8 @@ pub enum Axis {
     ThreadModel(Vec<ThreadKind>),
     /// `debris.cloud.distance` of a lattice cloud (m).
     CloudDistance(Vec<f64>),
+    /// `contact.thread`: `point` or `distributed(penalty, points)`.
+    ThreadContact(Vec<ThreadContactModel>),
 }
 
 impl Axis {
@@ -76,6 +80,7 @@ impl Axis {
             Axis::Dt(_) => "dt",
             Axis::ThreadModel(_) => "thread_model",
             Axis::CloudDistance(_) => "cloud_distance",
+            Axis::ThreadContact(_) => "thread_contact",
         }
     }
 
@@ -83,6 +88,7 @@ impl Axis {
         match self {
             Axis::Gravity(g) => g.len(),
             Axis::ThreadModel(m) => m.len(),
+            Axis::ThreadContact(m) => m.len(),
             Axis::BulletSpeed(v)
             | Axis::BulletMass(v)
             | Axis::ShootingAngleDeg(v)
@@ -144,6 +150,16 @@ impl Axis {
                 };
                 d.dt = v[i];
                 format!("{}", v[i])
+            }
+            Axis::ThreadContact(m) => {
+                scene.contact.thread = m[i];
+                match m[i] {
+                    ThreadContactModel::Point => "point".to_string(),
+                    // No commas: the label is a CSV cell.
+                    ThreadContactModel::Distributed { penalty, points } => {
+                        format!("distributed k={penalty:e} n={points}")
+                    }
+                }
             }
         })
     }
@@ -570,17 +586,22 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
     }
     s.push_str(
         ",max_area_ratio [1],deployment_time [s],traveling_distance [m],effective_period [s],\
-         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],captured_final [1],captured_max [1],captured_max_time [s],steps [1],wall [s],status\n",
+         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],captured_final [1],captured_max [1],captured_max_time [s],contact_injected [J],energy_error [1],steps [1],wall [s],status\n",
     );
     for r in results {
         let d = r.summary.deployment.unwrap_or_default();
         let c = r.summary.capture.unwrap_or_default();
+        // A static case has no audit: NaN in its columns.
+        let (injected, energy_error) = (r.summary.audit.as_ref())
+            .map_or((f64::NAN, f64::NAN), |a| {
+                (a.contact_injected_j, a.relative_error)
+            });
         s.push_str(&format!("{}", r.case));
         for (_, v) in &r.params {
             s.push_str(&format!(",{v}"));
         }
         s.push_str(&format!(
-            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{},{:.4},{},{:.3},{}\n",
+            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{},{:.4},{:.4e},{:.4e},{},{:.3},{}\n",
             d.max_area_ratio,
             d.deployment_time_s,
             d.traveling_distance_m,
@@ -591,6 +612,8 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
             c.captured_final,
             c.captured_max,
             c.captured_max_time_s,
+            injected,
+            energy_error,
             r.summary.steps,
             r.summary.wall_time_s,
             if r.failure.is_some() { "failed" } else { "ok" }

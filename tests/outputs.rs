@@ -207,3 +207,36 @@ fn sweep_shards_merge_into_the_whole_study() {
     assert!(!dir.join("bad").join("cases").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Every shipped study loads and every one of its cases builds (validated, its explicit limits
+/// checked), labelled by its axes: a study broken by a schema change fails here, not on a
+/// cluster. `paper_capture_contact` labels its contact models as CSV cells (no commas).
+#[test]
+fn every_shipped_study_builds_all_its_cases() {
+    let mut studies = 0;
+    for entry in std::fs::read_dir("studies").unwrap() {
+        let path = entry.unwrap().path();
+        let (study, base) = snare::sweep::load(&path).unwrap();
+        let cases = snare::sweep::cases(&study, &base).unwrap();
+        assert!(!cases.is_empty(), "{}", path.display());
+        for (k, (params, scene)) in cases.into_iter().enumerate() {
+            assert!(params.iter().all(|(_, v)| !v.contains(',')), "{params:?}");
+            if let Err(e) = Simulation::from_scene(scene) {
+                panic!("{} case {k} ({params:?}): {e:#}", path.display());
+            }
+        }
+        if study.name == "paper_capture_contact" {
+            let labels: Vec<String> = snare::sweep::cases(&study, &base)
+                .unwrap()
+                .iter()
+                .map(|(p, _)| p[1].1.clone())
+                .collect();
+            assert_eq!(
+                labels[..3],
+                ["point", "distributed k=1e7 n=16", "distributed k=4e7 n=16"]
+            );
+        }
+        studies += 1;
+    }
+    assert!(studies >= 8, "{studies} studies");
+}

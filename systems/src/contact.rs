@@ -17,6 +17,17 @@
 //! closest point (`∂ξ/∂x = −b/φ_xx`, `b_k = S_k r_x + S_k,x u` with `S_P = −1`, `S_P,x = 0`,
 //! `φ_xx = r_x·r_x + u·r_xx`), present only for an interior `ξ_c`. Sphere–sphere is the same
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
+//!
+//! Distributed thread–sphere contact (`contact.thread: distributed(penalty: k, points: n)`,
+//! beyond the paper, PHYSICS.md §4's "contact distributed along the thread"):
+//! `V = Σᵢ (k l/n) gᵢ²/2` over the element's midpoints `ξᵢ = (i + ½)/n` that penetrate, the
+//! midpoint rule of `∫ (k/2) g² ds`. Each is the point contact above with stiffness `k l/n` at
+//! a *fixed* `ξᵢ`: the same force and first Hessian term, no closest-point motion term. Why:
+//! one contact per local minimum lets an element bent around a sphere penetrate it at a
+//! second point unseen until that one is the nearer, and then release the energy stored there
+//! (the 4 m capture: 132 J injected by 0.5 s; distributed −0.4 J, docs/paper_capture.md).
+//! Fixed points make the potential exact for the rule, so it conserves energy like any
+//! conservative force; the price is a ripple of the potential at the point spacing.
 
 use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::par;
