@@ -167,7 +167,7 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
 /// The distributed law (`contact.thread: distributed`) on a straight thread: a sphere whose
 /// centre is `h = R − δ` from the axis (`R = R_P + R_T`) is pushed by `∫ k (R − d) h/d ds`
 /// over the penetrating arc `|s| < s_m = √(R² − h²)`, `d = √(h² + s²)`: `F = 2 k h (R
-/// asinh(s_m/h) − s_m)`, `≈ (4/3) k δ √(2Rδ)` for `δ ≪ R`. With 256 points per 0.5 m element
+/// asinh(s_m/h) − s_m)`, `≈ (4/3) k δ √(2Rδ)` for `δ ≪ R`. With 64 points per 0.125 m element
 /// (1.95 mm apart; a 1 cm overlap's arc is 8.8 cm), the midpoint rule meets it within 2e-3
 /// (its error at the arc's two kinks, ~4e-4) at every one of 1801 positions of a slide across
 /// the element ends: a node counted twice, or a piece's weight `l/n` wrong, would be off by
@@ -179,10 +179,10 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
         r#"Scene(
         name: "slide",
         thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 0.01, radius: {rt})),
-        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 4)],
+        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
         debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
                                             layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
-        contact: ContactSpec(penalty: 1e5, thread: distributed(penalty: {k:e}, points: 256)),
+        contact: ContactSpec(penalty: 1e5, thread: distributed(penalty: {k:e}, points: 64)),
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
     )"#
     );

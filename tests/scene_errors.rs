@@ -128,7 +128,7 @@ fn meaning_errors_name_path_value_and_range() {
                 "contact: ContactSpec(thread: distributed(penalty: 1e7, points: 0)), solver:",
             ),
             "contact.thread.points: 0 is",
-            "[1, 256]",
+            "[1, 64]",
         ),
     ];
     for (text, path, range) in cases {

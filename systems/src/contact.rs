@@ -291,6 +291,12 @@ pub fn closest_point(e: &[Vec3; 4], l: Real, p: Vec3) -> (Real, bool) {
     (xi, xi > 0.0 && xi < 1.0)
 }
 
+/// The midpoint `ξᵢ = (i + ½)/n` of piece `i` of `n` of an element (a distributed contact's
+/// points).
+fn midpoint(i: u32, n: u32) -> Real {
+    (i as Real + 0.5) / n as Real
+}
+
 /// Contact detection and forces for one scene.
 pub struct ContactSystem {
     /// Penalty stiffness (N/m).
@@ -346,6 +352,9 @@ struct Candidate {
     /// its element or a sphere has moved (the capture scene's box tests ran for every
     /// candidate every step, ~40 % of its contact stage, `docs/performance.md`).
     until: Real,
+    /// A distributed contact's points that penetrate (bit `i`: `ξᵢ`), found in the parallel
+    /// pass so that the pick in pair order only evaluates those.
+    touching: u64,
 }
 
 /// What a contact evaluation adds to: the residual, which takes the generalized forces
@@ -390,6 +399,7 @@ impl ContactSystem {
                 xi: Real::NAN,
                 interior: false,
                 until: Real::NEG_INFINITY,
+                touching: 0,
             };
             self.candidates.clear();
             self.candidates.resize(pairs.len(), fresh);
@@ -411,7 +421,7 @@ impl ContactSystem {
             (hull.points, hull.bounds) = (points, bounds(&points));
         }
         let hulls = &self.hulls;
-        let distributed = matches!(self.thread_model, ThreadContactModel::Distributed { .. });
+        let model = self.thread_model;
         let closest = |(&(el, p), c): (&(u32, u32), &mut Candidate)| {
             let hull = &hulls[el as usize];
             c.xi = Real::NAN;
@@ -433,12 +443,26 @@ impl ContactSystem {
             if let Some(d2) = apart {
                 let clearance = d2.sqrt() - reach * (1.0 + CLEARANCE_ROUND_OFF);
                 c.until = clearance + hull.travelled - sphere_motion;
-            } else if distributed {
-                // Not proved apart: its points are tested in `pick_distributed`.
-                (c.xi, c.interior) = (0.5, true);
             } else {
                 let e = st.gather(&st.q, el as usize);
-                (c.xi, c.interior) = closest_point(&e, kind.cable.length, centre);
+                let l = kind.cable.length;
+                match model {
+                    ThreadContactModel::Point => {
+                        (c.xi, c.interior) = closest_point(&e, l, centre);
+                    }
+                    ThreadContactModel::Distributed { points, .. } => {
+                        c.touching = (0..points)
+                            .filter(|&i| {
+                                let xi = midpoint(i, points);
+                                (Shape::at(xi, l).position(&e) - centre).length() < reach
+                            })
+                            .fold(0, |m, i| m | 1 << i);
+                        // Marked for `pick_distributed` (ξ is its points').
+                        if c.touching != 0 {
+                            c.xi = 0.5;
+                        }
+                    }
+                }
             }
         };
         for_each_pair(&pairs, &mut self.candidates, closest);
@@ -539,13 +563,14 @@ impl ContactSystem {
             if c.xi.is_nan() {
                 continue;
             }
+            let touching = c.touching;
             let p = State::slot(&st.q, st.particles.slots[particle as usize]);
             let reach = st.particles.radius[particle as usize];
             let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
             let (l, reach) = (kind.cable.length, reach + kind.radius);
             let e = st.gather(&st.q, el as usize);
-            for i in 0..n {
-                let xi = (i as Real + 0.5) / n as Real;
+            for i in (0..n).filter(|i| touching >> i & 1 == 1) {
+                let xi = midpoint(i, n);
                 let u = Shape::at(xi, l).position(&e) - p;
                 let d = u.length();
                 let gap = d - reach;

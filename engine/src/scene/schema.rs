@@ -388,7 +388,7 @@ pub enum ThreadContactModel {
     Distributed {
         /// `k` (N/m², force per length per penetration), `(0, 1e15]`.
         penalty: Real,
-        /// Points per element, `[1, 256]`: a sphere of radius `R` sinks at most `(l/n)²/(8R)`
+        /// Points per element, `[1, 64]`: a sphere of radius `R` sinks at most `(l/n)²/(8R)`
         /// between two of them before one engages. Default: 16.
         #[serde(default = "default_points")]
         points: u32,

@@ -374,7 +374,7 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
     if let ThreadContactModel::Distributed { penalty, points } = scene.contact.thread {
         c.real("contact.thread.penalty", penalty, 0.0, 1e15, true);
-        c.count("contact.thread.points", points as usize, 1, 256);
+        c.count("contact.thread.points", points as usize, 1, 64);
     }
     // The cloud is placed against the threads only once they (net included) are valid: an
     // invalid net has no layout to test against.
