@@ -297,6 +297,33 @@ fn midpoint(i: u32, n: u32) -> Real {
     (i as Real + 0.5) / n as Real
 }
 
+/// The contact of an `(element, particle)` pair at the point `xi` of the element, if they
+/// overlap there (`g = |r(ξ) − p| − R_T − R_P < 0`).
+fn contact_at(
+    st: &State,
+    (element, particle): (u32, u32),
+    xi: Real,
+    stiffness: Real,
+    closest: bool,
+) -> Option<ThreadContact> {
+    let p = State::slot(&st.q, st.particles.slots[particle as usize]);
+    let rp = st.particles.radius[particle as usize];
+    let kind = &st.element_kinds[st.elements.kind[element as usize] as usize];
+    let e = st.gather(&st.q, element as usize);
+    let u = Shape::at(xi, kind.cable.length).position(&e) - p;
+    let d = u.length();
+    let gap = d - kind.radius - rp;
+    (gap < 0.0 && d > 0.0).then(|| ThreadContact {
+        element,
+        particle,
+        xi,
+        gap,
+        normal: u / d,
+        stiffness,
+        closest,
+    })
+}
+
 /// Contact detection and forces for one scene.
 pub struct ContactSystem {
     /// Penalty stiffness (N/m).
@@ -339,8 +366,9 @@ struct Hull {
 /// The narrowphase of one element–sphere candidate pair.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
-    /// The closest point; NaN for a pair proved apart (its nodes are then apart too, so no
-    /// neighbour's node contact depends on it).
+    /// The closest point of the point contact; NaN for a pair proved apart (its nodes are
+    /// then apart too, so no neighbour's node contact depends on it) and under the
+    /// distributed contact.
     xi: Real,
     /// Whether `xi` is inside the element.
     interior: bool,
@@ -424,7 +452,7 @@ impl ContactSystem {
         let model = self.thread_model;
         let closest = |(&(el, p), c): (&(u32, u32), &mut Candidate)| {
             let hull = &hulls[el as usize];
-            c.xi = Real::NAN;
+            (c.xi, c.touching) = (Real::NAN, 0);
             if hull.travelled + sphere_motion < c.until {
                 return;
             }
@@ -457,10 +485,6 @@ impl ContactSystem {
                                 (Shape::at(xi, l).position(&e) - centre).length() < reach
                             })
                             .fold(0, |m, i| m | 1 << i);
-                        // Marked for `pick_distributed` (ξ is its points').
-                        if c.touching != 0 {
-                            c.xi = 0.5;
-                        }
                     }
                 }
             }
@@ -531,24 +555,8 @@ impl ContactSystem {
             if !keep {
                 continue;
             }
-            let p = State::slot(&st.q, st.particles.slots[particle as usize]);
-            let rp = st.particles.radius[particle as usize];
-            let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
-            let e = st.gather(&st.q, el as usize);
-            let u = Shape::at(xi, kind.cable.length).position(&e) - p;
-            let d = u.length();
-            let gap = d - kind.radius - rp;
-            if gap < 0.0 && d > 0.0 {
-                self.thread_contacts.push(ThreadContact {
-                    element: el,
-                    particle,
-                    xi,
-                    gap,
-                    normal: u / d,
-                    stiffness: self.penalty,
-                    closest: true,
-                });
-            }
+            let contact = contact_at(st, (el, particle), xi, self.penalty, true);
+            self.thread_contacts.extend(contact);
         }
     }
 
@@ -559,32 +567,12 @@ impl ContactSystem {
     /// as with any conservative force), its Hessian has no closest-point motion term, and the
     /// elements' pieces tile each thread: no node is counted twice.
     fn pick_distributed(&mut self, st: &State, pairs: &[(u32, u32)], penalty: Real, n: u32) {
-        for (c, &(el, particle)) in self.candidates.iter().zip(pairs) {
-            if c.xi.is_nan() {
-                continue;
-            }
-            let touching = c.touching;
-            let p = State::slot(&st.q, st.particles.slots[particle as usize]);
-            let reach = st.particles.radius[particle as usize];
-            let kind = &st.element_kinds[st.elements.kind[el as usize] as usize];
-            let (l, reach) = (kind.cable.length, reach + kind.radius);
-            let e = st.gather(&st.q, el as usize);
-            for i in (0..n).filter(|i| touching >> i & 1 == 1) {
-                let xi = midpoint(i, n);
-                let u = Shape::at(xi, l).position(&e) - p;
-                let d = u.length();
-                let gap = d - reach;
-                if gap < 0.0 && d > 0.0 {
-                    self.thread_contacts.push(ThreadContact {
-                        element: el,
-                        particle,
-                        xi,
-                        gap,
-                        normal: u / d,
-                        stiffness: penalty * l / n as Real,
-                        closest: false,
-                    });
-                }
+        for (c, &pair) in self.candidates.iter().zip(pairs) {
+            let kind = &st.element_kinds[st.elements.kind[pair.0 as usize] as usize];
+            let stiffness = penalty * kind.cable.length / n as Real;
+            for i in (0..n).filter(|i| c.touching >> i & 1 == 1) {
+                let contact = contact_at(st, pair, midpoint(i, n), stiffness, false);
+                self.thread_contacts.extend(contact);
             }
         }
     }
