@@ -104,17 +104,24 @@ fn sweep_shards_merge_into_the_whole_study() {
         r#"Study(name: "shards", scene: "pendulum.ron", axes: [dt([2e-5, 1e-5, 5e-6])])"#,
     )
     .unwrap();
-    let snare = |args: &[&str]| {
+    // A command's success and its error output; one that must pass, one that must not.
+    let cli = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_snare"))
             .current_dir(&dir)
             .args(args)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        (out.status.success(), stderr)
+    };
+    let snare = |args: &[&str]| {
+        let (ok, stderr) = cli(args);
+        assert!(ok, "{args:?}: {stderr}");
+    };
+    let refused = |args: &[&str]| {
+        let (ok, stderr) = cli(args);
+        assert!(!ok, "{args:?} must be refused");
+        stderr
     };
     snare(&["sweep", "study.ron", "--out", "whole"]);
     snare(&["sweep", "study.ron", "--out", "s1", "--shard", "1/2"]);
@@ -150,56 +157,30 @@ fn sweep_shards_merge_into_the_whole_study() {
             "case {case}"
         );
     }
-    // A bad shard and a case in two shards are refused.
-    let bad = Command::new(env!("CARGO_BIN_EXE_snare"))
-        .current_dir(&dir)
-        .args(["sweep", "study.ron", "--shard", "3/2"])
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("1 <= K <= N"));
-    let twice = Command::new(env!("CARGO_BIN_EXE_snare"))
-        .current_dir(&dir)
-        .args(["merge", "s1", "s1"])
-        .output()
-        .unwrap();
-    assert!(String::from_utf8_lossy(&twice.stderr).contains("shard 1/2 is given twice"));
+    // A bad shard and a shard given twice are refused.
+    let bad = refused(&["sweep", "study.ron", "--shard", "3/2"]);
+    assert!(bad.contains("1 <= K <= N"), "{bad}");
+    let twice = refused(&["merge", "s1", "s1"]);
+    assert!(twice.contains("shard 1/2 is given twice"), "{twice}");
     // An incomplete set (shard 2/2 not run, or its folder not given) is refused before
     // anything is written, naming the missing case and shard.
-    let alone = Command::new(env!("CARGO_BIN_EXE_snare"))
-        .current_dir(&dir)
-        .args(["merge", "s1", "--out", "alone"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&alone.stderr);
-    assert!(!alone.status.success());
+    let alone = refused(&["merge", "s1", "--out", "alone"]);
     assert!(
-        stderr.contains("no results for case 1 of its 3") && stderr.contains("2/2"),
-        "{stderr}"
+        alone.contains("no results for case 1 of its 3") && alone.contains("2/2"),
+        "{alone}"
     );
     assert!(!dir.join("alone").exists());
     // Shards of another split of the same study are refused.
     snare(&["sweep", "study.ron", "--out", "t2", "--shard", "2/3"]);
-    let mixed = Command::new(env!("CARGO_BIN_EXE_snare"))
-        .current_dir(&dir)
-        .args(["merge", "s1", "t2", "--out", "mixed"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&mixed.stderr);
-    assert!(stderr.contains("different studies or splits"), "{stderr}");
+    let mixed = refused(&["merge", "s1", "t2", "--out", "mixed"]);
+    assert!(mixed.contains("different studies or splits"), "{mixed}");
     // A case whose step is above the critical one is refused before any case runs.
     std::fs::write(
         dir.join("bad.ron"),
         r#"Study(name: "bad", scene: "pendulum.ron", axes: [dt([2e-5, 1e-3])])"#,
     )
     .unwrap();
-    let refused = Command::new(env!("CARGO_BIN_EXE_snare"))
-        .current_dir(&dir)
-        .args(["sweep", "bad.ron", "--out", "bad"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(!refused.status.success());
+    let stderr = refused(&["sweep", "bad.ron", "--out", "bad"]);
     assert!(
         stderr.contains("bad.ron: study bad case 1") && stderr.contains("solver.dt"),
         "{stderr}"
