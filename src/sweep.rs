@@ -222,6 +222,12 @@ impl Manifest {
         })?;
         serde_json::from_str(&text).with_context(|| format!("{}: damaged", path.display()))
     }
+
+    /// Write it to a sweep folder (atomically).
+    fn write(&self, dir: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).context("serializing sweep.json")?;
+        write_atomic(&Self::path(dir), text.as_bytes())
+    }
 }
 
 impl Shard {
@@ -334,8 +340,7 @@ pub fn run(
             .map(drop)
             .with_context(|| context(*k))
     })?;
-    let text = serde_json::to_string_pretty(&manifest).context("serializing sweep.json")?;
-    write_atomic(&Manifest::path(out), text.as_bytes())?;
+    manifest.write(out)?;
     let results: Vec<Result<CaseResult>> = cases
         .into_par_iter()
         .map(|(k, (params, scene))| {
@@ -519,8 +524,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
             shard: (1, 1),
             ..m.clone()
         };
-        let text = serde_json::to_string_pretty(&whole).context("serializing sweep.json")?;
-        write_atomic(&Manifest::path(out), text.as_bytes())?;
+        whole.write(out)?;
     }
     for (case, _, dir) in &rows {
         let (from, to) = (
