@@ -19,11 +19,21 @@ fn the_embedding_example_runs() {
 }
 
 /// The same scene with 1 and 2 rayon threads gives bit-identical time series (the capture
-/// scene on a finer mesh with the cloud 2.5 m ahead, in contact from ~0.15 s: parallel element forces and narrowphase,
-/// summed in a fixed order).
+/// scene on a finer mesh with the cloud 2.5 m ahead, in contact from ~0.15 s: parallel element
+/// forces and narrowphase, summed in a fixed order), with the point and the distributed thread
+/// contact.
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let dir = std::env::temp_dir().join(format!("snare-det-{}", std::process::id()));
+    for (name, contact) in [
+        ("point", ""),
+        ("distributed", ", thread: distributed(penalty: 1e7)"),
+    ] {
+        same_on_one_and_two_threads(name, contact);
+    }
+}
+
+fn same_on_one_and_two_threads(name: &str, contact: &str) {
+    let dir = std::env::temp_dir().join(format!("snare-det-{name}-{}", std::process::id()));
     let scene = dir.join("short.ron");
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string("scenes/paper_capture.ron")
@@ -33,7 +43,9 @@ fn results_do_not_depend_on_the_thread_count() {
         // 544 elements: enough for the parallel element stage (and its ordered sum) to run.
         .replace("mesh: 0.5", "mesh: 0.25")
         .replace("dt: 1e-5", "dt: 5e-6")
-        .replace("output_every: 100", "output_every: 200");
+        .replace("output_every: 100", "output_every: 200")
+        .replace("margin: 0.1)", &format!("margin: 0.1{contact})"));
+    assert!(text.contains(contact));
     std::fs::write(&scene, text).unwrap();
     let run = |threads: &str| {
         let out = dir.join(format!("out{threads}"));
@@ -54,6 +66,9 @@ fn results_do_not_depend_on_the_thread_count() {
     };
     let (one, two) = (run("1"), run("2"));
     assert!(!one.is_empty());
-    assert!(one == two, "time series differ between 1 and 2 threads");
+    assert!(
+        one == two,
+        "{name}: time series differ between 1 and 2 threads"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
