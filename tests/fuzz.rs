@@ -69,10 +69,20 @@ fn corpus() -> Vec<(String, String)> {
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "ron") {
-                files.push((
+                let (name, text) = (
                     path.display().to_string(),
                     std::fs::read_to_string(&path).unwrap(),
-                ));
+                );
+                // Each scene with contact also with the distributed thread contact, whose
+                // numbers the extreme values then reach too (no shipped scene uses it).
+                if dir == "scenes" && text.contains("ContactSpec(") {
+                    let distributed = text.replace(
+                        "ContactSpec(",
+                        "ContactSpec(thread: distributed(penalty: 1e7, points: 8), ",
+                    );
+                    files.push((format!("{name} (distributed)"), distributed));
+                }
+                files.push((name, text));
             }
         }
     }
