@@ -24,6 +24,7 @@ use snare_engine::net::net_axes;
 use snare_engine::scene::{
     Cloud, Fold, Scene, Solver, ThreadContactModel, ThreadKind, load_scene_file, parse_ron,
 };
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// A study file.
@@ -425,7 +426,8 @@ fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
 /// before its cases ended) are refused, naming the shards and cases missing; returns the table.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
     let mut header: Option<String> = None;
-    let mut rows: Vec<(usize, String, PathBuf)> = vec![];
+    // Each case's row and its shard's folder, in case order.
+    let mut rows: BTreeMap<usize, (String, &Path)> = BTreeMap::new();
     let mut first: Option<(Manifest, &Path)> = None;
     let mut seen: Vec<usize> = vec![];
     for dir in shards {
@@ -483,17 +485,14 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                 .next()
                 .and_then(|c| c.parse().ok())
                 .with_context(|| format!("{}:{}: no case number", path.display(), n + 2))?;
-            if rows.iter().any(|(c, _, _)| *c == case) {
+            if rows.insert(case, (line.to_string(), dir)).is_some() {
                 bail!("{}: case {case} is in two shards", path.display());
             }
-            rows.push((case, line.to_string(), dir.clone()));
         }
         first.get_or_insert((manifest, dir));
     }
     if let Some((m, _)) = &first {
-        let missing: Vec<usize> = (0..m.cases)
-            .filter(|c| !rows.iter().any(|(r, _, _)| r == c))
-            .collect();
+        let missing: Vec<usize> = (0..m.cases).filter(|c| !rows.contains_key(c)).collect();
         if !missing.is_empty() {
             let count = m.shard.1;
             let absent: Vec<String> = (1..=count)
@@ -519,14 +518,10 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                 },
             );
         }
-        // The merged folder is a whole sweep's.
-        let whole = Manifest {
-            shard: (1, 1),
-            ..m.clone()
-        };
-        whole.write(out)?;
     }
-    for (case, _, dir) in &rows {
+    // The merged folder is a whole sweep's.
+    let whole = first.map(|(m, _)| Manifest { shard: (1, 1), ..m });
+    for (case, (_, dir)) in &rows {
         let (from, to) = (
             dir.join("cases").join(format!("{case:03}")),
             out.join("cases").join(format!("{case:03}")),
@@ -537,14 +532,17 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
             write_atomic(&to.join(file), &bytes)?;
         }
     }
-    rows.sort_by_key(|(c, _, _)| *c);
     let header = header.unwrap_or_default();
     let mut table = format!("{header}\n");
-    for (_, line, _) in &rows {
+    for (line, _) in rows.values() {
         table.push_str(line);
         table.push('\n');
     }
     write_atomic(&out.join("sweep.csv"), table.as_bytes())?;
+    // Last of the files the merge writes: a folder with it holds the whole study.
+    if let Some(whole) = whole {
+        whole.write(out)?;
+    }
     // The plots, from the copied series, labelled by the parameter columns.
     let columns: Vec<&str> = header.split(',').collect();
     let axes = columns
@@ -552,7 +550,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
         .position(|c| c.starts_with("max_area_ratio"))
         .unwrap_or(1);
     let mut series = vec![];
-    for (case, line, _) in &rows {
+    for (case, (line, _)) in &rows {
         let cells: Vec<&str> = line.split(',').collect();
         let params: Params = (1..axes)
             .map(|i| (columns[i].to_string(), cells[i].to_string()))
