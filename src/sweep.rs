@@ -425,6 +425,18 @@ fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
 /// shard or a case given twice, and an incomplete set (a shard missing, or a shard that stopped
 /// before its cases ended) are refused, naming the shards and cases missing; returns the table.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
+    // Into a shard's own folder, the merge would overwrite the shard it reads.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(dir) = shards.iter().find(|d| same(d, out)) {
+        bail!(
+            "--out {} is the shard folder {}: merge into a folder of its own",
+            out.display(),
+            dir.display()
+        );
+    }
     let mut header: Option<String> = None;
     // Each case's row and its shard's folder, in case order.
     let mut rows: BTreeMap<usize, (String, &Path)> = BTreeMap::new();

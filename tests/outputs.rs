@@ -170,6 +170,9 @@ fn sweep_shards_merge_into_the_whole_study() {
         "{alone}"
     );
     assert!(!dir.join("alone").exists());
+    // Into one of the shards' own folders: refused (it would overwrite what it reads).
+    let onto = refused(&["merge", "s1", "s2", "--out", "./s2"]);
+    assert!(onto.contains("is the shard folder s2"), "{onto}");
     // Shards of another split of the same study are refused.
     snare(&["sweep", "study.ron", "--out", "t2", "--shard", "2/3"]);
     let mixed = refused(&["merge", "s1", "t2", "--out", "mixed"]);
