@@ -130,6 +130,18 @@ fn meaning_errors_name_path_value_and_range() {
             "contact.thread.points: 0 is",
             "[1, 64]",
         ),
+        // A mass–spring net has no contact with spheres: refused, not run through the cloud.
+        (
+            GOOD.replace("bending: exact,", "bending: exact, model: mass_spring,")
+                .replace("kind: clamped", "kind: pinned")
+                .replace(
+                    "solver:",
+                    "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, \
+                     spacing: 1.0, layer_spacing: 1.0, distance: 5.0))), solver:",
+                ),
+            "thread.model: mass_spring threads have no contact with spheres",
+            "use ancf, or no debris",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();

@@ -370,6 +370,16 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         node_ref(&mut c, &format!("bullets[{i}].at"), &b.at);
         c.real(&format!("bullets[{i}].mass"), b.mass, 0.0, 1e6, true);
     }
+    // Only ANCF elements are searched against spheres: a mass–spring net would pass through the
+    // cloud untouched, a silent wrong answer.
+    let has_threads = !scene.threads.is_empty() || scene.net.is_some();
+    if t.model == ThreadKind::MassSpring && scene.debris.is_some() && has_threads {
+        c.fail(
+            "thread.model",
+            "mass_spring threads have no contact with spheres (only ancf elements touch them): \
+             the cloud would pass through the net; use ancf, or no debris",
+        );
+    }
     c.real("contact.penalty", scene.contact.penalty, 0.0, 1e13, true);
     c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
     if let ThreadContactModel::Distributed { penalty, points } = scene.contact.thread {
