@@ -400,6 +400,15 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     .unwrap();
     let sim = snare::Simulation::from_file(&scene).unwrap();
     assert_eq!(sim.state.particles.id, vec![4]);
+    // The spec's velocity is added to the file's (it was dropped).
+    let moving = std::fs::read_to_string(&scene).unwrap().replace(
+        "csv(path: \"cloud.csv\"))",
+        "csv(path: \"cloud.csv\"), velocity: (0.0, 2.0, 0.0))",
+    );
+    std::fs::write(&scene, moving).unwrap();
+    let v = snare::Simulation::from_file(&scene).unwrap().state.v;
+    let s = sim.state.particles.slots[0] as usize;
+    assert_eq!(&v[3 * s..3 * s + 3], &[1.0, 2.0, 0.0]);
     assert_eq!(sim.state.particles.radius, vec![0.1]);
     assert_eq!(
         sim.state.lumped_mass[sim.state.particles.slots[0] as usize],

@@ -210,7 +210,15 @@ pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, CloudError> {
             density,
         )
         .map_err(CloudError::Overfull),
-        Cloud::Csv { path } => csv_cloud(path),
+        // The spec's velocity is every sphere's: added to the file's own, as a lattice's and a
+        // random cloud's are to rest (it was dropped for a file).
+        Cloud::Csv { path } => Ok(csv_cloud(path)?
+            .into_iter()
+            .map(|p| ParticleInit {
+                velocity: p.velocity + spec.velocity,
+                ..p
+            })
+            .collect()),
     }
 }
 

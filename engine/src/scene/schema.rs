@@ -279,7 +279,8 @@ pub struct DebrisSpec {
     /// Sphere mass (kg), `(0, 1e9]` (the lattice's; a random cloud derives it from `density`).
     #[serde(default = "default_particle_mass")]
     pub mass: Real,
-    /// Initial velocity of every sphere (m/s). Default: at rest.
+    /// Initial velocity of every sphere (m/s), added to a CSV cloud's own. Default: at rest
+    /// (a CSV cloud: its own).
     #[serde(default)]
     pub velocity: Vec3,
 }
