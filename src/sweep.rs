@@ -422,8 +422,9 @@ fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
 /// one `OUT/sweep.csv` with every case once, in case order, the case folders copied to
 /// `OUT/cases/`, and the plots redrawn from them. Everything is read and checked before anything
 /// is written: shards of different studies (their `sweep.json` manifests or headers differ), a
-/// shard or a case given twice, and an incomplete set (a shard missing, or a shard that stopped
-/// before its cases ended) are refused, naming the shards and cases missing; returns the table.
+/// shard or a case given twice, an incomplete set (a shard missing, or a shard that stopped
+/// before its cases ended) and an `out` that is one of the shards are refused, naming the
+/// shards and cases missing; returns the table.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
     // Into a shard's own folder, the merge would overwrite the shard it reads.
     let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {

@@ -75,7 +75,7 @@ impl Schedule {
     /// Only the stages `scene` needs (no threads: no thread forces; a debris cloud alone is a
     /// sphere-packing problem).
     pub fn for_scene(scene: &Scene) -> Self {
-        let threads = !scene.threads.is_empty() || scene.net.is_some();
+        let threads = scene.has_threads();
         let stages = Stage::ALL
             .into_iter()
             .filter(|s| match s {

@@ -47,6 +47,13 @@ pub struct Scene {
     pub solver: Solver,
 }
 
+impl Scene {
+    /// Whether the scene has threads: listed ones or a net's.
+    pub fn has_threads(&self) -> bool {
+        !self.threads.is_empty() || self.net.is_some()
+    }
+}
+
 fn default_name() -> String {
     "scene".into()
 }

@@ -312,7 +312,7 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         }
     }
     c.real("thread.damping", t.damping, 0.0, 1.0, false);
-    if scene.threads.is_empty() && scene.net.is_none() && scene.debris.is_none() {
+    if !scene.has_threads() && scene.debris.is_none() {
         c.fail(
             "threads",
             "a scene needs at least one thread, a net or debris",
@@ -372,8 +372,7 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     }
     // Only ANCF elements are searched against spheres: a mass–spring net would pass through the
     // cloud untouched, a silent wrong answer.
-    let has_threads = !scene.threads.is_empty() || scene.net.is_some();
-    if t.model == ThreadKind::MassSpring && scene.debris.is_some() && has_threads {
+    if t.model == ThreadKind::MassSpring && scene.debris.is_some() && scene.has_threads() {
         c.fail(
             "thread.model",
             "mass_spring threads have no contact with spheres (only ancf elements touch them): \
