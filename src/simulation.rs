@@ -18,8 +18,10 @@ use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::audit::{AuditState, EnergyAudit};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
-use snare_systems::contact::{ContactSystem, TunnelWatch};
-use snare_systems::critical::{ContactPair, ContactStep, CriticalStep, CriticalStepEstimator};
+use snare_systems::contact::{ContactDamping, ContactSystem, TunnelWatch};
+use snare_systems::critical::{
+    ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
+};
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::implicit::NewtonCounters;
@@ -75,10 +77,14 @@ pub struct Simulation {
     until: Option<f64>,
 }
 
+/// The fraction of a slack net's linear critical step above which `snare check` notes that
+/// the energy may not close ([`Simulation::step_note`]).
+pub const SLACK_NOTE: f64 = 0.3;
+
 /// Fewest steps between two refreshes of the explicit critical-step estimate.
 const REFRESH_MIN_STEPS: usize = 1000;
 
-/// Power iterations of a refreshed (warm-started) critical-step estimate.
+/// Lanczos products of a refreshed (warm-started) critical-step estimate.
 const REFRESH_ITERATIONS: usize = 50;
 
 /// What an observer sees at each output sample of a dynamic run.
@@ -280,6 +286,8 @@ impl Simulation {
             let mut contact =
                 ContactSystem::new(&state, scene.contact.penalty, scene.contact.margin);
             contact.thread_model = scene.contact.thread;
+            contact.damping = (scene.contact.restitution < 1.0)
+                .then(|| ContactDamping::new(&state, scene.contact.restitution));
             assembler.contact = Some(contact);
         }
         let (mut estimator, mut critical, mut contact_step) = (None, None, None);
@@ -305,16 +313,7 @@ impl Simulation {
                 // configuration, gradients stretched by 1e-6 so the slack law is on its taut branch
                 // (the threads only: the estimate reads no sphere).
                 if state.q_reference != state.q {
-                    let mut taut = state.without_particles();
-                    taut.q.copy_from_slice(&taut.q_reference);
-                    for (s, kind) in taut.slot_kind.iter().enumerate() {
-                        if *kind == SlotKind::Gradient {
-                            taut.q[3 * s..3 * s + 3]
-                                .iter_mut()
-                                .for_each(|g| *g *= 1.0 + 1e-6);
-                        }
-                    }
-                    let at_design = est.estimate(&taut);
+                    let at_design = est.estimate(&design_state(&state));
                     if at_design.dt < c.dt {
                         c = at_design;
                     }
@@ -333,10 +332,9 @@ impl Simulation {
                         0.9 * c.dt
                     );
                 }
-                // Refreshes during the run start from the converged iterate and are reported, not
-                // enforced: a few dozen iterations keep them cheap on big scenes (each is a pattern
-                // product), at the price of a Rayleigh quotient from below (a step estimate from
-                // above) if the top mode moves far.
+                // Refreshes during the run start from the last Ritz vector and are reported, not
+                // enforced: a few dozen Lanczos steps keep them cheap on big scenes (each is a
+                // pattern product), the residual added to the Ritz value if unconverged.
                 est.max_iterations = REFRESH_ITERATIONS;
                 // Only explicit runs refresh it (an implicit step has no such limit to watch):
                 // an implicit run does not keep its matrices.
@@ -344,6 +342,13 @@ impl Simulation {
                 critical = Some(c);
             }
             Solver::Static(_) => {}
+        }
+        // Dashpots lower the contact's explicit limit as damping lowers the threads'.
+        let zeta = (assembler.contact.as_ref())
+            .and_then(|c| c.damping.as_ref())
+            .map(|d| d.zeta);
+        if let (Some(c), Some(zeta)) = (contact_step.as_mut(), zeta) {
+            *c = c.damped(zeta);
         }
         if let (Solver::Dynamic(d), Some(c)) = (&scene.solver, contact_step)
             && d.integrator.is_explicit()
@@ -426,11 +431,12 @@ impl Simulation {
 
     /// Notes for an explicit run above half of a limit that is not the whole story, one a
     /// line, or `None`:
-    /// - a slack net above half the threads' linear critical step. Threads that start slack
-    ///   and snap taut as the net unfolds are a stiffness that switches on, which the linear
-    ///   estimate does not see: the paper's slack deployment and capture gain energy from 0.5×
-    ///   and blow up at 0.64–0.76× of it (docs/reliability.md); the paper's own step, 0.51×,
-    ///   gets the note (its deployment gains 3.7 % of its energy in 0.3 s);
+    /// - a slack net above [`SLACK_NOTE`] of the threads' linear critical step. Threads that
+    ///   start slack and snap taut as the net unfolds are a stiffness that switches on, which
+    ///   the linear estimate does not see, and the axial force injects energy at each snap
+    ///   (the audit's `axial_injected_j`): the paper's slack deployment gains 5.2 % of its
+    ///   energy at 0.63× (the paper's 1e-5 s), 0.11 % at 0.31× and 0.10 % at 0.25×, and blows
+    ///   up at 0.94× (docs/reliability.md);
     /// - above half the contact's limit ([`ContactStep`]), which is that of one contact:
     ///   several on one body raise the frequency (a sphere cradled by a string at two points
     ///   blows up at 0.9×, `tests/stability.rs`).
@@ -446,12 +452,13 @@ impl Simulation {
         let mut notes = vec![];
         let slack =
             self.scene.thread.axial == AxialLaw::Slack && !self.state.elements.slots.is_empty();
-        if let Some(c) = self.critical.filter(|c| slack && d.dt > 0.5 * c.dt) {
+        if let Some(c) = self.critical.filter(|c| slack && d.dt > SLACK_NOTE * c.dt) {
             notes.push(format!(
                 "note: solver.dt = {:e} s is {:.2}x the linear critical step, and slack threads \
                  snapping taut are a stiffness that estimate does not see: the paper's slack \
-                 deployment gains 3.7 % of its energy in 0.3 s at 0.51x and 0.26 % at 0.25x, and \
-                 blows up at 0.76x; use solver.dt <= {:.2e} s (0.25x) where the energy matters",
+                 deployment gains 5.2 % of its energy at 0.63x, 0.11 % at 0.31x and 0.10 % at \
+                 0.25x, and blows up at 0.94x; use solver.dt <= {:.2e} s (0.25x) where the \
+                 energy matters",
                 d.dt,
                 d.dt / c.dt,
                 0.25 * c.dt
@@ -810,7 +817,8 @@ impl Simulation {
             run.step = step;
             let en = stepper.energies();
             let watched = self.assembler.timers.start();
-            run.audit.integrate(&en, self.contact_power(), dt);
+            let powers = self.assembler.powers(&self.state, stepper.acceleration());
+            run.audit.integrate(&en, powers, dt);
             if let Some(t) = run.tunnel.as_mut() {
                 t.observe(&self.state, dt);
             }
@@ -919,17 +927,15 @@ impl Simulation {
                 .as_ref()
                 .map(|_| TunnelWatch::new(&self.state)),
             critical_min: self.critical.map(|c| c.dt),
-            audit: AuditState::new(ke, &en, self.contact_power(), momenta),
+            audit: AuditState::new(
+                ke,
+                &en,
+                self.assembler.powers(&self.state, stepper.acceleration()),
+                stepper.displacement(),
+                momenta,
+            ),
             wall_s: 0.0,
         })
-    }
-
-    /// The power of the contact forces at the current velocities (W).
-    fn contact_power(&mut self) -> f64 {
-        self.assembler
-            .contact
-            .as_mut()
-            .map_or(0.0, |c| c.power(&self.state))
     }
 
     /// Whether nothing outside acts on the scene (no supports, gravity or loads), so its
@@ -1064,10 +1070,9 @@ impl Simulation {
                 )
             }
             // Below the linear limits the energy came from what a linearization does not see:
-            // slack threads snapping taut (a stiffness that switches on), contact onsets. The
-            // paper's slack deployment gains energy steadily at 0.5–0.64× and blows up at 0.76×
-            // (docs/reliability.md): advising "below 0.9×" there would send the user round in
-            // circles.
+            // slack threads snapping taut (a stiffness that switches on), contact onsets (a
+            // sphere cradled by a string at two points blows up at 0.9× of one contact's
+            // limit): advising "below 0.9×" there would send the user round in circles.
             (Solver::Dynamic(d), Some((c, what, unseen, _))) if d.integrator.is_explicit() => {
                 format!(
                     "dt is within {what} of about {c:.3e} s (dt/critical = {:.2}), so the energy \

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
 use snare_engine::scene::{
-    Cloud, Fold, Scene, Solver, ThreadContactModel, ThreadKind, load_scene_file, parse_ron,
+    Cloud, Fold, Jitter, Scene, Solver, ThreadContactModel, ThreadKind, load_scene_file, parse_ron,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -68,7 +68,17 @@ pub enum Axis {
     CloudDistance(Vec<f64>),
     /// `contact.thread`: `point` or `distributed(penalty, points)`.
     ThreadContact(Vec<ThreadContactModel>),
+    /// `contact.restitution`.
+    Restitution(Vec<f64>),
+    /// `debris.jitter.seed`: an ensemble (the scene's jitter amplitude, or
+    /// [`DEFAULT_JITTER`] if it sets none).
+    Seed(Vec<u64>),
 }
+
+/// The jitter amplitude (m) of a `seed` axis over a scene without one: round-off of the
+/// cloud's coordinates at a few metres is ~1e-15 m, so 1e-9 m is far below any modelled
+/// length and far above round-off.
+pub const DEFAULT_JITTER: f64 = 1e-9;
 
 impl Axis {
     fn name(&self) -> &'static str {
@@ -82,6 +92,8 @@ impl Axis {
             Axis::ThreadModel(_) => "thread_model",
             Axis::CloudDistance(_) => "cloud_distance",
             Axis::ThreadContact(_) => "thread_contact",
+            Axis::Restitution(_) => "restitution",
+            Axis::Seed(_) => "seed",
         }
     }
 
@@ -90,11 +102,13 @@ impl Axis {
             Axis::Gravity(g) => g.len(),
             Axis::ThreadModel(m) => m.len(),
             Axis::ThreadContact(m) => m.len(),
+            Axis::Seed(s) => s.len(),
             Axis::BulletSpeed(v)
             | Axis::BulletMass(v)
             | Axis::ShootingAngleDeg(v)
             | Axis::FoldScale(v)
             | Axis::Dt(v)
+            | Axis::Restitution(v)
             | Axis::CloudDistance(v) => v.len(),
         }
     }
@@ -151,6 +165,19 @@ impl Axis {
                 };
                 d.dt = v[i];
                 format!("{}", v[i])
+            }
+            Axis::Restitution(v) => {
+                scene.contact.restitution = v[i];
+                format!("{}", v[i])
+            }
+            Axis::Seed(s) => {
+                let debris = scene.debris.as_mut().context("seed needs a debris cloud")?;
+                let amplitude = debris.jitter.map_or(DEFAULT_JITTER, |j| j.amplitude);
+                debris.jitter = Some(Jitter {
+                    seed: s[i],
+                    amplitude,
+                });
+                format!("{}", s[i])
             }
             Axis::ThreadContact(m) => {
                 scene.contact.thread = m[i];

@@ -115,6 +115,21 @@ fn distributed_contact_jacobians_match_finite_differences() {
     });
 }
 
+/// Both with normal damping (restitution 0.3): each contact's dashpot in the damping matrix
+/// and its position Jacobian (the normal's turn, and at the interior closest point its motion)
+/// in the stiffness, at a moving state.
+#[test]
+fn damped_contact_jacobians_match_finite_differences() {
+    for thread in ["", ", thread: distributed(penalty: 1e6, points: 32)"] {
+        let scene = contact_scene(&format!("{thread}, restitution: 0.3"));
+        check_jacobians(&scene, press_spheres, |contact, st| {
+            assert!(contact.damping.is_some());
+            assert!(!contact.thread_contacts.is_empty());
+            assert_eq!(contact.sphere_contacts(st).count(), 1);
+        });
+    }
+}
+
 fn check_jacobians(
     scene: &str,
     prepare: impl Fn(&mut State),

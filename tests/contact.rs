@@ -56,6 +56,54 @@ fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
     assert!((v - 1.0).abs() < 1e-3, "restitution {v}");
 }
 
+/// The same impact with normal damping (`contact.restitution`): the spheres part at `e` times
+/// the speed they met (the linear spring–dashpot's closed form `e = exp(−πζ/√(1−ζ²))`; within
+/// 1 %, measured 0.22 % at e = 0.5 and 0.33 % at 0.2 at 1e-6 s), the energy they lose is what
+/// the audit says the dashpot dissipated (`∫ c ġ² dt`, within 5e-3; measured 1e-3 and 2e-3:
+/// Verlet evaluates the dashpot at the half-step velocity, and the audit names that error the
+/// dashpot's, `damping_injected_j`), its split closes to round-off, and the dashpot lowers the
+/// explicit limit `snare check` prints by `√(1+ζ²) − ζ`.
+#[test]
+fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
+    for e in [0.5, 0.2] {
+        let text = format!(
+            r#"Scene(
+            name: "impact",
+            debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 2, spacing: 0.35,
+                                                layer_spacing: 1.0, distance: 0.0), radius: 0.15, mass: 0.1)),
+            contact: ContactSpec(penalty: 1e6, restitution: {e}),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 0.03)),
+        )"#
+        );
+        let mut sim = Simulation::from_ron_str(&text, "impact").unwrap();
+        let p = sim.state.particles.slots.clone();
+        sim.state.v[3 * p[0] as usize] = 1.0;
+        sim.state.v[3 * p[1] as usize] = -1.0;
+        let omega = (2.0 * 1e6 / 0.1f64).sqrt();
+        let log = f64::ln(e);
+        let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
+        let limit = sim.contact_step.unwrap().dt;
+        let damped = 2.0 * ((1.0 + zeta * zeta).sqrt() - zeta) / omega;
+        assert!(
+            (limit - damped).abs() < 1e-12 * damped,
+            "{limit} against {damped}"
+        );
+        let summary = sim.run().unwrap();
+        let a = summary.audit.unwrap();
+        let v = sim.state.v[3 * p[1] as usize];
+        println!("e = {e}: rebound {v}, {a:?}");
+        assert!((v / e - 1.0).abs() < 0.01, "restitution {v} against {e}");
+        let lost = 0.1 * (1.0 - v * v);
+        assert!((a.damping_dissipated_j - lost).abs() < 5e-3 * lost, "{a:?}");
+        assert!(a.unattributed_j.abs() < 1e-9 * a.energy_scale_j, "{a:?}");
+        assert!(
+            (a.damping_injected_j - a.integrator_error_j).abs() < 1e-3 * a.integrator_error_j,
+            "the error is the dashpot's: {a:?}"
+        );
+        assert!(a.relative_error.abs() < 5e-3, "{a:?}");
+    }
+}
+
 /// A string (EA = 1e4 N, no bending) of two threads of 1 m knotted at the middle (each keeps
 /// its own gradient, so the string may kink there), pinned at x = ±1.01 m, so pre-stretched,
 /// with a 1 kg sphere (R = 0.1 m) resting on the knot under g = 9.81 m/s² (the string itself
@@ -209,7 +257,8 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
     assert!(along < 1e-3, "along the thread {along:e}");
 }
 
-/// The paper's 4 m capture to 0.5 s (`scenes/paper_capture_4m.ron`, docs/paper_capture.md).
+/// The paper's 4 m capture to 0.5 s at the paper's step, 1e-5 s (`scenes/paper_capture_4m.ron`,
+/// docs/paper_capture.md).
 /// With the paper's point contact, a 0.5 m element bent around a 0.3 m sphere penetrates it at
 /// a second point unseen until that one becomes the nearer: contact injects 132 J by 0.5 s
 /// (of 530 J; the audit's `W_c + ΔV_contact`). With the distributed contact (`k = 1e7` N/m²),
@@ -218,10 +267,11 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
 fn distributed_contact_stops_the_capture_injecting_energy() {
     let scene = std::fs::read_to_string("scenes/paper_capture_4m.ron")
         .unwrap()
-        .replace("duration: 1.2", "duration: 0.5");
+        .replace("duration: 1.2", "duration: 0.5")
+        .replace("dt: 4e-6", "dt: 1e-5");
     let injected = |contact: &str| {
         let text = scene.replace(
-            "contact: ContactSpec(penalty: 1e6, margin: 0.1),",
+            "contact: ContactSpec(penalty: 1e6, margin: 0.1, thread: distributed(penalty: 1e7, points: 16)),",
             &format!("contact: ContactSpec(penalty: 1e6, margin: 0.1{contact}),"),
         );
         let mut sim = Simulation::from_ron_str(&text, "capture").unwrap();
@@ -454,6 +504,7 @@ fn kept_clearances_miss_no_contact() {
         }
         let running = asm.contact.as_ref().unwrap();
         let mut fresh = ContactSystem::new(&st, running.penalty, 0.1);
+        fresh.thread_model = running.thread_model;
         fresh.detect(&st);
         assert_eq!(
             running.thread_contacts, fresh.thread_contacts,

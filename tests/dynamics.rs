@@ -261,6 +261,49 @@ fn the_energy_audit_accounts_for_damping() {
         );
         assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12);
         assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);
+        if integrator == Integrator::VelocityVerlet {
+            // The split closes with the viscous force's work in it.
+            let scale = audit.energy_scale_j;
+            assert!(audit.unattributed_j.abs() < 1e-9 * scale, "{audit:?}");
+        }
+    }
+}
+
+/// The audit's split by mechanism closes for velocity Verlet: the energy each force's
+/// time-discrete work injected (axial, bending, contact, damping) plus the scheme's bounded
+/// shadow term `(h²/8)[F·a]` is the integrator error to round-off (`unattributed` below 1e-9 of
+/// the energy scale: a sign or a half-step slip in any part gives ~1e-3 or more). The paper's
+/// deployment at its paper step 1e-5 s (0.63× the critical step) for 0.3 s gains energy, and
+/// the split says it is the axial force of threads snapping taut (measured: 4.6 % of the scale,
+/// all but 1e-3 of it axial); a thread thrown into spheres tests the contact's part.
+#[test]
+fn the_energy_audit_splits_the_error_by_mechanism() {
+    let deploy = std::fs::read_to_string("scenes/paper_deploy.ron")
+        .unwrap()
+        .replace("dt: 4e-6", "dt: 1e-5")
+        .replace("duration: 0.6", "duration: 0.3");
+    let throw = std::fs::read_to_string("scenes/throw.ron").unwrap();
+    for (name, text) in [("deploy", deploy), ("throw", throw)] {
+        let mut sim = Simulation::from_ron_str(&text, name).unwrap();
+        let a = sim.run().unwrap().audit.unwrap();
+        println!("{name}: {a:#?}");
+        let parts = a.axial_injected_j
+            + a.bending_injected_j
+            + a.contact_injected_j
+            + a.damping_injected_j
+            + a.shadow_j;
+        assert!((a.integrator_error_j - parts).abs() < 1e-9 * a.energy_scale_j);
+        assert!(a.unattributed_j.abs() < 1e-9 * a.energy_scale_j, "{name}");
+        if name == "deploy" {
+            assert!(a.relative_error > 0.01, "the paper's step gains energy");
+            assert!(
+                (a.axial_injected_j - a.integrator_error_j).abs() < 0.01 * a.integrator_error_j
+            );
+        } else {
+            let st = &sim.state;
+            let hit = (st.particles.slots.iter()).any(|&s| State::slot(&st.v, s).length() > 0.1);
+            assert!(hit, "the thread strikes the spheres");
+        }
     }
 }
 

@@ -21,12 +21,15 @@ fn the_embedding_example_runs() {
 /// The same scene with 1 and 2 rayon threads gives bit-identical time series (the capture
 /// scene on a finer mesh with the cloud 2.5 m ahead, in contact from ~0.15 s: parallel element
 /// forces and narrowphase, summed in a fixed order), with the point and the distributed thread
-/// contact.
+/// contact, the latter with the contacts' dashpots.
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
     for (name, contact) in [
-        ("point", ""),
-        ("distributed", ", thread: distributed(penalty: 1e7)"),
+        ("point", ", thread: point"),
+        (
+            "distributed",
+            ", thread: distributed(penalty: 1e7), restitution: 0.5",
+        ),
     ] {
         same_on_one_and_two_threads(name, contact);
     }
@@ -42,9 +45,12 @@ fn same_on_one_and_two_threads(name: &str, contact: &str) {
         .replace("distance: 5.0", "distance: 2.5")
         // 544 elements: enough for the parallel element stage (and its ordered sum) to run.
         .replace("mesh: 0.5", "mesh: 0.25")
-        .replace("dt: 1e-5", "dt: 5e-6")
-        .replace("output_every: 100", "output_every: 200")
-        .replace("margin: 0.1)", &format!("margin: 0.1{contact})"));
+        .replace("dt: 4e-6", "dt: 5e-6")
+        .replace("output_every: 250", "output_every: 200")
+        .replace(
+            "margin: 0.1, thread: distributed(penalty: 1e7, points: 16))",
+            &format!("margin: 0.1{contact})"),
+        );
     assert!(text.contains(contact));
     std::fs::write(&scene, text).unwrap();
     let run = |threads: &str| {

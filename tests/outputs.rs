@@ -216,11 +216,16 @@ fn every_shipped_study_builds_all_its_cases() {
                 .map(|(p, _)| p[1].1.clone())
                 .collect();
             assert_eq!(
-                labels[..3],
-                ["point", "distributed k=1e7 n=16", "distributed k=4e7 n=16"]
+                labels[..4],
+                [
+                    "point",
+                    "distributed k=1e7 n=16",
+                    "distributed k=1e7 n=64",
+                    "distributed k=4e7 n=16"
+                ]
             );
         }
         studies += 1;
     }
-    assert!(studies >= 8, "{studies} studies");
+    assert!(studies >= 11, "{studies} studies");
 }

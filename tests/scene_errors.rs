@@ -130,6 +130,16 @@ fn meaning_errors_name_path_value_and_range() {
             "contact.thread.points: 0 is",
             "[1, 64]",
         ),
+        (
+            GOOD.replace("solver:", "contact: ContactSpec(restitution: 1.5), solver:"),
+            "contact.restitution: 1.5 is",
+            "(0e0, 1e0]",
+        ),
+        (
+            GOOD.replace("solver:", "contact: ContactSpec(restitution: 0.0), solver:"),
+            "contact.restitution: 0 is",
+            "(0e0, 1e0]",
+        ),
         // A mass–spring net has no contact with spheres: refused, not run through the cloud.
         (
             GOOD.replace("bending: exact,", "bending: exact, model: mass_spring,")

@@ -68,42 +68,40 @@ fn blow_up(sim: &mut Simulation, what: &str, needles: &[&str]) -> RunFailed {
     failed
 }
 
-/// The paper's slack, compactly folded deployment blows up *below* the linear estimate: at
-/// 1.5e-5 s (0.76× the 1.96e-5 s that `snare check` prints) its energy doubles by 0.58 s, as
-/// slack threads snap taut (at 1e-5 s it gains 5 % in 0.6 s, at 1.25e-5 s 9 %). The diagnosis
-/// must not tell the user to go below 0.9× (they already are) but to halve the step.
+/// The paper's slack, compactly folded deployment at 1.5e-5 s, 0.94× the 1.589e-5 s that
+/// `snare check` prints (a dense eigensolve of the taut net: 1.589e-5 s), blows up as slack
+/// threads snap taut, and the diagnosis sends the user below 0.9× of the estimate; at 1.4e-5 s
+/// (0.88×) it completes, gaining 28 % of its energy. `snare check` notes a slack net's step
+/// above 0.3× of the estimate (the paper's own 1e-5 s is 0.63×, where the deployment gains
+/// 5.2 %), not the shipped 4e-6 s (0.25×, 0.10 %), and never a scene of taut threads (the
+/// pendulum, at 0.9×).
 #[test]
-fn a_blow_up_below_the_linear_limit_is_diagnosed_as_such() {
-    let text = std::fs::read_to_string("scenes/paper_deploy.ron")
-        .unwrap()
-        .replace("dt: 1e-5", "dt: 1.5e-5");
-    let mut sim = Simulation::from_ron_str(&text, "paper_deploy.ron").unwrap();
-    let failed = blow_up(
+fn a_slack_net_near_its_limit_is_diagnosed_and_noted() {
+    let deploy = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();
+    let at = |dt: &str| deploy.replace("dt: 4e-6", &format!("dt: {dt}"));
+    let mut sim = Simulation::from_ron_str(&at("1.5e-5"), "paper_deploy.ron").unwrap();
+    blow_up(
         &mut sim,
         "the deployment at 1.5e-5 s",
         &[
-            "dt/critical = 0.76",
-            "within the explicit critical step",
-            "halve solver.dt (to 7.50e-6 s)",
+            "dt/critical = 0.94",
+            "the explicit critical step is about 1.589e-5 s",
+            "reduce solver.dt below 1.43e-5 s",
         ],
     );
-    // `snare check` notes it from half the estimate (the paper's own step, 0.51×, is just
-    // above that line); a scene of taut threads (the pendulum, at 0.9×) is never noted.
-    assert!(sim.step_note().expect("a note at 0.76x").contains("0.76x"));
     let note = |text: &str| {
         Simulation::from_ron_str(text, "scene.ron")
             .unwrap()
             .step_note()
     };
-    let deploy = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();
-    assert!(note(&deploy.replace("dt: 1e-5", "dt: 0.9e-5")).is_none());
-    assert!(note(&deploy.replace("dt: 1e-5", "dt: 1.25e-5")).is_some());
-    assert!(note(&std::fs::read_to_string("scenes/pendulum.ron").unwrap()).is_none());
     assert!(
-        !failed.message.contains("below 1.77e-5"),
-        "{}",
-        failed.message
+        note(&at("1e-5"))
+            .expect("a note at 0.63x")
+            .contains("0.63x")
     );
+    assert!(note(&deploy).is_none());
+    assert!(note(&at("5e-6")).is_some());
+    assert!(note(&std::fs::read_to_string("scenes/pendulum.ron").unwrap()).is_none());
 }
 
 /// Explicit at 0.9× the estimate stays bounded (energy error below 1e-3 of the swing's energy);

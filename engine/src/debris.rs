@@ -167,8 +167,21 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     Ok(out)
 }
 
-/// The spheres of `scene`'s debris cloud (none without one).
+/// The spheres of `scene`'s debris cloud (none without one), moved by its jitter.
 pub fn particles(scene: &Scene) -> Result<Vec<ParticleInit>, CloudError> {
+    let mut out = cloud(scene)?;
+    if let Some(j) = scene.debris.as_ref().and_then(|d| d.jitter) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(j.seed);
+        for p in &mut out {
+            let u = Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 - Vec3::ONE;
+            p.position += u * j.amplitude;
+        }
+    }
+    Ok(out)
+}
+
+/// The spheres of `scene`'s debris cloud as generated or read.
+fn cloud(scene: &Scene) -> Result<Vec<ParticleInit>, CloudError> {
     let Some(spec) = &scene.debris else {
         return Ok(vec![]);
     };
@@ -336,6 +349,38 @@ mod tests {
         }
         assert_eq!(a, particles(&scene(500, 7, 2.0)).unwrap());
         assert_ne!(a, particles(&scene(500, 8, 2.0)).unwrap());
+    }
+
+    /// A jitter moves every sphere by at most its amplitude per coordinate, the same seed the
+    /// same way and another seed another; an amplitude out of range is named.
+    #[test]
+    fn jitter_moves_each_sphere_within_its_amplitude() {
+        let base = scene(50, 7, 2.0);
+        let jittered = |seed: u64, amplitude: f64| {
+            let mut s = base.clone();
+            s.debris.as_mut().unwrap().jitter = Some(crate::scene::Jitter { seed, amplitude });
+            s
+        };
+        let a = particles(&base).unwrap();
+        let b = particles(&jittered(1, 1e-9)).unwrap();
+        let moved = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (p.position - q.position).abs().max_element());
+        let moved: Vec<f64> = moved.collect();
+        assert!(
+            moved.iter().all(|&d| d > 0.0 && d <= 1e-9 * (1.0 + 1e-6)),
+            "{moved:?}"
+        );
+        assert_eq!(b, particles(&jittered(1, 1e-9)).unwrap());
+        assert_ne!(b, particles(&jittered(2, 1e-9)).unwrap());
+        for bad in [0.0, -1e-9, 2e-3, f64::NAN] {
+            let errors = crate::scene::validate(&jittered(1, bad));
+            assert!(
+                errors.iter().any(|e| e.path == "debris.jitter.amplitude"),
+                "{bad}: {errors:?}"
+            );
+        }
     }
 
     /// A box too small for the count is a meaning error naming the field, not a hang.

@@ -7,6 +7,7 @@
 //! and [`Assembler::residual`] returns `r` with, on request, `K = ∂r/∂q` and `C = ∂r/∂q̇` in the
 //! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
 
+use crate::audit::Powers;
 use crate::contact::{ContactSystem, ContactTerms};
 use crate::par;
 use crate::pattern::BlockPattern;
@@ -369,27 +370,38 @@ impl Assembler {
                 contact.detect(st);
                 // Contact stiffness only where asked (the implicit Newton matrix, whose
                 // pattern the integrator has extended to the contacts first).
-                let mut stiffness = jac
-                    .as_mut()
-                    .filter(|j| j.contact)
-                    .map(|j| &mut *j.stiffness);
-                let with_blocks = stiffness.is_some();
-                let mut add_block = |i: u32, k: u32, m: Mat3| {
+                let (mut stiffness, mut damping) = match jac.as_mut().filter(|j| j.contact) {
+                    Some(j) => (Some(&mut *j.stiffness), j.damping.as_deref_mut()),
+                    None => (None, None),
+                };
+                let adder = |values: &mut [Real], i: u32, k: u32, m: Mat3| {
+                    let b = pattern
+                        .block(i, k)
+                        .expect("the contact blocks were added to the pattern");
+                    pattern.add(values, b, &m);
+                };
+                let (with_k, with_c) = (stiffness.is_some(), damping.is_some());
+                let mut add_k = |i: u32, k: u32, m: Mat3| {
                     if let Some(v) = stiffness.as_deref_mut() {
-                        let b = pattern
-                            .block(i, k)
-                            .expect("the contact blocks were added to the pattern");
-                        pattern.add(v, b, &m);
+                        adder(v, i, k, m)
                     }
                 };
-                en.contact = contact.apply(
+                let mut add_c = |i: u32, k: u32, m: Mat3| {
+                    if let Some(v) = damping.as_deref_mut() {
+                        adder(v, i, k, m)
+                    }
+                };
+                let out = contact.apply(
                     st,
                     ContactTerms {
                         residual: r,
-                        blocks: with_blocks
-                            .then_some(&mut add_block as &mut dyn FnMut(u32, u32, Mat3)),
+                        blocks: with_k.then_some(&mut add_k as &mut dyn FnMut(u32, u32, Mat3)),
+                        damping_blocks: with_c
+                            .then_some(&mut add_c as &mut dyn FnMut(u32, u32, Mat3)),
                     },
                 );
+                en.contact = out.energy;
+                en.dissipation += out.dissipation;
             });
         }
         if self.schedule.has(Stage::Loads) {
@@ -428,6 +440,41 @@ impl Assembler {
             &mut energies,
         );
         f
+    }
+
+    /// Each mechanism's `[F·v, F·a]` at the last evaluation, with the velocities of `st` and
+    /// the accelerations `acc` (the energy audit's [`Powers`]; `F` the physical force, the
+    /// residual's part negated). Elements in order on one thread: the same bits on any count.
+    pub fn powers(&mut self, st: &State, acc: &[Real]) -> Powers {
+        let mut p = Powers::default();
+        if self.schedule.has(Stage::ElementForces) {
+            let damped = st.element_kinds.iter().any(|k| k.cable.damping > 0.0);
+            for (el, out) in self.outputs.iter().enumerate() {
+                let (v, a) = (st.gather(&st.v, el), st.gather(acc, el));
+                let (mut total, mut axial, mut viscous) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+                for k in 0..4 {
+                    total[0] -= out.force[k].dot(v[k]);
+                    total[1] -= out.force[k].dot(a[k]);
+                    axial[0] -= out.axial[k].dot(v[k]);
+                    axial[1] -= out.axial[k].dot(a[k]);
+                    if damped {
+                        viscous[0] -= out.viscous[k].dot(v[k]);
+                        viscous[1] -= out.viscous[k].dot(a[k]);
+                    }
+                }
+                for i in 0..2 {
+                    p.axial[i] += axial[i];
+                    p.viscous[i] += viscous[i];
+                    p.bending[i] += total[i] - axial[i] - viscous[i];
+                }
+            }
+        }
+        if let (true, Some(c)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
+            let (springs, dashpots) = c.powers(st, acc);
+            p.contact = springs;
+            p.viscous = [p.viscous[0] + dashpots[0], p.viscous[1] + dashpots[1]];
+        }
+        p
     }
 
     /// Kinetic energy `½ q̇ᵀ M q̇` for the mass's slot-level values `mass`; `tmp` is scratch of

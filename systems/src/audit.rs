@@ -1,21 +1,34 @@
 //! The energy and momentum audit of a dynamic run: where the energy went, and how much of the
-//! balance nothing in the model explains (the integrator's error), so a user sees when a result
-//! cannot be trusted.
+//! balance each mechanism's time discretization made up, so a user sees when a result cannot be
+//! trusted and what to change.
 //!
 //! With `E = T + U_axial + U_bending + V_gravity + V_load + V_contact` the equations of motion
 //! give `dE/dt = −D` in exact time, `D = ∫ EA α ε̇² dx` (+ the springs' `c (n·Δv)²`) the power of
-//! the damping. The penalty contact is conservative, so its work `W_c = ∫ P_c dt` (with
-//! `P_c = −Σ (∂V_c/∂x)·v`) equals `−ΔV_contact` in exact time; a time-discrete impact breaks
-//! that, and `W_c + ΔV_contact` is the energy contact *injected*. The audit integrates `D` and
-//! `P_c` by the trapezoidal rule over the steps and reports (`P_c` is taken with the velocities
-//! at the end of each step: Verlet's half-step velocities bias it by `h/2 ∫ F·a dt`, which for a
-//! light thread hitting a sphere is as large as the contact energy itself)
+//! the damping. The audit integrates `D` by the trapezoidal rule and reports
 //!
 //! ```text
 //! integrator error = E_end − E_0 + ∫ D dt      (0 for an exact integrator)
 //! ```
 //!
-//! relative to the mechanical energy scale (largest `T + U_strain` seen). For a scene with no
+//! relative to the mechanical energy scale (largest `T + U_strain` seen), and splits it by
+//! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact) is
+//! `W_i = F̄_i·Δq`, the trapezoid of its forces at the step's ends over the step's displacement,
+//! and `W_i + ΔU_i` is the energy that mechanism *injected* (0 in exact time: `F_i = −∂U_i/∂q`;
+//! for the viscous force `W_v + ∫ D dt`). The displacement is written with each end's own
+//! velocity and acceleration, `Δq = h (v_n + c_f h a_n) = h (v_{n+1} − c_b h a_{n+1})` (velocity
+//! Verlet `c_f = c_b = ½`, symplectic Euler `1, 0`), so each accepted state contributes two
+//! products per mechanism, `F_i·v` and `F_i·a` ([`Powers`]), and no state is kept between
+//! steps. For velocity Verlet the kinetic energy then closes the balance exactly:
+//! `ΔT − Σ W_i = (h²/8) [F·a]` over the run, `F = M a` the total force (the shadow term of the
+//! scheme's modified energy, bounded, not growing: [`EnergyAudit::shadow_j`]), so
+//!
+//! ```text
+//! integrator error = Σ_i injected_i + shadow + unattributed
+//! ```
+//!
+//! with `unattributed` zero to round-off for velocity Verlet in a scene without gravity, loads
+//! or springs (which the split leaves out). The implicit schemes' displacement is not of that
+//! form: there the split is a quadrature and `unattributed` what it misses. For a scene with no
 //! supports, gravity or loads the linear and angular momenta are conserved exactly by the
 //! equations, and their drift is reported as well.
 
@@ -26,15 +39,71 @@ use snare_engine::{Real, Vec3};
 /// close.
 pub const TRUST_LIMIT: Real = 1e-2;
 
+/// Each mechanism's generalized force (the physical force, minus the residual's part) dotted
+/// with the velocity and with the acceleration of one accepted state: `[F_i·v, F_i·a]` (W, W/s).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Powers {
+    /// The axial strain force of the elements.
+    pub axial: [Real; 2],
+    /// The bending force of the elements.
+    pub bending: [Real; 2],
+    /// The Kelvin–Voigt force of the elements.
+    pub viscous: [Real; 2],
+    /// The penalty contact forces, thread–sphere and sphere–sphere.
+    pub contact: [Real; 2],
+}
+
+impl Powers {
+    fn each(&self) -> [[Real; 2]; 4] {
+        [self.axial, self.bending, self.viscous, self.contact]
+    }
+
+    /// `F·a` of the mechanisms together.
+    fn force_acceleration(&self) -> Real {
+        self.each().iter().map(|p| p[1]).sum()
+    }
+}
+
+/// How a scheme's displacement over a step is written with either end's velocity and
+/// acceleration: `Δq = h (v_n + forward h a_n) = h (v_{n+1} − backward h a_{n+1})`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Displacement {
+    /// `c_f`.
+    pub forward: Real,
+    /// `c_b`.
+    pub backward: Real,
+}
+
+impl Displacement {
+    /// Velocity Verlet's (and the trapezoid the implicit schemes are audited with).
+    pub const VERLET: Displacement = Displacement {
+        forward: 0.5,
+        backward: 0.5,
+    };
+    /// Symplectic Euler's: `q_{n+1} = q_n + h v_{n+1}`, `v_{n+1} = v_n + h a_n`.
+    pub const SYMPLECTIC_EULER: Displacement = Displacement {
+        forward: 1.0,
+        backward: 0.0,
+    };
+}
+
 /// The running sums of an audit (what a checkpoint saves).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct AuditState {
     initial_energy: Real,
-    initial_contact: Real,
+    /// `[U_axial, U_bending, V_contact]` at the start.
+    initial_parts: [Real; 3],
     scale: Real,
     dissipated: Real,
-    contact_work: Real,
-    last: (Real, Real),
+    /// `Σ W_i` per mechanism, in [`Powers`]' order.
+    work: [Real; 4],
+    displacement: Displacement,
+    /// `Σ F·a` at the start.
+    initial_force_acceleration: Real,
+    last_dissipation: Real,
+    last: Powers,
+    /// The last step's length.
+    h: Real,
     /// Linear and angular momentum at the start, for isolated scenes.
     pub momenta: Option<(Vec3, Vec3)>,
 }
@@ -48,10 +117,22 @@ pub struct EnergyAudit {
     pub final_energy_j: Real,
     /// Energy dissipated by damping, `∫ D dt` (J).
     pub damping_dissipated_j: Real,
-    /// Work of the contact forces, `∫ P_c dt` (J).
+    /// Work of the contact forces, `Σ F̄_c·Δq` (J).
     pub contact_work_j: Real,
+    /// Energy injected by the time-discrete axial force, `W_a + ΔU_axial` (J).
+    pub axial_injected_j: Real,
+    /// Energy injected by the time-discrete bending force, `W_b + ΔU_bending` (J).
+    pub bending_injected_j: Real,
+    /// Energy the time-discrete viscous force took less than `∫ D dt`, `W_v + ∫ D dt` (J).
+    pub damping_injected_j: Real,
     /// Energy injected by time-discrete contact, `W_c + ΔV_contact` (J).
     pub contact_injected_j: Real,
+    /// Velocity Verlet's shadow term `(h²/8) [F·a]` from start to end (J): bounded, part of
+    /// the scheme's modified energy, not a drift.
+    pub shadow_j: Real,
+    /// The error that the parts above do not account for (J): round-off for velocity Verlet
+    /// without gravity, loads or springs.
+    pub unattributed_j: Real,
     /// `E_end − E_0 + ∫ D dt` (J).
     pub integrator_error_j: Real,
     /// The integrator error over the mechanical energy scale.
@@ -65,47 +146,77 @@ pub struct EnergyAudit {
 }
 
 impl AuditState {
-    /// Start at kinetic energy `ke`, energies `en` and contact power `contact_power`;
-    /// `momenta` for isolated scenes.
+    /// Start at kinetic energy `ke`, energies `en` and powers `powers`, for a scheme whose
+    /// step moves as `displacement`; `momenta` for isolated scenes.
     pub fn new(
         ke: Real,
         en: &Energies,
-        contact_power: Real,
+        powers: Powers,
+        displacement: Displacement,
         momenta: Option<(Vec3, Vec3)>,
     ) -> Self {
         AuditState {
             initial_energy: ke + en.potential(),
-            initial_contact: en.contact,
+            initial_parts: [en.axial, en.bending, en.contact],
             scale: (ke + en.axial + en.bending).max(0.0),
             dissipated: 0.0,
-            contact_work: 0.0,
-            last: (en.dissipation, contact_power),
+            work: [0.0; 4],
+            displacement,
+            initial_force_acceleration: powers.force_acceleration(),
+            last_dissipation: en.dissipation,
+            last: powers,
+            h: 0.0,
             momenta,
         }
     }
 
-    /// Add a step of length `h` that ended with energies `en` and contact power
-    /// `contact_power`.
-    pub fn integrate(&mut self, en: &Energies, contact_power: Real, h: Real) {
-        let (d0, c0) = self.last;
-        self.dissipated += 0.5 * h * (d0 + en.dissipation);
-        self.contact_work += 0.5 * h * (c0 + contact_power);
-        self.last = (en.dissipation, contact_power);
+    /// Add a step of length `h` that ended with energies `en` and powers `powers`.
+    pub fn integrate(&mut self, en: &Energies, powers: Powers, h: Real) {
+        let Displacement { forward, backward } = self.displacement;
+        self.dissipated += 0.5 * h * (self.last_dissipation + en.dissipation);
+        for ((w, p0), p1) in self
+            .work
+            .iter_mut()
+            .zip(self.last.each())
+            .zip(powers.each())
+        {
+            *w += 0.5 * h * ((p0[0] + forward * h * p0[1]) + (p1[0] - backward * h * p1[1]));
+        }
+        self.last_dissipation = en.dissipation;
+        self.last = powers;
+        self.h = h;
         self.scale = self.scale.max(en.axial + en.bending);
     }
 
-    /// The audit at the end, kinetic energy `ke`, energies `en`, `momenta` now (isolated scenes).
+    /// The audit at the end, kinetic energy `ke`, energies `en`, `momenta` now (isolated
+    /// scenes).
     pub fn finish(&self, ke: Real, en: &Energies, momenta: Option<(Vec3, Vec3)>) -> EnergyAudit {
+        let h = self.h;
         let scale = self.scale.max(ke + en.axial + en.bending);
         let final_energy = ke + en.potential();
         let error = final_energy - self.initial_energy + self.dissipated;
         let drift = self.momenta.zip(momenta);
+        let [axial0, bending0, contact0] = self.initial_parts;
+        let [axial, bending, viscous, contact] = self.work;
+        let injected = [
+            axial + en.axial - axial0,
+            bending + en.bending - bending0,
+            viscous + self.dissipated,
+            contact + en.contact - contact0,
+        ];
+        let shadow =
+            h * h / 8.0 * (self.last.force_acceleration() - self.initial_force_acceleration);
         EnergyAudit {
             initial_energy_j: self.initial_energy,
             final_energy_j: final_energy,
             damping_dissipated_j: self.dissipated,
-            contact_work_j: self.contact_work,
-            contact_injected_j: self.contact_work + en.contact - self.initial_contact,
+            contact_work_j: contact,
+            axial_injected_j: injected[0],
+            bending_injected_j: injected[1],
+            damping_injected_j: injected[2],
+            contact_injected_j: injected[3],
+            shadow_j: shadow,
+            unattributed_j: error - injected.iter().sum::<Real>() - shadow,
             integrator_error_j: error,
             relative_error: if scale > 0.0 { error / scale } else { 0.0 },
             energy_scale_j: scale,
@@ -121,12 +232,16 @@ impl EnergyAudit {
         (self.relative_error.abs() > TRUST_LIMIT).then(|| {
             format!(
                 "energy balance: the integrator error is {:.3e} J, {:.1} % of the energy scale \
-                 {:.3e} J (contact injected {:.3e} J, damping dissipated {:.3e} J): the result \
-                 may not be trusted; reduce solver.dt",
+                 {:.3e} J (injected by the axial force {:.3e} J, bending {:.3e} J, contact \
+                 {:.3e} J, damping {:.3e} J; damping dissipated {:.3e} J): the result may not \
+                 be trusted; reduce solver.dt",
                 self.integrator_error_j,
                 100.0 * self.relative_error,
                 self.energy_scale_j,
+                self.axial_injected_j,
+                self.bending_injected_j,
                 self.contact_injected_j,
+                self.damping_injected_j,
                 self.damping_dissipated_j
             )
         })

@@ -28,10 +28,23 @@
 //! (the 4 m capture: 132 J injected by 0.5 s; distributed −0.4 J, docs/paper_capture.md).
 //! Fixed points make the potential exact for the rule, so it conserves energy like any
 //! conservative force; the price is a ripple of the potential at the point spacing.
+//!
+//! Normal damping (`contact.restitution: e < 1`, beyond the paper): each contact spring of
+//! stiffness `k` gets a dashpot on its gap rate `ġ = n·(v_T − v_P)`, the generalized force
+//! `c ġ S̃ᵀ n` (`v_T = S(ξ) ė`) with `c = 2ζ √(k m_eff)`, the damping ratio of the linear
+//! spring–dashpot whose head-on impact rebounds with `e`:
+//! `ζ = −ln e / √(π² + ln² e)`, `e = exp(−πζ/√(1 − ζ²))` (the contact ends where the gap closes).
+//! `m_eff` is the pair's reduced mass, a thread point's mass taken as its element's lumped
+//! mass `1/m_T = (1/m_i + 1/m_j)/2` over the element's two nodes (half of each element at a
+//! node, plus a bullet): exact for sphere–sphere, a lumped-mass reading for a thread. It
+//! dissipates `c ġ²`; it pulls where the gap opens faster than `k g / c` (the model's known
+//! tail, kept so that `e` is the closed form's). Its Jacobians: `C = c S̃ᵀ n nᵀ S̃` and
+//! `K = (c/d) S̃ᵀ (n (P Δv)ᵀ + ġ P) S̃`, `P = I − n nᵀ`, plus, at an interior closest point,
+//! its motion `−(∂R/∂ξ) bᵀ/φ_xx`.
 
 use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::par;
-use crate::spheres::{self, SpherePairs};
+use crate::spheres::{self, SphereDamping, SpherePairs};
 use snare_engine::ancf::Shape;
 use snare_engine::math::{dot_lanes, max_lanes, max_lanes_zip, outer};
 use snare_engine::scene::ThreadContactModel;
@@ -324,6 +337,75 @@ fn contact_at(
     })
 }
 
+/// Normal damping of the contacts: a dashpot beside each penalty spring (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactDamping {
+    /// The damping ratio `ζ` of every contact.
+    pub zeta: Real,
+    /// Each element's lumped point mass `m_T` (kg).
+    element_mass: Vec<Real>,
+    /// Each particle's mass (kg).
+    sphere_mass: Vec<Real>,
+}
+
+impl ContactDamping {
+    /// The dashpots of restitution `e ∈ (0, 1)` for the contacts of `st`.
+    pub fn new(st: &State, restitution: Real) -> Self {
+        let log = restitution.ln();
+        let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
+        let mut node = st.lumped_mass.clone();
+        for (slots, kind) in st.elements.slots.iter().zip(&st.elements.kind) {
+            let kind = &st.element_kinds[*kind as usize];
+            for s in [slots[0], slots[2]] {
+                node[s as usize] += 0.5 * kind.rho_a * kind.cable.length;
+            }
+        }
+        let element_mass = (st.elements.slots.iter())
+            .map(|s| 2.0 / (1.0 / node[s[0] as usize] + 1.0 / node[s[2] as usize]))
+            .collect();
+        let sphere_mass = (st.particles.slots.iter())
+            .map(|&s| st.lumped_mass[s as usize])
+            .collect();
+        ContactDamping {
+            zeta,
+            element_mass,
+            sphere_mass,
+        }
+    }
+
+    /// The restitution of a head-on impact of the linear spring–dashpot with ratio `zeta`.
+    pub fn restitution(zeta: Real) -> Real {
+        (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp()
+    }
+
+    /// `c = 2ζ √(k m_eff)` of a contact of stiffness `k` between `element` and `particle`.
+    fn thread_coefficient(&self, k: Real, element: u32, particle: u32) -> Real {
+        let (mt, ms) = (
+            self.element_mass[element as usize],
+            self.sphere_mass[particle as usize],
+        );
+        2.0 * self.zeta * (k * mt * ms / (mt + ms)).sqrt()
+    }
+
+    /// The spheres' dashpot, with the velocities of `st`.
+    fn spheres<'a>(&'a self, st: &'a State) -> SphereDamping<'a> {
+        SphereDamping {
+            zeta: self.zeta,
+            mass: &self.sphere_mass,
+            v: st.v[st.particle_dofs()].as_chunks::<3>().0,
+        }
+    }
+}
+
+/// What a contact evaluation returns.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactOutput {
+    /// The penalty energy (J).
+    pub energy: Real,
+    /// The power the dashpots dissipate (W).
+    pub dissipation: Real,
+}
+
 /// Contact detection and forces for one scene.
 pub struct ContactSystem {
     /// Penalty stiffness (N/m).
@@ -337,8 +419,12 @@ pub struct ContactSystem {
     /// Sphere–sphere forces of the last evaluation, per candidate pair and per sphere.
     pub spheres: SpherePairs,
     /// The generalized thread–sphere contact forces `(slot, −∂V/∂x)` of the last evaluation,
-    /// for the energy audit's contact power ([`ContactSystem::power`]).
+    /// for the energy audit's contact powers ([`ContactSystem::powers`]).
     pub forces: Vec<(u32, Vec3)>,
+    /// The dashpots, if the contacts are damped.
+    pub damping: Option<ContactDamping>,
+    /// The thread–sphere dashpots' generalized forces `(slot, force)` of the last evaluation.
+    pub damping_forces: Vec<(u32, Vec3)>,
     /// Each element–sphere candidate pair's narrowphase, in pair order.
     candidates: Vec<Candidate>,
     /// [`Broadphase::element_searches`] when `candidates` was last filled anew (their
@@ -392,6 +478,8 @@ pub struct ContactTerms<'a> {
     pub residual: &'a mut [Real],
     /// `(row slot, column slot, block)` to add to the stiffness, if wanted.
     pub blocks: Option<&'a mut dyn FnMut(u32, u32, Mat3)>,
+    /// The same for the damping matrix `∂r/∂q̇` (the dashpots), if wanted.
+    pub damping_blocks: Option<&'a mut dyn FnMut(u32, u32, Mat3)>,
 }
 
 impl ContactSystem {
@@ -404,6 +492,8 @@ impl ContactSystem {
             thread_contacts: vec![],
             spheres: SpherePairs::default(),
             forces: vec![],
+            damping: None,
+            damping_forces: vec![],
             candidates: vec![],
             candidates_of: usize::MAX,
             hulls: vec![],
@@ -589,43 +679,73 @@ impl ContactSystem {
         }
     }
 
-    /// The power of the last evaluation's contact forces at the velocities of `st`:
-    /// `Σ f·v` over [`ContactSystem::forces`] and over the spheres' totals (W).
-    pub fn power(&mut self, st: &State) -> Real {
-        let v = &st.v;
-        let threads: Real = self
-            .forces
-            .iter()
-            .map(|&(s, f)| f.dot(State::slot(v, s)))
-            .sum();
-        let (chunks, v) = (&self.spheres.chunks, &v[st.particle_dofs()]);
-        // Over each chunk's coordinates as one flat slice (four lanes of one vector register).
-        let spheres = par::sum(chunks.len(), 1, &mut self.power_parts, |c| {
-            let f = chunks[c.start].force.as_flattened();
-            let v = &v[3 * spheres::CHUNK * c.start..][..f.len()];
-            -dot_lanes(f, v)
-        });
-        threads + spheres
+    /// The last evaluation's contact forces dotted with the velocities of `st` and with the
+    /// accelerations `acc`, `[F·v, F·a]`, of the penalty springs and of the dashpots, over
+    /// [`ContactSystem::forces`], [`ContactSystem::damping_forces`] and the spheres' totals
+    /// (the energy audit's [`crate::audit::Powers`]).
+    pub fn powers(&mut self, st: &State, acc: &[Real]) -> ([Real; 2], [Real; 2]) {
+        let list = |forces: &[(u32, Vec3)]| {
+            [&st.v[..], acc].map(|x| {
+                (forces.iter())
+                    .map(|&(s, f)| f.dot(State::slot(x, s)))
+                    .sum::<Real>()
+            })
+        };
+        let (threads, thread_damping) = (list(&self.forces), list(&self.damping_forces));
+        let chunks = &self.spheres.chunks;
+        let range = st.particle_dofs();
+        let parts = &mut self.power_parts;
+        let mut sum = |x: &[Real], damping: bool| {
+            // Over each chunk's coordinates as one flat slice (four lanes of one vector register).
+            par::sum(chunks.len(), 1, parts, |c| {
+                let chunk = &chunks[c.start];
+                let f = if damping {
+                    &chunk.damping
+                } else {
+                    &chunk.force
+                };
+                let f = f.as_flattened();
+                -dot_lanes(f, &x[3 * spheres::CHUNK * c.start..][..f.len()])
+            })
+        };
+        let (v, a) = (&st.v[range.clone()], &acc[range]);
+        let total = [sum(v, false) + threads[0], sum(a, false) + threads[1]];
+        let mut damping = thread_damping;
+        if self.damping.is_some() {
+            let spheres = [sum(v, true), sum(a, true)];
+            damping = [damping[0] + spheres[0], damping[1] + spheres[1]];
+        }
+        // The spheres' totals hold both: the springs' part is the rest.
+        let spheres_damping = [
+            damping[0] - thread_damping[0],
+            damping[1] - thread_damping[1],
+        ];
+        (
+            [total[0] - spheres_damping[0], total[1] - spheres_damping[1]],
+            damping,
+        )
     }
 
-    /// Add the forces (and, if asked, the Hessian blocks) of the contacts detected last;
-    /// returns the penalty energy.
-    pub fn apply(&mut self, st: &State, terms: ContactTerms<'_>) -> Real {
+    /// Add the forces (and, if asked, the Hessian and damping blocks) of the contacts detected
+    /// last; returns the penalty energy and the dashpots' dissipation.
+    pub fn apply(&mut self, st: &State, terms: ContactTerms<'_>) -> ContactOutput {
         let ContactTerms {
             residual,
             mut blocks,
+            mut damping_blocks,
         } = terms;
         self.forces.clear();
-        let kept = &mut self.forces;
-        let mut forces = |s: u32, f: Vec3| {
-            kept.push((s, -f));
+        self.damping_forces.clear();
+        let (kept, kept_damping) = (&mut self.forces, &mut self.damping_forces);
+        let mut add = |s: u32, f: Vec3| {
             let i = 3 * s as usize;
             residual[i] += f.x;
             residual[i + 1] += f.y;
             residual[i + 2] += f.z;
         };
         let pen = self.penalty;
-        let mut energy = 0.0;
+        let damping = self.damping.as_ref();
+        let mut out = ContactOutput::default();
         for c in &self.thread_contacts {
             let k = c.stiffness;
             let kind = &st.element_kinds[st.elements.kind[c.element as usize] as usize];
@@ -636,59 +756,127 @@ impl ContactSystem {
             slots[4] = st.particles.slots[c.particle as usize];
             let s = [sh.s[0], sh.s[1], sh.s[2], sh.s[3], -1.0];
             let n = c.normal;
-            energy += 0.5 * k * c.gap * c.gap;
+            out.energy += 0.5 * k * c.gap * c.gap;
+            // The dashpot: coefficient, relative velocity and gap rate.
+            let dashpot = damping.map(|d| {
+                let ev = st.gather(&st.v, c.element as usize);
+                let dv = sh.position(&ev) - State::slot(&st.v, slots[4]);
+                (
+                    d.thread_coefficient(k, c.element, c.particle),
+                    ev,
+                    dv,
+                    n.dot(dv),
+                )
+            });
             for i in 0..5 {
-                forces(slots[i], n * (k * c.gap * s[i]));
+                let f = n * (k * c.gap * s[i]);
+                kept.push((slots[i], -f));
+                add(slots[i], f);
             }
+            if let Some((cd, _, _, rate)) = dashpot {
+                out.dissipation += cd * rate * rate;
+                for i in 0..5 {
+                    let f = n * (cd * rate * s[i]);
+                    kept_damping.push((slots[i], -f));
+                    add(slots[i], f);
+                }
+            }
+            if blocks.is_none() && damping_blocks.is_none() {
+                continue;
+            }
+            let p = State::slot(&st.q, slots[4]);
+            let u = sh.position(&e) - p;
+            let d = u.length();
+            let rx = sh.gradient(&e);
+            let phi_xx = rx.dot(rx) + u.dot(sh.curvature_vector(&e));
+            let moving = c.closest && c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
+            let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
+            let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
             if let Some(add) = blocks.as_deref_mut() {
-                let p = State::slot(&st.q, slots[4]);
-                let u = sh.position(&e) - p;
-                let d = u.length();
                 let core = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (k / d);
-                let rx = sh.gradient(&e);
-                let phi_xx = rx.dot(rx) + u.dot(sh.curvature_vector(&e));
-                let moving = c.closest && c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
-                let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
-                let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
+                // The dashpot's position Jacobian at fixed ξ, and `∂R_i/∂x` for its motion.
+                let (dcore, d_dx) = match dashpot {
+                    Some((cd, ev, dv, rate)) => {
+                        let pm = Mat3::IDENTITY - outer(n, n);
+                        let dcore = (outer(n, pm * dv) + pm * rate) * (cd / d);
+                        let rate_x = (rx / d).dot(dv) + n.dot(sh.gradient(&ev));
+                        let d_dx: [Vec3; 5] = std::array::from_fn(|i| {
+                            (n * (dx[i] * rate + s[i] * rate_x) + rx * (s[i] * rate / d)) * cd
+                        });
+                        (dcore, d_dx)
+                    }
+                    None => (Mat3::ZERO, [Vec3::ZERO; 5]),
+                };
                 for i in 0..5 {
                     for m in 0..5 {
-                        let mut h = core * (s[i] * s[m]);
+                        let mut h = (core + dcore) * (s[i] * s[m]);
                         if moving {
                             h -= outer(b[i], b[m]) * (k * c.gap / (d * phi_xx));
+                            h -= outer(d_dx[i], b[m]) / phi_xx;
                         }
                         add(slots[i], slots[m], h);
                     }
                 }
             }
+            if let (Some(add), Some((cd, ..))) = (damping_blocks.as_deref_mut(), dashpot) {
+                let nn = outer(n, n) * cd;
+                for i in 0..5 {
+                    for m in 0..5 {
+                        add(slots[i], slots[m], nn * (s[i] * s[m]));
+                    }
+                }
+            }
         }
         // Sphere–sphere: one total per sphere, added to the spheres' DOF range by the tasks
-        // that compute them; not in the audit's list (its power is taken from the totals).
+        // that compute them; not in the audit's list (its powers are taken from the totals).
         let b = &self.broadphase;
         let dofs = st.particle_dofs();
+        let sphere_damping = damping.map(|d| d.spheres(st));
         (self.spheres).evaluate(
             st,
             &b.sphere_sphere,
             b.sphere_searches,
             pen,
+            sphere_damping,
             &mut residual[dofs],
         );
-        energy += self.spheres.energy();
-        if let Some(add) = blocks {
-            for c in self.sphere_contacts(st) {
-                let (a, b) = (
-                    st.particles.slots[c.pair.0 as usize],
-                    st.particles.slots[c.pair.1 as usize],
-                );
-                let d = c.distance;
-                let n = (State::slot(&st.q, a) - State::slot(&st.q, b)) / d;
-                let h = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (pen / d);
+        out.energy += self.spheres.energy();
+        out.dissipation += self.spheres.dissipation();
+        if blocks.is_none() && damping_blocks.is_none() {
+            return out;
+        }
+        for c in self.sphere_contacts(st) {
+            let (a, b) = (
+                st.particles.slots[c.pair.0 as usize],
+                st.particles.slots[c.pair.1 as usize],
+            );
+            let d = c.distance;
+            let n = (State::slot(&st.q, a) - State::slot(&st.q, b)) / d;
+            let mut h = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (pen / d);
+            let dashpot = sphere_damping.map(|sd| {
+                let (ca, cb) = (c.pair.0 as usize, c.pair.1 as usize);
+                let (cd, rate) = sd.of(pen, ca, cb, n);
+                let dv = Vec3::from_array(sd.v[ca]) - Vec3::from_array(sd.v[cb]);
+                (cd, dv, rate)
+            });
+            if let Some((cd, dv, rate)) = dashpot {
+                let pm = Mat3::IDENTITY - outer(n, n);
+                h += (outer(n, pm * dv) + pm * rate) * (cd / d);
+            }
+            let pair = |add: &mut dyn FnMut(u32, u32, Mat3), h: Mat3| {
                 add(a, a, h);
                 add(b, b, h);
                 add(a, b, -h);
                 add(b, a, -h);
+            };
+            if let Some(add) = blocks.as_deref_mut() {
+                pair(add, h);
+            }
+            if let (Some(add), Some((cd, ..))) = (damping_blocks.as_deref_mut(), dashpot) {
+                pair(add, outer(n, n) * cd);
             }
         }
-        energy
+        out
     }
 }
 

@@ -3,10 +3,10 @@
 //!
 //! Central differences (velocity Verlet, symplectic Euler) are stable for `h ω_max ≤ 2`, and with
 //! a modal damping ratio `ζ` for `h ω_max ≤ 2 (√(1+ζ²) − ζ)` (Belytschko & Hughes, *Computational
-//! Methods for Transient Analysis*, 1983, §2.4). `ω_max² = λ_max(M⁻¹ K)` is found by power
-//! iteration on `x ← M⁻¹ K x` in the `M`-norm; the Rayleigh quotient `xᵀKx / xᵀMx` of the iterate
-//! converges to `λ_max` from below, so the step is slightly *over*-estimated while iterating:
-//! iterations stop when the quotient changes by less than [`CriticalStepEstimator::tolerance`].
+//! Methods for Transient Analysis*, 1983, §2.4). `ω_max² = λ_max(M⁻¹ K)` is found by Lanczos
+//! iteration in the `M`-inner product ([`CriticalStepEstimator::estimate`]): its top Ritz value
+//! plus the Ritz pair's residual, which bounds the distance to an eigenvalue, so the step is
+//! not over-estimated by an unconverged iterate.
 //! `M` is constant and factored once; `K` is the tangent at the current state, so the estimate is
 //! refreshed when the state changes much (tension stiffens the thread: see the run loop).
 //! `ζ = xᵀCx / (2 ω xᵀMx)` is measured on the same eigenvector.
@@ -25,7 +25,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use snare_engine::Real;
 use snare_engine::ancf::shape::Shape;
-use snare_engine::state::State;
+use snare_engine::state::{SlotKind, State};
 
 /// One estimate.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -36,7 +36,7 @@ pub struct CriticalStep {
     pub damping_ratio: Real,
     /// The explicit stability limit (s); infinite if nothing is stiff.
     pub dt: Real,
-    /// Power iterations used.
+    /// Operator products (Lanczos steps) used.
     pub iterations: usize,
 }
 
@@ -136,9 +136,18 @@ impl ContactStep {
             dt: 2.0 / omega,
         })
     }
+
+    /// The limit with the contacts' dashpots of damping ratio `zeta`
+    /// ([`crate::contact::ContactDamping`]): `2 (√(1+ζ²) − ζ)/ω`, as for the threads.
+    pub fn damped(self, zeta: Real) -> Self {
+        ContactStep {
+            dt: 2.0 * ((1.0 + zeta * zeta).sqrt() - zeta) / self.omega,
+            ..self
+        }
+    }
 }
 
-/// Power iteration on `M⁻¹ K` with its buffers; the last eigenvector warm-starts the next call.
+/// Lanczos on `M⁻¹ K` with its buffers; the last Ritz vector warm-starts the next call.
 pub struct CriticalStepEstimator {
     /// The state without its spheres, at the last estimate.
     threads: State,
@@ -152,9 +161,12 @@ pub struct CriticalStepEstimator {
     x: Vec<Real>,
     y: Vec<Real>,
     r: Vec<Real>,
-    /// Relative change of the Rayleigh quotient that ends the iteration. Default 1e-6.
+    /// The Lanczos vectors `q_i` and `M q_i` of the current restart.
+    basis: Vec<Vec<Real>>,
+    m_basis: Vec<Vec<Real>>,
+    /// Relative residual of the top Ritz pair that ends the iteration. Default 1e-6.
     pub tolerance: Real,
-    /// Iterations allowed per estimate. Default 500.
+    /// Operator products allowed per estimate. Default 500.
     pub max_iterations: usize,
 }
 
@@ -192,6 +204,8 @@ impl CriticalStepEstimator {
             x,
             y: vec![0.0; n],
             r: vec![0.0; n],
+            basis: vec![],
+            m_basis: vec![],
             tolerance: 1e-6,
             max_iterations: 500,
         })
@@ -278,7 +292,10 @@ impl CriticalStepEstimator {
         crate::par::reduce(st.elements.slots.len(), 64, 0.0, chunk, Real::max)
     }
 
-    /// The power iterate, which warm-starts the next estimate (what a checkpoint saves).
+    /// Lanczos vectors kept before a restart from the Ritz vector.
+    pub const KRYLOV: usize = 40;
+
+    /// The Ritz vector, which warm-starts the next estimate (what a checkpoint saves).
     pub fn iterate(&self) -> &[Real] {
         &self.x
     }
@@ -294,6 +311,17 @@ impl CriticalStepEstimator {
 
     /// Estimate the critical step at the threads of `st` (a whole state or one without its
     /// spheres: only the DOFs below the spheres' are read).
+    ///
+    /// Lanczos in the `M`-inner product on `M⁻¹ K` (self-adjoint in that product), with full
+    /// reorthogonalization, from the last Ritz vector: the largest Ritz value `θ` of the
+    /// tridiagonal `T_j` converges to `λ_max` from below, and its residual `‖M⁻¹K y − θ y‖_M =
+    /// β_j |s_j|` (Parlett, *The Symmetric Eigenvalue Problem*, 1998, §13.2) bounds the distance
+    /// to an eigenvalue; the estimate is `θ + β_j |s_j|`, stopped when that residual is below
+    /// [`CriticalStepEstimator::tolerance`] `θ`. Power iteration, which this replaced, stalled
+    /// on a folded net's cluster of nearly equal top modes (its quotient changed by less than
+    /// 1e-6 an iteration while 50 % below `λ_max`). The basis is restarted from the Ritz
+    /// vector every [`CriticalStepEstimator::KRYLOV`] vectors, so memory stays `KRYLOV` DOF
+    /// vectors whatever the scene.
     pub fn estimate(&mut self, st: &State) -> CriticalStep {
         let (threads, asm) = (&mut self.threads, &mut self.asm);
         let n = threads.n_dofs();
@@ -311,7 +339,7 @@ impl CriticalStepEstimator {
                 contact: false,
             }),
         );
-        // Fixed DOFs carry identity rows in K and M (eigenvalue 1): keep them out of the iterate.
+        // Fixed DOFs carry identity rows in K and M (eigenvalue 1): keep them out of the basis.
         let free = |v: &mut [Real]| {
             v.iter_mut()
                 .zip(&st.fixed)
@@ -320,25 +348,59 @@ impl CriticalStepEstimator {
         };
         let p = &asm.pattern;
         let (mut lambda, mut iterations) = (0.0, 0);
-        for it in 1..=self.max_iterations {
-            iterations = it;
+        free(&mut self.x);
+        'restarts: while iterations < self.max_iterations {
+            let (basis, m_basis) = (&mut self.basis, &mut self.m_basis);
+            basis.clear();
+            m_basis.clear();
             p.mul_mass(&self.mass, &self.x, &mut self.y);
             let m_norm = dot(&self.x, &self.y).sqrt();
             if !(m_norm > 0.0 && m_norm.is_finite()) {
                 break;
             }
-            self.x.iter_mut().for_each(|v| *v /= m_norm);
-            p.mul(&self.k, &self.x, &mut self.y);
-            free(&mut self.y);
-            let next = dot(&self.x, &self.y).abs();
-            self.factor.solve(&mut self.y);
-            free(&mut self.y);
-            let converged = (next - lambda).abs() <= self.tolerance * next;
-            lambda = next;
-            if converged {
-                break;
+            basis.push(self.x.iter().map(|v| v / m_norm).collect());
+            m_basis.push(self.y.iter().map(|v| v / m_norm).collect());
+            let (mut alpha, mut beta): (Vec<Real>, Vec<Real>) = (vec![], vec![]);
+            let mut ritz = (0.0, vec![1.0]);
+            while iterations < self.max_iterations {
+                iterations += 1;
+                let j = basis.len() - 1;
+                // w = M⁻¹ K q_j, then orthogonal to the basis in the M-product (twice: one
+                // Gram–Schmidt pass loses orthogonality as θ converges).
+                p.mul(&self.k, &basis[j], &mut self.y);
+                free(&mut self.y);
+                alpha.push(dot(&basis[j], &self.y));
+                self.factor.solve(&mut self.y);
+                free(&mut self.y);
+                for _ in 0..2 {
+                    for (q, mq) in basis.iter().zip(m_basis.iter()) {
+                        let c = dot(&self.y, mq);
+                        self.y.iter_mut().zip(q).for_each(|(w, q)| *w -= c * q);
+                    }
+                }
+                p.mul_mass(&self.mass, &self.y, &mut self.r);
+                let b = dot(&self.y, &self.r).max(0.0).sqrt();
+                ritz = top_ritz(&alpha, &beta);
+                let (theta, s) = (&ritz.0, &ritz.1);
+                let residual = b * s[j].abs();
+                if !theta.is_finite() {
+                    break 'restarts;
+                }
+                lambda = theta + residual;
+                // b is finite here (θ is): the basis spans an invariant subspace when it vanishes.
+                let exhausted = b <= Real::EPSILON * theta.abs();
+                if residual <= self.tolerance * theta.abs() || exhausted {
+                    self.x = ritz_vector(basis, s);
+                    break 'restarts;
+                }
+                if basis.len() == Self::KRYLOV {
+                    break;
+                }
+                beta.push(b);
+                basis.push(self.y.iter().map(|v| v / b).collect());
+                m_basis.push(self.r.iter().map(|v| v / b).collect());
             }
-            std::mem::swap(&mut self.x, &mut self.y);
+            self.x = ritz_vector(basis, &ritz.1);
         }
         if !(lambda > 0.0 && lambda.is_finite()) {
             return CriticalStep {
@@ -358,6 +420,69 @@ impl CriticalStepEstimator {
             iterations,
         }
     }
+}
+
+/// The threads of `st` in their design configuration, taut: the reference configuration
+/// dilated by [`DESIGN_STRETCH`] about its centroid (positions `c + (1+δ)(x − c)`, gradients
+/// `(1+δ) t`), so every point of every element is stretched by `δ` and the slack law is on its
+/// taut branch everywhere. (Stretching the gradients alone leaves the middle of each element
+/// compressed, `|r_x| = 1 − δ/2` at `ξ = ½`: those Gauss points went slack, lost their
+/// stiffness, and a compact-folded net's limit came out 23 % above a dense eigensolve's.) A
+/// slack or folded net is soft where it starts and this stiff later: the explicit limit is the
+/// smaller of the two estimates.
+pub fn design_state(st: &State) -> State {
+    let mut taut = st.without_particles();
+    taut.q.copy_from_slice(&taut.q_reference);
+    let positions = || (taut.slot_kind.iter()).filter(|k| **k == SlotKind::Position);
+    let count = positions().count().max(1) as Real;
+    let centroid = (taut.slot_kind.iter().enumerate())
+        .filter(|(_, k)| **k == SlotKind::Position)
+        .map(|(s, _)| State::slot(&taut.q, s as u32))
+        .sum::<snare_engine::Vec3>()
+        / count;
+    let stretch = 1.0 + DESIGN_STRETCH;
+    for (s, kind) in taut.slot_kind.iter().enumerate() {
+        let x = &mut taut.q[3 * s..3 * s + 3];
+        let origin = match kind {
+            SlotKind::Position => centroid.to_array(),
+            SlotKind::Gradient => [0.0; 3],
+        };
+        for (x, c) in x.iter_mut().zip(origin) {
+            *x = c + stretch * (*x - c);
+        }
+    }
+    taut
+}
+
+/// The strain `δ` of [`design_state`]: small enough that the tension's geometric stiffness
+/// (`EA δ`) is negligible beside the axial `EA`, large enough to be far above round-off.
+pub const DESIGN_STRETCH: Real = 1e-6;
+
+/// The largest eigenvalue of the symmetric tridiagonal matrix with diagonal `alpha` and
+/// off-diagonal `beta` (one shorter), and its unit eigenvector.
+fn top_ritz(alpha: &[Real], beta: &[Real]) -> (Real, Vec<Real>) {
+    let k = alpha.len();
+    let t = Mat::from_fn(k, k, |i, j| match i.abs_diff(j) {
+        0 => alpha[i],
+        1 => beta[i.min(j)],
+        _ => 0.0,
+    });
+    match t.self_adjoint_eigen(Side::Lower) {
+        Ok(eig) => (
+            eig.S()[k - 1],
+            (0..k).map(|i| eig.U()[(i, k - 1)]).collect(),
+        ),
+        Err(_) => (Real::NAN, vec![0.0; k]),
+    }
+}
+
+/// `Σ s_i q_i`.
+fn ritz_vector(basis: &[Vec<Real>], s: &[Real]) -> Vec<Real> {
+    let mut y = vec![0.0; basis[0].len()];
+    for (q, &si) in basis.iter().zip(s) {
+        y.iter_mut().zip(q).for_each(|(y, q)| *y += si * q);
+    }
+    y
 }
 
 #[cfg(test)]
@@ -385,6 +510,75 @@ mod tests {
         CriticalStepEstimator::new(&st, &asm)
             .unwrap()
             .thread_mobility()
+    }
+
+    /// The generalized eigenvalues of `K x = λ M x` of the estimator's matrices at `st`, dense.
+    fn dense_eigenvalues(est: &mut CriticalStepEstimator, st: &State) -> Vec<Real> {
+        est.estimate(st);
+        let p = &est.asm.pattern;
+        let n = est.threads.n_dofs();
+        let column = |values: &[Real], mass: bool, j: usize| {
+            let (mut e, mut y) = (vec![0.0; n], vec![0.0; n]);
+            e[j] = 1.0;
+            if mass {
+                p.mul_mass(values, &e, &mut y);
+            } else {
+                p.mul(values, &e, &mut y);
+            }
+            y
+        };
+        let k: Vec<_> = (0..n).map(|j| column(&est.k, false, j)).collect();
+        let m: Vec<_> = (0..n).map(|j| column(&est.mass, true, j)).collect();
+        let m = Mat::from_fn(n, n, |i, j| m[j][i]);
+        let k = Mat::from_fn(n, n, |i, j| 0.5 * (k[j][i] + k[i][j]));
+        let eig = m.self_adjoint_eigen(Side::Lower).unwrap();
+        let (u, d) = (eig.U(), eig.S());
+        let half = Mat::from_fn(n, n, |i, j| u[(i, j)] / d[j].sqrt());
+        let a = half.transpose() * &k * &half;
+        a.self_adjoint_eigenvalues(Side::Lower).unwrap()
+    }
+
+    fn net(fold: &str) -> (State, Assembler) {
+        let text = format!(
+            r#"Scene(
+                name: "net",
+                thread: ThreadModel(section: circular(young: 131e9, diameter: 0.001, density: 1440.0),
+                                    axial: slack, bending: paper),
+                net: Some(NetSpec(size: (4.0, 4.0), mesh: 0.5, elements_per_cell: 1,
+                                  travel: (0.0, 0.0, 1.0), fold: {fold},
+                                  bullets: Some(NetBullets(mass: 0.6, speed: 21.0, angle_deg: 30.0)))),
+                solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
+            )"#
+        );
+        let scene = parse_scene(&text, "net").unwrap();
+        let st = State::pack(&build_world(&scene));
+        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(&scene));
+        (st, asm)
+    }
+
+    /// The paper's compact-folded deployment net: the estimate at the folded state and at the
+    /// design state within 1e-5 of a dense eigensolve of the same `K` and `M`, and the
+    /// explicit limit (the design estimate, the smaller) within 2 % of the dense limit of the
+    /// same net built flat (measured 0.23 %; stretching the gradients alone put it 23 % above).
+    #[test]
+    fn a_folded_nets_limit_matches_a_dense_eigensolve() {
+        let dense_dt = |est: &mut CriticalStepEstimator, st: &State| {
+            2.0 / dense_eigenvalues(est, st).last().unwrap().sqrt()
+        };
+        let (st, asm) = net("compact(scale: 0.1)");
+        let mut est = CriticalStepEstimator::new(&st, &asm).unwrap();
+        let design = design_state(&st);
+        for at in [&st, &design] {
+            let dt = est.estimate(at).dt;
+            let dense = dense_dt(&mut est, at);
+            assert!((dt - dense).abs() < 1e-5 * dense, "{dt} against {dense}");
+        }
+        let limit = est.estimate(&st).dt.min(est.estimate(&design).dt);
+        let (flat, flat_asm) = net("flat");
+        let mut flat_est = CriticalStepEstimator::new(&flat, &flat_asm).unwrap();
+        let flat_dense = dense_dt(&mut flat_est, &flat);
+        println!("folded net's limit {limit:e} s, flat net's dense {flat_dense:e} s");
+        assert!((limit - flat_dense).abs() < 0.02 * flat_dense);
     }
 
     /// A free element alone is its own patch, so the bound is exact: the consistent mass's

@@ -105,6 +105,16 @@ impl Explicit {
         }
     }
 
+    /// Which scheme steps.
+    pub fn scheme(&self) -> ExplicitScheme {
+        self.scheme
+    }
+
+    /// The acceleration at the last evaluation.
+    pub fn acceleration(&self) -> &[Real] {
+        &self.acc
+    }
+
     /// The acceleration and energies a checkpoint saves.
     pub fn save(&self) -> StepperState {
         StepperState {

@@ -181,6 +181,11 @@ pub struct GeneralizedAlpha {
 }
 
 impl GeneralizedAlpha {
+    /// The acceleration at the last accepted state.
+    pub fn acceleration(&self) -> &[Real] {
+        &self.acc
+    }
+
     /// Set up for spectral radius `rho_inf ∈ [0, 1]` and compute the initial acceleration.
     pub fn new(st: &State, asm: &mut Assembler, rho_inf: Real) -> Result<Self, ImplicitError> {
         let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);

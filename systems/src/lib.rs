@@ -19,7 +19,7 @@
 //!   once.
 //! * [`deployment`]: the net's deployment metrics (area ratio, travel, effective period).
 //! * [`guard`]: blow-up detection (non-finite state, energy growth) and where it is worst.
-//! * [`critical`]: the explicit critical step from the highest eigenfrequency (power iteration).
+//! * [`critical`]: the explicit critical step from the highest eigenfrequency (Lanczos).
 //! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with full or modified Newton, step
 //!   rejection and regrowth.
 //! * [`stepper`]: the integrator a scene names, behind one interface.

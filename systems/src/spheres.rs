@@ -1,7 +1,9 @@
 //! Sphere–sphere penalty contact (PHYSICS.md §4) on packed buffers, the DEM kernel of a cloud.
 //!
 //! For spheres `a, b` with `u = x_a − x_b`, `d = |u|`, gap `g = d − R_a − R_b < 0`:
-//! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`.
+//! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`; with normal damping (a restitution below
+//! 1, [`crate::contact::ContactDamping`]) a dashpot `c ġ n` on the gap rate `ġ = n·(v_a − v_b)`
+//! is added, `c = 2ζ √(p m_a m_b/(m_a + m_b))`, dissipating `c ġ²`.
 //!
 //! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
 //! its spheres' candidate pairs, the task writing its spheres' forces straight into their
@@ -46,6 +48,33 @@ pub struct Chunk {
     /// Contact energy (J): pairs inside the chunk in full, pairs across chunks half (the other
     /// half is the other chunk's).
     pub energy: Real,
+    /// Per sphere, the dashpots' part of `force` (N; empty without damping): the energy
+    /// audit's damping work.
+    pub damping: Vec<[Real; 3]>,
+    /// Power the dashpots dissipate (W), shared like `energy`.
+    pub dissipation: Real,
+}
+
+/// The dashpot of sphere–sphere contacts: damping ratio `zeta`, each sphere's mass and
+/// velocity (by particle index).
+#[derive(Clone, Copy)]
+pub struct SphereDamping<'a> {
+    /// `ζ`.
+    pub zeta: Real,
+    /// Masses (kg).
+    pub mass: &'a [Real],
+    /// Velocities (m/s).
+    pub v: &'a [[Real; 3]],
+}
+
+impl SphereDamping<'_> {
+    /// The dashpot coefficient `c = 2ζ √(p m_eff)` of the pair `(a, b)` and the gap rate.
+    pub fn of(&self, penalty: Real, a: usize, b: usize, n: Vec3) -> (Real, Real) {
+        let (ma, mb) = (self.mass[a], self.mass[b]);
+        let c = 2.0 * self.zeta * (penalty * ma * mb / (ma + mb)).sqrt();
+        let rate = n.dot(Vec3::from_array(self.v[a]) - Vec3::from_array(self.v[b]));
+        (c, rate)
+    }
 }
 
 /// The neighbour lists and the last evaluation's totals.
@@ -70,6 +99,7 @@ pub struct SpherePairs {
 struct Spheres<'a> {
     x: &'a [[Real; 3]],
     radius: &'a [Real],
+    damping: Option<SphereDamping<'a>>,
 }
 
 impl Spheres<'_> {
@@ -86,6 +116,7 @@ impl Spheres<'_> {
         penalty: Real,
         r: &mut [Real],
         force: &mut [[Real; 3]],
+        out: &mut Chunk,
     ) -> Real {
         let (x, radius) = (self.x, self.radius);
         let add = |to: &mut [Real; 3], f: Vec3| *to = (Vec3::from_array(*to) + f).to_array();
@@ -102,15 +133,25 @@ impl Spheres<'_> {
             if d2 < reach * reach && d2 > 0.0 {
                 let d = d2.sqrt();
                 let gap = d - reach;
-                let f = u * (penalty * gap / d);
+                let mut f = u * (penalty * gap / d);
+                let inside = j > k && j < hi;
+                let share = if inside { 1.0 } else { 0.5 };
+                if let Some(damp) = &self.damping {
+                    let (c, rate) = damp.of(penalty, k, j, u / d);
+                    let fd = u * (c * rate / d);
+                    f += fd;
+                    add(&mut out.damping[k - lo], fd);
+                    if inside {
+                        add(&mut out.damping[j - lo], -fd);
+                    }
+                    out.dissipation += share * c * rate * rate;
+                }
                 add(&mut force[k - lo], f);
                 // The only partners in the chunk listed are those above `k`.
-                if j > k && j < hi {
+                if inside {
                     add(&mut force[j - lo], -f);
-                    energy += 0.5 * penalty * gap * gap;
-                } else {
-                    energy += 0.25 * penalty * gap * gap;
                 }
+                energy += share * 0.5 * penalty * gap * gap;
             }
         }
         for (r, f) in r.iter_mut().zip(force.as_flattened()) {
@@ -161,14 +202,16 @@ impl SpherePairs {
     }
 
     /// Evaluate the candidates of pair search `search` (`pairs`, the half list) at `st` with
-    /// penalty `penalty`: each sphere's total force, added to `residual` (the spheres' DOFs,
-    /// [`State::particle_dofs`]) by the task that computes it, and the energy.
+    /// penalty `penalty` (and the dashpots of `damping`): each sphere's total force, added to
+    /// `residual` (the spheres' DOFs, [`State::particle_dofs`]) by the task that computes it,
+    /// and the energy.
     pub fn evaluate(
         &mut self,
         st: &State,
         pairs: &[(u32, u32)],
         search: usize,
         penalty: Real,
+        damping: Option<SphereDamping<'_>>,
         residual: &mut [Real],
     ) {
         let n = st.particles.slots.len();
@@ -177,19 +220,32 @@ impl SpherePairs {
         let spheres = Spheres {
             x: st.q[st.particle_dofs()].as_chunks::<3>().0,
             radius: &st.particles.radius,
+            damping,
         };
         let (start, list) = (&self.start, &self.list);
+        let damped = damping.is_some();
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
             let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
             let pairs = &list[start[lo] as usize..start[hi] as usize];
-            out.force.clear();
-            out.force.resize(hi - lo, [0.0; 3]);
-            out.energy = spheres.chunk(lo, pairs, penalty, r, &mut out.force);
+            let mut force = std::mem::take(&mut out.force);
+            force.clear();
+            force.resize(hi - lo, [0.0; 3]);
+            out.damping.clear();
+            out.damping
+                .resize(if damped { hi - lo } else { 0 }, [0.0; 3]);
+            out.dissipation = 0.0;
+            out.energy = spheres.chunk(lo, pairs, penalty, r, &mut force, out);
+            out.force = force;
         });
     }
 
     /// The penalty energy of the last evaluation (J).
     pub fn energy(&self) -> Real {
         self.chunks.iter().map(|c| c.energy).sum()
+    }
+
+    /// The power the dashpots dissipated at the last evaluation (W).
+    pub fn dissipation(&self) -> Real {
+        self.chunks.iter().map(|c| c.dissipation).sum()
     }
 }

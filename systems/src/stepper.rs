@@ -2,6 +2,7 @@
 //! engine) steps, reads energies and kinetic energy without matching on the scheme.
 
 use crate::assembly::{Assembler, Energies};
+use crate::audit::Displacement;
 use crate::explicit::{Explicit, ExplicitScheme};
 use crate::implicit::{GeneralizedAlpha, ImplicitError, NewtonCounters};
 use crate::linear::SolveError;
@@ -128,7 +129,25 @@ impl Stepper {
         }
     }
 
-    /// Energies at the current state.
+    /// The acceleration `M⁻¹ F` at the current state (the last evaluation's).
+    pub fn acceleration(&self) -> &[Real] {
+        match self {
+            Stepper::Explicit(v) => v.acceleration(),
+            Stepper::Alpha(a) => a.acceleration(),
+        }
+    }
+
+    /// How this scheme's displacement over a step is audited ([`Displacement`]).
+    pub fn displacement(&self) -> Displacement {
+        match self {
+            Stepper::Explicit(v) if v.scheme() == ExplicitScheme::SymplecticEuler => {
+                Displacement::SYMPLECTIC_EULER
+            }
+            _ => Displacement::VERLET,
+        }
+    }
+
+    /// The energies of the last evaluation.
     pub fn energies(&self) -> Energies {
         match self {
             Stepper::Explicit(v) => v.energies,

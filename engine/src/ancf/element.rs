@@ -95,8 +95,8 @@ impl CableElement {
 }
 
 /// What one element contributes to the residual. Reused across calls (no allocation:
-/// fixed-size arrays); 128 bytes, so an assembler's per-element outputs stay compact (the
-/// Jacobian blocks, 18 times as large, are [`ElementJacobian`]s, kept only where asked for).
+/// fixed-size arrays); 320 bytes, so an assembler's per-element outputs stay compact (the
+/// Jacobian blocks, 7 times as large, are [`ElementJacobian`]s, kept only where asked for).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ElementForces {
     /// Axial strain energy (J).
@@ -111,6 +111,11 @@ pub struct ElementForces {
     pub dissipation: Real,
     /// `Q = ∂U/∂e` plus the viscous force, per slot.
     pub force: [Vec3; 4],
+    /// The axial part of `force`, `∂U_a/∂e` (the energy audit's work per mechanism: the
+    /// bending part is `force − axial − viscous`).
+    pub axial: [Vec3; 4],
+    /// The Kelvin–Voigt part of `force` (zero undamped).
+    pub viscous: [Vec3; 4],
 }
 
 /// What one element contributes to the Jacobians.
@@ -195,8 +200,12 @@ pub fn element_forces_lanes(
     let z = Lanes::ZERO;
     let (mut axial_energy, mut bending_energy, mut stretch, mut dissipation) = (z, z, z, z);
     let mut force = [[z; 3]; 4];
+    // The axial and viscous parts of each Gauss point's `g1`, summed into their own forces
+    // after the loop: accumulated inside it they took registers the force needed (the
+    // element stage of the capture 1.8× longer).
+    let (mut axial_g1, mut viscous_g1) = ([[z; 3]; 5], [[z; 3]; 5]);
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
-    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
+    for (p, (sh, &w)) in el.gauss.iter().zip(&GAUSS5.weights).enumerate() {
         let rx = combine(&x, &sh.dx);
         let r = dot(&rx, &rx);
         let eps = (r - 1.0) * 0.5;
@@ -206,6 +215,7 @@ pub fn element_forces_lanes(
         let s2 = eps * eps * r;
         stretch = (eps.simd_gt(z) & s2.simd_gt(stretch)).select(s2, stretch);
         let mut d = axial.d;
+        axial_g1[p] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0));
         let mut rxx = [z; 3];
         if nonlinear_bending {
             rxx = combine(&x, &sh.dxx);
@@ -229,15 +239,28 @@ pub fn element_forces_lanes(
             dissipation += rate * (scale * c) * rate;
             let g1: [Lanes; 3] = std::array::from_fn(|k| rx[k] * (rate * c));
             add_gradient_lanes(&mut force, sh, scale, &g1, &[z; 3]);
+            viscous_g1[p] = g1;
         }
     }
-    force[2] = force[0].map(|f| -f);
+    let (mut axial_force, mut viscous) = ([[z; 3]; 4], [[z; 3]; 4]);
+    for (p, (sh, &w)) in el.gauss.iter().zip(&GAUSS5.weights).enumerate() {
+        add_gradient_lanes(&mut axial_force, sh, w * el.length, &axial_g1[p], &[z; 3]);
+        if v.is_some() {
+            add_gradient_lanes(&mut viscous, sh, w * el.length, &viscous_g1[p], &[z; 3]);
+        }
+    }
+    for f in [&mut force, &mut axial_force, &mut viscous] {
+        f[2] = f[0].map(|f| -f);
+    }
     let (axial_energy, bending_energy) = (axial_energy.to_array(), bending_energy.to_array());
     let (stretch, dissipation) = (stretch.to_array(), dissipation.to_array());
-    let mut lane_force = [[[0.0; LANES]; 3]; 4];
-    for (to, from) in lane_force.iter_mut().zip(&force) {
+    // Loops into arrays (closures over `map` were left as calls).
+    let mut lane_force = [[[[0.0; LANES]; 3]; 4]; 3];
+    for (to, from) in lane_force.iter_mut().zip([&force, &axial_force, &viscous]) {
         for (to, from) in to.iter_mut().zip(from) {
-            *to = from.to_array();
+            for (to, from) in to.iter_mut().zip(from) {
+                *to = from.to_array();
+            }
         }
     }
     for (i, (out, e)) in out.iter_mut().zip(e).enumerate() {
@@ -245,8 +268,13 @@ pub fn element_forces_lanes(
         out.bending_energy = bending_energy[i];
         out.max_tension = el.ea * stretch[i].sqrt();
         out.dissipation = dissipation[i];
-        for (f, lf) in out.force.iter_mut().zip(&lane_force) {
-            *f = Vec3::new(lf[0][i], lf[1][i], lf[2][i]);
+        for (to, lf) in [&mut out.force, &mut out.axial, &mut out.viscous]
+            .into_iter()
+            .zip(&lane_force)
+        {
+            for (f, lf) in to.iter_mut().zip(lf) {
+                *f = Vec3::new(lf[0][i], lf[1][i], lf[2][i]);
+            }
         }
         add_linear_bending(el, e, out, None);
     }
@@ -340,6 +368,13 @@ fn with_jacobian(
             stretch = eps * eps * r;
         }
         let mut dens = axial;
+        add_gradient(
+            &mut out.axial,
+            sh,
+            scale,
+            rx * (2.0 * axial.d[0]),
+            Vec3::ZERO,
+        );
         let mut rxx = Vec3::ZERO;
         if nonlinear_bending {
             rxx = sh.curvature_vector(e);
@@ -379,13 +414,16 @@ fn with_jacobian(
             let rate = rx.dot(vx);
             out.dissipation += scale * c * rate * rate;
             add_gradient(&mut out.force, sh, scale, rx * (c * rate), Vec3::ZERO);
+            add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
             let z = Mat3::ZERO;
             let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
             add_hessian(&mut jac.stiffness, sh, scale, hk, z, z, z);
             add_hessian(&mut jac.damping, sh, scale, outer(rx, rx) * c, z, z, z);
         }
     }
-    out.force[2] = -out.force[0];
+    for f in [&mut out.force, &mut out.axial, &mut out.viscous] {
+        f[2] = -f[0];
+    }
     mirror_second_position(&mut jac.stiffness);
     mirror_second_position(&mut jac.damping);
     out.max_tension = el.ea * stretch.sqrt();

@@ -290,6 +290,22 @@ pub struct DebrisSpec {
     /// (a CSV cloud: its own).
     #[serde(default)]
     pub velocity: Vec3,
+    /// A perturbation of the spheres' initial positions, for an ensemble of a chaotic run
+    /// (the `seed` axis of a study). Default: none.
+    #[serde(default)]
+    pub jitter: Option<Jitter>,
+}
+
+/// Every sphere's initial centre moved by an offset drawn uniformly from `[−a, a]³` (a PCG
+/// stream of `seed`, in sphere order): two seeds give two members of an ensemble whose
+/// spread is the run's sensitivity, not a model change.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Jitter {
+    /// Seed of the offsets.
+    pub seed: u64,
+    /// Largest offset per coordinate `a` (m), `(0, 1e-3]`.
+    pub amplitude: Real,
 }
 
 fn default_radius() -> Real {
@@ -358,6 +374,15 @@ pub struct ContactSpec {
     /// How a thread presses on a sphere. Default: `point` (the paper's).
     #[serde(default)]
     pub thread: ThreadContactModel,
+    /// Coefficient of restitution of a head-on impact, `(0, 1]`: below 1 every contact
+    /// spring gets a dashpot on its gap rate (beyond the paper). Default: 1 (elastic, the
+    /// paper's).
+    #[serde(default = "default_restitution")]
+    pub restitution: Real,
+}
+
+fn default_restitution() -> Real {
+    1.0
 }
 
 fn default_penalty() -> Real {
@@ -376,6 +401,7 @@ impl Default for ContactSpec {
             penalty: default_penalty(),
             margin: default_margin(),
             thread: ThreadContactModel::default(),
+            restitution: default_restitution(),
         }
     }
 }

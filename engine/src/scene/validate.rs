@@ -100,6 +100,9 @@ const TRIES_NOTE: &str = "1000 random tries per sphere";
 fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
     let before = c.errors.len();
     c.vec("debris.velocity", d.velocity, 1e5);
+    if let Some(j) = d.jitter {
+        c.real("debris.jitter.amplitude", j.amplitude, 0.0, 1e-3, true);
+    }
     match d.cloud {
         Cloud::Lattice {
             layers,
@@ -381,6 +384,13 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
     }
     c.real("contact.penalty", scene.contact.penalty, 0.0, 1e13, true);
     c.real("contact.margin", scene.contact.margin, 0.0, 10.0, false);
+    c.real(
+        "contact.restitution",
+        scene.contact.restitution,
+        0.0,
+        1.0,
+        true,
+    );
     if let ThreadContactModel::Distributed { penalty, points } = scene.contact.thread {
         c.real("contact.thread.penalty", penalty, 0.0, 1e15, true);
         c.count("contact.thread.points", points as usize, 1, 64);
