@@ -398,7 +398,8 @@ impl Simulation {
                 let corners = net_layout(net, first)
                     .corners
                     .map(|r| state.thread_nodes[r.thread][r.node]);
-                Some(CaptureObserver::new(grid, corners))
+                let perimeter = 2.0 * (net.size.0 / na as f64 + net.size.1 / nb as f64);
+                Some(CaptureObserver::new(grid, corners, perimeter))
             }
             _ => None,
         };
@@ -963,6 +964,14 @@ impl Simulation {
         let mut warnings: Vec<String> =
             run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
         warnings.extend(audit.warning());
+        let tunnelled = self.capture.as_ref().map_or(0, |c| c.metrics().tunnelled);
+        if tunnelled > 0 {
+            warnings.push(format!(
+                "capture: {tunnelled} spheres crossed the net through mesh cells too small for \
+                 them (a cell's threads shorter than a sphere's circumference: contact missed \
+                 them); reduce solver.dt or stiffen the contact"
+            ));
+        }
         DynamicReport {
             status,
             steps: run.step,

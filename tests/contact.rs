@@ -58,11 +58,10 @@ fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
 
 /// The same impact with normal damping (`contact.restitution`): the spheres part at `e` times
 /// the speed they met (the linear spring–dashpot's closed form `e = exp(−πζ/√(1−ζ²))`; within
-/// 1 %, measured 0.22 % at e = 0.5 and 0.33 % at 0.2 at 1e-6 s), the energy they lose is what
-/// the audit says the dashpot dissipated (`∫ c ġ² dt`, within 5e-3; measured 1e-3 and 2e-3:
-/// Verlet evaluates the dashpot at the half-step velocity, and the audit names that error the
-/// dashpot's, `damping_injected_j`), its split closes to round-off, and the dashpot lowers the
-/// explicit limit `snare check` prints by `√(1+ζ²) − ζ`.
+/// 1 %, measured 0.12 % at e = 0.5 and 0.29 % at 0.2 at 1e-6 s), the energy they lose is what
+/// the audit says the dashpot dissipated (`∫ c ġ² dt`, within 1e-3; measured 1e-5: the dashpot
+/// sees the end-of-step velocity predicted to O(h²)), its split closes to round-off, and the
+/// dashpot lowers the explicit limit `snare check` prints by `√(1+ζ²) − ζ`.
 #[test]
 fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
     for e in [0.5, 0.2] {
@@ -94,14 +93,46 @@ fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
         println!("e = {e}: rebound {v}, {a:?}");
         assert!((v / e - 1.0).abs() < 0.01, "restitution {v} against {e}");
         let lost = 0.1 * (1.0 - v * v);
-        assert!((a.damping_dissipated_j - lost).abs() < 5e-3 * lost, "{a:?}");
+        assert!((a.damping_dissipated_j - lost).abs() < 1e-3 * lost, "{a:?}");
         assert!(a.unattributed_j.abs() < 1e-9 * a.energy_scale_j, "{a:?}");
-        assert!(
-            (a.damping_injected_j - a.integrator_error_j).abs() < 1e-3 * a.integrator_error_j,
-            "the error is the dashpot's: {a:?}"
-        );
-        assert!(a.relative_error.abs() < 5e-3, "{a:?}");
+        assert!(a.relative_error.abs() < 1e-3, "{a:?}");
     }
+}
+
+/// The crossing watch: a 1 m net of 0.1 m cells (0.4 m of thread round each, less than a
+/// 0.3 m sphere's circumference, 0.95 m) pulled by heavy corner bullets at 10 m/s through four
+/// such spheres. With contact the net carries them (none crosses a cell); with contact
+/// switched off (a penalty of 1e-9 N/m) all four pass through the cells, and the summary
+/// counts and warns of them.
+#[test]
+fn a_sphere_through_a_cell_too_small_for_it_is_counted() {
+    let run = |penalty: &str| {
+        let text = format!(
+            r#"Scene(
+            name: "sweep",
+            thread: ThreadModel(section: circular(young: 1e9, diameter: 0.002, density: 1440.0)),
+            net: Some(NetSpec(size: (1.0, 1.0), mesh: 0.1,
+                              bullets: Some(NetBullets(mass: 5.0, speed: 10.0, angle_deg: 0.0)))),
+            debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 2, columns: 2, spacing: 0.35,
+                                                layer_spacing: 1.0, distance: 0.3), radius: 0.15, mass: 0.1)),
+            contact: ContactSpec(penalty: {penalty}),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 5e-6, duration: 0.12, output_every: 100)),
+        )"#
+        );
+        let mut sim = Simulation::from_ron_str(&text, "sweep").unwrap();
+        let summary = sim.run().unwrap();
+        (summary.capture.unwrap().tunnelled, summary.warnings)
+    };
+    let (with, warnings) = run("1e4");
+    assert_eq!(with, 0, "{warnings:?}");
+    let (without, warnings) = run("1e-9");
+    assert_eq!(without, 4);
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("4 spheres crossed the net")),
+        "{warnings:?}"
+    );
 }
 
 /// A string (EA = 1e4 N, no bending) of two threads of 1 m knotted at the middle (each keeps

@@ -442,6 +442,14 @@ impl Assembler {
         f
     }
 
+    /// Whether the only velocity-dependent forces of `st` are the contacts' dashpots (and
+    /// there are some): no thread or spring damping.
+    pub fn only_dashpots(&self, st: &State) -> bool {
+        self.contact.as_ref().is_some_and(|c| c.damping.is_some())
+            && !st.element_kinds.iter().any(|k| k.cable.damping > 0.0)
+            && !st.springs.spring.iter().any(|s| s.damping > 0.0)
+    }
+
     /// Each mechanism's `[F·v, F·a]` at the last evaluation, with the velocities of `st` and
     /// the accelerations `acc` (the energy audit's [`Powers`]; `F` the physical force, the
     /// residual's part negated). Elements in order on one thread: the same bits on any count.

@@ -84,6 +84,39 @@ pub struct CaptureObserver {
     lanes: Vec<Triangles>,
     /// Samples `(time, captured count)`.
     pub samples: Vec<(Real, usize)>,
+    /// Knot and sphere positions at the last sample, for the crossing watch.
+    #[serde(default)]
+    last: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    /// Per sphere, whether it has crossed the net through a cell too small for it.
+    #[serde(default)]
+    tunnelled: Vec<bool>,
+    /// The rest length of a cell's four sides (m).
+    cell_perimeter: Real,
+}
+
+/// How far outside a triangle, in barycentric coordinates, a crossing still counts ([`crosses`]).
+const EDGE_SLACK: Real = 0.05;
+
+/// Whether the segment from `p0` to `p1` passes through the triangle moving from `t0` to `t1`
+/// in one sample interval, every point moving linearly: the signed distance to the triangle's
+/// plane changes sign, and where it vanishes (`τ` by linear interpolation) the point is inside
+/// the triangle then.
+fn crosses(t0: &[Vec3; 3], t1: &[Vec3; 3], p0: Vec3, p1: Vec3) -> bool {
+    let side = |t: &[Vec3; 3], p: Vec3| (t[1] - t[0]).cross(t[2] - t[0]).dot(p - t[0]);
+    let (s0, s1) = (side(t0, p0), side(t1, p1));
+
+    if s0 == 0.0 || s0.signum() == s1.signum() {
+        return false;
+    }
+    let tau = s0 / (s0 - s1);
+    let t: [Vec3; 3] = std::array::from_fn(|k| t0[k].lerp(t1[k], tau));
+    let p = p0.lerp(p1, tau);
+    let n = (t[1] - t[0]).cross(t[2] - t[0]);
+    // Inside, or outside by at most [`EDGE_SLACK`] in barycentric coordinates: each triangle
+    // has its own `τ`, so a path through a knot or along an edge can fall between the
+    // triangles around it, each seeing the point just outside at its own `τ`.
+    let area2 = n.length_squared();
+    (0..3).all(|k| (t[(k + 1) % 3] - t[k]).cross(p - t[k]).dot(n) >= -EDGE_SLACK * area2)
 }
 
 /// What a capture run reports.
@@ -95,11 +128,19 @@ pub struct CaptureMetrics {
     pub captured_max: usize,
     /// First time the most were captured (s).
     pub captured_max_time_s: Real,
+    /// Spheres that crossed the net surface through a mesh cell too small for them: a cell
+    /// whose threads' rest length (its perimeter) is shorter than the sphere's circumference
+    /// `π (d + d_T)`, which no stretch-free loop of thread lets a sphere through, so only
+    /// tunnelling or a missed contact can (the threads' strain, ≲ 1 % in the paper's scenes,
+    /// is neglected); 0 in a run to trust, and 0 by construction where every cell is that
+    /// large (the paper's 0.5 m mesh for 0.3 m spheres: 2 m against 0.95 m).
+    pub tunnelled: usize,
 }
 
 impl CaptureObserver {
-    /// Observe the net with knot grid `grid[j][i]` and corner bullets `corners`.
-    pub fn new(grid: Vec<Vec<u32>>, corners: [u32; 4]) -> Self {
+    /// Observe the net with knot grid `grid[j][i]`, corner bullets `corners` and cells of
+    /// threads `cell_perimeter` long (m) in all.
+    pub fn new(grid: Vec<Vec<u32>>, corners: [u32; 4], cell_perimeter: Real) -> Self {
         let (rows, cols) = (grid.len(), grid[0].len());
         let mut edge: Vec<u32> = vec![];
         edge.extend((0..cols - 1).map(|i| grid[0][i]));
@@ -113,6 +154,9 @@ impl CaptureObserver {
             triangles: vec![],
             lanes: vec![],
             samples: vec![],
+            last: None,
+            tunnelled: vec![],
+            cell_perimeter,
         }
     }
 
@@ -178,7 +222,59 @@ impl CaptureObserver {
             slots.iter().filter(|s| captured(s)).count()
         };
         self.samples.push((st.time, n));
+        self.watch_crossings(st, lo, hi);
         n
+    }
+
+    /// Mark the spheres too large for a cell ([`CaptureMetrics::tunnelled`]) that crossed
+    /// one since the last sample ([`crosses`]): only spheres within the net's box (inflated by
+    /// their radius) are tested, against the cells whose box holds their path. A sphere is
+    /// counted once, however often it crosses.
+    fn watch_crossings(&mut self, st: &State, lo: Vec3, hi: Vec3) {
+        let g = &self.grid;
+        let knots: Vec<Vec3> = g.iter().flatten().map(|&s| State::slot(&st.q, s)).collect();
+        let spheres: Vec<Vec3> = (st.particles.slots.iter())
+            .map(|&s| State::slot(&st.q, s))
+            .collect();
+        self.tunnelled.resize(spheres.len(), false);
+        let radius_t = st
+            .element_kinds
+            .iter()
+            .map(|k| k.radius)
+            .fold(0.0, Real::max);
+        let too_small = |r: Real| std::f64::consts::TAU * (r + radius_t) > self.cell_perimeter;
+        if let Some((k0, p0)) = &self.last {
+            let cols = g[0].len();
+            let at = |x: &[Vec3], j: usize, i: usize| x[j * cols + i];
+            for (sphere, (&a, &b)) in p0.iter().zip(&spheres).enumerate() {
+                let r = st.particles.radius[sphere];
+                let (plo, phi) = (a.min(b) - Vec3::splat(r), a.max(b) + Vec3::splat(r));
+                if self.tunnelled[sphere]
+                    || !too_small(r)
+                    || phi.cmplt(lo).any()
+                    || plo.cmpgt(hi).any()
+                {
+                    continue;
+                }
+                let crossed = (0..g.len() - 1).any(|j| {
+                    (0..cols - 1).any(|i| {
+                        let corner = |x: &[Vec3]| {
+                            [(j, i), (j, i + 1), (j + 1, i + 1), (j + 1, i)]
+                                .map(|(j, i)| at(x, j, i))
+                        };
+                        let (q0, q1) = (corner(k0), corner(&knots));
+                        let both = || q0.iter().chain(&q1);
+                        let box_lo = both().fold(Vec3::MAX, |m, x| m.min(*x));
+                        let box_hi = both().fold(Vec3::MIN, |m, x| m.max(*x));
+                        let apart = phi.cmplt(box_lo).any() || plo.cmpgt(box_hi).any();
+                        let tri = |q: &[Vec3; 4], k: usize| [q[0], q[k], q[k + 1]];
+                        !apart && (1..3).any(|k| crosses(&tri(&q0, k), &tri(&q1, k), a, b))
+                    })
+                });
+                self.tunnelled[sphere] = crossed;
+            }
+        }
+        self.last = Some((knots, spheres));
     }
 
     /// The metrics of the samples so far.
@@ -191,6 +287,7 @@ impl CaptureObserver {
             }
         }
         m.captured_final = self.samples.last().map_or(0, |s| s.1);
+        m.tunnelled = self.tunnelled.iter().filter(|t| **t).count();
         m
     }
 }

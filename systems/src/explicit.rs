@@ -52,6 +52,12 @@ pub struct Explicit {
     mass_slots: Vec<Real>,
     factor: MassSolver,
     acc: Vec<Real>,
+    /// The last step's acceleration, kept while the forces of the next are evaluated at the
+    /// predicted velocity (only with [`Explicit::velocity_forces`]; else empty).
+    acc_old: Vec<Real>,
+    /// Whether the forces are evaluated at the predicted velocity
+    /// ([`Assembler::only_dashpots`]).
+    velocity_forces: bool,
     r: Vec<Real>,
     tmp: Vec<Real>,
     /// Energies at the current state (from the last force evaluation).
@@ -68,11 +74,14 @@ impl Explicit {
         let mass_slots = asm.mass_slots(st);
         let factor = MassSolver::new(&asm.pattern, &mass_slots, asm.lumped_mass)?;
         let n = st.n_dofs();
+        let velocity_forces = asm.only_dashpots(st);
         let mut vv = Explicit {
             scheme,
             mass_slots,
             factor,
             acc: vec![0.0; n],
+            acc_old: vec![0.0; if velocity_forces { n } else { 0 }],
+            velocity_forces,
             r: vec![0.0; n],
             tmp: vec![0.0; n],
             energies: Energies::default(),
@@ -99,7 +108,24 @@ impl Explicit {
             *q += h * *v;
         });
         st.time += h;
+        // Velocity Verlet evaluates the forces with the velocity at hand, `v_{n+1/2}`: a
+        // velocity-dependent force then lags by half a step, a first-order error in what it
+        // dissipates (a capture with the contacts' dashpots at restitution 0.2: 4.9 % of its
+        // energy at 4e-6 s, halving with the step). Where the dashpots are the only such
+        // forces, they see `v_{n+1/2} + (h/2) a_n`, the end-of-step velocity to O(h²) (1.5 %),
+        // and the half-step velocity is restored after. Not with Kelvin–Voigt damping: its
+        // stiff axial modes are overdamped (ζ ≫ 1), and the extrapolation from the last
+        // acceleration is unstable there (a damped free thread blew up at 0.57× the limit).
+        let predict = self.scheme == ExplicitScheme::Verlet && self.velocity_forces;
+        if predict {
+            elementwise(&mut st.q, &mut st.v, &self.acc, |_, v, a| *v += 0.5 * h * a);
+            self.acc_old.copy_from_slice(&self.acc);
+        }
         self.accelerate(st, asm);
+        if predict {
+            let old = &self.acc_old;
+            elementwise(&mut st.q, &mut st.v, old, |_, v, a| *v -= 0.5 * h * a);
+        }
         if self.scheme == ExplicitScheme::Verlet {
             elementwise(&mut st.q, &mut st.v, &self.acc, |_, v, a| *v += 0.5 * h * a);
         }

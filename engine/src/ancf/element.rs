@@ -242,6 +242,7 @@ pub fn element_forces_lanes(
             viscous_g1[p] = g1;
         }
     }
+    let parts = if v.is_some() { 3 } else { 2 };
     let (mut axial_force, mut viscous) = ([[z; 3]; 4], [[z; 3]; 4]);
     for (p, (sh, &w)) in el.gauss.iter().zip(&GAUSS5.weights).enumerate() {
         add_gradient_lanes(&mut axial_force, sh, w * el.length, &axial_g1[p], &[z; 3]);
@@ -249,14 +250,18 @@ pub fn element_forces_lanes(
             add_gradient_lanes(&mut viscous, sh, w * el.length, &viscous_g1[p], &[z; 3]);
         }
     }
-    for f in [&mut force, &mut axial_force, &mut viscous] {
+    for f in [&mut force, &mut axial_force, &mut viscous]
+        .into_iter()
+        .take(parts)
+    {
         f[2] = f[0].map(|f| -f);
     }
     let (axial_energy, bending_energy) = (axial_energy.to_array(), bending_energy.to_array());
     let (stretch, dissipation) = (stretch.to_array(), dissipation.to_array());
-    // Loops into arrays (closures over `map` were left as calls).
+    // Loops into arrays (closures over `map` were left as calls); the viscous part only
+    // where there is one.
     let mut lane_force = [[[[0.0; LANES]; 3]; 4]; 3];
-    for (to, from) in lane_force.iter_mut().zip([&force, &axial_force, &viscous]) {
+    for (to, from) in (lane_force.iter_mut().zip([&force, &axial_force, &viscous])).take(parts) {
         for (to, from) in to.iter_mut().zip(from) {
             for (to, from) in to.iter_mut().zip(from) {
                 *to = from.to_array();
@@ -268,9 +273,11 @@ pub fn element_forces_lanes(
         out.bending_energy = bending_energy[i];
         out.max_tension = el.ea * stretch[i].sqrt();
         out.dissipation = dissipation[i];
+        out.viscous = [Vec3::ZERO; 4];
         for (to, lf) in [&mut out.force, &mut out.axial, &mut out.viscous]
             .into_iter()
             .zip(&lane_force)
+            .take(parts)
         {
             for (f, lf) in to.iter_mut().zip(lf) {
                 *f = Vec3::new(lf[0][i], lf[1][i], lf[2][i]);
