@@ -231,18 +231,21 @@ impl CaptureObserver {
     /// their radius) are tested, against the cells whose box holds their path. A sphere is
     /// counted once, however often it crosses.
     fn watch_crossings(&mut self, st: &State, lo: Vec3, hi: Vec3) {
+        let radius_t = (st.element_kinds.iter())
+            .map(|k| k.radius)
+            .fold(0.0, Real::max);
+        let too_small = |r: Real| std::f64::consts::TAU * (r + radius_t) > self.cell_perimeter;
+        // Where every cell is large enough for every sphere (the paper's scenes) there is
+        // nothing to watch.
+        if !st.particles.radius.iter().any(|&r| too_small(r)) {
+            return;
+        }
         let g = &self.grid;
         let knots: Vec<Vec3> = g.iter().flatten().map(|&s| State::slot(&st.q, s)).collect();
         let spheres: Vec<Vec3> = (st.particles.slots.iter())
             .map(|&s| State::slot(&st.q, s))
             .collect();
         self.tunnelled.resize(spheres.len(), false);
-        let radius_t = st
-            .element_kinds
-            .iter()
-            .map(|k| k.radius)
-            .fold(0.0, Real::max);
-        let too_small = |r: Real| std::f64::consts::TAU * (r + radius_t) > self.cell_perimeter;
         if let Some((k0, p0)) = &self.last {
             let cols = g[0].len();
             let at = |x: &[Vec3], j: usize, i: usize| x[j * cols + i];
