@@ -4,7 +4,7 @@
 use snare::Simulation;
 use snare::engine::net::net_axes;
 use snare::engine::scene::{Fold, parse_scene};
-use snare::snapshot::{Snapshot, render};
+use snare::snapshot::{Snapshot, View, render};
 
 fn main() -> anyhow::Result<()> {
     let out = std::env::args().nth(1).unwrap_or("folding.png".into());
@@ -34,13 +34,14 @@ fn main() -> anyhow::Result<()> {
             d.dt = 1e-7;
         }
         let sim = Simulation::from_scene(scene)?;
-        let mut shot = Snapshot::take(&sim.state);
+        let mut shot = Snapshot::take(&sim.state, None);
         shot.label = label.to_string();
         shots.push(shot);
     }
     render(
         &shots,
         net_axes(base.net.as_ref().unwrap().travel),
+        View::Oblique,
         "initial configurations of the 4 m net (oblique view, travel up)",
         out.as_ref(),
     )?;

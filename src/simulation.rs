@@ -824,7 +824,7 @@ impl Simulation {
                 t.observe(&self.state, dt);
             }
             if let Some(s) = self.snapshots.as_mut() {
-                s.observe(&self.state, dt);
+                s.observe(&self.state, dt, self.capture.as_mut());
             }
             self.assembler.timers.stop(Stage::Observe, watched);
             let output = step % every == 0 || step == n;
@@ -905,7 +905,7 @@ impl Simulation {
         let ke = self.observe(stepper);
         let en = stepper.energies();
         if let Some(s) = self.snapshots.as_mut() {
-            s.observe(&self.state, dt);
+            s.observe(&self.state, dt, self.capture.as_mut());
         }
         let momenta = self
             .isolated()

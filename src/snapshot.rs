@@ -1,7 +1,10 @@
 //! Snapshots of the configuration at requested times, and their PNG rendering (the view of the
-//! paper's Figs. 8–9): every thread drawn as its cubic sampled at 8 points per element, bullets
-//! as dots, in an oblique view — the net's plane seen from 30° above it, so both the opening of
-//! the net and its travel are visible.
+//! paper's Figs. 8–9): every thread drawn as its cubic sampled at 8 points per element and
+//! coloured by its tension, bullets as red dots, spheres as discs to scale (filled green when
+//! captured), on axes in metres. Two views ([`View`]): oblique — the net's plane seen from 30°
+//! above it, so both the opening of the net and its travel are visible — and from the side,
+//! along the net's second axis, where the travel is the vertical and a sphere leaving the net
+//! is seen leaving.
 
 use crate::output::write_atomic_with;
 use anyhow::{Result, anyhow};
@@ -9,6 +12,7 @@ use plotters::prelude::*;
 use snare_engine::Vec3;
 use snare_engine::ancf::Shape;
 use snare_engine::state::State;
+use snare_systems::capture::CaptureObserver;
 use std::path::Path;
 
 /// The geometry of one moment.
@@ -20,28 +24,44 @@ pub struct Snapshot {
     pub label: String,
     /// Thread polylines (m).
     pub threads: Vec<Vec<Vec3>>,
+    /// The axial tension `EA max(ε, 0) |r_x|` at the middle of each segment of `threads` (N;
+    /// empty for a mass–spring thread).
+    #[serde(default)]
+    pub tension: Vec<Vec<f64>>,
     /// Bullet positions (m).
     pub bullets: Vec<Vec3>,
     /// Debris centres and radii (m).
     pub debris: Vec<(Vec3, f64)>,
+    /// Whether each sphere is captured (empty without a capture observer).
+    #[serde(default)]
+    pub captured: Vec<bool>,
 }
 
 /// Points sampled per element on the cubic.
 const SAMPLES: usize = 8;
 
 impl Snapshot {
-    /// Sample `st` now.
-    pub fn take(st: &State) -> Self {
+    /// Sample `st` now, with the captured spheres of `capture` if given.
+    pub fn take(st: &State, capture: Option<&mut CaptureObserver>) -> Self {
         // Cable threads are sampled on their cubics; mass–spring threads are their polylines.
         let mut threads: Vec<Vec<Vec3>> = vec![vec![]; st.thread_nodes.len()];
+        let mut tension: Vec<Vec<f64>> = vec![vec![]; st.thread_nodes.len()];
         for el in 0..st.elements.slots.len() {
             let kind = &st.element_kinds[st.elements.kind[el] as usize];
             let e = st.gather(&st.q, el);
-            let line = &mut threads[st.elements.thread[el] as usize];
-            let first = if line.is_empty() { 0 } else { 1 };
+            let thread = st.elements.thread[el] as usize;
+            let first = if threads[thread].is_empty() { 0 } else { 1 };
             for k in first..=SAMPLES {
                 let sh = Shape::at(k as f64 / SAMPLES as f64, kind.cable.length);
-                line.push(sh.position(&e));
+                threads[thread].push(sh.position(&e));
+            }
+            // At the middle of each segment: inside the element, where the strain is the
+            // element's (its end gradients are coordinates of their own, and a slack net's
+            // can be stretched far beyond any Gauss point's strain).
+            for k in 0..SAMPLES {
+                let sh = Shape::at((k as f64 + 0.5) / SAMPLES as f64, kind.cable.length);
+                let r = sh.gradient(&e).length_squared();
+                tension[thread].push(kind.cable.ea * (0.5 * (r - 1.0)).max(0.0) * r.sqrt());
             }
         }
         for (line, nodes) in threads.iter_mut().zip(&st.thread_nodes) {
@@ -61,8 +81,10 @@ impl Snapshot {
             time: st.time,
             label: String::new(),
             threads,
+            tension,
             bullets,
             debris,
+            captured: capture.map_or(vec![], |c| c.captured(st)),
         }
     }
 }
@@ -87,49 +109,111 @@ impl SnapshotSchedule {
         }
     }
 
-    /// Take every snapshot due at or before `st.time` (within half a step `h`).
-    pub fn observe(&mut self, st: &State, h: f64) {
+    /// Take every snapshot due at or before `st.time` (within half a step `h`), marking the
+    /// spheres `capture` counts as captured.
+    pub fn observe(&mut self, st: &State, h: f64, mut capture: Option<&mut CaptureObserver>) {
         while self.next < self.times.len() && self.times[self.next] <= st.time + 0.5 * h {
-            self.taken.push(Snapshot::take(st));
+            self.taken.push(Snapshot::take(st, capture.as_deref_mut()));
             self.next += 1;
         }
     }
 }
 
-/// Oblique view: screen x along `e₁`, screen y mixing `e₂` (foreshortened) and the travel `d`.
-fn project(x: Vec3, axes: (Vec3, Vec3, Vec3)) -> (f64, f64) {
-    let (e1, e2, d) = axes;
-    let (s, c) = 30f64.to_radians().sin_cos();
-    (x.dot(e1), x.dot(d) * c + x.dot(e2) * s)
+/// How a snapshot is seen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum View {
+    /// Screen x along `e₁`, screen y mixing `e₂` (foreshortened) and the travel `d`: the net's
+    /// plane seen from 30° above it.
+    Oblique,
+    /// From the side, along `e₂`: screen x along `e₁`, screen y the travel `d`.
+    Side,
+}
+
+impl View {
+    fn project(self, x: Vec3, (e1, e2, d): (Vec3, Vec3, Vec3)) -> (f64, f64) {
+        match self {
+            View::Oblique => {
+                let (s, c) = 30f64.to_radians().sin_cos();
+                (x.dot(e1), x.dot(d) * c + x.dot(e2) * s)
+            }
+            View::Side => (x.dot(e1), x.dot(d)),
+        }
+    }
+
+    fn caption(self) -> &'static str {
+        match self {
+            View::Oblique => "oblique: 30° above the net's plane; x along e1 [m]",
+            View::Side => "side: along e2; x along e1, up the travel [m]",
+        }
+    }
 }
 
 /// Render `shots` as a grid of panels (3 per row) into `path`, seen along the axes
-/// `(e₁, e₂, d)`.
+/// `(e₁, e₂, d)` in `view`.
 pub fn render(
     shots: &[Snapshot],
     axes: (Vec3, Vec3, Vec3),
+    view: View,
     title: &str,
     path: &Path,
 ) -> Result<()> {
     crate::plot::register_font();
     write_atomic_with(path, |tmp| {
-        draw(shots, axes, title, tmp).map_err(|e| anyhow!("snapshot: {e}"))
+        draw(shots, axes, view, title, tmp).map_err(|e| anyhow!("snapshot: {e}"))
     })
+}
+
+/// The colour of tension `t` on a scale to `top` (N): blue when slack, through green, to red.
+fn tension_colour(t: f64, top: f64) -> RGBColor {
+    let u = if top > 0.0 {
+        (t / top).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mix = |a: f64, b: f64, w: f64| (a + (b - a) * w) as u8;
+    if u < 0.5 {
+        let w = 2.0 * u;
+        RGBColor(
+            mix(31.0, 44.0, w),
+            mix(119.0, 160.0, w),
+            mix(180.0, 44.0, w),
+        )
+    } else {
+        let w = 2.0 * u - 1.0;
+        RGBColor(mix(44.0, 214.0, w), mix(160.0, 39.0, w), mix(44.0, 40.0, w))
+    }
 }
 
 fn draw(
     shots: &[Snapshot],
     axes: (Vec3, Vec3, Vec3),
+    view: View,
     title: &str,
     path: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    let project = |x: Vec3| view.project(x, axes);
     let cols = shots.len().clamp(1, 3);
     let rows = shots.len().div_ceil(cols).max(1);
     let root =
-        BitMapBackend::new(path, (420 * cols as u32, 420 * rows as u32 + 40)).into_drawing_area();
+        BitMapBackend::new(path, (420 * cols as u32, 440 * rows as u32 + 64)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (top, body) = root.split_vertically(40);
-    top.titled(title, ("sans-serif", 22))?;
+    let (top, body) = root.split_vertically(64);
+    // One tension scale for every panel, so the colours compare.
+    let top_tension =
+        (shots.iter().flat_map(|s| s.tension.iter().flatten())).fold(0.0f64, |m, t| m.max(*t));
+    let (head, legend) = top.split_vertically(34);
+    head.titled(title, ("sans-serif", 22))?;
+    legend.draw(&Text::new(
+        format!(
+            "{}. Threads by tension: blue slack, green {:.0} N, red {:.0} N; spheres to scale, \
+             filled green when captured; bullets red.",
+            view.caption(),
+            0.5 * top_tension,
+            top_tension
+        ),
+        (10, 4),
+        ("sans-serif", 15),
+    ))?;
     // One common scale for every panel, so the panels compare.
     let pts = shots
         .iter()
@@ -140,7 +224,7 @@ fn draw(
                 .chain(&s.bullets)
                 .chain(s.debris.iter().map(|(x, _)| x))
         })
-        .map(|x| project(*x, axes));
+        .map(|x| project(*x));
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (x, y) in pts {
         x0 = x0.min(x);
@@ -164,29 +248,45 @@ fn draw(
                 ("sans-serif", 18),
             )
             .margin(8)
+            .x_label_area_size(22)
+            .y_label_area_size(34)
             .build_cartesian_2d(
                 0.5 * (x0 + x1) - half..0.5 * (x0 + x1) + half,
                 0.5 * (y0 + y1) - half..0.5 * (y0 + y1) + half,
             )?;
-        // Spheres first (behind the net), to scale: the panel is ~400 px across 2·half metres.
-        let px = 400.0 / (2.0 * half);
-        chart.draw_series(shot.debris.iter().map(|(x, r)| {
-            Circle::new(
-                project(*x, axes),
-                ((r * px) as i32).max(1),
-                RGBColor(120, 120, 120).stroke_width(1),
-            )
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(5)
+            .y_labels(5)
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        // Spheres first (behind the net), to scale: the plot area is ~360 px across 2·half m.
+        let px = 360.0 / (2.0 * half);
+        let grey = RGBColor(120, 120, 120);
+        let green = RGBColor(0, 140, 60);
+        chart.draw_series(shot.debris.iter().enumerate().map(|(i, (x, r))| {
+            let style = if shot.captured.get(i) == Some(&true) {
+                green.mix(0.6).filled()
+            } else {
+                grey.stroke_width(1)
+            };
+            Circle::new(project(*x), ((r * px) as i32).max(1), style)
         }))?;
-        for line in &shot.threads {
-            chart.draw_series(LineSeries::new(
-                line.iter().map(|x| project(*x, axes)),
-                RGBColor(31, 119, 180).stroke_width(1),
-            ))?;
+        for (k, line) in shot.threads.iter().enumerate() {
+            let tension = shot.tension.get(k).filter(|t| t.len() + 1 == line.len());
+            for (j, pair) in line.windows(2).enumerate() {
+                let t = tension.map_or(0.0, |t| t[j]);
+                chart.draw_series(LineSeries::new(
+                    pair.iter().map(|x| project(*x)),
+                    tension_colour(t, top_tension).stroke_width(1),
+                ))?;
+            }
         }
         chart.draw_series(
             shot.bullets
                 .iter()
-                .map(|x| Circle::new(project(*x, axes), 4, RGBColor(214, 39, 40).filled())),
+                .map(|x| Circle::new(project(*x), 4, RGBColor(214, 39, 40).filled())),
         )?;
     }
     root.present()?;

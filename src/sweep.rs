@@ -15,7 +15,7 @@
 use crate::output::write_atomic;
 use crate::plot::{Curve, LinePlot};
 use crate::simulation::{RunFailed, RunSummary, Simulation};
-use crate::snapshot::{SnapshotSchedule, render};
+use crate::snapshot::{SnapshotSchedule, View, render};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -70,6 +70,8 @@ pub enum Axis {
     ThreadContact(Vec<ThreadContactModel>),
     /// `contact.restitution`.
     Restitution(Vec<f64>),
+    /// `net.elements_per_cell`.
+    ElementsPerCell(Vec<usize>),
     /// `debris.jitter.seed`: an ensemble (the scene's jitter amplitude, or
     /// [`DEFAULT_JITTER`] if it sets none).
     Seed(Vec<u64>),
@@ -93,6 +95,7 @@ impl Axis {
             Axis::CloudDistance(_) => "cloud_distance",
             Axis::ThreadContact(_) => "thread_contact",
             Axis::Restitution(_) => "restitution",
+            Axis::ElementsPerCell(_) => "elements_per_cell",
             Axis::Seed(_) => "seed",
         }
     }
@@ -103,6 +106,7 @@ impl Axis {
             Axis::ThreadModel(m) => m.len(),
             Axis::ThreadContact(m) => m.len(),
             Axis::Seed(s) => s.len(),
+            Axis::ElementsPerCell(n) => n.len(),
             Axis::BulletSpeed(v)
             | Axis::BulletMass(v)
             | Axis::ShootingAngleDeg(v)
@@ -169,6 +173,14 @@ impl Axis {
             Axis::Restitution(v) => {
                 scene.contact.restitution = v[i];
                 format!("{}", v[i])
+            }
+            Axis::ElementsPerCell(n) => {
+                let net = scene
+                    .net
+                    .as_mut()
+                    .context("elements_per_cell needs a net")?;
+                net.elements_per_cell = n[i];
+                format!("{}", n[i])
             }
             Axis::Seed(s) => {
                 let debris = scene.debris.as_mut().context("seed needs a debris cloud")?;
@@ -388,12 +400,18 @@ pub fn run(
             write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
             write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv().as_bytes())?;
             if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene.net) {
-                render(
-                    &shots.taken,
-                    net_axes(net.travel),
-                    &format!("{}: the net at {} moments", study.name, shots.taken.len()),
-                    &out.join("snapshots.png"),
-                )?;
+                for (view, file) in [
+                    (View::Oblique, "snapshots.png"),
+                    (View::Side, "snapshots_side.png"),
+                ] {
+                    render(
+                        &shots.taken,
+                        net_axes(net.travel),
+                        view,
+                        &format!("{}: the net at {} moments", study.name, shots.taken.len()),
+                        &out.join(file),
+                    )?;
+                }
             }
             Ok(CaseResult {
                 case: k,

@@ -198,15 +198,8 @@ impl CaptureObserver {
     /// particles in the box are summed over the triangles, in parallel (a count: the same
     /// whatever the thread split).
     pub fn observe(&mut self, st: &State) -> usize {
-        self.close(st);
-        let (lo, hi) = self.triangles.iter().flatten().fold(
-            (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
-            |(a, b), x| (a.min(*x), b.max(*x)),
-        );
-        let captured = |s: &u32| {
-            let p = State::slot(&st.q, *s);
-            p.cmpge(lo).all() && p.cmple(hi).all() && self.winding(p).abs() >= 0.5
-        };
+        let (lo, hi) = self.close_boxed(st);
+        let captured = |s: &u32| self.inside(State::slot(&st.q, *s), lo, hi);
         let slots = &st.particles.slots;
         // Work stealing here, not `par`'s blocks: the cost is uneven (only spheres inside the
         // net's box need the winding number) and the count is an observation, read once. A
@@ -224,6 +217,30 @@ impl CaptureObserver {
         self.samples.push((st.time, n));
         self.watch_crossings(st, lo, hi);
         n
+    }
+
+    /// Which spheres of `st` are captured now (in particle order), without recording a sample
+    /// (the snapshots' marks).
+    pub fn captured(&mut self, st: &State) -> Vec<bool> {
+        let (lo, hi) = self.close_boxed(st);
+        (st.particles.slots.iter())
+            .map(|&s| self.inside(State::slot(&st.q, s), lo, hi))
+            .collect()
+    }
+
+    /// Close the surface at `st` ([`CaptureObserver::close`]) and return its box.
+    fn close_boxed(&mut self, st: &State) -> (Vec3, Vec3) {
+        self.close(st);
+        self.triangles.iter().flatten().fold(
+            (Vec3::splat(Real::MAX), Vec3::splat(Real::MIN)),
+            |(a, b), x| (a.min(*x), b.max(*x)),
+        )
+    }
+
+    /// Whether `p` is inside the surface as last closed, whose box is `lo`–`hi`: a point
+    /// outside the box has winding number 0.
+    fn inside(&self, p: Vec3, lo: Vec3, hi: Vec3) -> bool {
+        p.cmpge(lo).all() && p.cmple(hi).all() && self.winding(p).abs() >= 0.5
     }
 
     /// Mark the spheres too large for a cell ([`CaptureMetrics::tunnelled`]) that crossed
