@@ -457,24 +457,37 @@ impl Assembler {
         let mut p = Powers::default();
         if self.schedule.has(Stage::ElementForces) {
             let damped = st.element_kinds.iter().any(|k| k.cable.damping > 0.0);
+            // Products summed componentwise per element and reduced once: a running scalar
+            // sum over every slot was a chain of dependent additions (~10 % of a capture run).
+            let sum = |x: Vec3| x.x + x.y + x.z;
+            let (mut total, mut axial, mut viscous) = ([0.0; 2], [0.0; 2], [0.0; 2]);
             for (el, out) in self.outputs.iter().enumerate() {
                 let (v, a) = (st.gather(&st.v, el), st.gather(acc, el));
-                let (mut total, mut axial, mut viscous) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+                let [mut tv, mut ta, mut av, mut aa] = [Vec3::ZERO; 4];
                 for k in 0..4 {
-                    total[0] -= out.force[k].dot(v[k]);
-                    total[1] -= out.force[k].dot(a[k]);
-                    axial[0] -= out.axial[k].dot(v[k]);
-                    axial[1] -= out.axial[k].dot(a[k]);
-                    if damped {
-                        viscous[0] -= out.viscous[k].dot(v[k]);
-                        viscous[1] -= out.viscous[k].dot(a[k]);
+                    tv += out.force[k] * v[k];
+                    ta += out.force[k] * a[k];
+                    av += out.axial[k] * v[k];
+                    aa += out.axial[k] * a[k];
+                }
+                total[0] -= sum(tv);
+                total[1] -= sum(ta);
+                axial[0] -= sum(av);
+                axial[1] -= sum(aa);
+                if damped {
+                    let [mut vv, mut va] = [Vec3::ZERO; 2];
+                    for k in 0..4 {
+                        vv += out.viscous[k] * v[k];
+                        va += out.viscous[k] * a[k];
                     }
+                    viscous[0] -= sum(vv);
+                    viscous[1] -= sum(va);
                 }
-                for i in 0..2 {
-                    p.axial[i] += axial[i];
-                    p.viscous[i] += viscous[i];
-                    p.bending[i] += total[i] - axial[i] - viscous[i];
-                }
+            }
+            for i in 0..2 {
+                p.axial[i] = axial[i];
+                p.viscous[i] = viscous[i];
+                p.bending[i] = total[i] - axial[i] - viscous[i];
             }
         }
         if let (true, Some(c)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
