@@ -227,5 +227,5 @@ fn every_shipped_study_builds_all_its_cases() {
         }
         studies += 1;
     }
-    assert!(studies >= 11, "{studies} studies");
+    assert!(studies >= 13, "{studies} studies");
 }
