@@ -1,4 +1,4 @@
-"""Peak resident memory of a child process, for the benchmark scripts (issue 6: "peak memory
+"""Peak resident memory of a child process, for the benchmark scripts ("peak memory
 per particle and per element reported by the benchmark").
 
 `run(cmd, **popen_args)` runs `cmd` to completion like `subprocess.run(..., check=True)` and

@@ -1,4 +1,4 @@
-"""Scale study (issue 6, benchmark 4): the paper's 4 m net with a 0.1 m mesh (3,280 elements)
+"""Scale study (the scaling benchmark): the paper's 4 m net with a 0.1 m mesh (3,280 elements)
 shot into a lattice of 1e3, 1e4 and 1e5 small spheres just ahead of it, velocity Verlet with
 the lumped mass, 1e-6 s steps; steps per second over the first 2 ms (the net reaches the first
 layer after ~0.5 ms), the stage times, and the exponent of the cost against N fitted over the

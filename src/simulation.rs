@@ -215,9 +215,9 @@ pub struct RunSummary {
     pub initial_axial_energy_j: f64,
     /// Bending energy of the initial configuration (J): the curvature a fold puts in.
     pub initial_bending_energy_j: f64,
-    /// Deployment metrics (scenes with a net; PHYSICS.md §5).
+    /// Deployment metrics (scenes with a net; docs/theory.md §5).
     pub deployment: Option<DeploymentMetrics>,
-    /// Capture metrics (scenes with a net and debris; PHYSICS.md §5).
+    /// Capture metrics (scenes with a net and debris; docs/theory.md §5).
     pub capture: Option<CaptureMetrics>,
     /// Final axial strain energy (J).
     pub axial_energy_j: f64,

@@ -1,4 +1,4 @@
-//! Penalty contact against closed forms (PHYSICS.md §4): sphere–sphere impact, a string under a
+//! Penalty contact against closed forms (docs/theory.md §4): sphere–sphere impact, a string under a
 //! sphere's weight, a sphere sliding along a thread across element ends, momentum and energy
 //! through contact, and explicit against implicit as the step shrinks.
 

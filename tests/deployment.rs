@@ -153,7 +153,7 @@ fn bullets_set_the_momentum_and_the_travel_is_the_centre_of_mass_motion() {
     assert!((sim.series.rows[0][7] - 0.01).abs() < 1e-12);
 }
 
-/// The paper's trends with shooting speed (PHYSICS.md §6), at 18 and 24 m/s: the deployment
+/// The paper's trends with shooting speed (docs/theory.md §6), at 18 and 24 m/s: the deployment
 /// time and the effective period shrink as the speed rises. (The paper also reports a larger
 /// maximum area and effective distance; this model gives a maximum area falling by ~1 % and
 /// an effective distance flat within 1 %: docs/paper_deploy.md discusses it. The test holds

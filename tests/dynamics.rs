@@ -367,7 +367,7 @@ fn implicit_steps_report_the_energies_of_the_state_they_accept() {
     assert_eq!(summary.max_tension_n, fresh.max_tension);
 }
 
-/// Exudyn's cantilever (issue 6's benchmark 2) at 8 elements: generalized-α ρ∞ = 0.9 at 1 ms
+/// Exudyn's cantilever (the ANCF speed benchmark) at 8 elements: generalized-α ρ∞ = 0.9 at 1 ms
 /// for `duration` seconds with Newton's `method`.
 fn cantilever(duration: f64, method: &str) -> String {
     format!(

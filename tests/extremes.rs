@@ -1,4 +1,4 @@
-//! Extreme-value scenes (issue 8): each ends in a valid result or a clear error — never a
+//! Extreme-value scenes: each ends in a valid result or a clear error — never a
 //! panic, never a NaN in an output. (The net at rest, shooting speed 0, once tripped the
 //! blow-up guard on −1e-49 J of round-off: it must simply run.)
 

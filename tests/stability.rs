@@ -1,4 +1,4 @@
-//! Stability at the extremes (issue 3) with the paper's thread (E = 131 GPa, d = 1 mm,
+//! Stability at the extremes with the paper's thread (E = 131 GPa, d = 1 mm,
 //! ρ = 1440 kg/m³, c = √(E/ρ) ≈ 9,540 m/s), the conservation laws of the free thread, and the
 //! explicit limit of penalty contact (a sphere on a string, a pair of spheres).
 
@@ -33,7 +33,7 @@ fn critical_step(elements: usize) -> f64 {
     sim.critical.unwrap().dt
 }
 
-/// The estimate against PHYSICS.md §4: `dt_crit ≈ 0.2 l/c` for a chain of cubic elements with
+/// The estimate against docs/theory.md §4: `dt_crit ≈ 0.2 l/c` for a chain of cubic elements with
 /// the consistent mass (ω_max ≈ 9.6 c/l). Within 25 %, the spread of that rule of thumb; the
 /// estimate itself is checked by stepping just below and above it.
 #[test]
@@ -454,7 +454,7 @@ fn a_distributed_contact_is_limited_by_one_of_its_points() {
 }
 
 /// A cloud alone has no thread to estimate, but its contacts have a limit: two 0.1 kg spheres
-/// at p = 1e6 N/m oscillate at `ω = √(2p/m)` = 4,472 rad/s (PHYSICS.md §4: `dt < 2/ω`,
+/// at p = 1e6 N/m oscillate at `ω = √(2p/m)` = 4,472 rad/s (docs/theory.md §4: `dt < 2/ω`,
 /// 4.5e-4 s). An explicit step above it is refused, naming the pair.
 #[test]
 fn a_cloud_alone_is_limited_by_its_contacts() {

@@ -1,4 +1,4 @@
-"""ANCF stepping, snare against Exudyn on Exudyn's own terms (issue 6, benchmark 2).
+"""ANCF stepping, snare against Exudyn on Exudyn's own terms (the ANCF speed benchmark).
 
 A cantilever L = 1 m, rho A = 1 kg/m, EI = 10 N m^2, EA = 1e5 N, clamped at x = 0, under
 gravity 9.81 m/s^2 for 1 s from the straight rest state, generalized-alpha with

@@ -1,4 +1,4 @@
-"""The sphere-cloud benchmark of issue 6, snare against LIGGGHTS on the identical problem.
+"""The sphere-cloud benchmark: snare against LIGGGHTS on the identical problem.
 
 Simple cubic lattice, spacing 0.29 m, radius 0.15 m (neighbours overlap by 0.01 m), mass
 0.1 kg, linear normal spring k = 1e6 N/m, no damping, no friction, no gravity, velocity Verlet,

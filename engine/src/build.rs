@@ -15,7 +15,7 @@ const KNOT_GRID: f64 = 1e-9;
 
 /// Spawn the entities of `scene` (assumed validated). Nodes of different threads at the same
 /// *reference* point (to `KNOT_GRID`, 1e-9 m) become one knot: one position entity shared by the threads, each
-/// thread keeping its own gradient there (PHYSICS.md §1).
+/// thread keeping its own gradient there (docs/theory.md §1).
 pub fn build_world(scene: &Scene) -> World {
     let mut world = World::new();
     let mut knots: HashMap<[i64; 3], (usize, Entity)> = HashMap::new();

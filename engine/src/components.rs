@@ -48,7 +48,7 @@ pub struct Bullet {
     pub mass: Real,
 }
 
-/// A debris sphere on the position entity it is (PHYSICS.md §3: 3 DOFs, `M = m I₃`).
+/// A debris sphere on the position entity it is (docs/theory.md §3: 3 DOFs, `M = m I₃`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Particle {
     /// Order in the cloud (numbering is by this, not by hecs row).

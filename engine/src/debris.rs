@@ -1,4 +1,4 @@
-//! Debris cloud generators (PHYSICS.md §3, §6): the paper's lattice, a seeded random cloud, and
+//! Debris cloud generators (docs/theory.md §3, §6): the paper's lattice, a seeded random cloud, and
 //! a cloud read from a CSV file.
 
 use crate::math::{Real, Vec3};

@@ -1,4 +1,4 @@
-//! Gravity models (PHYSICS.md §2), each an acceleration field `a(x, t)` with its gradient
+//! Gravity models (docs/theory.md §2), each an acceleration field `a(x, t)` with its gradient
 //! `∂a/∂x`. A particle of mass `m` gets `m a`; an element gets `ρA l ∫ Sᵀ a(r(ξ)) dξ` with
 //! Jacobian `ρA l ∫ Sᵀ (∂a/∂x) S dξ` (5-point Gauss, exact for the uniform field).
 
@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn paper_orbit_numbers() {
-        // PHYSICS.md §2: radius 43,164 km → ω = 7.04e-5 rad/s, gravity 0.214 m/s².
+        // docs/theory.md §2: radius 43,164 km → ω = 7.04e-5 rad/s, gravity 0.214 m/s².
         let r = 43_164e3;
         let omega = (EARTH_MU / (r * r * r)).sqrt();
         assert!((omega - 7.04e-5).abs() < 0.01e-5);

@@ -14,10 +14,10 @@
 //!   bullets, debris) a scene becomes.
 //! * [`net`]: thread layouts: straight threads and the net generator with its folds.
 //! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
-//! * [`ancf`]: the gradient-deficient ANCF cable element (PHYSICS.md §1).
+//! * [`ancf`]: the gradient-deficient ANCF cable element (docs/theory.md §1).
 //! * [`debris`]: the debris cloud generators (lattice, seeded random).
 //! * [`spring`]: the mass–spring thread model (to compare with).
-//! * [`gravity`]: the four gravity models with their Jacobians (PHYSICS.md §2).
+//! * [`gravity`]: the four gravity models with their Jacobians (docs/theory.md §2).
 
 #![warn(missing_docs)]
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);

@@ -1,4 +1,4 @@
-//! Scalar and small fixed-size types. The physics is f64 throughout (PHYSICS.md §2: a net on a
+//! Scalar and small fixed-size types. The physics is f64 throughout (docs/theory.md §2: a net on a
 //! 43,000 km orbit needs it even in local coordinates).
 
 /// The physics scalar.

@@ -5,7 +5,7 @@
 //! velocity. Keeping the two apart is what lets a folded net keep its rest lengths: elements
 //! take the design length `mesh / elements_per_cell`, whatever the fold does to the positions.
 //!
-//! The net (PHYSICS.md §3, §6): `a/mesh + 1` threads along `e₁` then `b/mesh + 1` along `e₂`,
+//! The net (docs/theory.md §3, §6): `a/mesh + 1` threads along `e₁` then `b/mesh + 1` along `e₂`,
 //! crossing at knots; the fold maps the design point `(u, w)` to space:
 //!
 //! ```text

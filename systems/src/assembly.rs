@@ -1,4 +1,4 @@
-//! Global assembly over the packed state (PHYSICS.md §1–2). The equations of motion are
+//! Global assembly over the packed state (docs/theory.md §1–2). The equations of motion are
 //!
 //! ```text
 //! M q̈ + r(q, q̇, t) = 0,     r = Q_int(q) + Q_visc(q, q̇) - λ (F_grav(q, t) + F_load)

@@ -1,4 +1,4 @@
-//! The capture metric (PHYSICS.md §5): a particle is captured when it is inside the envelope
+//! The capture metric (docs/theory.md §5): a particle is captured when it is inside the envelope
 //! closed by the net surface and a lid over the net's edge.
 //!
 //! The surface is the knot grid, two triangles per mesh cell; the lid is a fan from the centroid

@@ -1,5 +1,5 @@
 //! The critical step of explicit stepping, estimated from the highest eigenfrequency of the
-//! linearized system (PHYSICS.md §4, "stability facts").
+//! linearized system (docs/theory.md §4, its stability paragraph).
 //!
 //! Central differences (velocity Verlet, symplectic Euler) are stable for `h ω_max ≤ 2`, and with
 //! a modal damping ratio `ζ` for `h ω_max ≤ 2 (√(1+ζ²) − ζ)` (Belytschko & Hughes, *Computational
@@ -78,7 +78,7 @@ impl std::fmt::Display for ContactPair {
 /// `x = M⁻¹ g` in Rayleigh's quotient gives `λ_max(M⁻¹ (K + p g gᵀ)) ≥ p gᵀ M⁻¹ g` for any
 /// `K ⪰ 0`. So `ω² = p (μ_a + μ_b)`, with `μ` the mobility of each point (`1/m` for a sphere,
 /// `sᵀ m⁻¹ s` for the point `ξ` of an element with shape functions `s`, `m` the threads'
-/// slot-level mass: PHYSICS.md §4's "stability facts"), is a *lower* bound on the highest
+/// slot-level mass: docs/theory.md §4, stability), is a *lower* bound on the highest
 /// frequency of the scene in that contact, and an explicit step above `2/ω` is unstable in
 /// every such contact (Verlet's limit for the linear spring). Several contacts on one body (a
 /// packed cloud) raise the frequency further: a chain of spheres by `√2`.

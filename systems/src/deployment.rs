@@ -1,4 +1,4 @@
-//! Deployment metrics of a net (PHYSICS.md §5), observed over the packed state.
+//! Deployment metrics of a net (docs/theory.md §5), observed over the packed state.
 //!
 //! * Area ratio: the quadrilateral of the four corner bullets projected on the plane normal to
 //!   the travel direction `d` (shoelace formula), over the design area `a b`.
@@ -14,7 +14,7 @@ use crate::pattern::BlockPattern;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 
-/// The threshold of the effective period (PHYSICS.md §5).
+/// The threshold of the effective period (docs/theory.md §5).
 pub const EFFECTIVE_RATIO: Real = 0.8;
 
 /// What a deployment run reports.

@@ -1,4 +1,4 @@
-//! Sphere–sphere penalty contact (PHYSICS.md §4) on packed buffers, the DEM kernel of a cloud.
+//! Sphere–sphere penalty contact (docs/theory.md §4) on packed buffers, the DEM kernel of a cloud.
 //!
 //! For spheres `a, b` with `u = x_a − x_b`, `d = |u|`, gap `g = d − R_a − R_b < 0`:
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`; with normal damping (a restitution below

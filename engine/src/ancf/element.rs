@@ -1,5 +1,5 @@
 //! Generalized internal forces `Q = ∂U/∂e`, the tangent stiffness `K = ∂Q/∂e` and the damping
-//! matrix `C = ∂Q/∂ė` of one cable element (PHYSICS.md §1).
+//! matrix `C = ∂Q/∂ė` of one cable element (docs/theory.md §1).
 //!
 //! Chain rule over the invariants `(R, N, Q)`: with `u = (r_x, r_xx)`,
 //!

@@ -1,4 +1,4 @@
-//! The constant consistent mass matrix `M_e = ρ A l ∫₀¹ Sᵀ S dξ` (PHYSICS.md §1).
+//! The constant consistent mass matrix `M_e = ρ A l ∫₀¹ Sᵀ S dξ` (docs/theory.md §1).
 //!
 //! Because `S = [S1 I₃, S2 I₃, S3 I₃, S4 I₃]`, `M_e = m ⊗ I₃` with a scalar 4×4 matrix `m`;
 //! 4-point Gauss integrates `S_k S_m` (degree 6) exactly.

@@ -1,4 +1,4 @@
-//! The ANCF gradient-deficient beam ("cable") element, PHYSICS.md §1.
+//! The ANCF gradient-deficient beam ("cable") element, docs/theory.md §1.
 //!
 //! An element has 12 nodal coordinates `e = [r_i, r'_i, r_j, r'_j]`, stored as four 3-vector
 //! *slots*. The interpolation `r(ξ) = Σ_k S_k(ξ) e_k` is cubic Hermite ([`shape`]).

@@ -1,4 +1,4 @@
-//! Cubic Hermite shape functions of the cable element (PHYSICS.md §1):
+//! Cubic Hermite shape functions of the cable element (docs/theory.md §1):
 //!
 //! ```text
 //! S1 = 1 - 3ξ² + 2ξ³     S2 = l (ξ - 2ξ² + ξ³)     S3 = 3ξ² - 2ξ³     S4 = l (ξ³ - ξ²)

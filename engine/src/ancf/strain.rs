@@ -2,7 +2,7 @@
 //! `R = r_x·r_x`, `N = r_x·r_xx`, `Q = r_xx·r_xx` (see the module docs of [`super`]).
 //!
 //! Each law returns the density `ψ`, its gradient `(ψ_R, ψ_N, ψ_Q)` and its Hessian; the element
-//! kernel applies the chain rule. The formulas (PHYSICS.md §1):
+//! kernel applies the chain rule. The formulas (docs/theory.md §1):
 //!
 //! | law | `ψ` |
 //! |---|---|

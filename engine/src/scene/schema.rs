@@ -21,7 +21,7 @@ pub struct Scene {
     /// or a net).
     #[serde(default)]
     pub threads: Vec<ThreadSpec>,
-    /// A square-mesh net (PHYSICS.md §3, §6). Its threads are numbered after `threads`: first
+    /// A square-mesh net (docs/theory.md §3, §6). Its threads are numbered after `threads`: first
     /// the ones along the net's first axis, then those along its second. Default: none.
     #[serde(default)]
     pub net: Option<NetSpec>,
@@ -31,13 +31,13 @@ pub struct Scene {
     /// Dead point loads on thread nodes. Default: none.
     #[serde(default)]
     pub loads: Vec<PointLoad>,
-    /// Bullets: lumped masses at thread nodes (PHYSICS.md §3). Default: none.
+    /// Bullets: lumped masses at thread nodes (docs/theory.md §3). Default: none.
     #[serde(default)]
     pub bullets: Vec<BulletSpec>,
-    /// A cloud of debris spheres (PHYSICS.md §3). Default: none (no contact systems run).
+    /// A cloud of debris spheres (docs/theory.md §3). Default: none (no contact systems run).
     #[serde(default)]
     pub debris: Option<DebrisSpec>,
-    /// Penalty contact parameters (PHYSICS.md §4). Default: the paper's.
+    /// Penalty contact parameters (docs/theory.md §4). Default: the paper's.
     #[serde(default)]
     pub contact: ContactSpec,
     /// Gravity model. Default: `none`.
@@ -260,7 +260,7 @@ pub enum Fold {
     },
 }
 
-/// Corner bullets of a net (PHYSICS.md §3): lumped masses shot at `speed` at `angle_deg` from
+/// Corner bullets of a net (docs/theory.md §3): lumped masses shot at `speed` at `angle_deg` from
 /// the travel direction, outward along each corner's diagonal; the rest of the net at rest.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -360,7 +360,7 @@ pub enum Cloud {
     },
 }
 
-/// Penalty contact (PHYSICS.md §4).
+/// Penalty contact (docs/theory.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
@@ -406,7 +406,7 @@ impl Default for ContactSpec {
     }
 }
 
-/// The thread–sphere contact model (PHYSICS.md §4).
+/// The thread–sphere contact model (docs/theory.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum ThreadContactModel {
