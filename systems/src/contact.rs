@@ -1,4 +1,4 @@
-//! Narrowphase and penalty forces, thread–sphere and sphere–sphere (PHYSICS.md §4).
+//! Narrowphase and penalty forces, thread–sphere and sphere–sphere (docs/theory.md §4).
 //!
 //! Thread–sphere: for a candidate element, the closest point `ξ_c` of the cubic to the centre `p`
 //! minimizes `φ(ξ) = ½|r(ξ) − p|²` (Newton from the best of five samples, clamped to [0, 1]).
@@ -13,13 +13,13 @@
 //! ∂²V/∂x² = (p/d) S̃ᵀ (g I + (R_T + R_P) n nᵀ) S̃  −  p g b bᵀ / (d φ_xx)
 //! ```
 //!
-//! The first term is PHYSICS.md's Jacobian at fixed `ξ_c`; the second is the motion of the
+//! The first term is docs/theory.md §4's Jacobian at fixed `ξ_c`; the second is the motion of the
 //! closest point (`∂ξ/∂x = −b/φ_xx`, `b_k = S_k r_x + S_k,x u` with `S_P = −1`, `S_P,x = 0`,
 //! `φ_xx = r_x·r_x + u·r_xx`), present only for an interior `ξ_c`. Sphere–sphere is the same
 //! with `S̃ = [1, −1]`. Every contact's forces sum to zero (action equals reaction).
 //!
 //! Distributed thread–sphere contact (`contact.thread: distributed(penalty: k, points: n)`,
-//! beyond the paper, PHYSICS.md §4's "contact distributed along the thread"):
+//! beyond the paper, docs/theory.md §4):
 //! `V = Σᵢ (k l/n) gᵢ²/2` over the element's midpoints `ξᵢ = (i + ½)/n` that penetrate, the
 //! midpoint rule of `∫ (k/2) g² ds`. Each is the point contact above with stiffness `k l/n` at
 //! a *fixed* `ξᵢ`: the same force and first Hessian term, no closest-point motion term. Why:
@@ -371,11 +371,6 @@ impl ContactDamping {
             element_mass,
             sphere_mass,
         }
-    }
-
-    /// The restitution of a head-on impact of the linear spring–dashpot with ratio `zeta`.
-    pub fn restitution(zeta: Real) -> Real {
-        (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp()
     }
 
     /// `c = 2ζ √(k m_eff)` of a contact of stiffness `k` between `element` and `particle`.

@@ -53,11 +53,11 @@ pub struct Explicit {
     factor: MassSolver,
     acc: Vec<Real>,
     /// The last step's acceleration, kept while the forces of the next are evaluated at the
-    /// predicted velocity (only with [`Explicit::velocity_forces`]; else empty).
+    /// predicted velocity (only with `predict`; else empty).
     acc_old: Vec<Real>,
     /// Whether the forces are evaluated at the predicted velocity
     /// ([`Assembler::only_dashpots`]).
-    velocity_forces: bool,
+    predict: bool,
     r: Vec<Real>,
     tmp: Vec<Real>,
     /// Energies at the current state (from the last force evaluation).
@@ -74,14 +74,14 @@ impl Explicit {
         let mass_slots = asm.mass_slots(st);
         let factor = MassSolver::new(&asm.pattern, &mass_slots, asm.lumped_mass)?;
         let n = st.n_dofs();
-        let velocity_forces = asm.only_dashpots(st);
+        let predict = asm.only_dashpots(st);
         let mut vv = Explicit {
             scheme,
             mass_slots,
             factor,
             acc: vec![0.0; n],
-            acc_old: vec![0.0; if velocity_forces { n } else { 0 }],
-            velocity_forces,
+            acc_old: vec![0.0; if predict { n } else { 0 }],
+            predict,
             r: vec![0.0; n],
             tmp: vec![0.0; n],
             energies: Energies::default(),
@@ -116,7 +116,7 @@ impl Explicit {
         // and the half-step velocity is restored after. Not with Kelvin–Voigt damping: its
         // stiff axial modes are overdamped (ζ ≫ 1), and the extrapolation from the last
         // acceleration is unstable there (a damped free thread blew up at 0.57× the limit).
-        let predict = self.scheme == ExplicitScheme::Verlet && self.velocity_forces;
+        let predict = self.scheme == ExplicitScheme::Verlet && self.predict;
         if predict {
             elementwise(&mut st.q, &mut st.v, &self.acc, |_, v, a| *v += 0.5 * h * a);
             self.acc_old.copy_from_slice(&self.acc);
