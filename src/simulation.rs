@@ -23,6 +23,7 @@ use snare_systems::critical::{
     ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
 };
 use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
+use snare_systems::friction::Friction;
 use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
 use snare_systems::implicit::NewtonCounters;
 use snare_systems::schedule::{Schedule, Stage};
@@ -286,8 +287,13 @@ impl Simulation {
             let mut contact =
                 ContactSystem::new(&state, scene.contact.penalty, scene.contact.margin);
             contact.thread_model = scene.contact.thread;
-            contact.damping = (scene.contact.restitution < 1.0)
-                .then(|| ContactDamping::new(&state, scene.contact.restitution));
+            let c = &scene.contact;
+            let friction = (c.friction > 0.0).then_some(Friction {
+                mu: c.friction,
+                slip: c.slip_velocity,
+            });
+            contact.damping = (c.restitution < 1.0 || friction.is_some())
+                .then(|| ContactDamping::new(&state, c.restitution, friction));
             assembler.contact = Some(contact);
         }
         let (mut estimator, mut critical, mut contact_step) = (None, None, None);
@@ -960,7 +966,12 @@ impl Simulation {
             .audit
             .momenta
             .map(|_| self.momenta_with(stepper.mass_slots()));
-        let audit = run.audit.finish(run.kinetic, &energies, momenta);
+        let mut audit = run.audit.finish(run.kinetic, &energies, momenta);
+        if self.scene.contact.friction > 0.0 {
+            // Friction on spheres without spin turns their orbital angular momentum (the
+            // torque a sphere's spin would take): not a conserved quantity of the model.
+            audit.angular_momentum_drift_n_m_s = None;
+        }
         let mut warnings: Vec<String> =
             run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
         warnings.extend(audit.warning());

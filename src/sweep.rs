@@ -70,6 +70,8 @@ pub enum Axis {
     ThreadContact(Vec<ThreadContactModel>),
     /// `contact.restitution`.
     Restitution(Vec<f64>),
+    /// `contact.friction`.
+    Friction(Vec<f64>),
     /// `net.elements_per_cell`.
     ElementsPerCell(Vec<usize>),
     /// `debris.jitter.seed`: an ensemble (the scene's jitter amplitude, or
@@ -95,6 +97,7 @@ impl Axis {
             Axis::CloudDistance(_) => "cloud_distance",
             Axis::ThreadContact(_) => "thread_contact",
             Axis::Restitution(_) => "restitution",
+            Axis::Friction(_) => "friction",
             Axis::ElementsPerCell(_) => "elements_per_cell",
             Axis::Seed(_) => "seed",
         }
@@ -113,6 +116,7 @@ impl Axis {
             | Axis::FoldScale(v)
             | Axis::Dt(v)
             | Axis::Restitution(v)
+            | Axis::Friction(v)
             | Axis::CloudDistance(v) => v.len(),
         }
     }
@@ -172,6 +176,10 @@ impl Axis {
             }
             Axis::Restitution(v) => {
                 scene.contact.restitution = v[i];
+                format!("{}", v[i])
+            }
+            Axis::Friction(v) => {
+                scene.contact.friction = v[i];
                 format!("{}", v[i])
             }
             Axis::ElementsPerCell(n) => {

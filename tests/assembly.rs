@@ -115,13 +115,21 @@ fn distributed_contact_jacobians_match_finite_differences() {
     });
 }
 
-/// Both with normal damping (restitution 0.3): each contact's dashpot in the damping matrix
-/// and its position Jacobian (the normal's turn, and at the interior closest point its motion)
-/// in the stiffness, at a moving state.
+/// Both with normal damping (restitution 0.3), with friction (μ 0.4, slip velocity 0.5 m/s,
+/// of the order of the state's slip, where the law bends most) and with both: each contact's
+/// dashpot and friction in the damping matrix and their position Jacobians (the normal's turn,
+/// the normal force's change, and at the interior closest point its motion) in the stiffness,
+/// at a moving state.
 #[test]
 fn damped_contact_jacobians_match_finite_differences() {
-    for thread in ["", ", thread: distributed(penalty: 1e6, points: 32)"] {
-        let scene = contact_scene(&format!("{thread}, restitution: 0.3"));
+    let dissipative = [
+        ", restitution: 0.3",
+        ", friction: 0.4, slip_velocity: 0.5",
+        ", restitution: 0.3, friction: 0.4, slip_velocity: 0.5",
+    ];
+    let threads = ["", ", thread: distributed(penalty: 1e6, points: 32)"];
+    for (thread, forces) in threads.iter().flat_map(|t| dissipative.map(|d| (t, d))) {
+        let scene = contact_scene(&format!("{thread}{forces}"));
         check_jacobians(&scene, press_spheres, |contact, st| {
             assert!(contact.damping.is_some());
             assert!(!contact.thread_contacts.is_empty());

@@ -99,6 +99,121 @@ fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
     }
 }
 
+/// Regularized Coulomb friction (`contact.friction`) against its closed form: a 0.1 kg sphere
+/// (R = 0.1 m) rests under g = 9.81 m/s² on a clamped straight thread inclined at θ, μ = 0.3,
+/// slip velocity ε = 1 mm/s, starting at rest at the equilibrium overlap `m g cos θ/p`. At
+/// `tan θ = μ/2` it sticks: it creeps at `v = ε tan θ/√(μ² − tan² θ)` (where `μ N v/√(v² + ε²)`
+/// balances `m g sin θ`; within 1 %, against 0.73 m/s frictionless after 0.5 s). At
+/// `tan θ = 2μ` it slides with `a = g (sin θ − μ cos θ)` (within 0.5 %: the regularization's
+/// lag is `~ε/a`, 1e-3 of the speed reached), the audit's friction dissipation is `μ N` times
+/// the distance slid (within 1 %), and the energy balance closes (1e-3 of its scale).
+#[test]
+fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_above_it() {
+    let (mu, slip, g, m, radius, penalty) = (0.3, 1e-3, 9.81, 0.1, 0.1, 1e6);
+    for tan in [0.5 * mu, 2.0 * mu] {
+        let theta = f64::atan(tan);
+        let (c, s) = (theta.cos(), theta.sin());
+        let text = format!(
+            r#"Scene(
+            name: "slope",
+            thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 0.01, radius: 0.001)),
+            threads: [ThreadSpec(start: ({:?}, 0.0, {:?}), end: ({:?}, 0.0, {:?}), elements: 1)],
+            supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped),
+                       Support(at: NodeRef(thread: 0, node: 1), kind: clamped)],
+            debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                                layer_spacing: 1.0, distance: 1.0), radius: {radius:?}, mass: {m:?})),
+            contact: ContactSpec(penalty: {penalty:?}, friction: {mu:?}, slip_velocity: {slip:?}),
+            gravity: uniform(g: (0.0, 0.0, {:?})),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.5)),
+        )"#,
+            -2.0 * c,
+            2.0 * s,
+            2.0 * c,
+            -2.0 * s,
+            -g
+        );
+        let mut sim = Simulation::from_ron_str(&text, "slope").unwrap();
+        // Down the slope, and the thread's normal above it.
+        let (along, normal) = (Vec3::new(c, 0.0, -s), Vec3::new(s, 0.0, c));
+        let sphere = sim.state.particles.slots[0];
+        let overlap = m * g * c / penalty;
+        set(&mut sim.state, sphere, normal * (radius + 0.001 - overlap));
+        let summary = sim.run().unwrap();
+        let a = summary.audit.unwrap();
+        let v = State::slot(&sim.state.v, sphere).dot(along);
+        println!("tan θ = {tan}: v = {v:e} m/s, {a:?}");
+        if tan < mu {
+            let creep = slip * tan / (mu * mu - tan * tan).sqrt();
+            assert!((v / creep - 1.0).abs() < 0.01, "creep {v} against {creep}");
+        } else {
+            let expected = g * (s - mu * c);
+            assert!(
+                (v / 0.5 / expected - 1.0).abs() < 5e-3,
+                "{v} against {expected}"
+            );
+            let slid = State::slot(&sim.state.q, sphere).dot(along);
+            let rubbed = mu * m * g * c * slid;
+            assert!(
+                (a.friction_dissipated_j / rubbed - 1.0).abs() < 0.01,
+                "{a:?}"
+            );
+            assert!(a.relative_error.abs() < 1e-3, "{a:?}");
+        }
+    }
+}
+
+/// Sphere–sphere friction in an oblique impact: two 0.1 kg spheres (R = 0.15 m, p = 1e6 N/m,
+/// μ = 0.2) meet at a normal speed of ±1 m/s while sliding past each other at 1 m/s. The
+/// normal impulse `J = 2 m_eff u_n` (elastic) brings a tangential one `μ J` while they slide,
+/// so their relative slip drops by `2 μ u_n = 0.8 m/s` (within 1 %: the normal turns by
+/// ~1e-3 rad as they slide), the normal speed is restored (1e-3), the momentum is kept to
+/// round-off, and the kinetic energy lost is what the audit says the friction dissipated
+/// (1e-3). The spheres carry no spin, so the friction turns their orbital angular momentum:
+/// the audit reports no drift of it.
+#[test]
+fn an_oblique_sphere_impact_loses_the_coulomb_share_of_its_slip() {
+    let text = r#"Scene(
+        name: "oblique",
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 2, spacing: 0.35,
+                                            layer_spacing: 1.0, distance: 0.0), radius: 0.15, mass: 0.1)),
+        contact: ContactSpec(penalty: 1e6, friction: 0.2, slip_velocity: 1e-3),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 0.05)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "oblique").unwrap();
+    let p = sim.state.particles.slots.clone();
+    // Aligned along x when they meet, 0.025 s in.
+    let x0 = State::slot(&sim.state.q, p[0]);
+    for (k, sign) in [(0, 1.0), (1, -1.0)] {
+        let at = Vec3::new(x0.x + 0.35 * k as f64, x0.y - 0.0125 * sign, x0.z);
+        set(&mut sim.state, p[k], at);
+        let v = &mut sim.state.v[3 * p[k] as usize..][..2];
+        v.copy_from_slice(&[sign, 0.5 * sign]);
+    }
+    let kinetic = |st: &State| 0.05 * (st.v.iter().map(|v| v * v).sum::<f64>());
+    let before = kinetic(&sim.state);
+    let summary = sim.run().unwrap();
+    let a = summary.audit.unwrap();
+    let (v0, v1) = (
+        State::slot(&sim.state.v, p[0]),
+        State::slot(&sim.state.v, p[1]),
+    );
+    let (u, w) = (v0.x - v1.x, v0.y - v1.y);
+    println!("after: normal {u}, slip {w}, {a:?}");
+    assert!((u + 2.0).abs() < 2e-3, "normal {u}");
+    assert!(((1.0 - w) / 0.8 - 1.0).abs() < 0.01, "slip {w}");
+    assert!(
+        (v0 + v1).length() < 1e-12,
+        "momentum {}",
+        (v0 + v1).length()
+    );
+    let lost = before - kinetic(&sim.state);
+    assert!((a.friction_dissipated_j / lost - 1.0).abs() < 1e-3, "{a:?}");
+    assert!(
+        a.angular_momentum_drift_n_m_s.is_none(),
+        "not conserved without spin"
+    );
+}
+
 /// The crossing watch: a 1 m net of 0.1 m cells (0.4 m of thread round each, less than a
 /// 0.3 m sphere's circumference, 0.95 m) pulled by heavy corner bullets at 10 m/s through four
 /// such spheres. With contact the net carries them (none crosses a cell); with contact

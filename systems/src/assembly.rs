@@ -41,8 +41,10 @@ pub struct Energies {
     pub contact: Real,
     /// Largest axial tension at any Gauss point.
     pub max_tension: Real,
-    /// Power dissipated by thread damping (W, ≥ 0).
+    /// Power dissipated by damping and friction (W, ≥ 0).
     pub dissipation: Real,
+    /// The contacts' friction's part of `dissipation` (W, ≥ 0).
+    pub friction: Real,
 }
 
 impl Energies {
@@ -402,6 +404,7 @@ impl Assembler {
                 );
                 en.contact = out.energy;
                 en.dissipation += out.dissipation;
+                en.friction = out.friction;
             });
         }
         if self.schedule.has(Stage::Loads) {
@@ -442,8 +445,8 @@ impl Assembler {
         f
     }
 
-    /// Whether the only velocity-dependent forces of `st` are the contacts' dashpots (and
-    /// there are some): no thread or spring damping.
+    /// Whether the only velocity-dependent forces of `st` are the contacts' (dashpots or
+    /// friction, and there are some): no thread or spring damping.
     pub fn only_dashpots(&self, st: &State) -> bool {
         self.contact.as_ref().is_some_and(|c| c.damping.is_some())
             && !st.element_kinds.iter().any(|k| k.cable.damping > 0.0)
@@ -491,9 +494,10 @@ impl Assembler {
             }
         }
         if let (true, Some(c)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
-            let (springs, dashpots) = c.powers(st, acc);
+            let [springs, dashpots, friction] = c.powers(st, acc);
             p.contact = springs;
             p.viscous = [p.viscous[0] + dashpots[0], p.viscous[1] + dashpots[1]];
+            p.friction = friction;
         }
         p
     }

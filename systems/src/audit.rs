@@ -14,7 +14,7 @@
 //! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact) is
 //! `W_i = F̄_i·Δq`, the trapezoid of its forces at the step's ends over the step's displacement,
 //! and `W_i + ΔU_i` is the energy that mechanism *injected* (0 in exact time: `F_i = −∂U_i/∂q`;
-//! for the viscous force `W_v + ∫ D dt`). The displacement is written with each end's own
+//! for the viscous forces `W_v + ∫ D_v dt`, for the friction `W_f + ∫ D_f dt`, `D = D_v + D_f`). The displacement is written with each end's own
 //! velocity and acceleration, `Δq = h (v_n + c_f h a_n) = h (v_{n+1} − c_b h a_{n+1})` (velocity
 //! Verlet `c_f = c_b = ½`, symplectic Euler `1, 0`), so each accepted state contributes two
 //! products per mechanism, `F_i·v` and `F_i·a` ([`Powers`]), and no state is kept between
@@ -51,11 +51,19 @@ pub struct Powers {
     pub viscous: [Real; 2],
     /// The penalty contact forces, thread–sphere and sphere–sphere.
     pub contact: [Real; 2],
+    /// The contacts' friction.
+    pub friction: [Real; 2],
 }
 
 impl Powers {
-    fn each(&self) -> [[Real; 2]; 4] {
-        [self.axial, self.bending, self.viscous, self.contact]
+    fn each(&self) -> [[Real; 2]; 5] {
+        [
+            self.axial,
+            self.bending,
+            self.viscous,
+            self.contact,
+            self.friction,
+        ]
     }
 
     /// `F·a` of the mechanisms together.
@@ -95,12 +103,15 @@ pub struct AuditState {
     initial_parts: [Real; 3],
     scale: Real,
     dissipated: Real,
+    /// The friction's part of `dissipated`.
+    rubbed: Real,
     /// `Σ W_i` per mechanism, in [`Powers`]' order.
-    work: [Real; 4],
+    work: [Real; 5],
     displacement: Displacement,
     /// `Σ F·a` at the start.
     initial_force_acceleration: Real,
     last_dissipation: Real,
+    last_friction: Real,
     last: Powers,
     /// The last step's length.
     h: Real,
@@ -115,16 +126,21 @@ pub struct EnergyAudit {
     pub initial_energy_j: Real,
     /// `E` at the end (J).
     pub final_energy_j: Real,
-    /// Energy dissipated by damping, `∫ D dt` (J).
+    /// Energy dissipated by damping and friction, `∫ D dt` (J).
     pub damping_dissipated_j: Real,
+    /// The friction's part of `damping_dissipated_j`, `∫ D_f dt` (J).
+    pub friction_dissipated_j: Real,
     /// Work of the contact forces, `Σ F̄_c·Δq` (J).
     pub contact_work_j: Real,
     /// Energy injected by the time-discrete axial force, `W_a + ΔU_axial` (J).
     pub axial_injected_j: Real,
     /// Energy injected by the time-discrete bending force, `W_b + ΔU_bending` (J).
     pub bending_injected_j: Real,
-    /// Energy the time-discrete viscous force took less than `∫ D dt`, `W_v + ∫ D dt` (J).
+    /// Energy the time-discrete viscous forces (Kelvin–Voigt, springs, the contacts'
+    /// dashpots) took less than they dissipated, `W_v + ∫ (D − D_f) dt` (J).
     pub damping_injected_j: Real,
+    /// Energy the time-discrete friction took less than it dissipated, `W_f + ∫ D_f dt` (J).
+    pub friction_injected_j: Real,
     /// Energy injected by time-discrete contact, `W_c + ΔV_contact` (J).
     pub contact_injected_j: Real,
     /// Velocity Verlet's shadow term `(h²/8) [F·a]` from start to end (J): bounded, part of
@@ -141,7 +157,8 @@ pub struct EnergyAudit {
     pub energy_scale_j: Real,
     /// `|p_end − p_0|` (N s), isolated scenes only.
     pub linear_momentum_drift_n_s: Option<Real>,
-    /// `|L_end − L_0|` about the origin (N m s), isolated scenes only.
+    /// `|L_end − L_0|` about the origin (N m s), isolated frictionless scenes only (friction
+    /// on spheres without spin turns their orbital angular momentum).
     pub angular_momentum_drift_n_m_s: Option<Real>,
 }
 
@@ -160,10 +177,12 @@ impl AuditState {
             initial_parts: [en.axial, en.bending, en.contact],
             scale: (ke + en.axial + en.bending).max(0.0),
             dissipated: 0.0,
-            work: [0.0; 4],
+            rubbed: 0.0,
+            work: [0.0; 5],
             displacement,
             initial_force_acceleration: powers.force_acceleration(),
             last_dissipation: en.dissipation,
+            last_friction: en.friction,
             last: powers,
             h: 0.0,
             momenta,
@@ -174,6 +193,7 @@ impl AuditState {
     pub fn integrate(&mut self, en: &Energies, powers: Powers, h: Real) {
         let Displacement { forward, backward } = self.displacement;
         self.dissipated += 0.5 * h * (self.last_dissipation + en.dissipation);
+        self.rubbed += 0.5 * h * (self.last_friction + en.friction);
         for ((w, p0), p1) in self
             .work
             .iter_mut()
@@ -183,6 +203,7 @@ impl AuditState {
             *w += 0.5 * h * ((p0[0] + forward * h * p0[1]) + (p1[0] - backward * h * p1[1]));
         }
         self.last_dissipation = en.dissipation;
+        self.last_friction = en.friction;
         self.last = powers;
         self.h = h;
         self.scale = self.scale.max(en.axial + en.bending);
@@ -197,12 +218,13 @@ impl AuditState {
         let error = final_energy - self.initial_energy + self.dissipated;
         let drift = self.momenta.zip(momenta);
         let [axial0, bending0, contact0] = self.initial_parts;
-        let [axial, bending, viscous, contact] = self.work;
+        let [axial, bending, viscous, contact, friction] = self.work;
         let injected = [
             axial + en.axial - axial0,
             bending + en.bending - bending0,
-            viscous + self.dissipated,
+            viscous + self.dissipated - self.rubbed,
             contact + en.contact - contact0,
+            friction + self.rubbed,
         ];
         let shadow =
             h * h / 8.0 * (self.last.force_acceleration() - self.initial_force_acceleration);
@@ -210,11 +232,13 @@ impl AuditState {
             initial_energy_j: self.initial_energy,
             final_energy_j: final_energy,
             damping_dissipated_j: self.dissipated,
+            friction_dissipated_j: self.rubbed,
             contact_work_j: contact,
             axial_injected_j: injected[0],
             bending_injected_j: injected[1],
             damping_injected_j: injected[2],
             contact_injected_j: injected[3],
+            friction_injected_j: injected[4],
             shadow_j: shadow,
             unattributed_j: error - injected.iter().sum::<Real>() - shadow,
             integrator_error_j: error,
@@ -233,8 +257,8 @@ impl EnergyAudit {
             format!(
                 "energy balance: the integrator error is {:.3e} J, {:.1} % of the energy scale \
                  {:.3e} J (injected by the axial force {:.3e} J, bending {:.3e} J, contact \
-                 {:.3e} J, damping {:.3e} J; damping dissipated {:.3e} J): the result may not \
-                 be trusted; reduce solver.dt",
+                 {:.3e} J, damping {:.3e} J, friction {:.3e} J; damping and friction \
+                 dissipated {:.3e} J): the result may not be trusted; reduce solver.dt",
                 self.integrator_error_j,
                 100.0 * self.relative_error,
                 self.energy_scale_j,
@@ -242,6 +266,7 @@ impl EnergyAudit {
                 self.bending_injected_j,
                 self.contact_injected_j,
                 self.damping_injected_j,
+                self.friction_injected_j,
                 self.damping_dissipated_j
             )
         })

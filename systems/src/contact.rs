@@ -43,6 +43,7 @@
 //! its motion `−(∂R/∂ξ) bᵀ/φ_xx`.
 
 use crate::broadphase::{Broadphase, bounds, control_points};
+use crate::friction::Friction;
 use crate::par;
 use crate::spheres::{self, SphereDamping, SpherePairs};
 use snare_engine::ancf::Shape;
@@ -337,11 +338,14 @@ fn contact_at(
     })
 }
 
-/// Normal damping of the contacts: a dashpot beside each penalty spring (module docs).
+/// The velocity-dependent forces of the contacts: a dashpot beside each penalty spring and
+/// friction (module docs, [`crate::friction`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactDamping {
-    /// The damping ratio `ζ` of every contact.
+    /// The damping ratio `ζ` of every contact's dashpot (0: none).
     pub zeta: Real,
+    /// The friction of every contact, if any.
+    pub friction: Option<Friction>,
     /// Each element's lumped point mass `m_T` (kg).
     element_mass: Vec<Real>,
     /// Each particle's mass (kg).
@@ -349,8 +353,9 @@ pub struct ContactDamping {
 }
 
 impl ContactDamping {
-    /// The dashpots of restitution `e ∈ (0, 1)` for the contacts of `st`.
-    pub fn new(st: &State, restitution: Real) -> Self {
+    /// The dashpots of restitution `e ∈ (0, 1]` (none at 1) and the `friction` for the
+    /// contacts of `st`.
+    pub fn new(st: &State, restitution: Real, friction: Option<Friction>) -> Self {
         let log = restitution.ln();
         let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
         let mut node = st.lumped_mass.clone();
@@ -368,6 +373,7 @@ impl ContactDamping {
             .collect();
         ContactDamping {
             zeta,
+            friction,
             element_mass,
             sphere_mass,
         }
@@ -382,10 +388,11 @@ impl ContactDamping {
         2.0 * self.zeta * (k * mt * ms / (mt + ms)).sqrt()
     }
 
-    /// The spheres' dashpot, with the velocities of `st`.
+    /// The spheres' dashpot and friction, with the velocities of `st`.
     fn spheres<'a>(&'a self, st: &'a State) -> SphereDamping<'a> {
         SphereDamping {
             zeta: self.zeta,
+            friction: self.friction,
             mass: &self.sphere_mass,
             v: st.v[st.particle_dofs()].as_chunks::<3>().0,
         }
@@ -397,8 +404,10 @@ impl ContactDamping {
 pub struct ContactOutput {
     /// The penalty energy (J).
     pub energy: Real,
-    /// The power the dashpots dissipate (W).
+    /// The power the dashpots and the friction dissipate (W).
     pub dissipation: Real,
+    /// The friction's part of `dissipation` (W).
+    pub friction: Real,
 }
 
 /// Contact detection and forces for one scene.
@@ -420,6 +429,8 @@ pub struct ContactSystem {
     pub damping: Option<ContactDamping>,
     /// The thread–sphere dashpots' generalized forces `(slot, force)` of the last evaluation.
     pub damping_forces: Vec<(u32, Vec3)>,
+    /// The thread–sphere friction's generalized forces `(slot, force)` of the last evaluation.
+    pub friction_forces: Vec<(u32, Vec3)>,
     /// Each element–sphere candidate pair's narrowphase, in pair order.
     candidates: Vec<Candidate>,
     /// [`Broadphase::element_searches`] when `candidates` was last filled anew (their
@@ -489,6 +500,7 @@ impl ContactSystem {
             forces: vec![],
             damping: None,
             damping_forces: vec![],
+            friction_forces: vec![],
             candidates: vec![],
             candidates_of: usize::MAX,
             hulls: vec![],
@@ -675,10 +687,11 @@ impl ContactSystem {
     }
 
     /// The last evaluation's contact forces dotted with the velocities of `st` and with the
-    /// accelerations `acc`, `[F·v, F·a]`, of the penalty springs and of the dashpots, over
-    /// [`ContactSystem::forces`], [`ContactSystem::damping_forces`] and the spheres' totals
-    /// (the energy audit's [`crate::audit::Powers`]).
-    pub fn powers(&mut self, st: &State, acc: &[Real]) -> ([Real; 2], [Real; 2]) {
+    /// accelerations `acc`, `[F·v, F·a]`, of the penalty springs, of the dashpots and of the
+    /// friction, over [`ContactSystem::forces`], [`ContactSystem::damping_forces`],
+    /// [`ContactSystem::friction_forces`] and the spheres' totals (the energy audit's
+    /// [`crate::audit::Powers`]).
+    pub fn powers(&mut self, st: &State, acc: &[Real]) -> [[Real; 2]; 3] {
         let list = |forces: &[(u32, Vec3)]| {
             [&st.v[..], acc].map(|x| {
                 (forces.iter())
@@ -686,39 +699,42 @@ impl ContactSystem {
                     .sum::<Real>()
             })
         };
-        let (threads, thread_damping) = (list(&self.forces), list(&self.damping_forces));
+        let threads = [
+            list(&self.forces),
+            list(&self.damping_forces),
+            list(&self.friction_forces),
+        ];
         let chunks = &self.spheres.chunks;
         let range = st.particle_dofs();
         let parts = &mut self.power_parts;
-        let mut sum = |x: &[Real], damping: bool| {
+        let mut sum = |x: &[Real], part: usize| {
             // Over each chunk's coordinates as one flat slice (four lanes of one vector register).
             par::sum(chunks.len(), 1, parts, |c| {
                 let chunk = &chunks[c.start];
-                let f = if damping {
-                    &chunk.damping
-                } else {
-                    &chunk.force
-                };
-                let f = f.as_flattened();
+                let f = [&chunk.force, &chunk.damping, &chunk.friction][part].as_flattened();
                 -dot_lanes(f, &x[3 * spheres::CHUNK * c.start..][..f.len()])
             })
         };
         let (v, a) = (&st.v[range.clone()], &acc[range]);
-        let total = [sum(v, false) + threads[0], sum(a, false) + threads[1]];
-        let mut damping = thread_damping;
-        if self.damping.is_some() {
-            let spheres = [sum(v, true), sum(a, true)];
-            damping = [damping[0] + spheres[0], damping[1] + spheres[1]];
+        // The spheres' totals hold all three: the springs' part is the rest.
+        let mut spheres = [[0.0; 2]; 3];
+        spheres[0] = [sum(v, 0), sum(a, 0)];
+        if let Some(d) = &self.damping {
+            for part in [1, 2].into_iter().filter(|&p| {
+                if p == 1 {
+                    d.zeta > 0.0
+                } else {
+                    d.friction.is_some()
+                }
+            }) {
+                spheres[part] = [sum(v, part), sum(a, part)];
+                spheres[0] = [
+                    spheres[0][0] - spheres[part][0],
+                    spheres[0][1] - spheres[part][1],
+                ];
+            }
         }
-        // The spheres' totals hold both: the springs' part is the rest.
-        let spheres_damping = [
-            damping[0] - thread_damping[0],
-            damping[1] - thread_damping[1],
-        ];
-        (
-            [total[0] - spheres_damping[0], total[1] - spheres_damping[1]],
-            damping,
-        )
+        std::array::from_fn(|p| [threads[p][0] + spheres[p][0], threads[p][1] + spheres[p][1]])
     }
 
     /// Add the forces (and, if asked, the Hessian and damping blocks) of the contacts detected
@@ -731,7 +747,12 @@ impl ContactSystem {
         } = terms;
         self.forces.clear();
         self.damping_forces.clear();
-        let (kept, kept_damping) = (&mut self.forces, &mut self.damping_forces);
+        self.friction_forces.clear();
+        let (kept, kept_damping, kept_friction) = (
+            &mut self.forces,
+            &mut self.damping_forces,
+            &mut self.friction_forces,
+        );
         let mut add = |s: u32, f: Vec3| {
             let i = 3 * s as usize;
             residual[i] += f.x;
@@ -740,6 +761,7 @@ impl ContactSystem {
         };
         let pen = self.penalty;
         let damping = self.damping.as_ref();
+        let friction = damping.and_then(|d| d.friction);
         let mut out = ContactOutput::default();
         for c in &self.thread_contacts {
             let k = c.stiffness;
@@ -752,27 +774,37 @@ impl ContactSystem {
             let s = [sh.s[0], sh.s[1], sh.s[2], sh.s[3], -1.0];
             let n = c.normal;
             out.energy += 0.5 * k * c.gap * c.gap;
-            // The dashpot: coefficient, relative velocity and gap rate.
-            let dashpot = damping.map(|d| {
-                let ev = st.gather(&st.v, c.element as usize);
-                let dv = sh.position(&ev) - State::slot(&st.v, slots[4]);
-                (
-                    d.thread_coefficient(k, c.element, c.particle),
-                    ev,
-                    dv,
-                    n.dot(dv),
-                )
-            });
             for i in 0..5 {
                 let f = n * (k * c.gap * s[i]);
                 kept.push((slots[i], -f));
                 add(slots[i], f);
             }
-            if let Some((cd, _, _, rate)) = dashpot {
+            // The relative velocity of the thread point and the sphere, for the dashpot and
+            // the friction.
+            let (ev, dv, cd) = match damping {
+                Some(d) => {
+                    let ev = st.gather(&st.v, c.element as usize);
+                    let dv = sh.position(&ev) - State::slot(&st.v, slots[4]);
+                    (ev, dv, d.thread_coefficient(k, c.element, c.particle))
+                }
+                None => ([Vec3::ZERO; 4], Vec3::ZERO, 0.0),
+            };
+            let rate = n.dot(dv);
+            if cd > 0.0 {
                 out.dissipation += cd * rate * rate;
                 for i in 0..5 {
                     let f = n * (cd * rate * s[i]);
                     kept_damping.push((slots[i], -f));
+                    add(slots[i], f);
+                }
+            }
+            let slip = friction.map(|law| (law, law.slip(k, c.gap, n, dv)));
+            if let Some((_, slip)) = &slip {
+                out.dissipation += slip.dissipation;
+                out.friction += slip.dissipation;
+                for i in 0..5 {
+                    let f = slip.resistance * s[i];
+                    kept_friction.push((slots[i], -f));
                     add(slots[i], f);
                 }
             }
@@ -781,40 +813,51 @@ impl ContactSystem {
             }
             let p = State::slot(&st.q, slots[4]);
             let u = sh.position(&e) - p;
-            let d = u.length();
+            let dist = u.length();
             let rx = sh.gradient(&e);
+            let vx = sh.gradient(&ev);
             let phi_xx = rx.dot(rx) + u.dot(sh.curvature_vector(&e));
             let moving = c.closest && c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
             let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
             let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
+            // The friction's `(∂f/∂Δv, ∂f/∂u)`, [`crate::friction`].
+            let slip_jacobians = slip.map(|(law, slip)| {
+                let (jv, ju) = law.jacobians(&slip, k, n, dist, dv);
+                (slip.resistance, jv, ju)
+            });
             if let Some(add) = blocks.as_deref_mut() {
-                let core = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (k / d);
-                // The dashpot's position Jacobian at fixed ξ, and `∂R_i/∂x` for its motion.
-                let (dcore, d_dx) = match dashpot {
-                    Some((cd, ev, dv, rate)) => {
-                        let pm = Mat3::IDENTITY - outer(n, n);
-                        let dcore = (outer(n, pm * dv) + pm * rate) * (cd / d);
-                        let rate_x = (rx / d).dot(dv) + n.dot(sh.gradient(&ev));
-                        let d_dx: [Vec3; 5] = std::array::from_fn(|i| {
-                            (n * (dx[i] * rate + s[i] * rate_x) + rx * (s[i] * rate / d)) * cd
-                        });
-                        (dcore, d_dx)
+                let core = (Mat3::IDENTITY * c.gap + outer(n, n) * (dist - c.gap)) * (k / dist);
+                let pm = Mat3::IDENTITY - outer(n, n);
+                // The dashpot's and the friction's position Jacobians at fixed ξ, and their
+                // `∂R_i/∂x` for the closest point's motion (`∂u/∂x = r_x`, `∂Δv/∂x = v_x`).
+                let mut dcore = (outer(n, pm * dv) + pm * rate) * (cd / dist);
+                let rate_x = (rx / dist).dot(dv) + n.dot(vx);
+                let mut d_dx: [Vec3; 5] = std::array::from_fn(|i| {
+                    (n * (dx[i] * rate + s[i] * rate_x) + rx * (s[i] * rate / dist)) * cd
+                });
+                if let Some((f, jv, ju)) = slip_jacobians {
+                    dcore += ju;
+                    let f_x = jv * vx + ju * rx;
+                    for i in 0..5 {
+                        d_dx[i] += f * dx[i] + f_x * s[i];
                     }
-                    None => (Mat3::ZERO, [Vec3::ZERO; 5]),
-                };
+                }
                 for i in 0..5 {
                     for m in 0..5 {
                         let mut h = (core + dcore) * (s[i] * s[m]);
                         if moving {
-                            h -= outer(b[i], b[m]) * (k * c.gap / (d * phi_xx));
+                            h -= outer(b[i], b[m]) * (k * c.gap / (dist * phi_xx));
                             h -= outer(d_dx[i], b[m]) / phi_xx;
                         }
                         add(slots[i], slots[m], h);
                     }
                 }
             }
-            if let (Some(add), Some((cd, ..))) = (damping_blocks.as_deref_mut(), dashpot) {
-                let nn = outer(n, n) * cd;
+            if let Some(add) = damping_blocks.as_deref_mut() {
+                let mut nn = outer(n, n) * cd;
+                if let Some((_, jv, _)) = slip_jacobians {
+                    nn += jv;
+                }
                 for i in 0..5 {
                     for m in 0..5 {
                         add(slots[i], slots[m], nn * (s[i] * s[m]));
@@ -837,6 +880,7 @@ impl ContactSystem {
         );
         out.energy += self.spheres.energy();
         out.dissipation += self.spheres.dissipation();
+        out.friction += self.spheres.friction();
         if blocks.is_none() && damping_blocks.is_none() {
             return out;
         }
@@ -848,15 +892,20 @@ impl ContactSystem {
             let d = c.distance;
             let n = (State::slot(&st.q, a) - State::slot(&st.q, b)) / d;
             let mut h = (Mat3::IDENTITY * c.gap + outer(n, n) * (d - c.gap)) * (pen / d);
-            let dashpot = sphere_damping.map(|sd| {
+            let mut hc = Mat3::ZERO;
+            if let Some(sd) = sphere_damping {
                 let (ca, cb) = (c.pair.0 as usize, c.pair.1 as usize);
                 let (cd, rate) = sd.of(pen, ca, cb, n);
                 let dv = Vec3::from_array(sd.v[ca]) - Vec3::from_array(sd.v[cb]);
-                (cd, dv, rate)
-            });
-            if let Some((cd, dv, rate)) = dashpot {
                 let pm = Mat3::IDENTITY - outer(n, n);
                 h += (outer(n, pm * dv) + pm * rate) * (cd / d);
+                hc = outer(n, n) * cd;
+                if let Some(law) = sd.friction {
+                    let slip = law.slip(pen, c.gap, n, dv);
+                    let (jv, ju) = law.jacobians(&slip, pen, n, d, dv);
+                    h += ju;
+                    hc += jv;
+                }
             }
             let pair = |add: &mut dyn FnMut(u32, u32, Mat3), h: Mat3| {
                 add(a, a, h);
@@ -867,8 +916,8 @@ impl ContactSystem {
             if let Some(add) = blocks.as_deref_mut() {
                 pair(add, h);
             }
-            if let (Some(add), Some((cd, ..))) = (damping_blocks.as_deref_mut(), dashpot) {
-                pair(add, outer(n, n) * cd);
+            if let (Some(add), Some(_)) = (damping_blocks.as_deref_mut(), sphere_damping) {
+                pair(add, hc);
             }
         }
         out

@@ -11,6 +11,7 @@
 //!   (BVH fallback), searched again only past the Verlet skin.
 //! * [`capture`]: the captured count by the generalized winding number of the closed net.
 //! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
+//! * [`friction`]: regularized Coulomb friction of a contact and its Jacobians.
 //! * [`par`]: deterministic data parallelism (fixed chunks, partial sums in order).
 //! * [`spheres`]: the sphere–sphere kernel: per-pair forces and per-sphere sums, in parallel.
 //! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
@@ -38,6 +39,7 @@ pub mod contact;
 pub mod critical;
 pub mod deployment;
 pub mod explicit;
+pub mod friction;
 pub mod guard;
 pub mod implicit;
 pub mod linear;

@@ -3,7 +3,8 @@
 //! For spheres `a, b` with `u = x_a − x_b`, `d = |u|`, gap `g = d − R_a − R_b < 0`:
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`; with normal damping (a restitution below
 //! 1, [`crate::contact::ContactDamping`]) a dashpot `c ġ n` on the gap rate `ġ = n·(v_a − v_b)`
-//! is added, `c = 2ζ √(p m_a m_b/(m_a + m_b))`, dissipating `c ġ²`.
+//! is added, `c = 2ζ √(p m_a m_b/(m_a + m_b))`, dissipating `c ġ²`; with friction the
+//! regularized Coulomb force of [`crate::friction`] on the centres' slip.
 //!
 //! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
 //! its spheres' candidate pairs, the task writing its spheres' forces straight into their
@@ -30,6 +31,7 @@
 //! The spheres take the state's last slots in order ([`State::particle_dofs`]), so a sphere's
 //! position is read without a slot lookup.
 
+use crate::friction::Friction;
 use crate::par;
 use snare_engine::state::State;
 use snare_engine::{Real, Vec3};
@@ -51,16 +53,22 @@ pub struct Chunk {
     /// Per sphere, the dashpots' part of `force` (N; empty without damping): the energy
     /// audit's damping work.
     pub damping: Vec<[Real; 3]>,
-    /// Power the dashpots dissipate (W), shared like `energy`.
+    /// Power the dashpots and the friction dissipate (W), shared like `energy`.
     pub dissipation: Real,
+    /// Per sphere, the friction's part of `force` (N; empty without friction).
+    pub friction: Vec<[Real; 3]>,
+    /// The friction's part of `dissipation` (W).
+    pub friction_dissipation: Real,
 }
 
-/// The dashpot of sphere–sphere contacts: damping ratio `zeta`, each sphere's mass and
-/// velocity (by particle index).
+/// The velocity-dependent forces of sphere–sphere contacts: the dashpot's damping ratio
+/// `zeta` (0: none), the friction, each sphere's mass and velocity (by particle index).
 #[derive(Clone, Copy)]
 pub struct SphereDamping<'a> {
     /// `ζ`.
     pub zeta: Real,
+    /// The friction, if any.
+    pub friction: Option<Friction>,
     /// Masses (kg).
     pub mass: &'a [Real],
     /// Velocities (m/s).
@@ -137,14 +145,28 @@ impl Spheres<'_> {
                 let inside = j > k && j < hi;
                 let share = if inside { 1.0 } else { 0.5 };
                 if let Some(damp) = &self.damping {
-                    let (c, rate) = damp.of(penalty, k, j, u / d);
-                    let fd = u * (c * rate / d);
-                    f += fd;
-                    add(&mut out.damping[k - lo], fd);
-                    if inside {
-                        add(&mut out.damping[j - lo], -fd);
+                    let n = u / d;
+                    if damp.zeta > 0.0 {
+                        let (c, rate) = damp.of(penalty, k, j, n);
+                        let fd = u * (c * rate / d);
+                        f += fd;
+                        add(&mut out.damping[k - lo], fd);
+                        if inside {
+                            add(&mut out.damping[j - lo], -fd);
+                        }
+                        out.dissipation += share * c * rate * rate;
                     }
-                    out.dissipation += share * c * rate * rate;
+                    if let Some(law) = damp.friction {
+                        let dv = Vec3::from_array(damp.v[k]) - Vec3::from_array(damp.v[j]);
+                        let slip = law.slip(penalty, gap, n, dv);
+                        f += slip.resistance;
+                        add(&mut out.friction[k - lo], slip.resistance);
+                        if inside {
+                            add(&mut out.friction[j - lo], -slip.resistance);
+                        }
+                        out.dissipation += share * slip.dissipation;
+                        out.friction_dissipation += share * slip.dissipation;
+                    }
                 }
                 add(&mut force[k - lo], f);
                 // The only partners in the chunk listed are those above `k`.
@@ -223,7 +245,8 @@ impl SpherePairs {
             damping,
         };
         let (start, list) = (&self.start, &self.list);
-        let damped = damping.is_some();
+        let damped = damping.is_some_and(|d| d.zeta > 0.0);
+        let rough = damping.is_some_and(|d| d.friction.is_some());
         par::for_chunks_with(residual, &mut self.chunks, 3 * CHUNK, |c, r, out| {
             let (lo, hi) = (c * CHUNK, c * CHUNK + r.len() / 3);
             let pairs = &list[start[lo] as usize..start[hi] as usize];
@@ -233,7 +256,10 @@ impl SpherePairs {
             out.damping.clear();
             out.damping
                 .resize(if damped { hi - lo } else { 0 }, [0.0; 3]);
-            out.dissipation = 0.0;
+            out.friction.clear();
+            out.friction
+                .resize(if rough { hi - lo } else { 0 }, [0.0; 3]);
+            (out.dissipation, out.friction_dissipation) = (0.0, 0.0);
             out.energy = spheres.chunk(lo, pairs, penalty, r, &mut force, out);
             out.force = force;
         });
@@ -244,8 +270,13 @@ impl SpherePairs {
         self.chunks.iter().map(|c| c.energy).sum()
     }
 
-    /// The power the dashpots dissipated at the last evaluation (W).
+    /// The power the dashpots and the friction dissipated at the last evaluation (W).
     pub fn dissipation(&self) -> Real {
         self.chunks.iter().map(|c| c.dissipation).sum()
+    }
+
+    /// The friction's part of [`SpherePairs::dissipation`] (W).
+    pub fn friction(&self) -> Real {
+        self.chunks.iter().map(|c| c.friction_dissipation).sum()
     }
 }

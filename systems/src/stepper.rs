@@ -45,7 +45,7 @@ pub struct StepperState {
 /// A time integrator over a packed state.
 pub enum Stepper {
     /// Velocity Verlet or symplectic Euler.
-    Explicit(Explicit),
+    Explicit(Box<Explicit>),
     /// Generalized-α (Newmark at ρ∞ = 1).
     Alpha(Box<GeneralizedAlpha>),
 }
@@ -55,11 +55,13 @@ impl Stepper {
     pub fn new(integrator: Integrator, st: &State, asm: &mut Assembler) -> Result<Self, StepError> {
         Ok(match integrator {
             Integrator::VelocityVerlet => {
-                Stepper::Explicit(Explicit::new(ExplicitScheme::Verlet, st, asm)?)
+                Stepper::Explicit(Box::new(Explicit::new(ExplicitScheme::Verlet, st, asm)?))
             }
-            Integrator::SymplecticEuler => {
-                Stepper::Explicit(Explicit::new(ExplicitScheme::SymplecticEuler, st, asm)?)
-            }
+            Integrator::SymplecticEuler => Stepper::Explicit(Box::new(Explicit::new(
+                ExplicitScheme::SymplecticEuler,
+                st,
+                asm,
+            )?)),
             Integrator::Newmark => Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, 1.0)?)),
             Integrator::GeneralizedAlpha { rho_inf } => {
                 Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))

@@ -379,6 +379,19 @@ pub struct ContactSpec {
     /// paper's).
     #[serde(default = "default_restitution")]
     pub restitution: Real,
+    /// Coefficient of Coulomb friction `μ`, `[0, 10]`: above 0 every contact spring of normal
+    /// force `N` gets a tangential force `−μ N w/√(|w|² + ε²)` against its slip velocity `w`
+    /// (regularized Coulomb, beyond the paper). Default: 0 (frictionless, the paper's).
+    #[serde(default)]
+    pub friction: Real,
+    /// The friction's regularizing slip velocity `ε` (m/s), `(0, 100]`: below it the friction
+    /// grows linearly with the slip, as a viscous force `μ N/ε`. Default: 0.01.
+    #[serde(default = "default_slip_velocity")]
+    pub slip_velocity: Real,
+}
+
+fn default_slip_velocity() -> Real {
+    0.01
 }
 
 fn default_restitution() -> Real {
@@ -402,6 +415,8 @@ impl Default for ContactSpec {
             margin: default_margin(),
             thread: ThreadContactModel::default(),
             restitution: default_restitution(),
+            friction: 0.0,
+            slip_velocity: default_slip_velocity(),
         }
     }
 }

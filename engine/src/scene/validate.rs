@@ -391,6 +391,14 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
         1.0,
         true,
     );
+    c.real("contact.friction", scene.contact.friction, 0.0, 10.0, false);
+    c.real(
+        "contact.slip_velocity",
+        scene.contact.slip_velocity,
+        0.0,
+        100.0,
+        true,
+    );
     if let ThreadContactModel::Distributed { penalty, points } = scene.contact.thread {
         c.real("contact.thread.penalty", penalty, 0.0, 1e15, true);
         c.count("contact.thread.points", points as usize, 1, 64);
