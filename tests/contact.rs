@@ -106,11 +106,17 @@ fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
 /// balances `m g sin θ`; within 1 %, against 0.73 m/s frictionless after 0.5 s). At
 /// `tan θ = 2μ` it slides with `a = g (sin θ − μ cos θ)` (within 0.5 %: the regularization's
 /// lag is `~ε/a`, 1e-3 of the speed reached), the audit's friction dissipation is `μ N` times
-/// the distance slid (within 1 %), and the energy balance closes (1e-3 of its scale).
+/// the distance slid (within 1 %), and the energy balance closes (1e-3 of its scale). Both
+/// explicitly (velocity Verlet, 1e-5 s) and implicitly (Newmark, 1e-3 s, 300× the friction's
+/// viscous time `m ε/(μ N)`: Newton through the friction's Jacobians).
 #[test]
 fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_above_it() {
     let (mu, slip, g, m, radius, penalty) = (0.3, 1e-3, 9.81, 0.1, 0.1, 1e6);
-    for tan in [0.5 * mu, 2.0 * mu] {
+    let steppers = [("velocity_verlet", 1e-5), ("newmark", 1e-3)];
+    for ((integrator, dt), tan) in steppers
+        .iter()
+        .flat_map(|s| [0.5 * mu, 2.0 * mu].map(|t| (s, t)))
+    {
         let theta = f64::atan(tan);
         let (c, s) = (theta.cos(), theta.sin());
         let text = format!(
@@ -124,7 +130,7 @@ fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_abo
                                                 layer_spacing: 1.0, distance: 1.0), radius: {radius:?}, mass: {m:?})),
             contact: ContactSpec(penalty: {penalty:?}, friction: {mu:?}, slip_velocity: {slip:?}),
             gravity: uniform(g: (0.0, 0.0, {:?})),
-            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.5)),
+            solver: dynamic(DynamicSolver(integrator: {integrator}, dt: {dt:?}, duration: 0.5)),
         )"#,
             -2.0 * c,
             2.0 * s,
@@ -141,7 +147,7 @@ fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_abo
         let summary = sim.run().unwrap();
         let a = summary.audit.unwrap();
         let v = State::slot(&sim.state.v, sphere).dot(along);
-        println!("tan θ = {tan}: v = {v:e} m/s, {a:?}");
+        println!("{integrator}, tan θ = {tan}: v = {v:e} m/s, {a:?}");
         if tan < mu {
             let creep = slip * tan / (mu * mu - tan * tan).sqrt();
             assert!((v / creep - 1.0).abs() < 0.01, "creep {v} against {creep}");
