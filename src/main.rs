@@ -247,7 +247,7 @@ fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Re
     snare::output::ready_dir(&out)?;
     let results = snare::sweep::run(&parsed, &base, &out, shard)
         .with_context(|| study.display().to_string())?;
-    print!("{}", snare::sweep::table(&parsed, &results));
+    print!("{}", snare::sweep::table(&parsed, &results)?);
     eprintln!("wrote {}", out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -73,20 +73,18 @@ impl TimeSeries {
 
     /// Read back what [`TimeSeries::to_csv`] wrote.
     pub fn from_csv(text: &str) -> anyhow::Result<Self> {
-        let mut lines = text.lines();
-        let header = lines
-            .next()
-            .unwrap_or_default()
-            .split(',')
-            .map(str::to_string)
-            .collect();
-        let rows = lines
-            .enumerate()
-            .map(|(n, line)| {
-                line.split(',')
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
+        let header = reader.headers()?.iter().map(str::to_string).collect();
+        let rows = reader
+            .records()
+            .map(|record| {
+                let record = record?;
+                let line = record.position().map_or(0, |p| p.line());
+                record
+                    .iter()
                     .map(|v| {
                         v.parse::<f64>()
-                            .map_err(|_| anyhow::anyhow!("line {}: {v:?} is not a number", n + 2))
+                            .map_err(|_| anyhow::anyhow!("line {line}: {v:?} is not a number"))
                     })
                     .collect()
             })
@@ -95,14 +93,19 @@ impl TimeSeries {
     }
 
     /// CSV text (full precision, so results can be compared bit for bit).
-    pub fn to_csv(&self) -> String {
-        let mut s = self.header.join(",");
-        s.push('\n');
-        for row in &self.rows {
-            let cells: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
-            s.push_str(&cells.join(","));
-            s.push('\n');
-        }
-        s
+    pub fn to_csv(&self) -> Result<String> {
+        let rows = (self.rows.iter()).map(|row| row.iter().map(|v| format!("{v:e}")).collect());
+        csv_text(std::iter::once(self.header.clone()).chain(rows))
     }
+}
+
+/// The CSV text of `records` (the first the header), each field quoted where it needs it (a
+/// comma, a quote or a line break in a label).
+pub fn csv_text(records: impl IntoIterator<Item = Vec<String>>) -> Result<String> {
+    let mut w = csv::Writer::from_writer(vec![]);
+    for record in records {
+        w.write_record(&record)?;
+    }
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8(bytes)?)
 }

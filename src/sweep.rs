@@ -406,7 +406,7 @@ pub fn run(
             // Each case's outputs as soon as it ends: a sweep stopped later keeps them.
             let dir = out.join("cases").join(format!("{k:03}"));
             write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
-            write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv().as_bytes())?;
+            write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv()?.as_bytes())?;
             if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene.net) {
                 for (view, file) in [
                     (View::Oblique, "snapshots.png"),
@@ -431,7 +431,7 @@ pub fn run(
         })
         .collect();
     let results: Vec<CaseResult> = results.into_iter().collect::<Result<_>>()?;
-    write_atomic(&out.join("sweep.csv"), table(study, &results).as_bytes())?;
+    write_atomic(&out.join("sweep.csv"), table(study, &results)?.as_bytes())?;
     let plotted: Vec<Plotted> = results
         .iter()
         .map(|r| Plotted {
@@ -491,15 +491,15 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
             dir.display()
         );
     }
-    let mut header: Option<String> = None;
+    let mut header: Option<Vec<String>> = None;
     // Each case's row and its shard's folder, in case order.
-    let mut rows: BTreeMap<usize, (String, &Path)> = BTreeMap::new();
+    let mut rows: BTreeMap<usize, (Vec<String>, &Path)> = BTreeMap::new();
     let mut first: Option<(Manifest, &Path)> = None;
     let mut seen: Vec<usize> = vec![];
     for dir in shards {
         let manifest = Manifest::read(dir)?;
-        if let Some((m, at)) = &first {
-            if (&m.study, m.cases, m.shard.1) != (&manifest.study, manifest.cases, manifest.shard.1)
+        if let Some((m, at)) = &first
+            && (&m.study, m.cases, m.shard.1) != (&manifest.study, manifest.cases, manifest.shard.1)
             {
                 bail!(
                     "{}: shard {}/{} of study {:?} ({} cases), but {} holds shard {}/{} of \
@@ -516,7 +516,6 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                     m.cases
                 );
             }
-        }
         if seen.contains(&manifest.shard.0) {
             bail!(
                 "{}: shard {}/{} is given twice",
@@ -535,8 +534,12 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                 manifest.shard.1
             )
         })?;
-        let mut lines = text.lines();
-        let head = lines.next().unwrap_or_default().to_string();
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
+        let head: Vec<String> = (reader.headers())
+            .with_context(|| format!("reading {}", path.display()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
         match &header {
             Some(h) if *h != head => bail!(
                 "{}: its header differs from that of {}: shards of different studies",
@@ -545,13 +548,14 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
             ),
             _ => header = Some(head),
         }
-        for (n, line) in lines.enumerate() {
-            let case: usize = line
-                .split(',')
-                .next()
+        for record in reader.records() {
+            let record = record.with_context(|| format!("reading {}", path.display()))?;
+            let line = record.position().map_or(0, |p| p.line());
+            let case: usize = (record.get(0))
                 .and_then(|c| c.parse().ok())
-                .with_context(|| format!("{}:{}: no case number", path.display(), n + 2))?;
-            if rows.insert(case, (line.to_string(), dir)).is_some() {
+                .with_context(|| format!("{}:{line}: no case number", path.display()))?;
+            let cells = record.iter().map(str::to_string).collect();
+            if rows.insert(case, (cells, dir)).is_some() {
                 bail!("{}: case {case} is in two shards", path.display());
             }
         }
@@ -599,27 +603,22 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
         }
     }
     let header = header.unwrap_or_default();
-    let mut table = format!("{header}\n");
-    for (line, _) in rows.values() {
-        table.push_str(line);
-        table.push('\n');
-    }
+    let table = crate::output::csv_text(
+        std::iter::once(header.clone()).chain(rows.values().map(|(cells, _)| cells.clone())),
+    )?;
     write_atomic(&out.join("sweep.csv"), table.as_bytes())?;
     // Last of the files the merge writes: a folder with it holds the whole study.
     if let Some(whole) = whole {
         whole.write(out)?;
     }
     // The plots, from the copied series, labelled by the parameter columns.
-    let columns: Vec<&str> = header.split(',').collect();
-    let axes = columns
-        .iter()
+    let axes = (header.iter())
         .position(|c| c.starts_with("max_area_ratio"))
         .unwrap_or(1);
     let mut series = vec![];
-    for (case, (line, _)) in &rows {
-        let cells: Vec<&str> = line.split(',').collect();
+    for (case, (cells, _)) in &rows {
         let params: Params = (1..axes)
-            .map(|i| (columns[i].to_string(), cells[i].to_string()))
+            .map(|i| (header[i].clone(), cells[i].clone()))
             .collect();
         let path = out
             .join("cases")
@@ -646,17 +645,30 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
 }
 
 /// One row per case: parameters, deployment metrics, run facts.
-pub fn table(study: &Study, results: &[CaseResult]) -> String {
-    let mut s = String::from("case");
-    for a in &study.axes {
-        s.push(',');
-        s.push_str(a.name());
-    }
-    s.push_str(
-        ",max_area_ratio [1],deployment_time [s],traveling_distance [m],effective_period [s],\
-         effective_distance [m],initial_axial_energy [J],initial_bending_energy [J],captured_final [1],captured_max [1],captured_max_time [s],contact_injected [J],energy_error [1],steps [1],wall [s],status\n",
+pub fn table(study: &Study, results: &[CaseResult]) -> Result<String> {
+    let mut header = vec!["case".to_string()];
+    header.extend(study.axes.iter().map(|a| a.name().to_string()));
+    header.extend(
+        [
+            "max_area_ratio [1]",
+            "deployment_time [s]",
+            "traveling_distance [m]",
+            "effective_period [s]",
+            "effective_distance [m]",
+            "initial_axial_energy [J]",
+            "initial_bending_energy [J]",
+            "captured_final [1]",
+            "captured_max [1]",
+            "captured_max_time [s]",
+            "contact_injected [J]",
+            "energy_error [1]",
+            "steps [1]",
+            "wall [s]",
+            "status",
+        ]
+        .map(String::from),
     );
-    for r in results {
+    let rows = results.iter().map(|r| {
         let d = r.summary.deployment.unwrap_or_default();
         let c = r.summary.capture.unwrap_or_default();
         // A static case has no audit: NaN in its columns.
@@ -664,30 +676,28 @@ pub fn table(study: &Study, results: &[CaseResult]) -> String {
             .map_or((f64::NAN, f64::NAN), |a| {
                 (a.contact_injected_j, a.relative_error)
             });
-        s.push_str(&format!("{}", r.case));
-        for (_, v) in &r.params {
-            s.push_str(&format!(",{v}"));
-        }
-        s.push_str(&format!(
-            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:e},{:e},{},{},{:.4},{:.4e},{:.4e},{},{:.3},{}\n",
-            d.max_area_ratio,
-            d.deployment_time_s,
-            d.traveling_distance_m,
-            d.effective_period_s,
-            d.effective_distance_m,
-            r.summary.initial_axial_energy_j,
-            r.summary.initial_bending_energy_j,
-            c.captured_final,
-            c.captured_max,
-            c.captured_max_time_s,
-            injected,
-            energy_error,
-            r.summary.steps,
-            r.summary.wall_time_s,
-            if r.failure.is_some() { "failed" } else { "ok" }
-        ));
-    }
-    s
+        let mut row = vec![r.case.to_string()];
+        row.extend(r.params.iter().map(|(_, v)| v.clone()));
+        row.extend([
+            format!("{:.6}", d.max_area_ratio),
+            format!("{:.6}", d.deployment_time_s),
+            format!("{:.6}", d.traveling_distance_m),
+            format!("{:.6}", d.effective_period_s),
+            format!("{:.6}", d.effective_distance_m),
+            format!("{:e}", r.summary.initial_axial_energy_j),
+            format!("{:e}", r.summary.initial_bending_energy_j),
+            c.captured_final.to_string(),
+            c.captured_max.to_string(),
+            format!("{:.4}", c.captured_max_time_s),
+            format!("{injected:.4e}"),
+            format!("{energy_error:.4e}"),
+            r.summary.steps.to_string(),
+            format!("{:.3}", r.summary.wall_time_s),
+            (if r.failure.is_some() { "failed" } else { "ok" }).to_string(),
+        ]);
+        row
+    });
+    crate::output::csv_text(std::iter::once(header).chain(rows))
 }
 
 /// Column `y` against column `x` of each case's series.

@@ -25,7 +25,7 @@ fn full_run(text: &str) -> String {
     let mut sim = Simulation::from_ron_str(text, "scene").unwrap();
     let s = sim.run().unwrap();
     assert_eq!(s.status, RunStatus::Complete);
-    sim.series.to_csv()
+    sim.series.to_csv().unwrap()
 }
 
 /// Run to `pause` with checkpoints every `every`, then resume from the file in a new
@@ -44,7 +44,7 @@ fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
     let mut second = Simulation::resume(&path).unwrap();
     let rest = second.run().unwrap();
     assert_eq!(rest.status, RunStatus::Complete);
-    second.series.to_csv()
+    second.series.to_csv().unwrap()
 }
 
 #[test]
@@ -98,11 +98,11 @@ fn paused_runs_continue_where_they_stopped() {
     let nan = format!("{:#}", sim.run_until(f64::NAN, &mut |_| {}).unwrap_err());
     assert!(nan.contains("pause time is NaN"), "{nan}");
     assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
-    assert!(sim.series.to_csv() == full);
+    assert!(sim.series.to_csv().unwrap() == full);
     // Once complete, another run would start over from the end state: refused.
     let again = format!("{:#}", sim.run().expect_err("a second run is refused"));
     assert!(again.contains("its run is over (complete)"), "{again}");
-    assert!(sim.series.to_csv() == full);
+    assert!(sim.series.to_csv().unwrap() == full);
 }
 
 #[test]

@@ -16,7 +16,7 @@ fn set(st: &mut State, slot: u32, x: Vec3) {
 
 /// Two 0.1 kg spheres (R = 0.15 m, p = 1e6 N/m) meet head-on at ±1 m/s. A linear penalty on
 /// the reduced mass m/2 makes the contact a half period of `ω = √(2p/m)`: it lasts
-/// `π/ω = 7.025e-4 s` (within 1 %, the bound; velocity Verlet at 1e-6 s resolves it to
+/// `π/ω = 7.025e-4 s` (within 1 %; velocity Verlet at 1e-6 s resolves it to
 /// 0.15 %), and with no damping they part at the speed they met (restitution 1 within 1e-3).
 #[test]
 fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {

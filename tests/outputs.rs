@@ -89,8 +89,9 @@ fn paraview_frames_read_back_with_vtk() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A three-case study run whole, and as shards 1/2 and 2/2 merged: the same table (but the
-/// wall-time column) and bit-identical case series.
+/// A four-case study run whole, and as shards 1/2 and 2/2 merged: the same table (but the
+/// wall-time column) and bit-identical case series. A gravity label with a comma and quotes
+/// survives both as one field.
 #[test]
 fn sweep_shards_merge_into_the_whole_study() {
     let dir = temp("shards");
@@ -101,7 +102,9 @@ fn sweep_shards_merge_into_the_whole_study() {
     std::fs::write(dir.join("pendulum.ron"), scene).unwrap();
     std::fs::write(
         dir.join("study.ron"),
-        r#"Study(name: "shards", scene: "pendulum.ron", axes: [dt([2e-5, 1e-5, 5e-6])])"#,
+        r#"Study(name: "shards", scene: "pendulum.ron", axes: [dt([2e-5, 1e-5]),
+            gravity([NamedGravity("g, \"down\"", uniform(g: (0.0, 0.0, -9.81))),
+                     NamedGravity("g/2", uniform(g: (0.0, 0.0, -4.905)))])])"#,
     )
     .unwrap();
     // A command's success and its error output; one that must pass, one that must not.
@@ -129,19 +132,25 @@ fn sweep_shards_merge_into_the_whole_study() {
     snare(&["merge", "s1", "s2", "--out", "merged"]);
     let table = |name: &str| -> Vec<Vec<String>> {
         let text = std::fs::read_to_string(dir.join(name).join("sweep.csv")).unwrap();
-        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-        let wall = header.iter().position(|h| h.starts_with("wall")).unwrap();
-        text.lines()
-            .map(|l| {
-                let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        let rows: Vec<Vec<String>> = (reader.records())
+            .map(|r| r.unwrap().iter().map(str::to_string).collect())
+            .collect();
+        let wall = rows[0].iter().position(|h| h.starts_with("wall")).unwrap();
+        (rows.into_iter())
+            .map(|mut cells| {
                 cells.remove(wall);
                 cells
             })
             .collect()
     };
     let (whole, merged) = (table("whole"), table("merged"));
-    assert_eq!(whole.len(), 4, "header and three cases");
+    assert_eq!(whole.len(), 5, "header and four cases");
     assert_eq!(whole, merged);
+    assert_eq!(whole[1][2], "g, \"down\"", "{:?}", whole[1]);
+    assert!(whole.iter().all(|row| row.len() == whole[0].len()));
     let manifest = |d: &str| std::fs::read_to_string(dir.join(d).join("sweep.json")).unwrap();
     assert_eq!(
         manifest("whole"),
@@ -149,7 +158,7 @@ fn sweep_shards_merge_into_the_whole_study() {
         "a whole sweep's manifest"
     );
     assert_eq!(table("s1").len(), 3, "cases 0 and 2");
-    for case in ["000", "001", "002"] {
+    for case in ["000", "001", "002", "003"] {
         let read =
             |d: &str| std::fs::read(dir.join(d).join("cases").join(case).join("timeseries.csv"));
         assert!(
@@ -166,7 +175,7 @@ fn sweep_shards_merge_into_the_whole_study() {
     // anything is written, naming the missing case and shard.
     let alone = refused(&["merge", "s1", "--out", "alone"]);
     assert!(
-        alone.contains("no results for case 1 of its 3") && alone.contains("2/2"),
+        alone.contains("no results for case 1, 3 of its 4") && alone.contains("2/2"),
         "{alone}"
     );
     assert!(!dir.join("alone").exists());

@@ -2,7 +2,7 @@
 //!
 //! Tolerances: central differences with step `h = 1e-6·(1 + |e|)` have truncation error
 //! `O(h²) ≈ 1e-12` relative and round-off `≈ 1e-16/h ≈ 1e-10`; an error in any single term of a
-//! Jacobian shows up at `O(1)`. So `1e-6` relative (the bar) separates both cleanly.
+//! Jacobian shows up at `O(1)`. So `1e-6` relative separates both cleanly.
 
 use snare_engine::Vec3;
 use snare_engine::ancf::{
