@@ -1140,7 +1140,10 @@ impl Simulation {
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.
     pub fn write_outputs(&self, dir: &Path, summary: &RunSummary) -> Result<()> {
         write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
-        write_atomic(&dir.join("timeseries.csv"), self.series.to_csv()?.as_bytes())?;
+        write_atomic(
+            &dir.join("timeseries.csv"),
+            self.series.to_csv()?.as_bytes(),
+        )?;
         Ok(())
     }
 }

@@ -500,22 +500,22 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
         let manifest = Manifest::read(dir)?;
         if let Some((m, at)) = &first
             && (&m.study, m.cases, m.shard.1) != (&manifest.study, manifest.cases, manifest.shard.1)
-            {
-                bail!(
-                    "{}: shard {}/{} of study {:?} ({} cases), but {} holds shard {}/{} of \
+        {
+            bail!(
+                "{}: shard {}/{} of study {:?} ({} cases), but {} holds shard {}/{} of \
                      study {:?} ({} cases): shards of different studies or splits",
-                    dir.display(),
-                    manifest.shard.0,
-                    manifest.shard.1,
-                    manifest.study,
-                    manifest.cases,
-                    at.display(),
-                    m.shard.0,
-                    m.shard.1,
-                    m.study,
-                    m.cases
-                );
-            }
+                dir.display(),
+                manifest.shard.0,
+                manifest.shard.1,
+                manifest.study,
+                manifest.cases,
+                at.display(),
+                m.shard.0,
+                m.shard.1,
+                m.study,
+                m.cases
+            );
+        }
         if seen.contains(&manifest.shard.0) {
             bail!(
                 "{}: shard {}/{} is given twice",

@@ -3,6 +3,7 @@
 //! blow-up guard on −1e-49 J of round-off: it must simply run.)
 
 use snare::Simulation;
+use snare::engine::state::State;
 use snare::simulation::RunFailed;
 
 /// A short net-and-debris scene with the given replacements applied to its text.
@@ -28,7 +29,8 @@ fn scene(replace: &[(&str, &str)]) -> String {
 
 /// What a scene came to: a finished run, a stopped run, or a refused scene (with its message).
 enum Outcome {
-    Ran,
+    /// A finished run's warnings.
+    Ran(Vec<String>),
     Stopped(String),
     Refused(String),
 }
@@ -49,7 +51,7 @@ fn outcome(text: &str) -> Outcome {
         Ok(summary) => {
             let json = summary.to_json();
             assert!(!json.contains("NaN") && !json.contains("inf"), "{json}");
-            Outcome::Ran
+            Outcome::Ran(summary.warnings)
         }
         Err(e) => match e.downcast::<RunFailed>() {
             Ok(f) => Outcome::Stopped(f.message),
@@ -58,94 +60,134 @@ fn outcome(text: &str) -> Outcome {
     }
 }
 
-/// `(what, text replacements, what the message must name if refused or stopped)`.
-type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], &'a str);
+/// What a case must come to: a run that finishes (with no warning, or one naming the text), or
+/// a scene refused before it runs with a message naming the text.
+#[derive(Debug, Clone, Copy)]
+enum Expect<'a> {
+    Runs(Option<&'a str>),
+    Refused(&'a str),
+}
+
+/// `(what, text replacements, what it must come to)`.
+type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], Expect<'a>);
 
 #[test]
 fn extreme_scenes_end_in_a_result_or_a_clear_error() {
+    use Expect::{Refused, Runs};
     let cases: &[Case] = &[
         (
             "penalty 1e12 N/m",
             &[("penalty: 1e6", "penalty: 1e12")],
-            "dt",
+            Refused("contact.penalty = 1e12 N/m"),
         ),
         (
             "thread diameter 1e-6 m",
             &[("diameter: 0.001", "diameter: 1e-6")],
-            "dt",
+            Refused("explicit stability limit of penalty contact"),
         ),
         (
             "thread diameter 0.1 m",
             &[("diameter: 0.001", "diameter: 0.1")],
-            "dt",
+            Runs(None),
         ),
-        ("E = 1e3 Pa", &[("young: 131e9", "young: 1e3")], "dt"),
+        ("E = 1e3 Pa", &[("young: 131e9", "young: 1e3")], Runs(None)),
         (
             "E = 1e13 Pa",
             &[("young: 131e9", "young: 1e13")],
-            "solver.dt",
+            Refused("Use solver.dt <="),
         ),
         (
             "shooting speed 0",
             &[("speed: 21.0", "speed: 0.0")],
-            "never stopped",
+            Runs(None),
         ),
         (
             "shooting speed 2 km/s",
             &[("speed: 21.0", "speed: 2000.0")],
-            "dt",
+            Runs(Some("tunnelling risk")),
         ),
         (
             "one element per thread",
             &[("mesh: 0.5", "mesh: 2.0")],
-            "dt",
+            Runs(None),
         ),
         (
             "coincident particles",
             &[("spacing: 0.35", "spacing: 0.0")],
-            "debris.cloud.spacing",
+            Refused("debris.cloud.spacing"),
         ),
         (
             "a particle starting inside the net",
             &[("distance: 0.5", "distance: 0.0")],
-            "starts touching thread",
+            Refused("starts touching thread"),
         ),
         (
             "zero-mass bullets",
             &[("mass: 0.3", "mass: 0.0")],
-            "net.bullets.mass",
+            Refused("net.bullets.mass"),
         ),
-        ("NaN step", &[("dt: 5e-6", "dt: NaN")], "solver.dt"),
+        ("NaN step", &[("dt: 5e-6", "dt: NaN")], Refused("solver.dt")),
         (
             "negative radius",
             &[("cloud:", "radius: -0.1, cloud:")],
-            "debris.radius",
+            Refused("debris.radius"),
         ),
     ];
-    for (what, replace, names) in cases {
-        match outcome(&scene(replace)) {
-            Outcome::Ran => println!("{what}: ran"),
-            Outcome::Stopped(m) | Outcome::Refused(m) => {
+    for (what, replace, expect) in cases {
+        match (outcome(&scene(replace)), *expect) {
+            (Outcome::Ran(warnings), Runs(warns)) => {
+                println!("{what}: ran {warnings:?}");
+                match warns {
+                    None => assert!(warnings.is_empty(), "{what}: {warnings:?}"),
+                    Some(w) => assert!(
+                        warnings.iter().any(|m| m.contains(w)),
+                        "{what}: a warning must name {w:?}: {warnings:?}"
+                    ),
+                }
+            }
+            (Outcome::Refused(m), Refused(names)) => {
                 println!("{what}: {m}");
                 assert!(
                     m.contains(names),
                     "{what}: the message must name {names:?}: {m}"
                 );
             }
+            (Outcome::Ran(w), e) => panic!("{what}: ran ({w:?}), expected {e:?}"),
+            (Outcome::Stopped(m) | Outcome::Refused(m), e) => {
+                panic!("{what}: {m}, expected {e:?}")
+            }
         }
     }
 }
 
-/// 1,000 elements per thread: built, estimated and stepped (a few steps), finite.
+/// 1,000 elements per thread (the paper's thread, 1 cm elements): built, its critical step
+/// estimated at the chain's `2/(9.6 c/l)` (within 25 %, as in `tests/stability.rs`), and
+/// stepped: a straight thread moving sideways at 1 m/s stays a rigid translation (every
+/// velocity 1 m/s along y to 1e-8: the round-off of coordinates up to 10 m, ~2e-15 m, is a
+/// strain of 2e-13 on 1 cm, 2e-8 N at `EA ≈ 1e5 N` on a 1.1e-5 kg node, 2e-9 m/s in 1e-6 s;
+/// and every node 1e-6 m over after ten steps of 1e-7 s, to 1e-12).
 #[test]
 fn a_thousand_elements_per_thread_runs() {
     let text = r#"Scene(
         name: "long",
+        thread: ThreadModel(section: circular(young: 131e9, diameter: 0.001, density: 1440.0)),
         threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (10.0, 0.0, 0.0), elements: 1000, velocity: (0.0, 1.0, 0.0))],
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-7, duration: 1e-6)),
     )"#;
-    match outcome(text) {
-        Outcome::Ran => {}
-        Outcome::Stopped(m) | Outcome::Refused(m) => panic!("{m}"),
+    let mut sim = Simulation::from_ron_str(text, "long").unwrap();
+    let dt = sim.critical.unwrap().dt;
+    let rule = 2.0 / (9.6 * (131e9f64 / 1440.0).sqrt() / 0.01);
+    assert!((dt / rule - 1.0).abs() < 0.25, "{dt:e} against {rule:e}");
+    let y0: Vec<f64> = sim.state.q.iter().skip(1).step_by(3).copied().collect();
+    let summary = sim.run().unwrap();
+    assert_eq!(summary.steps, 10);
+    let st = &sim.state;
+    for s in st.thread_slots(snare::engine::state::SlotKind::Position) {
+        let (v, y) = (State::slot(&st.v, s), State::slot(&st.q, s).y);
+        assert!(
+            (v - snare::engine::Vec3::Y).length() < 1e-8,
+            "slot {s}: {v}"
+        );
+        assert!((y - y0[s as usize] - 1e-6).abs() < 1e-12, "slot {s}: {y}");
     }
 }

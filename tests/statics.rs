@@ -40,14 +40,55 @@ fn axial_tip_load_matches_green_strain_closed_form() {
     }
 }
 
+/// The slack law against the full law on a uniformly stretched and a uniformly compressed
+/// thread (positions and gradients scaled by `s` along x, so `ε = (s² − 1)/2` everywhere):
+/// stretched, both store `EA ε² L/2` (to 1e-12) and meet the tip-load closed form as above;
+/// compressed, the full law stores the same and pushes, the slack law stores nothing (exactly
+/// 0) and exerts no force (below 1e-20 N: the bending force of the straight thread's round-off
+/// curvature).
 #[test]
-fn slack_law_carries_tension_like_the_full_law() {
-    let mut a = Simulation::from_ron_str(&axial_scene(100.0, 15.0, 4, "full"), "a").unwrap();
-    let mut b = Simulation::from_ron_str(&axial_scene(100.0, 15.0, 4, "slack"), "b").unwrap();
-    let (ra, rb) = (a.run().unwrap(), b.run().unwrap());
-    assert!(
-        (ra.loaded_nodes[0].displacement[0] - rb.loaded_nodes[0].displacement[0]).abs() < 1e-12
-    );
+fn slack_law_carries_tension_like_the_full_law_and_no_compression() {
+    let (ea, length) = (100.0, 2.0);
+    for law in ["full", "slack"] {
+        let mut sim = Simulation::from_ron_str(&axial_scene(ea, 15.0, 4, law), law).unwrap();
+        for stretch in [1.01, 0.99] {
+            let mut st = sim.state.clone();
+            for x in st.q.iter_mut().step_by(3) {
+                *x *= stretch;
+            }
+            let mut r = vec![0.0; st.n_dofs()];
+            let en = sim.assembler.residual(&st, 0.0, &mut r, None);
+            let strain: f64 = 0.5 * (stretch * stretch - 1.0);
+            let stored = 0.5 * ea * strain * strain * length;
+            let force = r.iter().map(|f| f.abs()).fold(0.0, f64::max);
+            println!(
+                "{law}, s = {stretch}: U = {} (EA ε² L/2 = {stored}), |r| = {force}",
+                en.axial
+            );
+            if law == "slack" && stretch < 1.0 {
+                assert_eq!(en.axial, 0.0, "{law}: compression");
+                assert!(force < 1e-20, "{law}: compression pushes {force}");
+            } else {
+                assert!(
+                    (en.axial - stored).abs() < 1e-12 * stored,
+                    "{law}, s = {stretch}"
+                );
+                assert!(
+                    force > 0.1 * ea * strain.abs(),
+                    "{law}, s = {stretch}: {force}"
+                );
+            }
+        }
+        let d = sim.run().unwrap().loaded_nodes[0].displacement[0];
+        let mut s: f64 = 1.0;
+        for _ in 0..50 {
+            s -= (0.5 * ea * (s * s * s - s) - 15.0) / (0.5 * ea * (3.0 * s * s - 1.0));
+        }
+        assert!(
+            (d - (s - 1.0) * length).abs() < 1e-10 * (s - 1.0) * length,
+            "{law}: {d}"
+        );
+    }
 }
 
 /// `1ₓᵀ M 1ₓ = ρA L` (a translation field) and `1ₓᵀ M q = ∫ ρA x dx = ρA L²/2` for a straight

@@ -41,6 +41,12 @@
 //! tail, kept so that `e` is the closed form's). Its Jacobians: `C = c S̃ᵀ n nᵀ S̃` and
 //! `K = (c/d) S̃ᵀ (n (P Δv)ᵀ + ġ P) S̃`, `P = I − n nᵀ`, plus, at an interior closest point,
 //! its motion `−(∂R/∂ξ) bᵀ/φ_xx`.
+//!
+//! Friction (`contact.friction: μ`, beyond the paper): each contact spring also gets the
+//! regularized Coulomb force of [`crate::friction`] on the slip of the thread point against the
+//! sphere, weighed onto the element's slots by `S̃` like the spring; its position Jacobian at an
+//! interior closest point adds the same motion term, with `∂R/∂ξ` from `∂u/∂ξ = r_x` and
+//! `∂Δv/∂ξ = v_x`.
 
 use crate::broadphase::{Broadphase, bounds, control_points};
 use crate::friction::Friction;
