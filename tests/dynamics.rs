@@ -89,7 +89,7 @@ const BAR: &str = r#"Scene(
 
 /// Fixed–free bar, c = √(EA/ρA) = 1000 m/s, L = 1 m: first frequency c/(4L) = 250 Hz. Started
 /// in its first mode shape (velocity v₀ sin(πx/2L), tiny, so the response is linear), the tip
-/// crosses zero every half period. Tolerance 1 % (the issue's); 20 cubic elements are within
+/// crosses zero every half period. Tolerance 1 %; 20 cubic elements are within
 /// 1e-4 of it, a wrong mass or stiffness term is off by far more.
 #[test]
 fn fixed_free_bar_first_frequency_is_c_over_4l() {

@@ -1,7 +1,8 @@
 //! Large-deflection cantilever under a dead tip load against the elastica (Mattiasson 1981),
-//! solved as the `scenes/cantilever.ron` scene with the load and mesh varied.
+//! solved as the `scenes/cantilever.ron` scene with the load and mesh varied; and each bending
+//! law's energy on a stretched circular arc against its closed form.
 //!
-//! Tolerance 0.5 % (the issue's bar) at 16 elements: the discretization error of 16 cubic
+//! Tolerance 0.5 % at 16 elements: the discretization error of 16 cubic
 //! elements is ~1e-4, axial extensibility at EA/(EI/L²) = 1e6 adds ~P/EA = 1e-5; a wrong
 //! bending or axial term moves the tip by percents.
 
@@ -88,4 +89,65 @@ fn tip_bullet_under_uniform_gravity_equals_the_dead_load() {
         (w - 0.81061).abs() < 5e-3 * 0.81061 && (u - 0.55500).abs() < 5e-3 * 0.555,
         "w/L {w}, u/L {u}"
     );
+}
+
+/// Each bending law's energy on a stretched circular arc against its closed form. The thread
+/// (length L = 2 m, EI = 1) is laid on the circle of radius R = 0.7 m with the stretch
+/// `g(x) = |r_x| = a + 2bx` growing from 1 to 1.1 along it: `r(x) = R (sin φ, 1 − cos φ, 0)`,
+/// `φ = (a x + b x²)/R`, so `r_xx = 2b t + (g²/R) n`. The laws' curvatures are then
+/// `κ² = 4b² + g⁴/R²` (linear), `g⁴/R²` (paper: the part normal to the tangent) and
+/// `κ = 1/R` (exact), and `U_b = (EI/2) ∫ κ² dx`. Nodes and gradients are set on the curve; the
+/// Hermite interpolation's energy error falls as the fourth power of the element length
+/// (measured 1.8e-6, 1.1e-7, 6.9e-9 for linear at 16, 32, 64 elements; at least 10× a
+/// halving is asserted) to below 1e-7 at 64 elements, where linear and paper differ by 1e-3
+/// (the `4b²` term) and a wrong power of R (0.7) or of the stretch (up to 1.46 in g⁴) by tens of
+/// percent.
+#[test]
+fn each_bending_law_meets_its_closed_form_on_a_stretched_arc() {
+    let (length, radius, a) = (2.0, 0.7, 1.0);
+    let b = 0.1 / (2.0 * length);
+    let g = |x: f64| a + 2.0 * b * x;
+    let phi = |x: f64| (a * x + b * x * x) / radius;
+    let point = |x: f64| Vec3::new(phi(x).sin(), 1.0 - phi(x).cos(), 0.0) * radius;
+    let gradient = |x: f64| Vec3::new(phi(x).cos(), phi(x).sin(), 0.0) * g(x);
+    // ∫ g⁴ dx = [g⁵/(10 b)] from 0 to L.
+    let g4 = (g(length).powi(5) - g(0.0).powi(5)) / (10.0 * b);
+    let r2 = radius * radius;
+    for (law, exact) in [
+        ("linear", 0.5 * (4.0 * b * b * length + g4 / r2)),
+        ("paper", 0.5 * g4 / r2),
+        ("exact", 0.5 * length / r2),
+    ] {
+        let mut errors = vec![];
+        for n in [16, 32, 64] {
+            let text = format!(
+                r#"Scene(
+                name: "arc",
+                thread: ThreadModel(section: properties(ea: 1e3, ei: 1.0, rho_a: 1.0), bending: {law}),
+                threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: ({length:?}, 0.0, 0.0), elements: {n})],
+                solver: static(StaticSolver()),
+            )"#
+            );
+            let mut sim = Simulation::from_ron_str(&text, "arc").unwrap();
+            let st = &mut sim.state;
+            let l = length / n as f64;
+            for (e, slots) in st.elements.slots.clone().iter().enumerate() {
+                for (node, x) in [(0, e as f64 * l), (2, (e + 1) as f64 * l)] {
+                    for (slot, value) in [(slots[node], point(x)), (slots[node + 1], gradient(x))] {
+                        let i = 3 * slot as usize;
+                        st.q[i..i + 3].copy_from_slice(&value.to_array());
+                    }
+                }
+            }
+            let mut r = vec![0.0; sim.state.n_dofs()];
+            let en = sim.assembler.residual(&sim.state, 0.0, &mut r, None);
+            errors.push((en.bending - exact).abs() / exact);
+        }
+        println!("{law}: U_b closed form {exact:.6} J, relative errors at 16/32/64: {errors:?}");
+        assert!(errors[2] < 1e-7, "{law}: {errors:?}");
+        assert!(
+            errors.windows(2).all(|e| e[1] < 0.1 * e[0]),
+            "{law} converges: {errors:?}"
+        );
+    }
 }
