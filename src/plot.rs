@@ -1,11 +1,17 @@
 //! PNG line plots (plotters, bitmap backend). Text is drawn with DejaVu Sans embedded in the
 //! binary (the `dejavu` crate), so a plot looks the same on a machine without system fonts.
-//! Files are written atomically.
+//! Files are written atomically. Built without the `plot` feature, the plots are described but
+//! not drawn: [`LinePlot::write_png`] writes nothing.
 
+#[cfg(feature = "plot")]
 use crate::output::write_atomic_with;
-use anyhow::{Result, anyhow};
+use anyhow::Result;
+#[cfg(feature = "plot")]
+use anyhow::anyhow;
+#[cfg(feature = "plot")]
 use plotters::prelude::*;
 use std::path::Path;
+#[cfg(feature = "plot")]
 use std::sync::Once;
 
 /// One named curve.
@@ -35,6 +41,7 @@ pub struct LinePlot {
 }
 
 /// Make the embedded DejaVu Sans the `sans-serif` family (once per process).
+#[cfg(feature = "plot")]
 pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -47,6 +54,7 @@ pub(crate) fn register_font() {
     });
 }
 
+#[cfg(feature = "plot")]
 fn range(values: impl Iterator<Item = f64> + Clone, log: bool) -> (f64, f64) {
     let finite = values.filter(|v| v.is_finite() && (!log || *v > 0.0));
     let lo = finite.clone().fold(f64::INFINITY, f64::min);
@@ -62,6 +70,7 @@ fn range(values: impl Iterator<Item = f64> + Clone, log: bool) -> (f64, f64) {
     }
 }
 
+#[cfg(feature = "plot")]
 const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -79,12 +88,21 @@ impl LinePlot {
         LinePlot { title, ..self }
     }
 
-    /// Draw into `path` (PNG, 900×600).
+    /// Draw into `path` (PNG, 900×600); nothing without the `plot` feature.
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        register_font();
-        write_atomic_with(path, |tmp| self.draw(tmp).map_err(|e| anyhow!("plot: {e}")))
+        #[cfg(feature = "plot")]
+        {
+            register_font();
+            write_atomic_with(path, |tmp| self.draw(tmp).map_err(|e| anyhow!("plot: {e}")))
+        }
+        #[cfg(not(feature = "plot"))]
+        {
+            let _ = path;
+            Ok(())
+        }
     }
 
+    #[cfg(feature = "plot")]
     fn draw(&self, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
         root.fill(&WHITE)?;

@@ -6,8 +6,12 @@
 //! along the net's second axis, where the travel is the vertical and a sphere leaving the net
 //! is seen leaving.
 
+#[cfg(feature = "plot")]
 use crate::output::write_atomic_with;
-use anyhow::{Result, anyhow};
+use anyhow::Result;
+#[cfg(feature = "plot")]
+use anyhow::anyhow;
+#[cfg(feature = "plot")]
 use plotters::prelude::*;
 use snare_engine::Vec3;
 use snare_engine::ancf::Shape;
@@ -129,6 +133,7 @@ pub enum View {
     Side,
 }
 
+#[cfg(feature = "plot")]
 impl View {
     fn project(self, x: Vec3, (e1, e2, d): (Vec3, Vec3, Vec3)) -> (f64, f64) {
         match self {
@@ -149,7 +154,7 @@ impl View {
 }
 
 /// Render `shots` as a grid of panels (3 per row) into `path`, seen along the axes
-/// `(e₁, e₂, d)` in `view`.
+/// `(e₁, e₂, d)` in `view`; nothing without the `plot` feature.
 pub fn render(
     shots: &[Snapshot],
     axes: (Vec3, Vec3, Vec3),
@@ -157,13 +162,22 @@ pub fn render(
     title: &str,
     path: &Path,
 ) -> Result<()> {
-    crate::plot::register_font();
-    write_atomic_with(path, |tmp| {
-        draw(shots, axes, view, title, tmp).map_err(|e| anyhow!("snapshot: {e}"))
-    })
+    #[cfg(feature = "plot")]
+    {
+        crate::plot::register_font();
+        write_atomic_with(path, |tmp| {
+            draw(shots, axes, view, title, tmp).map_err(|e| anyhow!("snapshot: {e}"))
+        })
+    }
+    #[cfg(not(feature = "plot"))]
+    {
+        let _ = (shots, axes, view, title, path);
+        Ok(())
+    }
 }
 
 /// The colour of tension `t` on a scale to `top` (N): blue when slack, through green, to red.
+#[cfg(feature = "plot")]
 fn tension_colour(t: f64, top: f64) -> RGBColor {
     let u = if top > 0.0 {
         (t / top).clamp(0.0, 1.0)
@@ -184,6 +198,7 @@ fn tension_colour(t: f64, top: f64) -> RGBColor {
     }
 }
 
+#[cfg(feature = "plot")]
 fn draw(
     shots: &[Snapshot],
     axes: (Vec3, Vec3, Vec3),

@@ -1,12 +1,22 @@
-//! The embedding example runs and checks its own result; determinism of a run does not depend
-//! on the number of rayon threads.
+//! The embedding example runs against the library alone (no default features) and checks its
+//! own result; the library alone depends on no command-line or plotting crate; determinism of
+//! a run does not depend on the number of rayon threads.
 
 use std::process::Command;
 
+/// `cargo run --example embed` with `--no-default-features`: the library without the `cli`
+/// and `plot` features is what an embedder compiles (`snare = { default-features = false }`).
 #[test]
-fn the_embedding_example_runs() {
+fn the_embedding_example_runs_on_the_library_alone() {
     let out = Command::new(env!("CARGO"))
-        .args(["run", "--release", "--quiet", "--example", "embed"])
+        .args([
+            "run",
+            "--release",
+            "--quiet",
+            "--no-default-features",
+            "--example",
+            "embed",
+        ])
         .output()
         .unwrap();
     assert!(
@@ -16,6 +26,29 @@ fn the_embedding_example_runs() {
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("tip lowest z"), "{stdout}");
+}
+
+/// The library's dependency graph without default features holds none of the binary's or the
+/// plots' crates.
+#[test]
+fn the_library_alone_compiles_no_cli_or_plot_crates() {
+    let tree = |features: &[&str]| {
+        let mut args = vec!["tree", "-p", "snare", "-e", "normal", "--prefix", "none"];
+        args.extend_from_slice(features);
+        let out = Command::new(env!("CARGO")).args(&args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let crates = ["clap ", "indicatif ", "ctrlc ", "plotters ", "dejavu "];
+    let (alone, full) = (tree(&["--no-default-features"]), tree(&[]));
+    for c in crates {
+        assert!(!alone.contains(c), "{c}in the library alone:\n{alone}");
+        assert!(full.contains(c), "{c}not in the default build");
+    }
 }
 
 /// The same scene with 1 and 2 rayon threads gives bit-identical time series (the capture
