@@ -22,7 +22,8 @@ use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
 use snare_engine::scene::{
-    Cloud, Fold, Jitter, Scene, Solver, ThreadContactModel, ThreadKind, load_scene_file, parse_ron,
+    Cloud, Fold, Integrator, Jitter, Scene, Solver, ThreadContactModel, ThreadKind,
+    load_scene_file, parse_ron,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -62,6 +63,8 @@ pub enum Axis {
     Gravity(Vec<NamedGravity>),
     /// `solver.dt` (s).
     Dt(Vec<f64>),
+    /// `solver.integrator`.
+    Integrator(Vec<Integrator>),
     /// `thread.model`.
     ThreadModel(Vec<ThreadKind>),
     /// `debris.cloud.distance` of a lattice cloud (m).
@@ -98,6 +101,7 @@ impl Axis {
             Axis::ThreadContact(_) => "thread_contact",
             Axis::Restitution(_) => "restitution",
             Axis::Friction(_) => "friction",
+            Axis::Integrator(_) => "integrator",
             Axis::ElementsPerCell(_) => "elements_per_cell",
             Axis::Seed(_) => "seed",
         }
@@ -118,6 +122,7 @@ impl Axis {
             | Axis::Restitution(v)
             | Axis::Friction(v)
             | Axis::CloudDistance(v) => v.len(),
+            Axis::Integrator(v) => v.len(),
         }
     }
 
@@ -181,6 +186,18 @@ impl Axis {
             Axis::Friction(v) => {
                 scene.contact.friction = v[i];
                 format!("{}", v[i])
+            }
+            Axis::Integrator(v) => {
+                let Solver::Dynamic(d) = &mut scene.solver else {
+                    bail!("integrator needs a dynamic scene");
+                };
+                d.integrator = v[i];
+                match v[i] {
+                    Integrator::GeneralizedAlpha { rho_inf } => {
+                        format!("generalized_alpha rho_inf={rho_inf}")
+                    }
+                    other => other.name().to_string(),
+                }
             }
             Axis::ElementsPerCell(n) => {
                 let net = scene
