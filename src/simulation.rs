@@ -38,7 +38,9 @@ use std::time::Instant;
 pub struct Simulation {
     /// The validated scene.
     pub scene: Scene,
-    /// The hecs world the state was packed from.
+    /// The hecs world the state was packed from, written back at every sample and at the end
+    /// of a run ([`State::write_back`]): query a node's, bullet's or sphere's `Position` and
+    /// `Velocity` by its entity.
     pub world: snare_engine::hecs::World,
     /// The packed state (read it; the systems write it).
     pub state: State,
@@ -650,6 +652,7 @@ impl Simulation {
                 let solving = self.assembler.timers.around();
                 let rep = solve_static(&mut self.state, &mut self.assembler, &params);
                 self.assembler.timers.stop_around(Stage::Integrate, solving);
+                self.state.write_back(&mut self.world);
                 self.ended = Some(if rep.is_ok() {
                     RunStatus::Complete
                 } else {
@@ -882,6 +885,7 @@ impl Simulation {
             // Keep the run in memory so that the next call continues it.
             self.resume = Some(Box::new(self.checkpoint(&run, &stepper, start)));
         }
+        self.state.write_back(&mut self.world);
         Ok(self.report(&run, &stepper, status, failure))
     }
 
@@ -1036,6 +1040,7 @@ impl Simulation {
             f.observe(&self.state, info.dt)?;
             self.assembler.timers.stop(Stage::Output, written);
         }
+        self.state.write_back(&mut self.world);
         observer(&Sample {
             state: &self.state,
             row: &row,

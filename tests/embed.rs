@@ -111,3 +111,38 @@ fn same_on_one_and_two_threads(name: &str, contact: &str) {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The hecs world is the live view of the model: after a run (and at every sample) each
+/// node's, bullet's and sphere's `Position` and `Velocity` are those of the packed state, to
+/// the bit, queried by entity; a sphere keeps its id.
+#[test]
+fn the_world_holds_the_state_after_a_run() {
+    use snare::engine::components::{Particle, Position, Velocity};
+    let mut sim = snare::Simulation::from_file("scenes/throw.ron".as_ref()).unwrap();
+    let before: Vec<_> = sim.state.q.clone();
+    let mut seen = 0;
+    sim.run_with(&mut |s| seen += usize::from(s.state.time > 0.0))
+        .unwrap();
+    assert!(seen > 0 && sim.state.q != before, "it moved");
+    let st = &sim.state;
+    for (s, &e) in st.slot_entity.iter().enumerate() {
+        if st.slot_kind[s] != snare::engine::state::SlotKind::Position {
+            continue;
+        }
+        let x = sim.world.get::<&Position>(e).unwrap().0;
+        let v = sim.world.get::<&Velocity>(e).unwrap().0;
+        let slot = snare::engine::state::State::slot;
+        assert_eq!(
+            (x, v),
+            (slot(&st.q, s as u32), slot(&st.v, s as u32)),
+            "slot {s}"
+        );
+    }
+    for (k, &s) in st.particles.slots.iter().enumerate() {
+        let e = st.slot_entity[s as usize];
+        assert_eq!(
+            sim.world.get::<&Particle>(e).unwrap().id,
+            st.particles.id[k]
+        );
+    }
+}

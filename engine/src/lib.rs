@@ -3,11 +3,17 @@
 //! Everything that describes a simulation and the element math that turns a configuration into
 //! forces, lives here; the order in which that math is applied lives in `snare-systems`.
 //!
-//! Data flows one way (see `ARCHITECTURE.md` of the project):
+//! Data flows one way:
 //!
 //! ```text
 //! scene.ron ─load+validate─▶ Scene ─build─▶ hecs World ─pack─▶ State (structure of arrays)
+//!                                               ▲                 │
+//!                                               └── write_back ───┘ (each sample, the end)
 //! ```
+//!
+//! The systems run over the [`state::State`] only; the world is written back from it at every
+//! sample and at the end of a run ([`state::State::write_back`]), so what is not a hot loop (an
+//! embedder, an observer) can read a node, a bullet or a sphere by its entity.
 //!
 //! * [`scene`]: the serde schema of a scene file, RON loading with spans, and validation.
 //! * [`components`] and [`build`]: the hecs entities (nodes, gradient slots, cable elements,

@@ -95,7 +95,7 @@ pub struct State {
     pub lumped_mass: Vec<Real>,
     /// What each slot is.
     pub slot_kind: Vec<SlotKind>,
-    /// The entity each slot came from (for diagnostics and write-back).
+    /// The entity each slot came from ([`State::write_back`]).
     pub slot_entity: Vec<Entity>,
     /// Element connectivity.
     pub elements: Elements,
@@ -250,6 +250,52 @@ impl State {
             st.particles.id.push(p.id);
         }
         st
+    }
+
+    /// Write the coordinates and velocities back to the entities they were packed from: a
+    /// node's, bullet's or sphere's [`Position`] and [`Velocity`], a gradient's [`Gradient`] and
+    /// [`GradientRate`] (the rates added where the world had none). The world is then the
+    /// live view of the model for what is not a hot loop: an embedder or an observer reads a
+    /// node or a sphere by its entity, and sphere ids, threads and their node lists survive
+    /// packing there. The hot loops never read it.
+    pub fn write_back(&self, world: &mut World) {
+        for (s, &e) in self.slot_entity.iter().enumerate() {
+            let (x, v) = (Self::slot(&self.q, s as u32), Self::slot(&self.v, s as u32));
+            let missing = match self.slot_kind[s] {
+                SlotKind::Position => {
+                    if let Ok(mut p) = world.get::<&mut Position>(e) {
+                        p.0 = x;
+                    }
+                    match world.get::<&mut Velocity>(e) {
+                        Ok(mut w) => {
+                            w.0 = v;
+                            false
+                        }
+                        Err(_) => true,
+                    }
+                }
+                SlotKind::Gradient => {
+                    if let Ok(mut g) = world.get::<&mut Gradient>(e) {
+                        g.0 = x;
+                    }
+                    match world.get::<&mut GradientRate>(e) {
+                        Ok(mut w) => {
+                            w.0 = v;
+                            false
+                        }
+                        Err(_) => true,
+                    }
+                }
+            };
+            // First write-back only: the entity moves to the archetype with a rate.
+            if missing {
+                let inserted = match self.slot_kind[s] {
+                    SlotKind::Position => world.insert_one(e, Velocity(v)),
+                    SlotKind::Gradient => world.insert_one(e, GradientRate(v)),
+                };
+                debug_assert!(inserted.is_ok(), "a packed slot's entity is alive");
+            }
+        }
     }
 
     /// This state without its spheres. They take the last slots, so every other slot keeps its
