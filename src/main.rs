@@ -317,6 +317,8 @@ fn main() -> ExitCode {
                 if let Some(note) = sim.step_note() {
                     println!("{note}");
                 }
+                let stages = sim.assembler.schedule.stages().iter().map(|s| s.name());
+                println!("schedule: {}", stages.collect::<Vec<_>>().join(" → "));
                 ExitCode::SUCCESS
             }
             Err(e) => {

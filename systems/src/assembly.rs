@@ -235,6 +235,61 @@ impl Assembler {
             }
         }
         let mut en = Energies::default();
+        // The stages in the schedule's order ([`Stage::ALL`], only those the scene needs): the
+        // force stages add into `r` in turn, so that order is also the order of the sums.
+        // Only a scheduled stage is timed (two clock reads a call are a few per cent of a
+        // small cloud's step).
+        for stage in Stage::ALL {
+            if !self.schedule.has(stage) {
+                continue;
+            }
+            match stage {
+                Stage::Broadphase => {
+                    if let Some(c) = self.contact.as_mut() {
+                        self.timers.time(stage, || c.broadphase.update(st));
+                    }
+                }
+                Stage::Narrowphase => {
+                    if let Some(c) = self.contact.as_mut() {
+                        self.timers.time(stage, || c.narrowphase(st));
+                    }
+                }
+                Stage::ElementForces => self.element_stage(st, r, &mut jac, &mut en),
+                Stage::SpringForces => self.spring_stage(st, r, &mut jac, &mut en),
+                Stage::Gravity => self.gravity_stage(st, lambda, r, &mut jac, &mut en),
+                Stage::ContactForces => self.contact_stage(st, r, &mut jac, &mut en),
+                Stage::Loads => {
+                    self.timers.time(Stage::Loads, || {
+                        for (i, &f) in st.load.iter().enumerate() {
+                            r[i] -= lambda * f;
+                            en.load -= lambda * f * st.q[i];
+                        }
+                    });
+                }
+                Stage::Solve | Stage::Integrate | Stage::Observe | Stage::Output => {}
+            }
+        }
+        for &i in &self.fixed {
+            r[i as usize] = 0.0;
+        }
+        if let Some(j) = jac.as_mut() {
+            self.pattern.apply_fixed(j.stiffness, 1.0);
+            if let Some(c) = j.damping.as_deref_mut() {
+                self.pattern.apply_fixed(c, 0.0);
+            }
+        }
+        en
+    }
+
+    /// The element stage: every cable element's internal forces (and Jacobians), evaluated in
+    /// parallel and summed in element order.
+    fn element_stage(
+        &mut self,
+        st: &State,
+        r: &mut [Real],
+        jac: &mut Option<Jacobians<'_>>,
+        en: &mut Energies,
+    ) {
         let want = jac.is_some();
         let pattern = &self.pattern;
         let outputs = &mut self.outputs;
@@ -245,108 +300,122 @@ impl Assembler {
                 .resize_with(outputs.len(), ElementJacobian::default);
         }
         let jacobians = &mut self.jacobians;
-        // Only a scheduled stage is timed (two clock reads a call are a few per cent of a
-        // small cloud's step).
-        if self.schedule.has(Stage::ElementForces) {
-            self.timers.time(Stage::ElementForces, || {
-                // Elements are independent: evaluate them in parallel (rayon), then sum in element
-                // order on one thread, so the result is the same bits whatever the thread count.
-                // Work stealing, not `par`'s blocks: the outputs are summed on this thread
-                // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
-                // stealing's 1.93 s.
-                type Both<'a> = (&'a mut ElementForces, &'a mut ElementJacobian);
-                let evaluate = |(el, (out, jac)): (usize, Both<'_>)| {
+        self.timers.time(Stage::ElementForces, || {
+            // Elements are independent: evaluate them in parallel (rayon), then sum in element
+            // order on one thread, so the result is the same bits whatever the thread count.
+            // Work stealing, not `par`'s blocks: the outputs are summed on this thread
+            // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
+            // stealing's 1.93 s.
+            type Both<'a> = (&'a mut ElementForces, &'a mut ElementJacobian);
+            let evaluate = |(el, (out, jac)): (usize, Both<'_>)| {
+                let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                let e = st.gather(&st.q, el);
+                let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
+                element_forces(&kind.cable, &e, edot.as_ref(), out, Some(jac));
+            };
+            // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
+            // the same bits as one at a time), split where the kind changes (elements of a
+            // thread share one, so a four spans two kinds only at a thread's end).
+            let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
+                let first = LANES * four;
+                let kinds = &st.elements.kind[first..first + outs.len()];
+                let mut at = 0;
+                let (mut e, mut edot) = ([Coords::default(); LANES], [Coords::default(); LANES]);
+                for run in kinds.chunk_by(|a, b| a == b) {
+                    let (n, els) = (run.len(), first + at);
+                    let cable = &st.element_kinds[run[0] as usize].cable;
+                    gather_lanes(st, &st.q, els..els + n, &mut e);
+                    let damped = cable.damping > 0.0;
+                    if damped {
+                        gather_lanes(st, &st.v, els..els + n, &mut edot);
+                    }
+                    let edot = damped.then_some(&edot[..n]);
+                    element_forces_lanes(cable, &e[..n], edot, &mut outs[at..at + n]);
+                    at += n;
+                }
+            };
+            let parallel = outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1;
+            match (want, parallel) {
+                (true, true) => (outputs.par_iter_mut().zip(jacobians.par_iter_mut()))
+                    .enumerate()
+                    .with_min_len(PARALLEL_ELEMENTS / 2)
+                    .for_each(evaluate),
+                (true, false) => (outputs.iter_mut().zip(jacobians.iter_mut()))
+                    .enumerate()
+                    .for_each(evaluate),
+                (false, true) => outputs
+                    .par_chunks_mut(LANES)
+                    .enumerate()
+                    .with_min_len(PARALLEL_ELEMENTS / 2 / LANES)
+                    .for_each(evaluate_four),
+                (false, false) => outputs
+                    .chunks_mut(LANES)
+                    .enumerate()
+                    .for_each(evaluate_four),
+            }
+            for (el, out) in outputs.iter().enumerate() {
+                en.axial += out.axial_energy;
+                en.bending += out.bending_energy;
+                en.max_tension = en.max_tension.max(out.max_tension);
+                en.dissipation += out.dissipation;
+                scatter(r, &st.elements.slots[el], &out.force, 1.0);
+                if let Some(j) = jac.as_mut() {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                    let e = st.gather(&st.q, el);
-                    let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
-                    element_forces(&kind.cable, &e, edot.as_ref(), out, Some(jac));
-                };
-                // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
-                // the same bits as one at a time), split where the kind changes (elements of a
-                // thread share one, so a four spans two kinds only at a thread's end).
-                let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
-                    let first = LANES * four;
-                    let kinds = &st.elements.kind[first..first + outs.len()];
-                    let mut at = 0;
-                    let (mut e, mut edot) =
-                        ([Coords::default(); LANES], [Coords::default(); LANES]);
-                    for run in kinds.chunk_by(|a, b| a == b) {
-                        let (n, els) = (run.len(), first + at);
-                        let cable = &st.element_kinds[run[0] as usize].cable;
-                        gather_lanes(st, &st.q, els..els + n, &mut e);
-                        let damped = cable.damping > 0.0;
-                        if damped {
-                            gather_lanes(st, &st.v, els..els + n, &mut edot);
-                        }
-                        let edot = damped.then_some(&edot[..n]);
-                        element_forces_lanes(cable, &e[..n], edot, &mut outs[at..at + n]);
-                        at += n;
-                    }
-                };
-                let parallel =
-                    outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1;
-                match (want, parallel) {
-                    (true, true) => (outputs.par_iter_mut().zip(jacobians.par_iter_mut()))
-                        .enumerate()
-                        .with_min_len(PARALLEL_ELEMENTS / 2)
-                        .for_each(evaluate),
-                    (true, false) => (outputs.iter_mut().zip(jacobians.iter_mut()))
-                        .enumerate()
-                        .for_each(evaluate),
-                    (false, true) => outputs
-                        .par_chunks_mut(LANES)
-                        .enumerate()
-                        .with_min_len(PARALLEL_ELEMENTS / 2 / LANES)
-                        .for_each(evaluate_four),
-                    (false, false) => outputs
-                        .chunks_mut(LANES)
-                        .enumerate()
-                        .for_each(evaluate_four),
-                }
-                for (el, out) in outputs.iter().enumerate() {
-                    en.axial += out.axial_energy;
-                    en.bending += out.bending_energy;
-                    en.max_tension = en.max_tension.max(out.max_tension);
-                    en.dissipation += out.dissipation;
-                    scatter(r, &st.elements.slots[el], &out.force, 1.0);
-                    if let Some(j) = jac.as_mut() {
-                        let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                        let damped = kind.cable.damping > 0.0;
-                        let (blocks, ej) = (&pattern.element_blocks[el], &jacobians[el]);
-                        add_blocks(pattern, j.stiffness, blocks, &ej.stiffness, 1.0);
-                        if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
-                            add_blocks(pattern, c, blocks, &ej.damping, 1.0);
-                        }
+                    let damped = kind.cable.damping > 0.0;
+                    let (blocks, ej) = (&pattern.element_blocks[el], &jacobians[el]);
+                    add_blocks(pattern, j.stiffness, blocks, &ej.stiffness, 1.0);
+                    if let (true, Some(c)) = (damped, j.damping.as_deref_mut()) {
+                        add_blocks(pattern, c, blocks, &ej.damping, 1.0);
                     }
                 }
-            });
-        }
-        if self.schedule.has(Stage::SpringForces) {
-            let springs = &st.springs;
-            self.timers.time(Stage::SpringForces, || {
-                for (k, ends) in springs.slots.iter().enumerate() {
-                    let [i, j] = *ends;
-                    let f = springs.spring[k].forces(
-                        State::slot(&st.q, i),
-                        State::slot(&st.q, j),
-                        State::slot(&st.v, i),
-                        State::slot(&st.v, j),
-                    );
-                    en.axial += f.energy;
-                    en.max_tension = en.max_tension.max(f.tension);
-                    en.dissipation += f.dissipation;
-                    scatter(r, &[j, i], &[f.force, -f.force], 1.0);
-                    if let Some(jac) = jac.as_mut() {
-                        let b = &pattern.spring_blocks[k];
-                        add_pair(pattern, jac.stiffness, b, &f.stiffness);
-                        if let Some(c) = jac.damping.as_deref_mut() {
-                            add_pair(pattern, c, b, &f.damping);
-                        }
+            }
+        });
+    }
+
+    /// The spring stage: the forces of mass–spring threads (and their Jacobians).
+    fn spring_stage(
+        &mut self,
+        st: &State,
+        r: &mut [Real],
+        jac: &mut Option<Jacobians<'_>>,
+        en: &mut Energies,
+    ) {
+        let pattern = &self.pattern;
+        let springs = &st.springs;
+        self.timers.time(Stage::SpringForces, || {
+            for (k, ends) in springs.slots.iter().enumerate() {
+                let [i, j] = *ends;
+                let f = springs.spring[k].forces(
+                    State::slot(&st.q, i),
+                    State::slot(&st.q, j),
+                    State::slot(&st.v, i),
+                    State::slot(&st.v, j),
+                );
+                en.axial += f.energy;
+                en.max_tension = en.max_tension.max(f.tension);
+                en.dissipation += f.dissipation;
+                scatter(r, &[j, i], &[f.force, -f.force], 1.0);
+                if let Some(jac) = jac.as_mut() {
+                    let b = &pattern.spring_blocks[k];
+                    add_pair(pattern, jac.stiffness, b, &f.stiffness);
+                    if let Some(c) = jac.damping.as_deref_mut() {
+                        add_pair(pattern, c, b, &f.damping);
                     }
                 }
-            });
-        }
-        if self.schedule.has(Stage::Gravity) && matches!(self.gravity, Gravity::Uniform { .. }) {
+            }
+        });
+    }
+
+    /// The gravity stage at load factor `lambda`.
+    fn gravity_stage(
+        &mut self,
+        st: &State,
+        lambda: Real,
+        r: &mut [Real],
+        jac: &mut Option<Jacobians<'_>>,
+        en: &mut Energies,
+    ) {
+        if matches!(self.gravity, Gravity::Uniform { .. }) {
             // Uniform gravity is a constant generalized force `F` (∫ ρA g S_k dx per slot, m g
             // per point mass) with the potential `−F·q`: built once, applied as a vector.
             if self.uniform_gravity.is_empty() {
@@ -360,71 +429,65 @@ impl Assembler {
                 // In four lanes: one running sum is a chain of additions over every DOF.
                 en.gravity -= lambda * dot_lanes(f, &st.q);
             });
-        } else if self.schedule.has(Stage::Gravity) {
+        } else {
+            let pattern = &self.pattern;
             let g = self.gravity;
             let stiffness = jac.as_mut().map(|j| &mut *j.stiffness);
             self.timers.time(Stage::Gravity, || {
-                gravity_terms(g, st, lambda, r, stiffness, pattern, &mut en)
+                gravity_terms(g, st, lambda, r, stiffness, pattern, en)
             });
         }
-        if let (true, Some(contact)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
-            self.timers.time(Stage::Contact, || {
-                contact.detect(st);
-                // Contact stiffness only where asked (the implicit Newton matrix, whose
-                // pattern the integrator has extended to the contacts first).
-                let (mut stiffness, mut damping) = match jac.as_mut().filter(|j| j.contact) {
-                    Some(j) => (Some(&mut *j.stiffness), j.damping.as_deref_mut()),
-                    None => (None, None),
-                };
-                let adder = |values: &mut [Real], i: u32, k: u32, m: Mat3| {
-                    let b = pattern
-                        .block(i, k)
-                        .expect("the contact blocks were added to the pattern");
-                    pattern.add(values, b, &m);
-                };
-                let (with_k, with_c) = (stiffness.is_some(), damping.is_some());
-                let mut add_k = |i: u32, k: u32, m: Mat3| {
-                    if let Some(v) = stiffness.as_deref_mut() {
-                        adder(v, i, k, m)
-                    }
-                };
-                let mut add_c = |i: u32, k: u32, m: Mat3| {
-                    if let Some(v) = damping.as_deref_mut() {
-                        adder(v, i, k, m)
-                    }
-                };
-                let out = contact.apply(
-                    st,
-                    ContactTerms {
-                        residual: r,
-                        blocks: with_k.then_some(&mut add_k as &mut dyn FnMut(u32, u32, Mat3)),
-                        damping_blocks: with_c
-                            .then_some(&mut add_c as &mut dyn FnMut(u32, u32, Mat3)),
-                    },
-                );
-                en.contact = out.energy;
-                en.dissipation += out.dissipation;
-                en.friction = out.friction;
-            });
-        }
-        if self.schedule.has(Stage::Loads) {
-            self.timers.time(Stage::Loads, || {
-                for (i, &f) in st.load.iter().enumerate() {
-                    r[i] -= lambda * f;
-                    en.load -= lambda * f * st.q[i];
+    }
+
+    /// The contact force stage: the penalty forces (and dashpots, friction, Jacobians) of
+    /// the contacts the narrowphase found, thread–sphere and sphere–sphere.
+    fn contact_stage(
+        &mut self,
+        st: &State,
+        r: &mut [Real],
+        jac: &mut Option<Jacobians<'_>>,
+        en: &mut Energies,
+    ) {
+        let pattern = &self.pattern;
+        let Some(contact) = self.contact.as_mut() else {
+            return;
+        };
+        self.timers.time(Stage::ContactForces, || {
+            // Contact stiffness only where asked (the implicit Newton matrix, whose
+            // pattern the integrator has extended to the contacts first).
+            let (mut stiffness, mut damping) = match jac.as_mut().filter(|j| j.contact) {
+                Some(j) => (Some(&mut *j.stiffness), j.damping.as_deref_mut()),
+                None => (None, None),
+            };
+            let adder = |values: &mut [Real], i: u32, k: u32, m: Mat3| {
+                let b = pattern
+                    .block(i, k)
+                    .expect("the contact blocks were added to the pattern");
+                pattern.add(values, b, &m);
+            };
+            let (with_k, with_c) = (stiffness.is_some(), damping.is_some());
+            let mut add_k = |i: u32, k: u32, m: Mat3| {
+                if let Some(v) = stiffness.as_deref_mut() {
+                    adder(v, i, k, m)
                 }
-            });
-        }
-        for &i in &self.fixed {
-            r[i as usize] = 0.0;
-        }
-        if let Some(j) = jac.as_mut() {
-            pattern.apply_fixed(j.stiffness, 1.0);
-            if let Some(c) = j.damping.as_deref_mut() {
-                pattern.apply_fixed(c, 0.0);
-            }
-        }
-        en
+            };
+            let mut add_c = |i: u32, k: u32, m: Mat3| {
+                if let Some(v) = damping.as_deref_mut() {
+                    adder(v, i, k, m)
+                }
+            };
+            let out = contact.apply(
+                st,
+                ContactTerms {
+                    residual: r,
+                    blocks: with_k.then_some(&mut add_k as &mut dyn FnMut(u32, u32, Mat3)),
+                    damping_blocks: with_c.then_some(&mut add_c as &mut dyn FnMut(u32, u32, Mat3)),
+                },
+            );
+            en.contact = out.energy;
+            en.dissipation += out.dissipation;
+            en.friction = out.friction;
+        });
     }
 
     /// The generalized force of a uniform gravity field at `st` (independent of `st` but for
@@ -493,7 +556,10 @@ impl Assembler {
                 p.bending[i] = total[i] - axial[i] - viscous[i];
             }
         }
-        if let (true, Some(c)) = (self.schedule.has(Stage::Contact), self.contact.as_mut()) {
+        if let (true, Some(c)) = (
+            self.schedule.has(Stage::ContactForces),
+            self.contact.as_mut(),
+        ) {
             let [springs, dashpots, friction] = c.powers(st, acc);
             p.contact = springs;
             p.viscous = [p.viscous[0] + dashpots[0], p.viscous[1] + dashpots[1]];

@@ -521,6 +521,12 @@ impl ContactSystem {
     /// depend on the thread count.
     pub fn detect(&mut self, st: &State) {
         self.broadphase.update(st);
+        self.narrowphase(st);
+    }
+
+    /// The narrowphase of [`ContactSystem::detect`] over the broadphase's current pairs (the
+    /// schedule's [`crate::schedule::Stage::Narrowphase`], after its broadphase stage).
+    pub fn narrowphase(&mut self, st: &State) {
         self.thread_contacts.clear();
         let pairs = std::mem::take(&mut self.broadphase.element_sphere);
         let b = &self.broadphase;

@@ -3,19 +3,29 @@
 
 use snare_engine::scene::{Scene, ThreadKind};
 
-/// The stages of one evaluation of the equations of motion, in execution order. A stage a scene
-/// does not need is not scheduled (see [`Schedule::for_scene`]).
+/// The stages of one evaluation of the equations of motion, then of the step around it, in
+/// execution order: [`Stage::ALL`] is the order [`crate::assembly::Assembler::residual`] runs
+/// them in (a loop over it), and the order of the timers in a summary. A stage a scene does not
+/// need is not scheduled (see [`Schedule::for_scene`]). The force stages add into one residual
+/// in this order, so it is also the order of its sums (the bits of a result).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Stage {
+    /// The contact broadphase: the element BVH (parry) refit and the sphere cell grid, pairs
+    /// searched again only past the skin (scenes with debris).
+    Broadphase,
+    /// The thread–sphere narrowphase: the candidate pairs' kept proofs, boxes and closest
+    /// points, the contacts picked in pair order (scenes with debris).
+    Narrowphase,
     /// Internal forces of every cable element: axial, bending (unless `none`), damping (if
     /// `α > 0`), and their Jacobians when an implicit method asks.
     ElementForces,
     /// Forces of the springs of mass–spring threads (and their Jacobians).
     SpringForces,
-    /// Contact: broadphase refit, narrowphase, penalty forces (scenes with debris).
-    Contact,
     /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
     Gravity,
+    /// Contact forces: the narrowphase's thread–sphere contacts and the sphere–sphere pairs
+    /// (penalty springs, dashpots, friction and their Jacobians).
+    ContactForces,
     /// Dead point loads; skipped when a scene has none.
     Loads,
     /// The linear solves of the integrator or static solver.
@@ -29,19 +39,20 @@ pub enum Stage {
     /// (the audit's contact power, the tunnelling watch, snapshots).
     Observe,
     /// Files written while the run steps: frames and checkpoints, each written atomically and
-    /// made durable (`fsync`, 0.2–1 ms a file on the dev machine: two frames were 15–35 % of
-    /// the 8-element Exudyn cantilever's 7 ms, docs/performance.md). Apart from `observe`, so
-    /// that the time of the integration alone is the wall time less this one.
+    /// made durable (`fsync`). Apart from `observe`, so that the time of the integration alone
+    /// is the wall time less this one.
     Output,
 }
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 11] = [
+        Stage::Broadphase,
+        Stage::Narrowphase,
         Stage::ElementForces,
         Stage::SpringForces,
-        Stage::Contact,
         Stage::Gravity,
+        Stage::ContactForces,
         Stage::Loads,
         Stage::Solve,
         Stage::Integrate,
@@ -52,10 +63,12 @@ impl Stage {
     /// A short name for summaries.
     pub fn name(self) -> &'static str {
         match self {
+            Stage::Broadphase => "broadphase",
+            Stage::Narrowphase => "narrowphase",
             Stage::ElementForces => "element_forces",
             Stage::SpringForces => "spring_forces",
-            Stage::Contact => "contact",
             Stage::Gravity => "gravity",
+            Stage::ContactForces => "contact_forces",
             Stage::Loads => "loads",
             Stage::Solve => "solve",
             Stage::Integrate => "integrate",
@@ -81,7 +94,9 @@ impl Schedule {
             .filter(|s| match s {
                 Stage::ElementForces => threads && scene.thread.model == ThreadKind::Ancf,
                 Stage::SpringForces => threads && scene.thread.model == ThreadKind::MassSpring,
-                Stage::Contact => scene.debris.is_some(),
+                Stage::Broadphase | Stage::Narrowphase | Stage::ContactForces => {
+                    scene.debris.is_some()
+                }
                 Stage::Gravity => scene.gravity.is_active(),
                 Stage::Loads => !scene.loads.is_empty(),
                 _ => true,
