@@ -9,12 +9,13 @@
 //! let mut sim = snare::Simulation::from_file("scenes/cantilever.ron".as_ref())?;
 //! let summary = sim.run()?;
 //! println!("{}", summary.to_json());
-//! # Ok::<(), anyhow::Error>(())
+//! # Ok::<(), snare::Error>(())
 //! ```
 //!
 //! * [`simulation`]: scene → world → packed state → the run loop, its observers, pauses
 //!   ([`Simulation::run_until`]), clean stops and the summary (with the energy audit).
 //! * [`checkpoint`]: the restartable state of a run (bit-identical resume).
+//! * [`error`]: what the calls fail with ([`Error`]).
 //! * [`output`]: atomic writes and the time series; [`vtk`]: ParaView frames; [`plot`] and
 //!   [`snapshot`]: PNG plots and configuration panels.
 //! * [`sweep`]: parameter studies (cases in parallel, shards, merge); [`tradeoff`]: the
@@ -23,6 +24,7 @@
 #![warn(missing_docs)]
 
 pub mod checkpoint;
+pub mod error;
 pub mod output;
 pub mod plot;
 pub mod simulation;
@@ -31,6 +33,7 @@ pub mod sweep;
 pub mod tradeoff;
 pub mod vtk;
 
+pub use error::Error;
 pub use simulation::{RunSummary, Simulation};
 pub use snare_engine as engine;
 pub use snare_systems as systems;

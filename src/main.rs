@@ -204,11 +204,11 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
         }
         Err(e) => {
             // A blow-up still leaves valid outputs for the part that ran.
-            if let Some(failed) = e.downcast_ref::<snare::simulation::RunFailed>() {
+            if let snare::Error::Run(failed) = &e {
                 sim.write_outputs(&out, &failed.summary)?;
                 eprintln!("wrote {} (up to the failure)", out.display());
             }
-            Err(e)
+            Err(e.into())
         }
     }
 }

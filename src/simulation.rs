@@ -1,6 +1,7 @@
 //! A simulation: scene → world → packed state → systems, with the run loop and its observers.
 
 use crate::checkpoint::{Checkpoint, CheckpointPlan, FORMAT};
+use crate::error::Error;
 use crate::output::{TimeSeries, write_atomic};
 use crate::snapshot::SnapshotSchedule;
 use crate::vtk::FrameWriter;
@@ -274,7 +275,12 @@ impl Simulation {
     /// Build from a validated scene. For a dynamic scene the explicit critical step is estimated
     /// here; an explicit integrator asked to step above it is refused (unless
     /// `solver.force_step`), with the estimate in the message.
-    pub fn from_scene(scene: Scene) -> Result<Self> {
+    pub fn from_scene(scene: Scene) -> Result<Self, Error> {
+        Self::build(scene).map_err(|e| Error::from_anyhow(e, Error::Scene))
+    }
+
+    /// [`Simulation::from_scene`]'s work.
+    fn build(scene: Scene) -> Result<Self> {
         let errors = snare_engine::scene::validate(&scene);
         if !errors.is_empty() {
             let list: Vec<String> = errors.iter().map(|e| format!("  - {e}")).collect();
@@ -434,8 +440,11 @@ impl Simulation {
     }
 
     /// Parse, validate and build from RON text; `name` labels errors.
-    pub fn from_ron_str(text: &str, name: &str) -> Result<Self> {
-        Self::from_scene(parse_scene(text, name)?).with_context(|| format!("scene {name}"))
+    pub fn from_ron_str(text: &str, name: &str) -> Result<Self, Error> {
+        parse_scene(text, name)
+            .map_err(anyhow::Error::from)
+            .and_then(|scene| Self::build(scene).with_context(|| format!("scene {name}")))
+            .map_err(|e| Error::from_anyhow(e, Error::Scene))
     }
 
     /// Notes for an explicit run above half of a limit that is not the whole story, one a
@@ -488,17 +497,26 @@ impl Simulation {
     }
 
     /// Load, validate and build from a RON file.
-    pub fn from_file(path: &Path) -> Result<Self> {
-        Self::from_scene(load_scene_file(path)?)
-            .with_context(|| format!("scene {}", path.display()))
+    pub fn from_file(path: &Path) -> Result<Self, Error> {
+        load_scene_file(path)
+            .map_err(anyhow::Error::from)
+            .and_then(|scene| {
+                Self::build(scene).with_context(|| format!("scene {}", path.display()))
+            })
+            .map_err(|e| Error::from_anyhow(e, Error::Scene))
     }
 
     /// Rebuild the simulation a checkpoint saved, ready to [`Simulation::run`] on from where
     /// it stopped (frames and snapshots continue too; set [`Simulation::checkpoints`] again to
     /// keep checkpointing).
-    pub fn resume(path: &Path) -> Result<Self> {
+    pub fn resume(path: &Path) -> Result<Self, Error> {
+        Self::rebuild(path).map_err(|e| Error::from_anyhow(e, Error::Checkpoint))
+    }
+
+    /// [`Simulation::resume`]'s work.
+    fn rebuild(path: &Path) -> Result<Self> {
         let c = Checkpoint::load(path)?;
-        let mut sim = Self::from_scene(c.scene.clone())
+        let mut sim = Self::build(c.scene.clone())
             .with_context(|| format!("checkpoint {}", path.display()))?;
         if c.q.len() != sim.state.q.len() || c.v.len() != sim.state.v.len() {
             bail!(
@@ -610,9 +628,11 @@ impl Simulation {
         &mut self,
         t: f64,
         observer: &mut dyn FnMut(&Sample<'_>),
-    ) -> Result<RunSummary> {
+    ) -> Result<RunSummary, Error> {
         if t.is_nan() {
-            bail!("run_until: the pause time is NaN; give a time in seconds");
+            return Err(Error::Usage(
+                "run_until: the pause time is NaN; give a time in seconds".into(),
+            ));
         }
         self.until = Some(t);
         let result = self.run_with(observer);
@@ -622,17 +642,23 @@ impl Simulation {
 
     /// Run the scene's solver to the end (or on from where a paused or interrupted run
     /// stopped). A dynamic run that blows up (non-finite state, energy
-    /// growth, Newton failure at the smallest step) returns [`RunFailed`], which carries the
+    /// growth, Newton failure at the smallest step) returns [`Error::Run`], which carries the
     /// summary of the part that ran; [`Simulation::series`] holds its (finite) rows. A run
     /// that is over (complete or failed) does not start again: that call is an error.
-    pub fn run(&mut self) -> Result<RunSummary> {
+    pub fn run(&mut self) -> Result<RunSummary, Error> {
         self.run_with(&mut |_| {})
     }
 
     /// [`Simulation::run`] with an observer of one's own, called at every output sample of a
     /// dynamic run with the packed state (read only), the row just recorded (columns as in
     /// [`Simulation::series`]'s header) and the step counters.
-    pub fn run_with(&mut self, observer: &mut dyn FnMut(&Sample<'_>)) -> Result<RunSummary> {
+    pub fn run_with(&mut self, observer: &mut dyn FnMut(&Sample<'_>)) -> Result<RunSummary, Error> {
+        self.run_inner(observer)
+            .map_err(|e| Error::from_anyhow(e, Error::Usage))
+    }
+
+    /// [`Simulation::run_with`]'s work.
+    fn run_inner(&mut self, observer: &mut dyn FnMut(&Sample<'_>)) -> Result<RunSummary> {
         if let Some(status) = self.ended {
             bail!(
                 "scene {}: its run is over ({}); build a new Simulation (from_scene, from_file, \
@@ -1143,13 +1169,15 @@ impl Simulation {
     }
 
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.
-    pub fn write_outputs(&self, dir: &Path, summary: &RunSummary) -> Result<()> {
-        write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
-        write_atomic(
-            &dir.join("timeseries.csv"),
-            self.series.to_csv()?.as_bytes(),
-        )?;
-        Ok(())
+    pub fn write_outputs(&self, dir: &Path, summary: &RunSummary) -> Result<(), Error> {
+        (|| {
+            write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
+            write_atomic(
+                &dir.join("timeseries.csv"),
+                self.series.to_csv()?.as_bytes(),
+            )
+        })()
+        .map_err(|e| Error::from_anyhow(e, Error::Io))
     }
 }
 

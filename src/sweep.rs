@@ -14,7 +14,7 @@
 
 use crate::output::write_atomic;
 use crate::plot::{Curve, LinePlot};
-use crate::simulation::{RunFailed, RunSummary, Simulation};
+use crate::simulation::{RunSummary, Simulation};
 use crate::snapshot::{SnapshotSchedule, View, render};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
@@ -415,10 +415,8 @@ pub fn run(
             }
             let (summary, failure) = match sim.run() {
                 Ok(s) => (s, None),
-                Err(e) => match e.downcast::<RunFailed>() {
-                    Ok(f) => (*f.summary, Some(f.message)),
-                    Err(e) => return Err(e),
-                },
+                Err(crate::Error::Run(f)) => (*f.summary, Some(f.message)),
+                Err(e) => return Err(e.into()),
             };
             // Each case's outputs as soon as it ends: a sweep stopped later keeps them.
             let dir = out.join("cases").join(format!("{k:03}"));

@@ -9,7 +9,7 @@
 //! exactly, so every run ends at the same time.
 
 use crate::plot::{Curve, LinePlot};
-use crate::simulation::{RunFailed, Simulation};
+use crate::simulation::Simulation;
 use anyhow::{Result, bail};
 use serde::Serialize;
 use snare_engine::scene::{Integrator, MassMatrix, Scene, Solver};
@@ -75,10 +75,8 @@ fn run_once(
     let start = Instant::now();
     let (newton, failure) = match sim.run() {
         Ok(s) => (s.newton_iterations, None),
-        Err(e) => match e.downcast::<RunFailed>() {
-            Ok(f) => (f.summary.newton_iterations, Some(f.message)),
-            Err(e) => return Err(e),
-        },
+        Err(crate::Error::Run(f)) => (f.summary.newton_iterations, Some(f.message)),
+        Err(e) => return Err(e.into()),
     };
     let wall_s = start.elapsed().as_secs_f64();
     let st = &sim.state;

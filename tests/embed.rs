@@ -146,3 +146,38 @@ fn the_world_holds_the_state_after_a_run() {
         );
     }
 }
+
+/// The library's calls fail with a typed [`snare::Error`]: a scene outside its ranges is
+/// `Scene` (naming the field), a missing file `Io` (naming it), a NaN pause or a second run of
+/// a finished one `Usage`, a damaged checkpoint `Checkpoint`.
+#[test]
+fn failures_are_typed() {
+    use snare::{Error, Simulation};
+    let text = std::fs::read_to_string("scenes/pendulum.ron").unwrap();
+    let bad = text.replace("dt: ", "dt: -");
+    match Simulation::from_ron_str(&bad, "bad") {
+        Err(Error::Scene(m)) => assert!(m.contains("solver.dt"), "{m}"),
+        other => panic!("{:?}", other.err()),
+    }
+    match Simulation::from_file("scenes/no_such_scene.ron".as_ref()) {
+        Err(Error::Io(m)) => assert!(m.contains("no_such_scene.ron"), "{m}"),
+        other => panic!("{:?}", other.err()),
+    }
+    let short = text.replace("duration: 1.0", "duration: 0.01");
+    let mut sim = Simulation::from_ron_str(&short, "short").unwrap();
+    assert!(matches!(
+        sim.run_until(f64::NAN, &mut |_| {}),
+        Err(Error::Usage(_))
+    ));
+    sim.run().unwrap();
+    assert!(matches!(sim.run(), Err(Error::Usage(m)) if m.contains("its run is over")));
+    let damaged = std::env::temp_dir().join(format!("snare-damaged-{}.json", std::process::id()));
+    std::fs::write(&damaged, "{}").unwrap();
+    let resumed = Simulation::resume(&damaged);
+    std::fs::remove_file(&damaged).ok();
+    assert!(
+        matches!(resumed, Err(Error::Checkpoint(_))),
+        "{:?}",
+        resumed.err()
+    );
+}

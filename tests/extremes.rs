@@ -4,7 +4,6 @@
 
 use snare::Simulation;
 use snare::engine::state::State;
-use snare::simulation::RunFailed;
 
 /// A short net-and-debris scene with the given replacements applied to its text.
 fn scene(replace: &[(&str, &str)]) -> String {
@@ -53,10 +52,8 @@ fn outcome(text: &str) -> Outcome {
             assert!(!json.contains("NaN") && !json.contains("inf"), "{json}");
             Outcome::Ran(summary.warnings)
         }
-        Err(e) => match e.downcast::<RunFailed>() {
-            Ok(f) => Outcome::Stopped(f.message),
-            Err(e) => Outcome::Refused(format!("{e:#}")),
-        },
+        Err(snare::Error::Run(f)) => Outcome::Stopped(f.message),
+        Err(e) => Outcome::Refused(format!("{e:#}")),
     }
 }
 

@@ -56,7 +56,9 @@ fn critical_step_matches_the_chain_estimate() {
 /// of `needles`; the failure, for further checks.
 fn blow_up(sim: &mut Simulation, what: &str, needles: &[&str]) -> RunFailed {
     let err = sim.run().expect_err(what);
-    let failed = err.downcast::<RunFailed>().expect("a RunFailed");
+    let snare::Error::Run(failed) = err else {
+        panic!("{what}: not a run failure: {err}");
+    };
     println!("{what}: {}", failed.message);
     for needle in needles {
         assert!(

@@ -261,40 +261,12 @@ impl State {
     pub fn write_back(&self, world: &mut World) {
         for (s, &e) in self.slot_entity.iter().enumerate() {
             let (x, v) = (Self::slot(&self.q, s as u32), Self::slot(&self.v, s as u32));
-            let missing = match self.slot_kind[s] {
-                SlotKind::Position => {
-                    if let Ok(mut p) = world.get::<&mut Position>(e) {
-                        p.0 = x;
-                    }
-                    match world.get::<&mut Velocity>(e) {
-                        Ok(mut w) => {
-                            w.0 = v;
-                            false
-                        }
-                        Err(_) => true,
-                    }
-                }
-                SlotKind::Gradient => {
-                    if let Ok(mut g) = world.get::<&mut Gradient>(e) {
-                        g.0 = x;
-                    }
-                    match world.get::<&mut GradientRate>(e) {
-                        Ok(mut w) => {
-                            w.0 = v;
-                            false
-                        }
-                        Err(_) => true,
-                    }
-                }
+            // Replaced in place; added (the entity moving archetype) the first time only.
+            let written = match self.slot_kind[s] {
+                SlotKind::Position => world.insert(e, (Position(x), Velocity(v))),
+                SlotKind::Gradient => world.insert(e, (Gradient(x), GradientRate(v))),
             };
-            // First write-back only: the entity moves to the archetype with a rate.
-            if missing {
-                let inserted = match self.slot_kind[s] {
-                    SlotKind::Position => world.insert_one(e, Velocity(v)),
-                    SlotKind::Gradient => world.insert_one(e, GradientRate(v)),
-                };
-                debug_assert!(inserted.is_ok(), "a packed slot's entity is alive");
-            }
+            debug_assert!(written.is_ok(), "a packed slot's entity is alive");
         }
     }
 
