@@ -69,8 +69,9 @@ pub struct Jacobians<'a> {
 pub struct Assembler {
     /// The shared pattern of every global matrix.
     pub pattern: BlockPattern,
-    /// Gravity model.
-    pub gravity: Gravity,
+    /// Gravity model, fixed for the assembler (uniform gravity's force vector is cached, and
+    /// the schedule's gravity stage is the scene's): read it with [`Assembler::gravity`].
+    gravity: Gravity,
     /// Which stages run.
     pub schedule: Schedule,
     /// Wall time per stage.
@@ -109,6 +110,11 @@ impl Assembler {
                 .filter(|&i| state.fixed[i as usize])
                 .collect(),
         }
+    }
+
+    /// The gravity model.
+    pub fn gravity(&self) -> Gravity {
+        self.gravity
     }
 
     /// Make sure the pattern holds the contact blocks of every candidate pair the broadphase

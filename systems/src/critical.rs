@@ -180,7 +180,7 @@ impl CriticalStepEstimator {
     /// missed).
     pub fn new(st: &State, asm: &Assembler) -> Result<Self, SolveError> {
         let threads = st.without_particles();
-        let mut own = Assembler::new(&threads, asm.gravity, asm.schedule.clone());
+        let mut own = Assembler::new(&threads, asm.gravity(), asm.schedule.clone());
         own.lumped_mass = asm.lumped_mass;
         let mass = own.mass_slots(&threads);
         let factor = MassSolver::new(&own.pattern, &mass, own.lumped_mass)?;
