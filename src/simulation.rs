@@ -13,7 +13,8 @@ use snare_engine::ancf::AxialLaw;
 use snare_engine::build::build_world;
 use snare_engine::net::{cells, net_layout};
 use snare_engine::scene::{
-    DynamicSolver, MassMatrix, Scene, Solver, ThreadContactModel, load_scene_file, parse_scene,
+    DynamicSolver, MassMatrix, Scene, Solver, ThreadContactModel, ValidatedScene, load_validated,
+    parse_validated,
 };
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
@@ -281,12 +282,19 @@ impl Simulation {
 
     /// [`Simulation::from_scene`]'s work.
     fn build(scene: Scene) -> Result<Self> {
-        let errors = snare_engine::scene::validate(&scene);
-        if !errors.is_empty() {
-            let list: Vec<String> = errors.iter().map(|e| format!("  - {e}")).collect();
-            bail!("invalid scene:\n{}", list.join("\n"));
+        match ValidatedScene::new(scene) {
+            Ok(validated) => Self::build_validated(validated),
+            Err(errors) => {
+                let list: Vec<String> = errors.iter().map(|e| format!("  - {e}")).collect();
+                bail!("invalid scene:\n{}", list.join("\n"));
+            }
         }
-        let world = build_world(&scene);
+    }
+
+    /// Build from a scene validated already (its cloud generated or read once).
+    fn build_validated(validated: ValidatedScene) -> Result<Self> {
+        let world = build_world(&validated);
+        let scene = validated.into_scene();
         let state = State::pack(&world);
         let mut assembler = Assembler::new(&state, scene.gravity, Schedule::for_scene(&scene));
         assembler.lumped_mass =
@@ -441,9 +449,9 @@ impl Simulation {
 
     /// Parse, validate and build from RON text; `name` labels errors.
     pub fn from_ron_str(text: &str, name: &str) -> Result<Self, Error> {
-        parse_scene(text, name)
+        parse_validated(text, name)
             .map_err(anyhow::Error::from)
-            .and_then(|scene| Self::build(scene).with_context(|| format!("scene {name}")))
+            .and_then(|v| Self::build_validated(v).with_context(|| format!("scene {name}")))
             .map_err(|e| Error::from_anyhow(e, Error::Scene))
     }
 
@@ -498,10 +506,10 @@ impl Simulation {
 
     /// Load, validate and build from a RON file.
     pub fn from_file(path: &Path) -> Result<Self, Error> {
-        load_scene_file(path)
+        load_validated(path)
             .map_err(anyhow::Error::from)
-            .and_then(|scene| {
-                Self::build(scene).with_context(|| format!("scene {}", path.display()))
+            .and_then(|v| {
+                Self::build_validated(v).with_context(|| format!("scene {}", path.display()))
             })
             .map_err(|e| Error::from_anyhow(e, Error::Scene))
     }

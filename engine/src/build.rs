@@ -5,7 +5,7 @@
 use crate::components::*;
 use crate::math::Vec3;
 use crate::net::{ThreadLayout, net_layout};
-use crate::scene::{BulletSpec, Scene, SupportKind, ThreadKind};
+use crate::scene::{BulletSpec, Scene, SupportKind, ThreadKind, ValidatedScene};
 use crate::spring::Spring;
 use hecs::{Entity, World};
 use std::collections::HashMap;
@@ -13,10 +13,11 @@ use std::collections::HashMap;
 /// Grid (m) on which node positions of different threads are matched into knots.
 const KNOT_GRID: f64 = 1e-9;
 
-/// Spawn the entities of `scene` (assumed validated). Nodes of different threads at the same
+/// Spawn the entities of a validated scene. Nodes of different threads at the same
 /// *reference* point (to `KNOT_GRID`, 1e-9 m) become one knot: one position entity shared by the threads, each
 /// thread keeping its own gradient there (docs/theory.md §1).
-pub fn build_world(scene: &Scene) -> World {
+pub fn build_world(validated: &ValidatedScene) -> World {
+    let scene = validated.scene();
     let mut world = World::new();
     let mut knots: HashMap<[i64; 3], (usize, Entity)> = HashMap::new();
     let props = scene.thread.section.properties();
@@ -134,8 +135,7 @@ pub fn build_world(scene: &Scene) -> World {
     for th in threads {
         world.spawn((th,));
     }
-    let cloud = crate::debris::particles(scene).expect("validated: the cloud fits");
-    for (index, p) in cloud.into_iter().enumerate() {
+    for (index, p) in validated.cloud().iter().enumerate() {
         world.spawn((
             Position(p.position),
             Velocity(p.velocity),

@@ -511,7 +511,7 @@ impl Broadphase {
 mod tests {
     use super::*;
     use snare_engine::build::build_world;
-    use snare_engine::scene::parse_scene;
+    use snare_engine::scene::parse_validated;
 
     /// Four spheres in a row, 0.32 m apart (R = 0.15 m, skin 0.05 m: neighbours are candidates,
     /// the next but one are not).
@@ -526,7 +526,7 @@ mod tests {
             contact: ContactSpec(penalty: 1e6, margin: 0.05),
             solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5, output_every: 1)),
         )"#;
-        State::pack(&build_world(&parse_scene(text, "row").unwrap()))
+        State::pack(&build_world(&parse_validated(text, "row").unwrap()))
     }
 
     fn shift(st: &mut State, k: usize, dx: Real) {

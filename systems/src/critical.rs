@@ -490,7 +490,7 @@ mod tests {
     use super::*;
     use crate::schedule::Schedule;
     use snare_engine::build::build_world;
-    use snare_engine::scene::parse_scene;
+    use snare_engine::scene::parse_validated;
 
     /// The threads' mobility bound of a scene of straight threads (`ρA = 2 kg/m`, 0.5 m
     /// elements: `ρA l = 1 kg`) and its state.
@@ -504,9 +504,9 @@ mod tests {
                 solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
             )"#
         );
-        let scene = parse_scene(&text, "mobility").unwrap();
-        let st = State::pack(&build_world(&scene));
-        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(&scene));
+        let validated = parse_validated(&text, "mobility").unwrap();
+        let (st, scene) = (State::pack(&build_world(&validated)), validated.scene());
+        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(scene));
         CriticalStepEstimator::new(&st, &asm)
             .unwrap()
             .thread_mobility()
@@ -550,9 +550,9 @@ mod tests {
                 solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
             )"#
         );
-        let scene = parse_scene(&text, "net").unwrap();
-        let st = State::pack(&build_world(&scene));
-        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(&scene));
+        let validated = parse_validated(&text, "net").unwrap();
+        let (st, scene) = (State::pack(&build_world(&validated)), validated.scene());
+        let asm = Assembler::new(&st, scene.gravity, Schedule::for_scene(scene));
         (st, asm)
     }
 
@@ -628,7 +628,7 @@ mod tests {
                                                 layer_spacing: 1.0, distance: 0.0), radius: 0.1, mass: 0.3)),
             solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
         )"#;
-        let mut st = State::pack(&build_world(&parse_scene(text, "cloud").unwrap()));
+        let mut st = State::pack(&build_world(&parse_validated(text, "cloud").unwrap()));
         for (&s, m) in st.particles.slots.clone().iter().zip([0.3, 0.1, 0.2]) {
             st.lumped_mass[s as usize] = m;
         }

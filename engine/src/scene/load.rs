@@ -1,7 +1,7 @@
 //! Loading a scene from RON text: syntax errors carry file, line, column and the offending line;
 //! meaning errors carry the field path, the value and the allowed range (from [`validate()`](super::validate())).
 
-use super::{Cloud, Scene, ValidationError, validate};
+use super::{Cloud, Scene, ValidatedScene, ValidationError};
 use std::fmt;
 use std::path::Path;
 
@@ -91,23 +91,28 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Resu
 /// Parse and validate a scene from RON `text`; `file` names it in errors (relative file names in
 /// the scene are taken from the current folder).
 pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
+    parse_validated(text, file).map(ValidatedScene::into_scene)
+}
+
+/// [`parse_scene`], keeping what validation built (the cloud).
+pub fn parse_validated(text: &str, file: &str) -> Result<ValidatedScene, SceneError> {
     check(parse_ron(text, file)?, file)
 }
 
-fn check(scene: Scene, file: &str) -> Result<Scene, SceneError> {
-    let errors = validate(&scene);
-    if errors.is_empty() {
-        Ok(scene)
-    } else {
-        Err(SceneError::Invalid {
-            file: file.to_string(),
-            errors,
-        })
-    }
+fn check(scene: Scene, file: &str) -> Result<ValidatedScene, SceneError> {
+    ValidatedScene::new(scene).map_err(|errors| SceneError::Invalid {
+        file: file.to_string(),
+        errors,
+    })
 }
 
 /// Read, parse and validate a scene file.
 pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
+    load_validated(path).map(ValidatedScene::into_scene)
+}
+
+/// [`load_scene_file`], keeping what validation built (the cloud).
+pub fn load_validated(path: &Path) -> Result<ValidatedScene, SceneError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
         file: file.clone(),

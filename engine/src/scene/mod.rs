@@ -5,6 +5,8 @@ pub mod load;
 pub mod schema;
 pub mod validate;
 
-pub use load::{SceneError, load_scene_file, parse_ron, parse_scene};
+pub use load::{
+    SceneError, load_scene_file, load_validated, parse_ron, parse_scene, parse_validated,
+};
 pub use schema::*;
-pub use validate::{ValidationError, validate};
+pub use validate::{ValidatedScene, ValidationError, validate};

@@ -4,6 +4,7 @@
 
 use super::schema::*;
 use crate::ancf::AxialLaw;
+use crate::debris::ParticleInit;
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
 use crate::net::cells;
@@ -277,7 +278,52 @@ fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
 
 /// All meaning errors of `scene` (empty when valid).
 pub fn validate(scene: &Scene) -> Vec<ValidationError> {
+    check(scene).0
+}
+
+/// A scene that passed [`validate`], with its debris cloud generated (or read from its file)
+/// once: what [`crate::build::build_world`] takes, so a world is built only from a valid scene
+/// and a cloud file is read once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidatedScene {
+    scene: Scene,
+    cloud: Vec<ParticleInit>,
+}
+
+impl ValidatedScene {
+    /// Validate `scene`; its meaning errors if it has any.
+    pub fn new(scene: Scene) -> Result<Self, Vec<ValidationError>> {
+        let (errors, cloud) = check(&scene);
+        if errors.is_empty() {
+            Ok(ValidatedScene {
+                scene,
+                cloud: cloud.unwrap_or_default(),
+            })
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Its debris spheres (none without debris), jitter applied.
+    pub fn cloud(&self) -> &[ParticleInit] {
+        &self.cloud
+    }
+
+    /// The scene, to change (and validate again).
+    pub fn into_scene(self) -> Scene {
+        self.scene
+    }
+}
+
+/// [`validate`]'s errors, and the cloud it placed (if it got that far).
+fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
     let mut c = Checker::default();
+    let mut placed = None;
     let t = &scene.thread;
     match t.section {
         Section::Circular {
@@ -418,7 +464,10 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
                 ),
             ),
             Err(crate::debris::CloudError::Csv(why)) => c.fail("debris.cloud.path", why),
-            Ok(cloud) => check_clear_of_threads(&mut c, scene, &cloud),
+            Ok(cloud) => {
+                check_clear_of_threads(&mut c, scene, &cloud);
+                placed = Some(cloud);
+            }
         }
     }
     match scene.gravity {
@@ -464,5 +513,5 @@ pub fn validate(scene: &Scene) -> Vec<ValidationError> {
             }
         }
     }
-    c.errors
+    (c.errors, placed)
 }
