@@ -118,7 +118,7 @@ struct SampleInfo {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunStatus {
     /// Ran to the end.
@@ -149,7 +149,8 @@ pub(crate) struct RunState {
 }
 
 /// Displacement of a loaded node, reported by static solves.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[non_exhaustive]
 pub struct NodeDisplacement {
     /// Thread index.
     pub thread: usize,
@@ -163,7 +164,8 @@ pub struct NodeDisplacement {
 /// process: a resumed run counts from its resume. An element search every few steps means the
 /// threads' gradients sweep the skin (`contact.margin`) that fast; the contacts found do not
 /// depend on the margin, only the cost does (`docs/performance.md`).
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[non_exhaustive]
 pub struct PairSearches {
     /// Element–sphere searches.
     pub element_sphere: usize,
@@ -172,7 +174,8 @@ pub struct PairSearches {
 }
 
 /// What a run reports in `summary.json`.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[non_exhaustive]
 pub struct RunSummary {
     /// Scene name.
     pub scene: String,

@@ -181,3 +181,13 @@ fn failures_are_typed() {
         resumed.err()
     );
 }
+
+/// `summary.json` reads back into the `RunSummary` that wrote it, equal field for field.
+#[test]
+fn the_summary_reads_back() {
+    let text = std::fs::read_to_string("scenes/throw.ron").unwrap();
+    let mut sim = snare::Simulation::from_ron_str(&text, "throw").unwrap();
+    let summary = sim.run().unwrap();
+    let back: snare::RunSummary = serde_json::from_str(&summary.to_json()).unwrap();
+    assert_eq!(back, summary);
+}

@@ -120,7 +120,7 @@ pub struct AuditState {
 }
 
 /// What the summary reports.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyAudit {
     /// `E` at the start (J).
     pub initial_energy_j: Real,

@@ -120,7 +120,7 @@ fn crosses(t0: &[Vec3; 3], t1: &[Vec3; 3], p0: Vec3, p1: Vec3) -> bool {
 }
 
 /// What a capture run reports.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CaptureMetrics {
     /// Captured at the end.
     pub captured_final: usize,

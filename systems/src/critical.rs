@@ -52,7 +52,7 @@ impl CriticalStep {
 }
 
 /// The two bodies of a penalty contact.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactPair {
     /// Two spheres.
@@ -82,7 +82,7 @@ impl std::fmt::Display for ContactPair {
 /// frequency of the scene in that contact, and an explicit step above `2/ω` is unstable in
 /// every such contact (Verlet's limit for the linear spring). Several contacts on one body (a
 /// packed cloud) raise the frequency further: a chain of spheres by `√2`.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactStep {
     /// Which contact sets the limit (the most mobile pair).
     pub pair: ContactPair,

@@ -18,7 +18,7 @@ use snare_engine::{Real, Vec3};
 pub const EFFECTIVE_RATIO: Real = 0.8;
 
 /// What a deployment run reports.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DeploymentMetrics {
     /// Largest area ratio.
     pub max_area_ratio: Real,
