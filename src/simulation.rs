@@ -78,8 +78,8 @@ pub struct Simulation {
     q_initial: Vec<f64>,
     /// The checkpoint a resumed run continues from.
     resume: Option<Box<Checkpoint>>,
-    /// Where [`Simulation::run_until`] pauses.
-    until: Option<f64>,
+    /// Where a run pauses ([`Simulation::run_until`], [`Simulation::advance`]).
+    until: Option<Pause>,
 }
 
 /// The fraction of a slack net's linear critical step above which `snare check` notes that
@@ -129,7 +129,7 @@ pub enum RunStatus {
     Failed,
     /// Still running: a summary written at a checkpoint.
     Running,
-    /// Paused by [`Simulation::run_until`]: the next run continues.
+    /// Paused by [`Simulation::run_until`] or [`Simulation::advance`]: the next run continues.
     Paused,
 }
 
@@ -258,6 +258,15 @@ pub struct RunFailed {
     pub message: String,
     /// The summary up to the failure (its `failure` field holds `message`).
     pub summary: Box<RunSummary>,
+}
+
+/// Where a dynamic run pauses.
+#[derive(Debug, Clone, Copy)]
+enum Pause {
+    /// Before the step that would pass this simulated time (s).
+    At(f64),
+    /// After this many more steps.
+    Steps(usize),
 }
 
 /// What the dynamic loop hands back to [`Simulation::run`].
@@ -645,7 +654,21 @@ impl Simulation {
                 "run_until: the pause time is NaN; give a time in seconds".into(),
             ));
         }
-        self.until = Some(t);
+        self.until = Some(Pause::At(t));
+        let result = self.run_with(observer);
+        self.until = None;
+        result
+    }
+
+    /// Run `steps` more steps of a dynamic scene (fewer if its end comes first) and pause, as
+    /// [`Simulation::run_until`] does: a run advanced in pieces gives the results of one run
+    /// to the bit. A static scene is solved whole.
+    pub fn advance(
+        &mut self,
+        steps: usize,
+        observer: &mut dyn FnMut(&Sample<'_>),
+    ) -> Result<RunSummary, Error> {
+        self.until = Some(Pause::Steps(steps));
         let result = self.run_with(observer);
         self.until = None;
         result
@@ -843,7 +866,12 @@ impl Simulation {
         let mut failure = None;
         while run.step < n {
             // Checked before a step, so a pause at `t` that is already reached takes none.
-            if self.until.is_some_and(|t| self.state.time + 0.5 * dt >= t) {
+            let pause = match self.until {
+                Some(Pause::At(t)) => self.state.time + 0.5 * dt >= t,
+                Some(Pause::Steps(left)) => left == 0,
+                None => false,
+            };
+            if pause {
                 status = RunStatus::Paused;
                 break;
             }
@@ -862,6 +890,9 @@ impl Simulation {
                 break;
             }
             run.step = step;
+            if let Some(Pause::Steps(left)) = self.until.as_mut() {
+                *left -= 1;
+            }
             let en = stepper.energies();
             let watched = self.assembler.timers.start();
             let powers = self.assembler.powers(&self.state, stepper.acceleration());

@@ -191,3 +191,25 @@ fn the_summary_reads_back() {
     let back: snare::RunSummary = serde_json::from_str(&summary.to_json()).unwrap();
     assert_eq!(back, summary);
 }
+
+/// A run advanced ten steps at a time (`Simulation::advance`) ends with the state and series
+/// of one run, to the bit, and pauses after exactly each ten.
+#[test]
+fn a_run_advanced_in_pieces_is_one_run() {
+    let text = std::fs::read_to_string("scenes/throw.ron").unwrap();
+    let mut whole = snare::Simulation::from_ron_str(&text, "throw").unwrap();
+    let full = whole.run().unwrap();
+    let mut pieces = snare::Simulation::from_ron_str(&text, "throw").unwrap();
+    let mut calls = 0;
+    let last = loop {
+        let s = pieces.advance(10, &mut |_| {}).unwrap();
+        calls += 1;
+        if s.status != snare::simulation::RunStatus::Paused {
+            break s;
+        }
+        assert_eq!(s.steps, 10 * calls);
+    };
+    assert_eq!((last.steps, calls), (full.steps, full.steps.div_ceil(10)));
+    assert!(pieces.state.q == whole.state.q && pieces.state.v == whole.state.v);
+    assert!(pieces.series.to_csv().unwrap() == whole.series.to_csv().unwrap());
+}
