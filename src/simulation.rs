@@ -20,7 +20,7 @@ use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::audit::{AuditState, EnergyAudit};
 use snare_systems::capture::{CaptureMetrics, CaptureObserver};
-use snare_systems::contact::{ContactDamping, ContactSystem, TunnelWatch};
+use snare_systems::contact::{ContactDamping, ContactSystem, ThreadContact, TunnelWatch};
 use snare_systems::critical::{
     ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
 };
@@ -247,6 +247,20 @@ impl RunSummary {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("summary serializes")
     }
+}
+
+/// One debris sphere at a moment ([`Simulation::spheres`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct SphereNow {
+    /// Its id (a CSV cloud's, else 1 + its place in the cloud).
+    pub id: u64,
+    /// Radius (m).
+    pub radius: f64,
+    /// Centre (m).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
 }
 
 /// A run that stopped before its end (blow-up, Newton failure): why, and the summary of the
@@ -1208,6 +1222,55 @@ impl Simulation {
             l += State::slot(&st.q, s as u32).cross(f);
         }
         (p, l)
+    }
+
+    /// The position and velocity of node `node` of thread `thread` (m, m/s), if it has one.
+    pub fn node(&self, thread: usize, node: usize) -> Option<(Vec3, Vec3)> {
+        let &s = self.state.thread_nodes.get(thread)?.get(node)?;
+        Some((State::slot(&self.state.q, s), State::slot(&self.state.v, s)))
+    }
+
+    /// The axial tension (N) at the point `xi ∈ [0, 1]` of each element of thread `thread`, in
+    /// order along it (`EA ε |r_x|`; 0 where a slack thread is slack; empty for a mass–spring
+    /// thread or no such thread).
+    pub fn thread_tension(&self, thread: usize, xi: f64) -> Vec<f64> {
+        let st = &self.state;
+        if thread + 1 >= st.elements.starts.len() {
+            return vec![];
+        }
+        st.elements
+            .of_thread(thread)
+            .map(|el| {
+                let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                let sh = snare_engine::ancf::Shape::at(xi, kind.cable.length);
+                kind.cable.tension(sh.gradient(&st.gather(&st.q, el)))
+            })
+            .collect()
+    }
+
+    /// Every debris sphere now, in the cloud's order.
+    pub fn spheres(&self) -> impl Iterator<Item = SphereNow> + '_ {
+        let p = &self.state.particles;
+        (p.slots.iter().zip(&p.id).zip(&p.radius)).map(|((&s, &id), &radius)| SphereNow {
+            id,
+            radius,
+            position: State::slot(&self.state.q, s),
+            velocity: State::slot(&self.state.v, s),
+        })
+    }
+
+    /// Every bullet's position and velocity now (m, m/s), in the net's corner order.
+    pub fn bullets(&self) -> impl Iterator<Item = (Vec3, Vec3)> + '_ {
+        (self.state.bullets.iter())
+            .map(|&s| (State::slot(&self.state.q, s), State::slot(&self.state.v, s)))
+    }
+
+    /// The thread–sphere contacts of the last force evaluation (none without debris).
+    pub fn thread_contacts(&self) -> &[ThreadContact] {
+        self.assembler
+            .contact
+            .as_ref()
+            .map_or(&[], |c| &c.thread_contacts)
     }
 
     /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.

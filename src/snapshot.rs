@@ -64,8 +64,7 @@ impl Snapshot {
             // can be stretched far beyond any Gauss point's strain).
             for k in 0..SAMPLES {
                 let sh = Shape::at((k as f64 + 0.5) / SAMPLES as f64, kind.cable.length);
-                let r = sh.gradient(&e).length_squared();
-                tension[thread].push(kind.cable.ea * (0.5 * (r - 1.0)).max(0.0) * r.sqrt());
+                tension[thread].push(kind.cable.tension(sh.gradient(&e)).max(0.0));
             }
         }
         for (line, nodes) in threads.iter_mut().zip(&st.thread_nodes) {

@@ -213,3 +213,41 @@ fn a_run_advanced_in_pieces_is_one_run() {
     assert!(pieces.state.q == whole.state.q && pieces.state.v == whole.state.v);
     assert!(pieces.series.to_csv().unwrap() == whole.series.to_csv().unwrap());
 }
+
+/// The typed accessors: a thread under an axial tip load `P` carries `P` at every element's
+/// middle (`thread_tension`, Green strain closed form, to 1e-9); nodes, spheres and bullets
+/// read the packed state; contacts are listed while a thread presses a sphere.
+#[test]
+fn typed_accessors_read_the_model() {
+    let text = "Scene(name: \"axial\", thread: ThreadModel(section: properties(ea: 100.0, ei: 0.01, rho_a: 2.0), axial: full, bending: exact),
+          threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: (2.0, 0.0, 0.0), elements: 4)],
+          supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+          loads: [PointLoad(at: NodeRef(thread: 0, node: 4), force: (15.0, 0.0, 0.0))],
+          solver: static(StaticSolver(load_steps: 4, tolerance: 1e-12)))";
+    let mut sim = snare::Simulation::from_ron_str(text, "axial").unwrap();
+    sim.run().unwrap();
+    let tension = sim.thread_tension(0, 0.5);
+    assert_eq!(tension.len(), 4);
+    assert!(
+        tension.iter().all(|t| (t - 15.0).abs() < 1e-9 * 15.0),
+        "{tension:?}"
+    );
+    assert!(sim.thread_tension(1, 0.5).is_empty());
+    let (tip, _) = sim.node(0, 4).unwrap();
+    assert!(tip.x > 2.0 && sim.node(0, 5).is_none());
+
+    let throw = std::fs::read_to_string("scenes/throw.ron").unwrap();
+    let mut sim = snare::Simulation::from_ron_str(&throw, "throw").unwrap();
+    let mut touching = 0;
+    while sim.advance(100, &mut |_| {}).unwrap().status == snare::simulation::RunStatus::Paused {
+        touching += usize::from(!sim.thread_contacts().is_empty());
+    }
+    assert!(touching > 0, "the thread pressed a sphere at some pause");
+    let spheres: Vec<_> = sim.spheres().collect();
+    assert_eq!(spheres.len(), sim.state.particles.slots.len());
+    for (s, &slot) in spheres.iter().zip(&sim.state.particles.slots) {
+        let at = snare::engine::state::State::slot(&sim.state.q, slot);
+        assert_eq!(s.position, at);
+    }
+    assert_eq!(sim.bullets().count(), sim.state.bullets.len());
+}
