@@ -5,7 +5,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use snare::Simulation;
-use snare::systems::broadphase::Broadphase;
+use snare::systems::contact::broadphase::Broadphase;
 
 fn capture_state() -> snare::engine::state::State {
     let text = std::fs::read_to_string("scenes/paper_capture.ron")

@@ -20,9 +20,9 @@ use crate::snapshot::SnapshotSchedule;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use snare_engine::scene::Scene;
-use snare_systems::capture::CaptureObserver;
-use snare_systems::deployment::DeploymentObserver;
-use snare_systems::stepper::StepperState;
+use snare_systems::integrate::stepper::StepperState;
+use snare_systems::metrics::capture::CaptureObserver;
+use snare_systems::metrics::deployment::DeploymentObserver;
 use std::path::{Path, PathBuf};
 
 /// The checkpoint format this build writes and reads.

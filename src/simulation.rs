@@ -18,19 +18,19 @@ use snare_engine::scene::{
 };
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
-use snare_systems::audit::{AuditState, EnergyAudit};
-use snare_systems::capture::{CaptureMetrics, CaptureObserver};
+use snare_systems::contact::friction::Friction;
 use snare_systems::contact::{ContactDamping, ContactSystem, ThreadContact, TunnelWatch};
-use snare_systems::critical::{
+use snare_systems::integrate::critical::{
     ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
 };
-use snare_systems::deployment::{DeploymentMetrics, DeploymentObserver};
-use snare_systems::friction::Friction;
-use snare_systems::guard::{BlowUp, EnergyGuard, hotspot};
-use snare_systems::implicit::NewtonCounters;
+use snare_systems::integrate::guard::{BlowUp, EnergyGuard, hotspot};
+use snare_systems::integrate::implicit::NewtonCounters;
+use snare_systems::integrate::stepper::Stepper;
+use snare_systems::metrics::audit::{AuditState, EnergyAudit};
+use snare_systems::metrics::capture::{CaptureMetrics, CaptureObserver};
+use snare_systems::metrics::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::schedule::{Schedule, Stage};
-use snare_systems::statics::solve_static;
-use snare_systems::stepper::Stepper;
+use snare_systems::solve::statics::solve_static;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -236,7 +236,7 @@ pub struct RunSummary {
     /// Largest thread tension at the end (N).
     pub max_tension_n: f64,
     /// Where the energy went and the integrator's error; momentum drift for isolated scenes
-    /// (dynamic runs; `snare_systems::audit`).
+    /// (dynamic runs; `snare_systems::metrics::audit`).
     pub audit: Option<EnergyAudit>,
     /// Displacements of the loaded nodes (static solves).
     pub loaded_nodes: Vec<NodeDisplacement>,

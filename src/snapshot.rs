@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use snare_engine::Vec3;
 use snare_engine::ancf::Shape;
 use snare_engine::state::State;
-use snare_systems::capture::CaptureObserver;
+use snare_systems::metrics::capture::CaptureObserver;
 use std::path::Path;
 
 /// The geometry of one moment.

@@ -230,7 +230,7 @@ fn check_jacobians(
 /// solve leaves a residual at round-off ([`check_solve`]).
 #[test]
 fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() {
-    use snare::systems::linear::NewtonSolver;
+    use snare::systems::solve::linear::NewtonSolver;
     for (damping, mass_factor, cholesky) in
         [(0.0, 4e6, true), (0.01, 4e6, false), (0.0, -4e6, false)]
     {
@@ -254,7 +254,7 @@ fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() 
 /// the stiffness weighs against the mass): a residual at round-off ([`check_solve`]).
 #[test]
 fn block_ldl_solves_a_nets_newton_matrix() {
-    use snare::systems::linear::NewtonSolver;
+    use snare::systems::solve::linear::NewtonSolver;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_deploy.ron");
     let mut sim = Simulation::from_file(&path).unwrap();
     let s = newton_matrix(&mut sim, 4e3);
@@ -291,7 +291,7 @@ fn newton_matrix(sim: &mut Simulation, mass_factor: f64) -> Vec<f64> {
 /// `|A x − b| ≤ 1e-12 |A|∞ |x|∞` (a wrong triangle, a transposed entry or a permutation error
 /// is off by O(1)); returns `(b, x)`.
 fn check_solve(
-    pattern: &snare::systems::pattern::BlockPattern,
+    pattern: &snare::systems::assembly::pattern::BlockPattern,
     a: &[f64],
     solve: impl FnOnce(&mut [f64]),
 ) -> (Vec<f64>, Vec<f64>) {
@@ -317,7 +317,7 @@ fn check_solve(
 /// ([`check_solve`]); the explicit stepper's `−M⁻¹ r` is the same solve, negated.
 #[test]
 fn consistent_mass_solve_inverts_the_mass_matrix() {
-    use snare::systems::linear::MassSolver;
+    use snare::systems::solve::linear::MassSolver;
     let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
     let asm = &mut sim.assembler;
     let m = asm.mass(&sim.state);

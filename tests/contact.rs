@@ -8,7 +8,7 @@ use snare::Simulation;
 use snare::engine::Vec3;
 use snare::engine::scene::{Integrator, Solver, parse_scene};
 use snare::engine::state::State;
-use snare::systems::stepper::Stepper;
+use snare::systems::integrate::stepper::Stepper;
 
 fn set(st: &mut State, slot: u32, x: Vec3) {
     st.q[3 * slot as usize..3 * slot as usize + 3].copy_from_slice(&x.to_array());
@@ -596,7 +596,7 @@ fn winding_number_counts_what_the_bent_net_encloses() {
 #[test]
 fn the_pair_lists_are_searched_apart_and_stay_supersets() {
     use snare::engine::state::SlotKind;
-    use snare::systems::broadphase::Broadphase;
+    use snare::systems::contact::broadphase::Broadphase;
     let sim = parse_scene(&throw(), "throw")
         .map(Simulation::from_scene)
         .unwrap()

@@ -4,7 +4,7 @@
 use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, parse_scene};
 use snare::engine::state::{SlotKind, State};
-use snare::systems::stepper::Stepper;
+use snare::systems::integrate::stepper::Stepper;
 
 fn pendulum(integrator: Integrator, dt: f64) -> Scene {
     let text = std::fs::read_to_string("scenes/pendulum.ron").unwrap();

@@ -8,8 +8,8 @@ use snare::Simulation;
 use snare::engine::scene::{Integrator, Scene, Solver, ThreadContactModel, parse_scene};
 use snare::engine::state::State;
 use snare::simulation::RunFailed;
-use snare::systems::critical::ContactPair;
-use snare::systems::stepper::Stepper;
+use snare::systems::integrate::critical::ContactPair;
+use snare::systems::integrate::stepper::Stepper;
 
 /// A 4 m paper thread pinned at one end, released horizontally under gravity: the axial modes
 /// are ~10⁴ times faster than the swing, the case that makes explicit steps tiny.

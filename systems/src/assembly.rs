@@ -7,10 +7,12 @@
 //! and [`Assembler::residual`] returns `r` with, on request, `K = ∂r/∂q` and `C = ∂r/∂q̇` in the
 //! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
 
-use crate::audit::Powers;
+pub mod pattern;
+
+use crate::assembly::pattern::BlockPattern;
 use crate::contact::{ContactSystem, ContactTerms};
+use crate::metrics::audit::Powers;
 use crate::par;
-use crate::pattern::BlockPattern;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
 use snare_engine::ancf::{
@@ -650,7 +652,7 @@ fn scatter(r: &mut [Real], slots: &[u32], f: &[Vec3], scale: Real) {
 fn add_pair(
     p: &BlockPattern,
     values: &mut [Real],
-    b: &[[crate::pattern::BlockId; 2]; 2],
+    b: &[[crate::assembly::pattern::BlockId; 2]; 2],
     m: &Mat3,
 ) {
     p.add(values, b[0][0], m);
@@ -662,7 +664,7 @@ fn add_pair(
 fn add_blocks(
     p: &BlockPattern,
     values: &mut [Real],
-    blocks: &[[crate::pattern::BlockId; 4]; 4],
+    blocks: &[[crate::assembly::pattern::BlockId; 4]; 4],
     m: &[[Mat3; 4]; 4],
     scale: Real,
 ) {

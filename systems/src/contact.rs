@@ -43,20 +43,24 @@
 //! its motion `−(∂R/∂ξ) bᵀ/φ_xx`.
 //!
 //! Friction (`contact.friction: μ`, beyond the paper): each contact spring also gets the
-//! regularized Coulomb force of [`crate::friction`] on the slip of the thread point against the
+//! regularized Coulomb force of [`crate::contact::friction`] on the slip of the thread point against the
 //! sphere, weighed onto the element's slots by `S̃` like the spring; its position Jacobian at an
 //! interior closest point adds the same motion term, with `∂R/∂ξ` from `∂u/∂ξ = r_x` and
 //! `∂Δv/∂ξ = v_x`.
 
-use crate::broadphase::{Broadphase, bounds, control_points};
-use crate::friction::Friction;
+pub mod broadphase;
+pub mod friction;
+pub mod spheres;
+
+use crate::contact::broadphase::{Broadphase, bounds, control_points};
+use crate::contact::friction::Friction;
 use crate::par;
-use crate::spheres::{self, SphereDamping, SpherePairs};
 use snare_engine::ancf::Shape;
 use snare_engine::math::{dot_lanes, max_lanes, max_lanes_zip, outer};
 use snare_engine::scene::ThreadContactModel;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Mat3, Real, Vec3};
+use spheres::{SphereDamping, SpherePairs};
 
 /// Candidate pairs per rayon task (fewer pairs are not worth a thread).
 const PARALLEL_PAIRS: usize = 1024;
@@ -345,7 +349,7 @@ fn contact_at(
 }
 
 /// The velocity-dependent forces of the contacts: a dashpot beside each penalty spring and
-/// friction (module docs, [`crate::friction`]).
+/// friction (module docs, [`crate::contact::friction`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactDamping {
     /// The damping ratio `ζ` of every contact's dashpot (0: none).
@@ -702,7 +706,7 @@ impl ContactSystem {
     /// accelerations `acc`, `[F·v, F·a]`, of the penalty springs, of the dashpots and of the
     /// friction, over [`ContactSystem::forces`], [`ContactSystem::damping_forces`],
     /// [`ContactSystem::friction_forces`] and the spheres' totals (the energy audit's
-    /// [`crate::audit::Powers`]).
+    /// [`crate::metrics::audit::Powers`]).
     pub fn powers(&mut self, st: &State, acc: &[Real]) -> [[Real; 2]; 3] {
         let list = |forces: &[(u32, Vec3)]| {
             [&st.v[..], acc].map(|x| {
@@ -832,7 +836,7 @@ impl ContactSystem {
             let moving = c.closest && c.xi > 0.0 && c.xi < 1.0 && phi_xx > 0.0;
             let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
             let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
-            // The friction's `(∂f/∂Δv, ∂f/∂u)`, [`crate::friction`].
+            // The friction's `(∂f/∂Δv, ∂f/∂u)`, [`crate::contact::friction`].
             let slip_jacobians = slip.map(|(law, slip)| {
                 let (jv, ju) = law.jacobians(&slip, k, n, dist, dv);
                 (slip.resistance, jv, ju)

@@ -1,30 +1,30 @@
 //! # snare-systems: the ordered systems
 //!
 //! Systems run over the packed [`State`](snare_engine::state::State) in a fixed order written
-//! once in [`schedule::Stage`]. Each module is one stage or the machinery of one:
+//! once in [`schedule::Stage`] (and run in that order by [`assembly::Assembler::residual`]). The
+//! modules are grouped by stage:
 //!
-//! * [`pattern`]: the block-sparse pattern of the global matrices, built once per topology,
-//!   with each element's block positions precomputed so refills are index arithmetic.
-//! * [`assembly`]: global internal, damping, gravity and load forces and their Jacobians.
-//! * [`audit`]: the energy and momentum balance of a run (dissipation, contact, integrator).
-//! * [`broadphase`]: a parry BVH over thread elements and a cell grid over sphere centres
-//!   (BVH fallback), searched again only past the Verlet skin.
-//! * [`capture`]: the captured count by the generalized winding number of the closed net.
-//! * [`contact`]: thread–sphere and sphere–sphere narrowphase and penalty forces.
-//! * [`friction`]: regularized Coulomb friction of a contact and its Jacobians.
+//! * [`contact`]: the contact stages. The thread–sphere narrowphase and the penalty forces
+//!   live in the module itself, with [`contact::broadphase`] (a parry BVH over thread
+//!   elements and a cell grid over sphere centres, searched again only past the Verlet skin),
+//!   [`contact::spheres`] (the sphere–sphere kernel: per-pair forces and per-sphere sums, in
+//!   parallel) and [`contact::friction`] (regularized Coulomb friction and its Jacobians).
+//! * [`assembly`]: the force stages' global residual and Jacobians (elements, springs,
+//!   gravity, contact, loads), with [`assembly::pattern`], the block-sparse pattern of the
+//!   global matrices, built once per topology.
+//! * [`solve`]: [`solve::linear`] (sparse LU and Cholesky with faer, the symbolic
+//!   factorization reused) and [`solve::statics`] (static equilibrium by Newton's method with
+//!   load stepping).
+//! * [`integrate`]: [`integrate::explicit`] (velocity Verlet, symplectic Euler),
+//!   [`integrate::implicit`] (generalized-α, Newmark at ρ∞ = 1, full or modified Newton,
+//!   step rejection and regrowth), [`integrate::stepper`] (the integrator a scene names,
+//!   behind one interface), [`integrate::critical`] (the explicit critical step, Lanczos) and
+//!   [`integrate::guard`] (blow-up detection and where it is worst).
+//! * [`metrics`]: the observers: [`metrics::audit`] (the energy and momentum balance by
+//!   mechanism), [`metrics::capture`] (the captured count by the winding number of the closed
+//!   net) and [`metrics::deployment`] (area ratio, travel, effective period).
+//! * [`schedule`]: the stage order, the stages a scene needs, and per-stage timers.
 //! * [`par`]: deterministic data parallelism (fixed chunks, partial sums in order).
-//! * [`spheres`]: the sphere–sphere kernel: per-pair forces and per-sphere sums, in parallel.
-//! * [`linear`]: sparse LU and Cholesky (faer) with the symbolic factorization reused.
-//! * [`statics`]: static equilibrium by Newton's method with load stepping.
-//! * [`explicit`]: velocity Verlet and symplectic Euler with the consistent mass matrix factored
-//!   once.
-//! * [`deployment`]: the net's deployment metrics (area ratio, travel, effective period).
-//! * [`guard`]: blow-up detection (non-finite state, energy growth) and where it is worst.
-//! * [`critical`]: the explicit critical step from the highest eigenfrequency (Lanczos).
-//! * [`implicit`]: generalized-α (Newmark at ρ∞ = 1) with full or modified Newton, step
-//!   rejection and regrowth.
-//! * [`stepper`]: the integrator a scene names, behind one interface.
-//! * [`schedule`]: the stage order, the systems a scene needs, and per-stage timers.
 
 #![warn(missing_docs)]
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
@@ -32,23 +32,12 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
-pub mod audit;
-pub mod broadphase;
-pub mod capture;
 pub mod contact;
-pub mod critical;
-pub mod deployment;
-pub mod explicit;
-pub mod friction;
-pub mod guard;
-pub mod implicit;
-pub mod linear;
+pub mod integrate;
+pub mod metrics;
 pub mod par;
-pub mod pattern;
 pub mod schedule;
-pub mod spheres;
-pub mod statics;
-pub mod stepper;
+pub mod solve;
 
 pub use assembly::{Assembler, Energies};
 pub use schedule::{Stage, StageTimers};

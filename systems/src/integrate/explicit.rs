@@ -11,13 +11,13 @@
 //! damping). Both are symplectic and conserve linear and angular momentum exactly for the
 //! rotation-invariant cable forces; Verlet is second order, symplectic Euler first order (its
 //! velocities are offset by half a step). Both are stable for `h ≤ 2/ω_max` (see
-//! [`crate::critical`]).
+//! [`crate::integrate::critical`]).
 
 use crate::assembly::{Assembler, Energies};
-use crate::linear::{MassSolver, SolveError};
+use crate::integrate::stepper::StepperState;
 use crate::par;
 use crate::schedule::Stage;
-use crate::stepper::StepperState;
+use crate::solve::linear::{MassSolver, SolveError};
 use snare_engine::Real;
 use snare_engine::state::State;
 

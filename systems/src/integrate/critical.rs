@@ -20,7 +20,7 @@
 //! full-size matrices a fifth of the run's peak memory).
 
 use crate::assembly::{Assembler, Jacobians};
-use crate::linear::{MassSolver, SolveError};
+use crate::solve::linear::{MassSolver, SolveError};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use snare_engine::Real;

@@ -10,7 +10,7 @@
 //!   effective period and distance: the time and travel spans of the contiguous interval around
 //!   the maximum where the ratio stays ≥ 0.8, crossing times linearly interpolated.
 
-use crate::pattern::BlockPattern;
+use crate::assembly::pattern::BlockPattern;
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 

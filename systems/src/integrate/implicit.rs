@@ -43,9 +43,9 @@
 //! answer meets the same two tolerances as full Newton's.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
-use crate::linear::{NewtonSolver, SolveError};
+use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
-use crate::stepper::StepperState;
+use crate::solve::linear::{NewtonSolver, SolveError};
 use snare_engine::Real;
 use snare_engine::math::{Lanes, max_abs_lanes};
 use snare_engine::scene::NewtonMethod;

@@ -3,7 +3,7 @@
 //! symbolic analysis (ordering, the factor's structure) depends only on the pattern, so it is
 //! done once per [`BlockPattern`] and every numeric factorization reuses it.
 
-use crate::pattern::BlockPattern;
+use crate::assembly::pattern::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::SupernodalThreshold;

@@ -4,7 +4,7 @@
 //! `V = p g²/2` and `∂V/∂x_a = p g u/d = −∂V/∂x_b`; with normal damping (a restitution below
 //! 1, [`crate::contact::ContactDamping`]) a dashpot `c ġ n` on the gap rate `ġ = n·(v_a − v_b)`
 //! is added, `c = 2ζ √(p m_a m_b/(m_a + m_b))`, dissipating `c ġ²`; with friction the
-//! regularized Coulomb force of [`crate::friction`] on the centres' slip.
+//! regularized Coulomb force of [`crate::contact::friction`] on the centres' slip.
 //!
 //! The spheres are cut into fixed chunks of [`CHUNK`], each summed by one task in one pass over
 //! its spheres' candidate pairs, the task writing its spheres' forces straight into their
@@ -31,7 +31,7 @@
 //! The spheres take the state's last slots in order ([`State::particle_dofs`]), so a sphere's
 //! position is read without a slot lookup.
 
-use crate::friction::Friction;
+use crate::contact::friction::Friction;
 use crate::par;
 use snare_engine::state::State;
 use snare_engine::{Real, Vec3};

@@ -7,8 +7,8 @@
 //! [`INCREMENT_TOLERANCE`] of the coordinate scale with `|r| ≤ 1e-6 |F_ext|`.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
-use crate::linear::NewtonSolver;
 use crate::schedule::Stage;
+use crate::solve::linear::NewtonSolver;
 use snare_engine::Real;
 use snare_engine::scene::StaticSolver;
 use snare_engine::state::State;

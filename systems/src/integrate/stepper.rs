@@ -2,10 +2,10 @@
 //! engine) steps, reads energies and kinetic energy without matching on the scheme.
 
 use crate::assembly::{Assembler, Energies};
-use crate::audit::Displacement;
-use crate::explicit::{Explicit, ExplicitScheme};
-use crate::implicit::{GeneralizedAlpha, ImplicitError, NewtonCounters};
-use crate::linear::SolveError;
+use crate::integrate::explicit::{Explicit, ExplicitScheme};
+use crate::integrate::implicit::{GeneralizedAlpha, ImplicitError, NewtonCounters};
+use crate::metrics::audit::Displacement;
+use crate::solve::linear::SolveError;
 use snare_engine::Real;
 use snare_engine::scene::{Integrator, NewtonMethod};
 use snare_engine::state::State;
