@@ -38,8 +38,9 @@ use std::time::Instant;
 
 /// A built simulation, ready to run.
 pub struct Simulation {
-    /// The validated scene.
-    pub scene: Scene,
+    /// The validated scene ([`Simulation::scene`]): read-only, since the explicit-step check
+    /// and the systems were built from it.
+    scene: Scene,
     /// The hecs world the state was packed from, written back at every sample and at the end
     /// of a run ([`State::write_back`]): query a node's, bullet's or sphere's `Position` and
     /// `Velocity` by its entity.
@@ -1222,6 +1223,12 @@ impl Simulation {
             l += State::slot(&st.q, s as u32).cross(f);
         }
         (p, l)
+    }
+
+    /// The scene this simulation was built from (to run another, change a copy and build a
+    /// new simulation from it: [`Simulation::from_scene`] checks it again).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
     }
 
     /// The position and velocity of node `node` of thread `thread` (m, m/s), if it has one.

@@ -422,7 +422,7 @@ pub fn run(
             let dir = out.join("cases").join(format!("{k:03}"));
             write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
             write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv()?.as_bytes())?;
-            if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene.net) {
+            if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene().net) {
                 for (view, file) in [
                     (View::Oblique, "snapshots.png"),
                     (View::Side, "snapshots_side.png"),

@@ -112,7 +112,7 @@ fn accordion_fold_starts_nearly_stress_free_under_the_full_law() {
             (d.dt, d.duration) = (1e-7, 1e-7);
         }
         let mut sim = Simulation::from_scene(s).unwrap();
-        let ea = sim.scene.thread.section.properties().ea;
+        let ea = sim.scene().thread.section.properties().ea;
         let summary = sim.run().unwrap();
         let rms = (2.0 * summary.initial_axial_energy_j / (ea * 72.0)).sqrt();
         let ratio = sim.series.rows[0][7];
@@ -134,7 +134,7 @@ fn accordion_fold_starts_nearly_stress_free_under_the_full_law() {
 fn bullets_set_the_momentum_and_the_travel_is_the_centre_of_mass_motion() {
     let mut sim = Simulation::from_scene(paper(0.05)).unwrap();
     let (mb, v, th) = (0.6, 21.0, 30f64.to_radians());
-    let rho_a = sim.scene.thread.section.properties().rho_a;
+    let rho_a = sim.scene().thread.section.properties().rho_a;
     let p0 = sim.momenta().0;
     let expected = Vec3::new(0.0, 0.0, 4.0 * (mb + rho_a * 0.5) * v * th.cos());
     assert!((p0 - expected).length() < 1e-12 * expected.length(), "{p0}");
