@@ -669,10 +669,7 @@ impl Simulation {
                 "run_until: the pause time is NaN; give a time in seconds".into(),
             ));
         }
-        self.until = Some(Pause::At(t));
-        let result = self.run_with(observer);
-        self.until = None;
-        result
+        self.run_paused(Pause::At(t), observer)
     }
 
     /// Run `steps` more steps of a dynamic scene (fewer if its end comes first) and pause, as
@@ -683,7 +680,16 @@ impl Simulation {
         steps: usize,
         observer: &mut dyn FnMut(&Sample<'_>),
     ) -> Result<RunSummary, Error> {
-        self.until = Some(Pause::Steps(steps));
+        self.run_paused(Pause::Steps(steps), observer)
+    }
+
+    /// [`Simulation::run_with`] that pauses at `pause`.
+    fn run_paused(
+        &mut self,
+        pause: Pause,
+        observer: &mut dyn FnMut(&Sample<'_>),
+    ) -> Result<RunSummary, Error> {
+        self.until = Some(pause);
         let result = self.run_with(observer);
         self.until = None;
         result

@@ -43,9 +43,9 @@
 //! its motion `−(∂R/∂ξ) bᵀ/φ_xx`.
 //!
 //! Friction (`contact.friction: μ`, beyond the paper): each contact spring also gets the
-//! regularized Coulomb force of [`crate::contact::friction`] on the slip of the thread point against the
-//! sphere, weighed onto the element's slots by `S̃` like the spring; its position Jacobian at an
-//! interior closest point adds the same motion term, with `∂R/∂ξ` from `∂u/∂ξ = r_x` and
+//! regularized Coulomb force of [`friction`] on the slip of the thread point against the sphere,
+//! weighed onto the element's slots by `S̃` like the spring; its position Jacobian at an interior
+//! closest point adds the same motion term, with `∂R/∂ξ` from `∂u/∂ξ = r_x` and
 //! `∂Δv/∂ξ = v_x`.
 
 pub mod broadphase;
@@ -732,17 +732,11 @@ impl ContactSystem {
             })
         };
         let (v, a) = (&st.v[range.clone()], &acc[range]);
-        // The spheres' totals hold all three: the springs' part is the rest.
-        let mut spheres = [[0.0; 2]; 3];
-        spheres[0] = [sum(v, 0), sum(a, 0)];
-        if let Some(d) = &self.damping {
-            for part in [1, 2].into_iter().filter(|&p| {
-                if p == 1 {
-                    d.zeta > 0.0
-                } else {
-                    d.friction.is_some()
-                }
-            }) {
+        // The spheres' totals hold all three: the springs' part is the rest. A chunk's dashpot
+        // or friction buffer is empty where the contacts have none, and sums to 0.
+        let mut spheres = [[sum(v, 0), sum(a, 0)], [0.0; 2], [0.0; 2]];
+        if self.damping.is_some() {
+            for part in 1..3 {
                 spheres[part] = [sum(v, part), sum(a, part)];
                 spheres[0] = [
                     spheres[0][0] - spheres[part][0],
@@ -814,8 +808,8 @@ impl ContactSystem {
                     add(slots[i], f);
                 }
             }
-            let slip = friction.map(|law| (law, law.slip(k, c.gap, n, dv)));
-            if let Some((_, slip)) = &slip {
+            let slip = friction.map(|law| law.slip(k, c.gap, n, dv));
+            if let Some(slip) = &slip {
                 out.dissipation += slip.dissipation;
                 out.friction += slip.dissipation;
                 for i in 0..5 {
@@ -837,7 +831,7 @@ impl ContactSystem {
             let dx = [sh.dx[0], sh.dx[1], sh.dx[2], sh.dx[3], 0.0];
             let b: [Vec3; 5] = std::array::from_fn(|i| rx * s[i] + u * dx[i]);
             // The friction's `(∂f/∂Δv, ∂f/∂u)`, [`crate::contact::friction`].
-            let slip_jacobians = slip.map(|(law, slip)| {
+            let slip_jacobians = friction.zip(slip).map(|(law, slip)| {
                 let (jv, ju) = law.jacobians(&slip, k, n, dist, dv);
                 (slip.resistance, jv, ju)
             });

@@ -56,7 +56,7 @@ pub struct Explicit {
     /// predicted velocity (only with `predict`; else empty).
     acc_old: Vec<Real>,
     /// Whether the forces are evaluated at the predicted velocity
-    /// ([`Assembler::only_dashpots`]).
+    /// ([`Assembler::only_contact_velocity_forces`]).
     predict: bool,
     r: Vec<Real>,
     tmp: Vec<Real>,
@@ -74,7 +74,7 @@ impl Explicit {
         let mass_slots = asm.mass_slots(st);
         let factor = MassSolver::new(&asm.pattern, &mass_slots, asm.lumped_mass)?;
         let n = st.n_dofs();
-        let predict = asm.only_dashpots(st);
+        let predict = asm.only_contact_velocity_forces(st);
         let mut vv = Explicit {
             scheme,
             mass_slots,

@@ -11,11 +11,11 @@
 //! ```
 //!
 //! relative to the mechanical energy scale (largest `T + U_strain` seen), and splits it by
-//! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact) is
+//! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact, friction) is
 //! `W_i = F̄_i·Δq`, the trapezoid of its forces at the step's ends over the step's displacement,
 //! and `W_i + ΔU_i` is the energy that mechanism *injected* (0 in exact time: `F_i = −∂U_i/∂q`;
-//! for the viscous forces `W_v + ∫ D_v dt`, for the friction `W_f + ∫ D_f dt`, `D = D_v + D_f`). The displacement is written with each end's own
-//! velocity and acceleration, `Δq = h (v_n + c_f h a_n) = h (v_{n+1} − c_b h a_{n+1})` (velocity
+//! for the viscous forces `W_v + ∫ D_v dt`, for the friction `W_f + ∫ D_f dt`, where
+//! `D = D_v + D_f`). The displacement is written with each end's own velocity and acceleration, `Δq = h (v_n + c_f h a_n) = h (v_{n+1} − c_b h a_{n+1})` (velocity
 //! Verlet `c_f = c_b = ½`, symplectic Euler `1, 0`), so each accepted state contributes two
 //! products per mechanism, `F_i·v` and `F_i·a` ([`Powers`]), and no state is kept between
 //! steps. For velocity Verlet the kinetic energy then closes the balance exactly:
