@@ -220,6 +220,13 @@ pub struct RunSummary {
     /// Newton matrices assembled and factored (implicit runs; fewer than the iterations
     /// under modified Newton).
     pub newton_factorizations: Option<usize>,
+    /// Newton increments the line search cut back (implicit runs).
+    #[serde(default)]
+    pub newton_backtracks: Option<usize>,
+    /// Newton matrices that were indefinite and were factored with their elements' negative
+    /// stiffness removed (implicit runs).
+    #[serde(default)]
+    pub newton_projections: Option<usize>,
     /// Axial strain energy of the initial configuration (J): ≈ 0 for a stress-free fold.
     pub initial_axial_energy_j: f64,
     /// Bending energy of the initial configuration (J): the curvature a fold puts in.
@@ -835,6 +842,8 @@ impl Simulation {
             newton_iterations: report.newton.map(|n| n.total_iterations),
             rejected_steps: report.newton.map(|n| n.rejected),
             newton_factorizations: report.newton.map(|n| n.factorizations),
+            newton_backtracks: report.newton.map(|n| n.backtracks),
+            newton_projections: report.newton.map(|n| n.projections),
             initial_axial_energy_j: report.initial.axial,
             initial_bending_energy_j: report.initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),

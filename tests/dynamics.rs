@@ -411,3 +411,60 @@ fn a_stiff_thread_at_rest_stays_at_rest_under_implicit_steps() {
     );
     assert!(worst < 1e-20, "{worst:e} J");
 }
+
+/// The compact-folded paper net (threads folded to a tenth of their length, the `paper`
+/// bending law) deployed by generalized-α at ρ∞ = 0 and h = 1e-4 s, 25× the explicit step, for
+/// 0.1 s: threads snap taut within steps, and the bending law's negative stiffness on the
+/// folded threads makes Newton matrices indefinite (on the capture scene, before the
+/// projection and the line search, this 0.1 s took 70 s, rejected 1,118 steps and went to LU).
+/// Measured: full Newton 0 rejected steps, 4.0 iterations a step, 5 matrices projected;
+/// modified Newton 51 rejected (5 %), 9.8 iterations a step; both bring the bullets within
+/// 1.04 cm of velocity Verlet's at 4e-6 s after 2.1 m of flight (bound 2 cm, 1 % of it; the
+/// numerical damping of ρ∞ = 0 on the fast axial modes is what separates them).
+#[test]
+fn implicit_newton_converges_on_the_folded_net() {
+    let text = |integrator: &str, dt: &str| {
+        std::fs::read_to_string("scenes/paper_deploy.ron")
+            .unwrap()
+            .replace("integrator: velocity_verlet", integrator)
+            .replace("dt: 4e-6", dt)
+            .replace("duration: 0.6", "duration: 0.1")
+    };
+    let run = |text: String| {
+        let mut sim = Simulation::from_ron_str(&text, "deploy").unwrap();
+        let s = sim.run().unwrap();
+        (s, sim.bullets().map(|(q, _)| q).collect::<Vec<_>>())
+    };
+    let (_, at) = run(text("integrator: velocity_verlet", "dt: 4e-6"));
+    for (method, rejected_percent, iterations) in [("full", 1, 5), ("modified", 10, 12)] {
+        let (s, bullets) = run(text(
+            "integrator: generalized_alpha(rho_inf: 0.0)",
+            &format!("dt: 1e-4, newton: {method}"),
+        ));
+        let apart = (at.iter().zip(&bullets)).fold(0.0f64, |m, (a, b)| m.max((*a - *b).length()));
+        let (rejected, its) = (s.rejected_steps.unwrap(), s.newton_iterations.unwrap());
+        println!(
+            "{method}: {} steps, {rejected} rejected, {its} iterations, {} factorizations, {} \
+             projected, {} backtracks; bullets apart {apart:.2e} m",
+            s.steps,
+            s.newton_factorizations.unwrap(),
+            s.newton_projections.unwrap(),
+            s.newton_backtracks.unwrap(),
+        );
+        assert!(
+            rejected * 100 <= rejected_percent * s.steps,
+            "{method}: {rejected} rejected"
+        );
+        assert!(its <= iterations * s.steps, "{method}: {its} iterations");
+        assert!(
+            apart < 2e-2,
+            "{method}: bullets {apart} m from the explicit reference"
+        );
+        if method == "full" {
+            assert!(
+                s.newton_projections.unwrap() > 0,
+                "indefinite matrices projected"
+            );
+        }
+    }
+}

@@ -8,8 +8,10 @@
 //! values of the shared [`BlockPattern`]. Fixed DOFs get a zero residual and identity rows.
 
 pub mod pattern;
+pub mod projection;
 
 use crate::assembly::pattern::BlockPattern;
+use crate::assembly::projection::Projector;
 use crate::contact::{ContactSystem, ContactTerms};
 use crate::metrics::audit::Powers;
 use crate::par;
@@ -88,6 +90,8 @@ pub struct Assembler {
     outputs: Vec<ElementForces>,
     /// The element Jacobians of the last evaluation that asked for them (empty until then).
     jacobians: Vec<ElementJacobian>,
+    /// The eigen-solver of [`Assembler::remove_negative_stiffness`] (built on first use).
+    projector: Option<Box<Projector>>,
     /// The constant generalized force of uniform gravity (built on first use).
     uniform_gravity: Vec<Real>,
     /// The fixed DOFs (their residual is zero).
@@ -107,6 +111,7 @@ impl Assembler {
             lumped_mass: false,
             outputs: vec![ElementForces::default(); state.elements.slots.len()],
             jacobians: vec![],
+            projector: None,
             uniform_gravity: vec![],
             fixed: (0..state.n_dofs() as u32)
                 .filter(|&i| state.fixed[i as usize])
@@ -287,6 +292,24 @@ impl Assembler {
             }
         }
         en
+    }
+
+    /// Subtract from the Newton matrix `s` (pattern order) the negative part of every element
+    /// stiffness of the last evaluation that formed Jacobians ([`projection`]), leaving each
+    /// element's positive part in it. Fixed DOFs' rows stay identity. Returns how many elements
+    /// had a negative part.
+    pub fn remove_negative_stiffness(&mut self, s: &mut [Real]) -> usize {
+        let projector = self.projector.get_or_insert_with(Default::default);
+        let mut negative = ElementJacobian::default().stiffness;
+        let mut count = 0;
+        for (ej, blocks) in self.jacobians.iter().zip(&self.pattern.element_blocks) {
+            if projector.negative_part(&ej.stiffness, &mut negative) {
+                add_blocks(&self.pattern, s, blocks, &negative, -1.0);
+                count += 1;
+            }
+        }
+        self.pattern.apply_fixed(s, 1.0);
+        count
     }
 
     /// The element stage: every cable element's internal forces (and Jacobians), evaluated in

@@ -35,6 +35,21 @@
 //! run stops with an error. On a step-size change the pseudo-acceleration `a` is reset to `q̈`
 //! (first order for that one step).
 //!
+//! **Globalization.** Two safeguards make Newton converge on slack, folded nets, where the
+//! plain iteration did not (the 5 m capture at `generalized_alpha(rho_inf: 0)`, 1e-4 s: its
+//! first 0.1 s went from 70 s, 1,118 rejected steps, to ~2 s; docs/performance.md):
+//! - an indefinite Newton matrix (the nonlinear bending laws on a thread folded to a fraction
+//!   of its length) is factored with each element's negative stiffness removed
+//!   ([`crate::assembly::projection`]), so Cholesky, not LU, solves it and the increment
+//!   descends the step's incremental potential `Φ(q̈') = ½ q̈'ᵀ M q̈' + U(q')/β'`, whose
+//!   gradient is the residual's conservative part;
+//! - a line search undoes an increment after which both the residual's norm and `Φ` (beyond
+//!   Armijo's bound) grew: one from a kept matrix is solved again from where it started with
+//!   a fresh matrix, a fresh one is halved (at most to 1/16). A thread snapping taut in the
+//!   step is what needs it: from the matrix of its slack state Newton overshoots by metres.
+//!
+//! Both change the path to a step's solution, never the tolerances it must meet.
+//!
 //! **Modified Newton** (the default, [`NewtonMethod::Modified`]): the factored Newton matrix is
 //! kept across iterations and steps, and the residual is evaluated without Jacobians; the
 //! matrix is refreshed (Jacobians, assembly, factorization) when an iteration reduces the
@@ -45,9 +60,9 @@
 use crate::assembly::{Assembler, Energies, Jacobians};
 use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
-use crate::solve::linear::{NewtonSolver, SolveError};
+use crate::solve::linear::{Cholesky, NewtonSolver, SolveError};
 use snare_engine::Real;
-use snare_engine::math::{Lanes, max_abs_lanes};
+use snare_engine::math::{Lanes, dot_lanes, max_abs_lanes};
 use snare_engine::scene::NewtonMethod;
 use snare_engine::state::State;
 
@@ -93,6 +108,12 @@ pub struct NewtonCounters {
     pub pattern_rebuilds: usize,
     /// Newton matrices assembled and factored so far.
     pub factorizations: usize,
+    /// Increments halved by the line search.
+    #[serde(default)]
+    pub backtracks: usize,
+    /// Newton matrices that were indefinite and lost their elements' negative stiffness.
+    #[serde(default)]
+    pub projections: usize,
     /// Accepted steps since the step was last cut (4 let it grow again).
     pub successes: usize,
 }
@@ -107,6 +128,10 @@ struct Scratch {
     v_base: Vec<Real>,
     x: Vec<Real>,
     dx: Vec<Real>,
+    /// The iterate the last solved increment started from, and that increment (the line
+    /// search's segment).
+    x_prev: Vec<Real>,
+    step: Vec<Real>,
 }
 
 /// The generalized-α parameters `αm, αf, γ, β`.
@@ -129,6 +154,12 @@ impl Coefficients {
 /// Modified Newton refreshes the Newton matrix when an iteration leaves more than this fraction
 /// of the previous residual.
 pub const REFRESH_RATIO: Real = 0.25;
+
+/// Armijo's sufficient-decrease fraction of the line search.
+const ARMIJO: Real = 1e-4;
+
+/// The line search halves an increment at most until this fraction of it is left.
+const MIN_FRACTION: Real = 1.0 / 16.0;
 
 /// The round-off floor of the residual is `ROUND_OFF_FACTOR · ε · (1 + |q|∞) · max|S| · √n`:
 /// the force error of representing `q` to working precision, with a margin of 10.
@@ -213,7 +244,7 @@ impl GeneralizedAlpha {
             },
             residual_tolerance: 1e-6,
             increment_tolerance: 1e-10,
-            max_iterations: 12,
+            max_iterations: 20,
             min_step: 1e-12,
             k: asm.matrix(),
             c: asm.matrix(),
@@ -236,6 +267,8 @@ impl GeneralizedAlpha {
                 v_base: vec![0.0; n],
                 x: vec![0.0; n],
                 dx: vec![0.0; n],
+                x_prev: vec![0.0; n],
+                step: vec![0.0; n],
             },
             last_residual: 0.0,
             energies,
@@ -308,6 +341,8 @@ impl GeneralizedAlpha {
             v_base,
             x,
             dx,
+            x_prev,
+            step,
         } = &mut self.scratch;
         q0.copy_from_slice(&st.q);
         v0.copy_from_slice(&st.v);
@@ -345,6 +380,12 @@ impl GeneralizedAlpha {
         let mut previous = Real::INFINITY;
         // The increment that led to the current iterate (none to the predictor).
         let mut last_dq = Real::INFINITY;
+        // The residual norm at `x_prev`, and the fraction of `step` the current iterate took.
+        let (mut last_norm, mut fraction) = (Real::INFINITY, 1.0);
+        // `Φ` at `x_prev` and its derivative along `step`.
+        let (mut phi_prev, mut slope) = (Real::INFINITY, 0.0);
+        // Whether that increment was solved with a matrix formed at `x_prev`.
+        let mut fresh_step = false;
         // Once converged: the evaluations made and whether `guess`'s mass product was known.
         let mut accepted = None;
         for it in 1..=self.max_iterations {
@@ -412,6 +453,29 @@ impl GeneralizedAlpha {
                 *d = -*r * inv_bp;
             }
             let scale = rr.max(mm).sqrt().max(Real::MIN_POSITIVE);
+            // A line search: an increment that made both the residual's norm and the step's
+            // incremental potential `Φ = ½ q̈'ᵀ M q̈' + U(q')/β'` (whose gradient is the
+            // residual's conservative part) grow beyond Armijo's bound is undone. (A thread
+            // snapping taut within the step: from a matrix in which it was slack Newton
+            // overshoots by metres and, unchecked, wanders; the norm alone also rejects the
+            // good steps across the slack law's kink, where Φ is C¹ but the residual is not.)
+            // One solved with a kept matrix is solved again with a fresh one from where it
+            // started; a fresh one is halved.
+            let norm = ss.sqrt();
+            let phi = 0.5 * dot_lanes(x, mass_x) + self.energies.potential() * inv_bp;
+            let armijo = phi_prev + ARMIJO * fraction * slope;
+            if norm > last_norm && phi > armijo && fraction > MIN_FRACTION {
+                fraction = if fresh_step { 0.5 * fraction } else { 0.0 };
+                x.copy_from_slice(x_prev);
+                dx.iter_mut()
+                    .zip(step.iter())
+                    .for_each(|(d, s)| *d = fraction * s);
+                advance(st, x, Some(dx));
+                last_dq = Real::INFINITY;
+                self.factored_for = None;
+                self.counters.backtracks += 1;
+                continue;
+            }
             if refresh {
                 // Two loops: the sum vectorizes and the maximum runs in lanes (one loop with a
                 // running maximum was a scalar chain, a sixth of this function's time).
@@ -422,13 +486,26 @@ impl GeneralizedAlpha {
                 }
                 self.s_max = max_abs_lanes(&self.s);
                 asm.pattern.apply_fixed(&mut self.s, 1.0);
-                let (solver, s) = (&mut self.solver, &self.s);
-                asm.timers
-                    .time(Stage::Solve, || solver.factor(s))
-                    .map_err(|e| ImplicitError::Factor {
-                        time: t0,
-                        source: e,
-                    })?;
+                // An indefinite symmetric matrix loses its elements' negative stiffness
+                // (`assembly::projection`) and is factored again; LU only if that fails too.
+                let start = asm.timers.start();
+                let mut factored = self.solver.cholesky(&self.s);
+                if factored == Cholesky::Indefinite
+                    && asm.remove_negative_stiffness(&mut self.s) > 0
+                {
+                    self.counters.projections += 1;
+                    factored = self.solver.cholesky(&self.s);
+                }
+                let result = if factored == Cholesky::Factored {
+                    Ok(())
+                } else {
+                    self.solver.factor(&self.s)
+                };
+                asm.timers.stop(Stage::Solve, start);
+                result.map_err(|e| ImplicitError::Factor {
+                    time: t0,
+                    source: e,
+                })?;
                 self.counters.factorizations += 1;
                 self.factored_for = Some(h);
             }
@@ -466,6 +543,10 @@ impl GeneralizedAlpha {
                 accepted = Some((it, known));
                 break;
             }
+            x_prev.copy_from_slice(x);
+            step.copy_from_slice(dx);
+            (last_norm, fraction, fresh_step) = (norm, 1.0, refresh);
+            (phi_prev, slope) = (phi, dot_lanes(&self.r, dx));
             advance(st, x, Some(dx));
             last_dq = dq;
         }

@@ -466,6 +466,17 @@ impl Lu {
     }
 }
 
+/// What [`NewtonSolver::cholesky`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cholesky {
+    /// Symmetric positive definite: factored.
+    Factored,
+    /// Symmetric, not positive definite.
+    Indefinite,
+    /// Not symmetric (to [`SYMMETRY_TOLERANCE`]).
+    Asymmetric,
+}
+
 /// A matrix is factored as symmetric when every entry is within this fraction of the largest
 /// entry of its transpose: round-off of the element Hessians' two triangles (~1e-16) passes, a
 /// real asymmetry (viscous damping: ~`α/h` of the stiffness) does not. The Cholesky factor
@@ -534,6 +545,20 @@ impl NewtonSolver {
             }
         }
         true
+    }
+
+    /// Factor the matrix with these `values` (in the pattern's order) by Cholesky if it is
+    /// symmetric positive definite; otherwise nothing is factored, and the answer says why.
+    pub fn cholesky(&mut self, values: &[Real]) -> Cholesky {
+        self.factored = Factored::None;
+        if !self.symmetric(values) {
+            return Cholesky::Asymmetric;
+        }
+        if !self.ldl.factor(values) {
+            return Cholesky::Indefinite;
+        }
+        self.factored = Factored::Cholesky;
+        Cholesky::Factored
     }
 
     /// Factor the matrix with these `values` (in the pattern's order).
