@@ -29,6 +29,14 @@ use snare_engine::{Mat3, Real, Vec3};
 /// elements two threads were slower than one (waking the second costs more than half the loop).
 const PARALLEL_ELEMENTS: usize = 512;
 
+/// The contact pattern is rebuilt with only the pairs needed now when it holds more than this
+/// many times as many ([`Assembler::ensure_contact_pattern`]).
+pub const STALE_COUPLINGS: usize = 2;
+
+/// The stale test counts at least this many pairs needed (a few contacts never shrink the
+/// pattern).
+const MIN_COUPLINGS: usize = 256;
+
 /// Energies of one evaluation (J), the largest thread tension (N), and the powers the energy
 /// audit integrates (W).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -84,6 +92,9 @@ pub struct Assembler {
     pub contact: Option<ContactSystem>,
     /// Contact slot pairs added to the pattern so far.
     couplings: Vec<(u32, u32)>,
+    /// The contact slot pairs the broadphase needs now (a buffer of
+    /// [`Assembler::ensure_contact_pattern`]).
+    needed: Vec<(u32, u32)>,
     /// Use the HRZ lumped mass instead of the consistent one (see [`Assembler::mass`]).
     pub lumped_mass: bool,
     /// One evaluation's output per element, filled in parallel and scattered in element order.
@@ -112,6 +123,7 @@ impl Assembler {
             outputs: vec![ElementForces::default(); state.elements.slots.len()],
             jacobians: vec![],
             projector: None,
+            needed: vec![],
             uniform_gravity: vec![],
             fixed: (0..state.n_dofs() as u32)
                 .filter(|&i| state.fixed[i as usize])
@@ -126,10 +138,13 @@ impl Assembler {
 
     /// Make sure the pattern holds the contact blocks of every candidate pair the broadphase
     /// finds at `st` (each element's four slots with the sphere's, sphere with sphere), so the
-    /// Newton matrix can take the contact stiffness. Pairs are only added, never dropped, so
-    /// the pattern settles and is rebuilt only when contact reaches new slot pairs. Returns
-    /// true if it was rebuilt: every value array in the old order is then invalid (integrators
-    /// rebuild their matrices and their symbolic factorization).
+    /// Newton matrix can take the contact stiffness. Pairs are added as contact reaches them and
+    /// kept while they are at most [`STALE_COUPLINGS`] times the pairs now needed, so the
+    /// pattern settles; past that it is rebuilt with only the pairs now needed (a net sweeping
+    /// through a cloud coupled every element to every sphere it had passed: the 5 m capture's
+    /// Newton factor grew from 3,668 to over 24,000 blocks, 88 % of an implicit run's time).
+    /// Returns true if it was rebuilt: every value array in the old order is then invalid
+    /// (integrators rebuild their matrices and their symbolic factorization).
     pub fn ensure_contact_pattern(&mut self, st: &State) -> bool {
         let Some(contact) = self.contact.as_mut() else {
             return false;
@@ -149,17 +164,29 @@ impl Assembler {
                     st.particles.slots[c as usize],
                 )
             }));
-        let before = self.couplings.len();
-        for (i, j) in needed {
-            if self.pattern.block(i, j).is_none() {
-                self.couplings.push((i, j));
-            }
-        }
-        if self.couplings.len() == before {
+        self.needed.clear();
+        self.needed.extend(needed);
+        self.needed.sort_unstable();
+        self.needed.dedup();
+        let pattern = &self.pattern;
+        let missing = self
+            .needed
+            .iter()
+            .any(|&(i, j)| pattern.block(i, j).is_none());
+        let stale = self.couplings.len() > STALE_COUPLINGS * self.needed.len().max(MIN_COUPLINGS);
+        if stale {
+            self.couplings.clone_from(&self.needed);
+        } else if missing {
+            let new = self
+                .needed
+                .iter()
+                .filter(|&&(i, j)| pattern.block(i, j).is_none());
+            self.couplings.extend(new);
+            self.couplings.sort_unstable();
+            self.couplings.dedup();
+        } else {
             return false;
         }
-        self.couplings.sort_unstable();
-        self.couplings.dedup();
         self.pattern = BlockPattern::with_couplings(st, &self.couplings);
         true
     }
