@@ -104,10 +104,32 @@ struct RunOptions {
     frame_samples: u32,
 }
 
+/// Standard output for results and tables. A closed reader (`snare check scene.ron | true`,
+/// `| head`) is not an error of the run: what it no longer reads is dropped, where `print!`
+/// would panic.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write;
+        let _ = std::io::stdout().lock().write_fmt(format_args!($($arg)*));
+    }};
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    () => { out!("\n") };
+    ($($arg:tt)*) => {{ out!($($arg)*); out!("\n"); }};
+}
+
+/// The shortest interval `--checkpoint-every` and `--frames-every` take (s): below it the next
+/// time would not advance past the current one in floating point on a long run.
+const MIN_INTERVAL_S: f64 = 1e-9;
+
 fn positive_seconds(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
-        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
-        _ => Err(format!("{s:?} is not a time in seconds > 0")),
+        Ok(t) if t.is_finite() && (MIN_INTERVAL_S..=1e9).contains(&t) => Ok(t),
+        _ => Err(format!(
+            "{s:?} is not a time in seconds in [{MIN_INTERVAL_S:e}, 1e9]"
+        )),
     }
 }
 
@@ -185,7 +207,7 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
     match result {
         Ok(summary) => {
             sim.write_outputs(&out, &summary)?;
-            println!("{}", summary.to_json());
+            outln!("{}", summary.to_json());
             if summary.status == RunStatus::Interrupted {
                 eprintln!(
                     "interrupted at t = {:.6e} s; wrote {} (valid up to there{})",
@@ -237,7 +259,7 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
     let csv = snare::tradeoff::to_csv(&rows);
     snare::output::write_atomic(&out.join("tradeoff.csv"), csv.as_bytes())?;
     snare::tradeoff::plot(&rows, &parsed.name).write_png(&out.join("tradeoff.png"))?;
-    print!("{csv}");
+    out!("{csv}");
     eprintln!("wrote {}/tradeoff.csv and tradeoff.png", out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -247,14 +269,14 @@ fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Re
     snare::output::ready_dir(&out)?;
     let results = snare::sweep::run(&parsed, &base, &out, shard)
         .with_context(|| study.display().to_string())?;
-    print!("{}", snare::sweep::table(&parsed, &results)?);
+    out!("{}", snare::sweep::table(&parsed, &results)?);
     eprintln!("wrote {}", out.display());
     Ok(ExitCode::SUCCESS)
 }
 
 fn merge(shards: Vec<PathBuf>, out: PathBuf) -> Result<ExitCode> {
     let table = snare::sweep::merge(&shards, &out)?;
-    print!("{table}");
+    out!("{table}");
     eprintln!("wrote {}", out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -296,7 +318,7 @@ fn main() -> ExitCode {
         Command::Merge { shards, out } => report(merge(shards, out)),
         Command::Check { scene } => match snare::Simulation::from_file(&scene) {
             Ok(sim) => {
-                print!(
+                out!(
                     "{}: ok ({} threads, {} elements, {} DOFs)",
                     scene.display(),
                     sim.state.thread_nodes.len(),
@@ -305,20 +327,20 @@ fn main() -> ExitCode {
                 );
                 match sim.critical {
                     Some(c) if c.dt.is_finite() => {
-                        print!(", explicit critical step {:.3e} s", c.dt)
+                        out!(", explicit critical step {:.3e} s", c.dt)
                     }
-                    Some(_) => print!(", no thread to limit an explicit step"),
+                    Some(_) => out!(", no thread to limit an explicit step"),
                     None => {}
                 }
                 match sim.contact_step {
-                    Some(c) => println!(", penalty contact ({}) limit {:.3e} s", c.pair, c.dt),
-                    None => println!(),
+                    Some(c) => outln!(", penalty contact ({}) limit {:.3e} s", c.pair, c.dt),
+                    None => outln!(),
                 }
                 if let Some(note) = sim.step_note() {
-                    println!("{note}");
+                    outln!("{note}");
                 }
                 let stages = sim.assembler.schedule.stages().iter().map(|s| s.name());
-                println!("schedule: {}", stages.collect::<Vec<_>>().join(" → "));
+                outln!("schedule: {}", stages.collect::<Vec<_>>().join(" → "));
                 ExitCode::SUCCESS
             }
             Err(e) => {

@@ -568,6 +568,26 @@ impl Simulation {
                 sim.state.q.len()
             );
         }
+        let n = sim.state.q.len();
+        let st = &c.stepper;
+        let wrong = |v: &Option<Vec<f64>>| v.as_ref().is_some_and(|v| v.len() != n);
+        if st.acc.len() != n || wrong(&st.pseudo) || wrong(&st.guess) {
+            bail!(
+                "{}: the checkpoint's stepper accelerations do not have the scene's {n} DOFs: \
+                 damaged checkpoint",
+                path.display()
+            );
+        }
+        let slots = sim.state.n_slots();
+        if let Some(&(i, j)) =
+            (c.couplings.iter()).find(|&&(i, j)| i as usize >= slots || j as usize >= slots)
+        {
+            bail!(
+                "{}: the checkpoint couples slots {i} and {j}, but its scene has {slots}: damaged \
+                 checkpoint",
+                path.display()
+            );
+        }
         let spheres = sim.state.particle_dofs().len();
         if c.anchor.as_ref().is_some_and(|a| a.len() != c.q.len())
             || c.sphere_anchor.as_ref().is_some_and(|a| a.len() != spheres)
@@ -603,6 +623,15 @@ impl Simulation {
         self.state.time = c.time;
         self.state.q.copy_from_slice(&c.q);
         self.state.v.copy_from_slice(&c.v);
+        if let Some((s, _, _)) = &c.stepper.newton_matrix
+            && s.len() != self.assembler.matrix().len()
+        {
+            bail!(
+                "the checkpoint's Newton matrix has {} entries, its pattern {}: damaged checkpoint",
+                s.len(),
+                self.assembler.matrix().len()
+            );
+        }
         stepper.restore(&c.stepper, c.time)?;
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
             let spheres = c.sphere_anchor.as_deref();

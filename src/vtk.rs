@@ -72,9 +72,10 @@ impl FrameWriter {
         )?;
         self.written.push((st.time, name));
         write_atomic(&self.dir.join("frames.pvd"), self.collection().as_bytes())?;
-        while self.next <= st.time + 0.5 * h {
-            self.next += self.every_s;
-        }
+        // The first multiple of the interval past this sample (not a loop of additions: an
+        // interval far below the step took as many as there are intervals in it).
+        let now = st.time + 0.5 * h;
+        self.next = ((now / self.every_s).floor() + 1.0) * self.every_s;
         Ok(())
     }
 

@@ -141,6 +141,23 @@ fn a_checkpoint_of_another_format_or_damaged_is_refused() {
             "{err}"
         );
     }
+    // A stepper state of the wrong length or contact couplings of slots the scene lacks (they
+    // panicked in `copy_from_slice` and in the pattern) are damage too.
+    let mut short = json.clone();
+    short["stepper"]["acc"].as_array_mut().unwrap().pop();
+    let mut far = json.clone();
+    far["couplings"] = serde_json::json!([[0, 4_000_000_000u32]]);
+    for (edited, what) in [
+        (short, "stepper accelerations"),
+        (far, "couples slots 0 and"),
+    ] {
+        std::fs::write(&path, edited.to_string()).unwrap();
+        let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+        assert!(
+            err.contains("damaged checkpoint") && err.contains(what),
+            "{err}"
+        );
+    }
     std::fs::write(&path, format!("{{\"format\":{FORMAT},\"q\":[1.0]}}")).unwrap();
     let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
     assert!(err.contains("damaged checkpoint"), "{err}");

@@ -426,3 +426,65 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A duration shorter than one step (it ran one whole step and said "complete") and a fold
+/// that collapses the net to a point (its first sample was NaN) are refused, naming the field
+/// and the range.
+#[test]
+fn a_run_shorter_than_its_step_and_a_collapsed_fold_are_refused() {
+    let deploy = include_str!("../scenes/paper_deploy.ron");
+    let cases = [
+        (
+            deploy.replace("dt: 4e-6, duration: 0.6", "dt: 0.01, duration: 0.001"),
+            "solver.duration",
+            "shorter than one step (solver.dt = 0.01 s)",
+        ),
+        (
+            deploy.replace("compact(scale: 0.1)", "compact(scale: 1e-300)"),
+            "net.fold.scale",
+            "[0.001, 1)",
+        ),
+    ];
+    for (text, path, range) in cases {
+        let msg = err(&text).to_string();
+        assert!(
+            msg.contains(path) && msg.contains(range),
+            "expected `{path}` and `{range}` in: {msg}"
+        );
+    }
+}
+
+/// A reader that closes early (`snare check … | true`) is not a panic (exit 101): `check`
+/// exits 0, the same as with a reader. A frame or checkpoint interval too short to advance the
+/// clock is refused with its range before the run (a 1e-300 s frame interval looped forever).
+#[test]
+fn a_closed_stdout_is_no_panic_and_tiny_intervals_are_refused() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["check", "scenes/paper_capture.ron"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for flag in ["--frames-every", "--checkpoint-every"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_snare"))
+            .args([
+                "run",
+                "scenes/pendulum.ron",
+                "--quiet",
+                flag,
+                "1e-300",
+                "--out",
+            ])
+            .arg(std::env::temp_dir().join("snare-tiny-interval"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {stderr}");
+        assert!(stderr.contains("[1e-9, 1e9]"), "{flag}: {stderr}");
+    }
+}

@@ -95,6 +95,11 @@ const MIN_RHO_A: Real = 1e-15;
 /// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
 const MAX_COORD: Real = 1e6;
 
+/// Smallest compact-fold scale: a thread folded to a thousandth of its length has
+/// `|r_x|² = 1e-6`, still far from underflow in the bending laws' powers of `1/|r_x|²`; a scale
+/// of 1e-300 collapsed the net to a point and the first sample was NaN.
+const MIN_FOLD_SCALE: Real = 1e-3;
+
 const TRIES_NOTE: &str = "1000 random tries per sphere";
 
 /// Check the debris spec; true if it is valid enough to generate.
@@ -246,10 +251,10 @@ fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
     match net.fold {
         Fold::Flat => {}
         Fold::Compact { scale } => {
-            if !(scale.is_finite() && scale > 0.0 && scale < 1.0) {
+            if !(scale.is_finite() && (MIN_FOLD_SCALE..1.0).contains(&scale)) {
                 c.fail(
                     "net.fold.scale",
-                    format!("{scale} is outside the allowed range (0, 1)"),
+                    format!("{scale} is outside the allowed range [{MIN_FOLD_SCALE}, 1)"),
                 );
             }
             if axial != AxialLaw::Slack {
@@ -500,6 +505,15 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
             c.count("solver.output_every", d.output_every, 1, 1_000_000_000);
             if let Integrator::GeneralizedAlpha { rho_inf } = d.integrator {
                 c.real("solver.integrator.rho_inf", rho_inf, 0.0, 1.0, false);
+            }
+            if d.dt.is_finite() && d.duration.is_finite() && d.duration < d.dt {
+                c.fail(
+                    "solver.duration",
+                    format!(
+                        "{} s is shorter than one step (solver.dt = {} s)",
+                        d.duration, d.dt
+                    ),
+                );
             }
             if d.dt.is_finite() && d.duration.is_finite() && d.dt > 0.0 && d.duration / d.dt > 1e10
             {
