@@ -281,13 +281,17 @@ fn merge(shards: Vec<PathBuf>, out: PathBuf) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The command's exit code, or print the error chain and exit 1.
+/// The command's exit code, or print the error chain and exit: 2 for a scene that cannot run
+/// as written (what `check` exits with), 1 for everything else (a blow-up, a file error).
 fn report(result: Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            match e.downcast_ref::<snare::Error>() {
+                Some(snare::Error::Scene(_)) => ExitCode::from(2),
+                _ => ExitCode::FAILURE,
+            }
         }
     }
 }

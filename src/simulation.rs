@@ -23,7 +23,7 @@ use snare_systems::contact::{ContactDamping, ContactSystem, ThreadContact, Tunne
 use snare_systems::integrate::critical::{
     ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
 };
-use snare_systems::integrate::guard::{BlowUp, EnergyGuard, hotspot};
+use snare_systems::integrate::guard::{BlowUp, EnergyGuard, ROUNDOFF_MARGIN, hotspot};
 use snare_systems::integrate::implicit::NewtonCounters;
 use snare_systems::integrate::stepper::Stepper;
 use snare_systems::metrics::audit::{AuditState, EnergyAudit};
@@ -1054,11 +1054,12 @@ impl Simulation {
             newton_iterations: None,
         };
         self.record(ke, &en, sample, observer)?;
+        let roundoff = self.state.roundoff_energy();
         Ok(RunState {
             step: 0,
             initial: en,
             kinetic: ke,
-            guard: EnergyGuard::new(ke, &en),
+            guard: EnergyGuard::new(ke, &en, roundoff),
             tunnel: self
                 .assembler
                 .contact
@@ -1071,6 +1072,7 @@ impl Simulation {
                 self.assembler.powers(&self.state, stepper.acceleration()),
                 stepper.displacement(),
                 momenta,
+                ROUNDOFF_MARGIN * roundoff,
             ),
             wall_s: 0.0,
         })

@@ -335,17 +335,37 @@ struct Plotted<'a> {
     series: &'a crate::output::TimeSeries,
 }
 
-/// Load a study file and its base scene.
+/// The most cases a study may have (each is a whole run; the scenes are built up front).
+pub const MAX_CASES: usize = 100_000;
+
+/// Load a study file and its base scene: its axes named once each, at most [`MAX_CASES`]
+/// cases.
 pub fn load(path: &Path) -> Result<(Study, Scene)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let study: Study = parse_ron(&text, &path.display().to_string())?;
     let base: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
     let scene = load_scene_file(&base).with_context(|| format!("study {}", path.display()))?;
+    let total = (study.axes.iter()).try_fold(1usize, |n, a| n.checked_mul(a.len()));
+    if total.is_none_or(|n| n > MAX_CASES) {
+        bail!(
+            "{}: the axes' product is more than {MAX_CASES} cases: split the study",
+            path.display()
+        );
+    }
     for (k, axis) in study.axes.iter().enumerate() {
         if axis.len() == 0 {
             bail!(
                 "{}: axes[{k}] ({}) has no values",
+                path.display(),
+                axis.name()
+            );
+        }
+        // A second axis of one name would overwrite the first's value in every case while
+        // the table kept both columns.
+        if let Some(j) = (study.axes[..k].iter()).position(|a| a.name() == axis.name()) {
+            bail!(
+                "{}: axes[{k}] ({}) repeats axes[{j}]: give each parameter one axis",
                 path.display(),
                 axis.name()
             );

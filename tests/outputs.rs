@@ -238,3 +238,30 @@ fn every_shipped_study_builds_all_its_cases() {
     }
     assert!(studies >= 13, "{studies} studies");
 }
+
+/// A study that names one parameter twice (the second value overwrote the first in every case,
+/// both columns kept) or whose axes multiply past the case limit (8 axes of 256 values wrapped
+/// to 0 cases and exited 0 with an empty table) is refused before any case is built.
+#[test]
+fn a_repeated_axis_or_too_many_cases_is_refused() {
+    let dir = std::env::temp_dir().join(format!("snare-bad-study-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::fs::canonicalize("scenes/paper_deploy.ron").unwrap();
+    let values: Vec<String> = (0..256).map(|i| format!("{}.0", 10 + i)).collect();
+    let many = format!("bullet_speed([{}])", values.join(", "));
+    let wide = format!("axes: [{}]", vec![many; 8].join(", "));
+    for (axes, needle) in [
+        (
+            "axes: [bullet_speed([15.0]), bullet_speed([21.0])]".to_string(),
+            "axes[1] (bullet_speed) repeats axes[0]",
+        ),
+        (wide, "more than 100000 cases"),
+    ] {
+        let path = dir.join("study.ron");
+        let text = format!("Study(name: \"bad\", scene: {:?}, {axes})", scene.display());
+        std::fs::write(&path, text).unwrap();
+        let err = format!("{:#}", snare::sweep::load(&path).err().unwrap());
+        assert!(err.contains(needle), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

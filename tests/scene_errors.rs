@@ -53,7 +53,20 @@ fn unknown_field_and_unknown_variant_are_errors() {
 
 #[test]
 fn meaning_errors_name_path_value_and_range() {
+    let deploy = include_str!("../scenes/paper_deploy.ron");
     let cases = [
+        // A duration shorter than one step ran one whole step and said "complete".
+        (
+            deploy.replace("dt: 4e-6, duration: 0.6", "dt: 0.01, duration: 0.001"),
+            "solver.duration",
+            "shorter than one step (solver.dt = 0.01 s)",
+        ),
+        // A fold that collapses the net to a point: its first sample was NaN.
+        (
+            deploy.replace("compact(scale: 0.1)", "compact(scale: 1e-300)"),
+            "net.fold.scale",
+            "[0.001, 1)",
+        ),
         (
             GOOD.replace("elements: 16)", "elements: 0)"),
             "threads[0].elements",
@@ -190,6 +203,16 @@ fn check_command_exits_2_on_an_invalid_scene_and_0_on_a_valid_one() {
         stderr.contains("bad.ron") && stderr.contains("threads[0].elements"),
         "{stderr}"
     );
+    // `run` refuses it the same way (not exit 1, a blow-up's code).
+    let run = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["run", "--quiet", "--out"])
+        .arg(dir.join("out"))
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("threads[0].elements"), "{stderr}");
     let ok = Command::new(env!("CARGO_BIN_EXE_snare"))
         .args(["check", "scenes/cantilever.ron"])
         .output()
@@ -425,33 +448,6 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
         0.2
     );
     std::fs::remove_dir_all(&dir).ok();
-}
-
-/// A duration shorter than one step (it ran one whole step and said "complete") and a fold
-/// that collapses the net to a point (its first sample was NaN) are refused, naming the field
-/// and the range.
-#[test]
-fn a_run_shorter_than_its_step_and_a_collapsed_fold_are_refused() {
-    let deploy = include_str!("../scenes/paper_deploy.ron");
-    let cases = [
-        (
-            deploy.replace("dt: 4e-6, duration: 0.6", "dt: 0.01, duration: 0.001"),
-            "solver.duration",
-            "shorter than one step (solver.dt = 0.01 s)",
-        ),
-        (
-            deploy.replace("compact(scale: 0.1)", "compact(scale: 1e-300)"),
-            "net.fold.scale",
-            "[0.001, 1)",
-        ),
-    ];
-    for (text, path, range) in cases {
-        let msg = err(&text).to_string();
-        assert!(
-            msg.contains(path) && msg.contains(range),
-            "expected `{path}` and `{range}` in: {msg}"
-        );
-    }
 }
 
 /// A reader that closes early (`snare check … | true`) is not a panic (exit 101): `check`

@@ -490,3 +490,33 @@ fn a_cloud_alone_is_limited_by_its_contacts() {
             .contains("0.67x the sphere–sphere")
     );
 }
+
+/// A 1 m paper thread at rest in 1,000 elements, nothing acting on it: every integrator runs to
+/// the end without a warning. Its energy is round-off (~1e-22 J against a round-off energy of
+/// `q` of 1e-20 J), which the guard stopped as a blow-up and the audit reported as an 80 %
+/// error before their scales were floored at 1,000 times that round-off energy.
+#[test]
+fn a_thread_at_rest_on_a_fine_mesh_is_no_blow_up() {
+    for (integrator, dt, duration) in [
+        ("velocity_verlet", "1e-8", "1e-5"),
+        ("newmark", "1e-5", "1e-3"),
+        ("generalized_alpha(rho_inf: 0.0)", "1e-5", "1e-3"),
+    ] {
+        let text = format!(
+            "Scene(name: \"rest\", thread: ThreadModel(section: circular(young: 131e9, \
+             diameter: 0.001, density: 1440.0), axial: full, bending: exact), threads: \
+             [ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 1000)], \
+             gravity: none, solver: dynamic(DynamicSolver(integrator: {integrator}, dt: {dt}, \
+             duration: {duration}, output_every: 100)))"
+        );
+        let mut sim = Simulation::from_ron_str(&text, "rest").unwrap();
+        let s = sim.run().unwrap();
+        assert!(s.warnings.is_empty(), "{integrator}: {:?}", s.warnings);
+        let a = s.audit.unwrap();
+        assert!(a.relative_error.abs() < 1e-2, "{integrator}: {a:?}");
+        assert!(
+            a.energy_scale_j < 1e-15,
+            "{integrator}: a round-off scale, {a:?}"
+        );
+    }
+}

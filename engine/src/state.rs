@@ -322,6 +322,21 @@ impl State {
         self.slot_kind.len()
     }
 
+    /// The strain energy that rounding `q` alone can hold (J): each element's axial energy
+    /// `EA/(2l) δ²` at a length change `δ = ε (1 + |q|∞)`, one rounding of the largest
+    /// coordinate, summed. A thread at rest on a fine mesh holds about this much (1e-20 J for
+    /// the paper's thread in 1,000 elements); energy balances near it are round-off.
+    pub fn roundoff_energy(&self) -> Real {
+        let q_max = self.q.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
+        let delta = Real::EPSILON * (1.0 + q_max);
+        (self.elements.kind.iter())
+            .map(|&k| {
+                let c = &self.element_kinds[k as usize].cable;
+                0.5 * c.ea / c.length * delta * delta
+            })
+            .sum()
+    }
+
     /// Number of DOFs (3 per slot).
     pub fn n_dofs(&self) -> usize {
         self.q.len()

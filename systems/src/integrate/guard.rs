@@ -64,6 +64,10 @@ fn mechanical(ke: Real, en: &Energies) -> Real {
     (ke + en.axial + en.bending).max(0.0)
 }
 
+/// How far above the round-off energy of `q` an energy scale is floored: a 1 m thread at rest
+/// in 1,000 elements gained 5e-21 J (~0.5 of its round-off energy) and its audit 3e-22 J.
+pub const ROUNDOFF_MARGIN: Real = 1e3;
+
 /// Energy differences below this are round-off whatever the scene (J).
 const ENERGY_FLOOR: Real = 1e-20;
 
@@ -72,11 +76,13 @@ fn magnitude(ke: Real, en: &Energies) -> Real {
 }
 
 impl EnergyGuard {
-    /// Start from the initial kinetic energy and energies.
-    pub fn new(ke: Real, en: &Energies) -> Self {
+    /// Start from the initial kinetic energy and energies; `roundoff` is the energy rounding
+    /// alone holds ([`State::roundoff_energy`]): the scale is at least [`ROUNDOFF_MARGIN`]
+    /// times it, so a scene at rest is not stopped for round-off.
+    pub fn new(ke: Real, en: &Energies, roundoff: Real) -> Self {
         EnergyGuard {
             initial: ke + en.potential(),
-            scale: mechanical(ke, en),
+            scale: mechanical(ke, en).max(ROUNDOFF_MARGIN * roundoff),
             magnitude: magnitude(ke, en),
             growth_limit: 0.5,
         }

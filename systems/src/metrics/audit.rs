@@ -164,18 +164,21 @@ pub struct EnergyAudit {
 
 impl AuditState {
     /// Start at kinetic energy `ke`, energies `en` and powers `powers`, for a scheme whose
-    /// step moves as `displacement`; `momenta` for isolated scenes.
+    /// step moves as `displacement`; `momenta` for isolated scenes. The energy scale is at
+    /// least `floor` (the guard's round-off floor, `ROUNDOFF_MARGIN` times
+    /// `State::roundoff_energy`), so a scene at rest does not report round-off as an error.
     pub fn new(
         ke: Real,
         en: &Energies,
         powers: Powers,
         displacement: Displacement,
         momenta: Option<(Vec3, Vec3)>,
+        floor: Real,
     ) -> Self {
         AuditState {
             initial_energy: ke + en.potential(),
             initial_parts: [en.axial, en.bending, en.contact],
-            scale: (ke + en.axial + en.bending).max(0.0),
+            scale: (ke + en.axial + en.bending).max(floor),
             dissipated: 0.0,
             rubbed: 0.0,
             work: [0.0; 5],
