@@ -22,8 +22,8 @@ use serde::{Deserialize, Serialize};
 use snare_engine::gravity::Gravity;
 use snare_engine::net::net_axes;
 use snare_engine::scene::{
-    Cloud, Fold, Integrator, Jitter, Scene, Solver, ThreadContactModel, ThreadKind,
-    load_scene_file, parse_ron,
+    Cloud, Fold, Integrator, Jitter, MAX_TEXT_BYTES, Scene, Solver, ThreadContactModel, ThreadKind,
+    load_scene_file, parse_ron, read_text,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -342,7 +342,7 @@ pub const MAX_CASES: usize = 100_000;
 /// cases.
 pub fn load(path: &Path) -> Result<(Study, Scene)> {
     let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        read_text(path, MAX_TEXT_BYTES).with_context(|| format!("reading {}", path.display()))?;
     let study: Study = parse_ron(&text, &path.display().to_string())?;
     let base: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
     let scene = load_scene_file(&base).with_context(|| format!("study {}", path.display()))?;

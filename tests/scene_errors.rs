@@ -203,6 +203,14 @@ fn check_command_exits_2_on_an_invalid_scene_and_0_on_a_valid_one() {
         stderr.contains("bad.ron") && stderr.contains("threads[0].elements"),
         "{stderr}"
     );
+    // An endless file is not read to the end (`/dev/zero` grew to gigabytes in seconds).
+    let zero = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["check", "/dev/zero"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&zero.stderr);
+    assert_eq!(zero.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("longer than 16777216 bytes"), "{stderr}");
     // `run` refuses it the same way (not exit 1, a blow-up's code).
     let run = Command::new(env!("CARGO_BIN_EXE_snare"))
         .args(["run", "--quiet", "--out"])
@@ -425,6 +433,20 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     );
     let err = refused(&format!("{header}1,0,0,1e999,0,0,0,0.1,0.2\n"));
     assert!(err.contains("cloud.csv:2: z = inf"), "{err}");
+    // The scene's own ranges (a velocity of 1e300 m/s wrote `inf`), and no overlaps (a pair
+    // was blasted apart by 200 J of penalty energy): 0.1 + 0.15 > 0.2 apart.
+    let err = refused(&format!("{header}1,0,0,0,1e300,0,0,0.1,0.2\n"));
+    assert!(
+        err.contains("cloud.csv:2: position") && err.contains("±1e5 m/s"),
+        "{err}"
+    );
+    let err = refused(&format!(
+        "{header}1,5,0,0,0,0,0,0.1,0.2\n2,0,0,0,0,0,0,0.1,0.2\n3,0.2,0,0,0,0,0,0.15,0.2\n"
+    ));
+    assert!(
+        err.contains("cloud.csv:3: sphere 2 overlaps sphere 3 (line 4) by 5.000e-2 m"),
+        "{err}"
+    );
     // Spaces around names and values, and columns in another order, are read as meant.
     std::fs::write(
         dir.join("cloud.csv"),

@@ -3,6 +3,7 @@
 
 use crate::math::{Real, Vec3};
 use crate::net::net_axes;
+use crate::scene::validate::{MAX_COORD, MAX_SPEED};
 use crate::scene::{Cloud, DebrisSpec, Scene};
 use rand::{Rng, SeedableRng};
 use std::collections::HashMap;
@@ -141,6 +142,19 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
                 format!("{name} = {v}: every value must be finite"),
             ));
         }
+        // The ranges a scene's own coordinates and velocities have (a velocity of 1e300 m/s
+        // wrote `inf`).
+        let far = [row.x, row.y, row.z].iter().any(|c| c.abs() > MAX_COORD);
+        if far || [row.vx, row.vy, row.vz].iter().any(|v| v.abs() > MAX_SPEED) {
+            return Err(fail(
+                byte,
+                format!(
+                    "position ({}, {}, {}) or velocity ({}, {}, {}) outside ±{MAX_COORD:e} m, \
+                     ±{MAX_SPEED:e} m/s",
+                    row.x, row.y, row.z, row.vx, row.vy, row.vz
+                ),
+            ));
+        }
         if !(row.radius > 0.0 && row.radius <= 100.0) {
             return Err(fail(
                 byte,
@@ -163,6 +177,30 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     }
     if out.is_empty() {
         return Err(CloudError::Csv(format!("{path}: no particles")));
+    }
+    // Overlapping spheres are refused, as a lattice or a random cloud never makes them (a pair
+    // was blasted apart by 200 J of penalty energy at the first step): a sweep along x over
+    // the spheres sorted by it, each against those within its radius plus the largest.
+    let largest = out.iter().fold(0.0, |m: Real, p| m.max(p.radius));
+    let mut order: Vec<usize> = (0..out.len()).collect();
+    order.sort_by(|&a, &b| out[a].position.x.total_cmp(&out[b].position.x));
+    for (k, &a) in order.iter().enumerate() {
+        let pa = &out[a];
+        for &b in &order[k + 1..] {
+            let pb = &out[b];
+            if pb.position.x - pa.position.x > pa.radius + largest {
+                break;
+            }
+            let gap = pa.position.distance(pb.position) - pa.radius - pb.radius;
+            if gap < 0.0 {
+                let (la, lb) = (line_at(starts[&pa.id]), line_at(starts[&pb.id]));
+                return Err(CloudError::Csv(format!(
+                    "{path}:{la}: sphere {} overlaps sphere {} (line {lb}) by {:.3e} m: the \
+                     cloud's spheres must not overlap",
+                    pa.id, pb.id, -gap
+                )));
+            }
+        }
     }
     Ok(out)
 }

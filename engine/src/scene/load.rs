@@ -106,6 +106,27 @@ fn check(scene: Scene, file: &str) -> Result<ValidatedScene, SceneError> {
     })
 }
 
+/// The largest scene or study file read (bytes): the shipped scenes are a few kB, and without a
+/// cap `/dev/zero` given as a scene grew to gigabytes in seconds. Clouds of many spheres belong
+/// in a CSV file.
+pub const MAX_TEXT_BYTES: u64 = 16 << 20;
+
+/// `path`'s text, or an error if it is longer than `limit` bytes (read no further) or not
+/// UTF-8.
+pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "longer than {limit} bytes, the most a scene or study file may be"
+        )));
+    }
+    Ok(text)
+}
+
 /// Read, parse and validate a scene file.
 pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
     load_validated(path).map(ValidatedScene::into_scene)
@@ -114,7 +135,7 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
 /// [`load_scene_file`], keeping what validation built (the cloud).
 pub fn load_validated(path: &Path) -> Result<ValidatedScene, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|cause| SceneError::Io {
+    let text = read_text(path, MAX_TEXT_BYTES).map_err(|cause| SceneError::Io {
         file: file.clone(),
         cause,
     })?;

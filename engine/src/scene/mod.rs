@@ -6,7 +6,8 @@ pub mod schema;
 pub mod validate;
 
 pub use load::{
-    SceneError, load_scene_file, load_validated, parse_ron, parse_scene, parse_validated,
+    MAX_TEXT_BYTES, SceneError, load_scene_file, load_validated, parse_ron, parse_scene,
+    parse_validated, read_text,
 };
 pub use schema::*;
 pub use validate::{ValidatedScene, ValidationError, validate};

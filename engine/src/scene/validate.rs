@@ -93,7 +93,10 @@ const MIN_RHO_A: Real = 1e-15;
 
 /// Largest coordinate magnitude accepted (m): far beyond a net, small enough that f64 still
 /// resolves a micrometre. Orbit radii are given to the gravity model, not as coordinates.
-const MAX_COORD: Real = 1e6;
+pub(crate) const MAX_COORD: Real = 1e6;
+
+/// Largest speed accepted (m/s): far beyond any launch or orbit-relative velocity.
+pub(crate) const MAX_SPEED: Real = 1e5;
 
 /// Smallest compact-fold scale: a thread folded to a thousandth of its length has
 /// `|r_x|² = 1e-6`, still far from underflow in the bending laws' powers of `1/|r_x|²`; a scale
@@ -105,7 +108,7 @@ const TRIES_NOTE: &str = "1000 random tries per sphere";
 /// Check the debris spec; true if it is valid enough to generate.
 fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
     let before = c.errors.len();
-    c.vec("debris.velocity", d.velocity, 1e5);
+    c.vec("debris.velocity", d.velocity, MAX_SPEED);
     if let Some(j) = d.jitter {
         c.real("debris.jitter.amplitude", j.amplitude, 0.0, 1e-3, true);
     }
@@ -376,7 +379,7 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
         let p = format!("threads[{i}]");
         c.vec(&format!("{p}.start"), th.start, MAX_COORD);
         c.vec(&format!("{p}.end"), th.end, MAX_COORD);
-        c.vec(&format!("{p}.velocity"), th.velocity, 1e5);
+        c.vec(&format!("{p}.velocity"), th.velocity, MAX_SPEED);
         c.count(&format!("{p}.elements"), th.elements, 1, 100_000);
         let len = (th.end - th.start).length();
         if th.start.is_finite() && th.end.is_finite() && len <= 1e-9 {
