@@ -155,3 +155,29 @@ fn hanging_mass_spring_thread_carries_the_weight_below() {
         s.max_tension_n
     );
 }
+
+/// Without any load the clamped cantilever is already in equilibrium: solved at once (a zero
+/// load's residual scale was `MIN_POSITIVE`, so round-off read as a relative residual of
+/// 1e298 and the solve failed). A thread with no support has no static equilibrium: the error
+/// says so, where it said "relative residual NaN" or named only faer's pivot.
+#[test]
+fn a_zero_load_is_solved_at_once_and_an_unsupported_thread_is_named() {
+    let text = std::fs::read_to_string("scenes/cantilever.ron").unwrap();
+    let unloaded = text.replace("force: (0.0, 0.0, -10.0)", "force: (0.0, 0.0, 0.0)");
+    let mut sim = snare::Simulation::from_ron_str(&unloaded, "unloaded").unwrap();
+    let s = sim.run().unwrap();
+    assert_eq!(s.status, snare::simulation::RunStatus::Complete);
+    let tip_slot = *sim.state.thread_nodes[0].last().unwrap();
+    let tip = snare::engine::state::State::slot(&sim.state.q, tip_slot);
+    assert!(
+        (tip - snare::engine::Vec3::new(1.0, 0.0, 0.0)).length() < 1e-12,
+        "{tip}"
+    );
+    let free = text.replace(
+        "Support(at: NodeRef(thread: 0, node: 0), kind: clamped),",
+        "",
+    );
+    let mut sim = snare::Simulation::from_ron_str(&free, "free").unwrap();
+    let err = format!("{:#}", sim.run().unwrap_err());
+    assert!(err.contains("support every thread"), "{err}");
+}

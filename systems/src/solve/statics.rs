@@ -49,7 +49,7 @@ pub enum StaticError {
     Singular {
         /// Load factor.
         lambda: Real,
-        /// faer's message.
+        /// Why: faer's message, or a residual that is not finite.
         reason: String,
     },
 }
@@ -69,16 +69,41 @@ pub fn solve_static(
 ) -> Result<StaticReport, StaticError> {
     let n = st.n_dofs();
     let (mut r, mut r0) = (vec![0.0; n], vec![0.0; n]);
+    let mut k = asm.matrix();
     asm.residual(st, 1.0, &mut r, None);
-    asm.residual(st, 0.0, &mut r0, None);
-    let scale = r
+    asm.residual(
+        st,
+        0.0,
+        &mut r0,
+        Some(Jacobians {
+            stiffness: &mut k,
+            damping: None,
+            contact: true,
+        }),
+    );
+    // What round-off of `q` alone leaves in the residual (the implicit steppers' floor).
+    let q_max = st.q.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
+    let k_max = k.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
+    let floor = 10.0 * Real::EPSILON * (1.0 + q_max) * k_max * (n as Real).sqrt();
+    // The load's norm, or without a load (a pre-stressed configuration relaxing) the
+    // out-of-balance internal force at the start: a zero load's scale was `MIN_POSITIVE`, and
+    // the residual of round-off read as 1e298 of it. Below round-off nothing acts.
+    let load = r
         .iter()
         .zip(&r0)
         .map(|(a, b)| (a - b) * (a - b))
         .sum::<Real>()
-        .sqrt()
-        .max(Real::MIN_POSITIVE);
-    let mut k = asm.matrix();
+        .sqrt();
+    let scale = load.max(norm(&r0));
+    if scale <= floor {
+        // Nothing acts: the configuration as built is the equilibrium.
+        return Ok(StaticReport {
+            increments: params.load_steps,
+            iterations: 0,
+            relative_residual: 0.0,
+            energies: asm.residual(st, 1.0, &mut r, None),
+        });
+    }
     let mut solver = NewtonSolver::new(&asm.pattern);
     let mut dq = vec![0.0; n];
     let mut iterations = 0;
@@ -104,6 +129,14 @@ pub fn solve_static(
                 }),
             );
             rel = norm(&r) / scale;
+            if !rel.is_finite() {
+                return Err(StaticError::Singular {
+                    lambda,
+                    reason: "the residual is not finite (a thread free to move as a rigid body \
+                             has no static equilibrium: support every thread)"
+                        .to_string(),
+                });
+            }
             let q_scale = 1.0 + st.q.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
             if rel <= params.tolerance
                 || (last_step <= INCREMENT_TOLERANCE * q_scale && rel <= 1e-6)
