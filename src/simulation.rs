@@ -767,17 +767,19 @@ impl Simulation {
             Solver::Static(params) => {
                 let initial = self.energies_now();
                 let solving = self.assembler.timers.around();
-                let rep = solve_static(&mut self.state, &mut self.assembler, &params);
+                let rep = solve_static(&mut self.state, &mut self.assembler, &params, &self.stop);
                 self.assembler.timers.stop_around(Stage::Integrate, solving);
                 self.state.write_back(&mut self.world);
-                self.ended = Some(if rep.is_ok() {
-                    RunStatus::Complete
-                } else {
-                    RunStatus::Failed
-                });
+                let status = match &rep {
+                    Ok(r) if r.interrupted => RunStatus::Interrupted,
+                    Ok(_) => RunStatus::Complete,
+                    Err(_) => RunStatus::Failed,
+                };
+                // (An interrupted solve may be run again, from its last iterate.)
+                self.ended = (status != RunStatus::Interrupted).then_some(status);
                 let rep = rep?;
                 DynamicReport {
-                    status: RunStatus::Complete,
+                    status,
                     steps: rep.iterations,
                     kinetic: 0.0,
                     initial,

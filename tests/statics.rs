@@ -181,3 +181,21 @@ fn a_zero_load_is_solved_at_once_and_an_unsupported_thread_is_named() {
     let err = format!("{:#}", sim.run().unwrap_err());
     assert!(err.contains("support every thread"), "{err}");
 }
+
+/// The stop flag (what Ctrl-C and SIGTERM set) ends a static solve before its next Newton
+/// iteration: the run returns `interrupted` with the iterate reached (it went on to the end,
+/// and a second signal exited with nothing written); run again, it solves to equilibrium.
+#[test]
+fn a_static_solve_stops_when_asked() {
+    let text = std::fs::read_to_string("scenes/cantilever.ron").unwrap();
+    let mut sim = Simulation::from_ron_str(&text, "cantilever").unwrap();
+    sim.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let s = sim.run().unwrap();
+    assert_eq!(s.status, snare::simulation::RunStatus::Interrupted);
+    assert_eq!(s.steps, 0, "no iteration after the stop");
+    sim.stop.store(false, std::sync::atomic::Ordering::Relaxed);
+    assert_eq!(
+        sim.run().unwrap().status,
+        snare::simulation::RunStatus::Complete
+    );
+}

@@ -12,6 +12,7 @@ use crate::solve::linear::NewtonSolver;
 use snare_engine::Real;
 use snare_engine::scene::StaticSolver;
 use snare_engine::state::State;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The outcome of a converged static solve.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,8 +23,10 @@ pub struct StaticReport {
     pub iterations: usize,
     /// Final residual norm relative to the load scale.
     pub relative_residual: Real,
-    /// Energies at equilibrium.
+    /// Energies at equilibrium (at the last iterate, if interrupted).
     pub energies: Energies,
+    /// Whether `stop` ended the solve before equilibrium (the state is the last iterate).
+    pub interrupted: bool,
 }
 
 /// Why a static solve failed.
@@ -61,11 +64,13 @@ fn norm(x: &[Real]) -> Real {
     x.iter().map(|v| v * v).sum::<Real>().sqrt()
 }
 
-/// Solve for equilibrium, updating `st.q` in place.
+/// Solve for equilibrium, updating `st.q` in place. Setting `stop` (a signal handler) ends
+/// the solve before its next Newton iteration, with the last iterate and `interrupted`.
 pub fn solve_static(
     st: &mut State,
     asm: &mut Assembler,
     params: &StaticSolver,
+    stop: &AtomicBool,
 ) -> Result<StaticReport, StaticError> {
     let n = st.n_dofs();
     let (mut r, mut r0) = (vec![0.0; n], vec![0.0; n]);
@@ -102,6 +107,7 @@ pub fn solve_static(
             iterations: 0,
             relative_residual: 0.0,
             energies: asm.residual(st, 1.0, &mut r, None),
+            interrupted: false,
         });
     }
     let mut solver = NewtonSolver::new(&asm.pattern);
@@ -143,6 +149,15 @@ pub fn solve_static(
             {
                 break;
             }
+            if stop.load(Ordering::Relaxed) {
+                return Ok(StaticReport {
+                    increments: inc,
+                    iterations: iterations + it,
+                    relative_residual: rel,
+                    energies,
+                    interrupted: true,
+                });
+            }
             if it == params.max_iterations {
                 return Err(StaticError::NoConvergence {
                     lambda,
@@ -178,6 +193,7 @@ pub fn solve_static(
         iterations,
         relative_residual: rel,
         energies,
+        interrupted: false,
     })
 }
 
