@@ -1328,14 +1328,17 @@ impl Simulation {
             .map_or(&[], |c| &c.thread_contacts)
     }
 
-    /// Write `summary.json` and (for dynamic runs) `timeseries.csv` into `dir`.
+    /// Write `timeseries.csv` and then `summary.json` into `dir`, each atomically: a
+    /// `summary.json` is always beside its own series or a newer one.
     pub fn write_outputs(&self, dir: &Path, summary: &RunSummary) -> Result<(), Error> {
+        // The series first: a summary is then never beside an older series (a second signal
+        // during the writes left a summary saying "interrupted" and no series).
         (|| {
-            write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
             write_atomic(
                 &dir.join("timeseries.csv"),
                 self.series.to_csv()?.as_bytes(),
-            )
+            )?;
+            write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())
         })()
         .map_err(|e| Error::from_anyhow(e, Error::Io))
     }
