@@ -173,7 +173,9 @@ pub struct GeneralizedAlpha {
     /// Newton tolerance on the position increment relative to `1 + |q|∞` (`q` at the step's
     /// start).
     pub increment_tolerance: Real,
-    /// Newton iterations before a step is rejected.
+    /// Newton iterations (line-search cuts included) before a step is rejected; 20 by default
+    /// (modified Newton on the deployment scene's first 0.05 s at 1e-4 s: 12 rejected 9 % of
+    /// the steps, 20 2.6 %, 30 1.6 % with more iterations in all).
     pub max_iterations: usize,
     /// The smallest step tried before giving up (s).
     pub min_step: Real,
