@@ -74,6 +74,8 @@ pub fn solve_static(
 ) -> Result<StaticReport, StaticError> {
     let n = st.n_dofs();
     let (mut r, mut r0) = (vec![0.0; n], vec![0.0; n]);
+    // The contact blocks of the pairs at the start, before a Jacobian takes them.
+    asm.ensure_contact_pattern(st);
     let mut k = asm.matrix();
     asm.residual(st, 1.0, &mut r, None);
     asm.residual(
