@@ -433,18 +433,10 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     );
     let err = refused(&format!("{header}1,0,0,1e999,0,0,0,0.1,0.2\n"));
     assert!(err.contains("cloud.csv:2: z = inf"), "{err}");
-    // The scene's own ranges (a velocity of 1e300 m/s wrote `inf`), and no overlaps (a pair
-    // was blasted apart by 200 J of penalty energy): 0.1 + 0.15 > 0.2 apart.
+    // The scene's own ranges (a velocity of 1e300 m/s wrote `inf`).
     let err = refused(&format!("{header}1,0,0,0,1e300,0,0,0.1,0.2\n"));
     assert!(
         err.contains("cloud.csv:2: position") && err.contains("±1e5 m/s"),
-        "{err}"
-    );
-    let err = refused(&format!(
-        "{header}1,5,0,0,0,0,0,0.1,0.2\n2,0,0,0,0,0,0,0.1,0.2\n3,0.2,0,0,0,0,0,0.15,0.2\n"
-    ));
-    assert!(
-        err.contains("cloud.csv:3: sphere 2 overlaps sphere 3 (line 4) by 5.000e-2 m"),
         "{err}"
     );
     // Spaces around names and values, and columns in another order, are read as meant.

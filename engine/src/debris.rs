@@ -178,30 +178,6 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     if out.is_empty() {
         return Err(CloudError::Csv(format!("{path}: no particles")));
     }
-    // Overlapping spheres are refused, as a lattice or a random cloud never makes them (a pair
-    // was blasted apart by 200 J of penalty energy at the first step): a sweep along x over
-    // the spheres sorted by it, each against those within its radius plus the largest.
-    let largest = out.iter().fold(0.0, |m: Real, p| m.max(p.radius));
-    let mut order: Vec<usize> = (0..out.len()).collect();
-    order.sort_by(|&a, &b| out[a].position.x.total_cmp(&out[b].position.x));
-    for (k, &a) in order.iter().enumerate() {
-        let pa = &out[a];
-        for &b in &order[k + 1..] {
-            let pb = &out[b];
-            if pb.position.x - pa.position.x > pa.radius + largest {
-                break;
-            }
-            let gap = pa.position.distance(pb.position) - pa.radius - pb.radius;
-            if gap < 0.0 {
-                let (la, lb) = (line_at(starts[&pa.id]), line_at(starts[&pb.id]));
-                return Err(CloudError::Csv(format!(
-                    "{path}:{la}: sphere {} overlaps sphere {} (line {lb}) by {:.3e} m: the \
-                     cloud's spheres must not overlap",
-                    pa.id, pb.id, -gap
-                )));
-            }
-        }
-    }
     Ok(out)
 }
 
