@@ -95,6 +95,9 @@ pub struct Assembler {
     /// The contact slot pairs the broadphase needs now (a buffer of
     /// [`Assembler::ensure_contact_pattern`]).
     needed: Vec<(u32, u32)>,
+    /// The broadphase's `(element, sphere)` search counts when the pattern last held every
+    /// candidate pair without being stale (`None`: not known).
+    ensured_at: Option<(usize, usize)>,
     /// Use the HRZ lumped mass instead of the consistent one (see [`Assembler::mass`]).
     pub lumped_mass: bool,
     /// One evaluation's output per element, filled in parallel and scattered in element order.
@@ -124,6 +127,7 @@ impl Assembler {
             jacobians: vec![],
             projector: None,
             needed: vec![],
+            ensured_at: None,
             uniform_gravity: vec![],
             fixed: (0..state.n_dofs() as u32)
                 .filter(|&i| state.fixed[i as usize])
@@ -151,6 +155,12 @@ impl Assembler {
         };
         contact.broadphase.update(st);
         let b = &contact.broadphase;
+        // The candidates change only with a search: between searches the pattern already holds
+        // them, and nothing is sorted again (this runs every Newton iteration).
+        let searches = (b.element_searches, b.sphere_searches);
+        if self.ensured_at == Some(searches) {
+            return false;
+        }
         let needed = b
             .element_sphere
             .iter()
@@ -173,7 +183,8 @@ impl Assembler {
             .needed
             .iter()
             .any(|&(i, j)| pattern.block(i, j).is_none());
-        let stale = self.couplings.len() > STALE_COUPLINGS * self.needed.len().max(MIN_COUPLINGS);
+        let limit = STALE_COUPLINGS * self.needed.len().max(MIN_COUPLINGS);
+        let stale = self.couplings.len() > limit;
         if stale {
             self.couplings.clone_from(&self.needed);
         } else if missing {
@@ -185,9 +196,13 @@ impl Assembler {
             self.couplings.sort_unstable();
             self.couplings.dedup();
         } else {
+            self.ensured_at = Some(searches);
             return false;
         }
         self.pattern = BlockPattern::with_couplings(st, &self.couplings);
+        // Settled for these candidates unless the pairs just added made the pattern stale (the
+        // next call then rebuilds it with only the pairs needed).
+        self.ensured_at = (self.couplings.len() <= limit).then_some(searches);
         true
     }
 
@@ -201,6 +216,7 @@ impl Assembler {
     pub fn restore_couplings(&mut self, st: &State, couplings: &[(u32, u32)]) {
         self.couplings = couplings.to_vec();
         self.pattern = BlockPattern::with_couplings(st, &self.couplings);
+        self.ensured_at = None;
     }
 
     /// A zeroed value array for a matrix of this pattern.

@@ -108,7 +108,7 @@ pub struct NewtonCounters {
     pub pattern_rebuilds: usize,
     /// Newton matrices assembled and factored so far.
     pub factorizations: usize,
-    /// Increments halved by the line search.
+    /// Increments the line search undid (halved, or solved again with a fresh matrix).
     #[serde(default)]
     pub backtracks: usize,
     /// Newton matrices that were indefinite and lost their elements' negative stiffness.
@@ -501,7 +501,7 @@ impl GeneralizedAlpha {
                 let result = if factored == Cholesky::Factored {
                     Ok(())
                 } else {
-                    self.solver.factor(&self.s)
+                    self.solver.lu(&self.s)
                 };
                 asm.timers.stop(Stage::Solve, start);
                 result.map_err(|e| ImplicitError::Factor {

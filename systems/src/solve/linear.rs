@@ -563,17 +563,24 @@ impl NewtonSolver {
 
     /// Factor the matrix with these `values` (in the pattern's order).
     pub fn factor(&mut self, values: &[Real]) -> Result<(), SolveError> {
-        self.factored = Factored::None;
         // (No symmetry pass once the pattern is known to go to LU.)
-        let symmetric = !self.indefinite && self.symmetric(values);
-        if symmetric && self.ldl.factor(values) {
-            self.factored = Factored::Cholesky;
-            return Ok(());
+        if !self.indefinite {
+            match self.cholesky(values) {
+                Cholesky::Factored => return Ok(()),
+                // A symmetric matrix that failed Cholesky is indefinite (a load past
+                // buckling): the later matrices of this pattern go to LU straight away.
+                Cholesky::Indefinite => self.indefinite = true,
+                Cholesky::Asymmetric => {}
+            }
         }
+        self.lu(values)
+    }
+
+    /// Factor the matrix with these `values` (in the pattern's order) by LU with partial
+    /// pivoting, whatever it is.
+    pub fn lu(&mut self, values: &[Real]) -> Result<(), SolveError> {
+        self.factored = Factored::None;
         let m = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        // A symmetric matrix that failed Cholesky is indefinite (a load past buckling): the
-        // later matrices of this pattern go to LU straight away.
-        self.indefinite |= symmetric;
         let symbolic_matrix = &self.symbolic_matrix;
         let lu = self
             .lu
