@@ -13,7 +13,7 @@ fn capture_state() -> snare::engine::state::State {
         .replace("duration: 1.2", "duration: 0.35");
     let mut sim = Simulation::from_ron_str(&text, "paper_capture").expect("the scene is valid");
     sim.run().expect("the run completes");
-    sim.state
+    sim.state().clone()
 }
 
 fn bench(c: &mut Criterion) {

@@ -17,7 +17,7 @@ const SCENE: &str = r#"Scene(
 
 fn main() -> anyhow::Result<()> {
     let mut sim = Simulation::from_ron_str(SCENE, "embedded")?;
-    let tip = *sim.state.thread_nodes[0]
+    let tip = *sim.state().thread_nodes[0]
         .last()
         .expect("a thread has nodes");
     // Our own observer: the lowest point the tip reaches, from the packed state.

@@ -34,7 +34,7 @@ fn main() -> anyhow::Result<()> {
             d.dt = 1e-7;
         }
         let sim = Simulation::from_scene(scene)?;
-        let mut shot = Snapshot::take(&sim.state, None);
+        let mut shot = Snapshot::take(sim.state(), None);
         shot.label = label.to_string();
         shots.push(shot);
     }

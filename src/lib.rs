@@ -34,6 +34,6 @@ pub mod tradeoff;
 pub mod vtk;
 
 pub use error::Error;
-pub use simulation::{RunSummary, Simulation};
+pub use simulation::{RunSummary, Simulation, SimulationBuilder};
 pub use snare_engine as engine;
 pub use snare_systems as systems;

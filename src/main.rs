@@ -159,27 +159,25 @@ fn progress_bar(quiet: bool) -> ProgressBar {
 fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Result<ExitCode> {
     snare::output::ready_dir(&out)?;
     if let Some(every_s) = options.checkpoint_every {
-        sim.checkpoints = Some(CheckpointPlan {
+        sim.set_checkpoints(Some(CheckpointPlan {
             every_s,
             path: out.join("checkpoint.json"),
             outputs: Some(out.clone()),
-        });
+        }));
     }
     if let Some(every) = options.frames_every {
-        match sim.frames.as_mut() {
+        match sim.frames_mut() {
             Some(f) => f.every_s = every,
-            None => {
-                sim.frames = Some(FrameWriter::new(
-                    out.clone(),
-                    every,
-                    options.frame_samples as usize,
-                ))
-            }
+            None => sim.set_frames(Some(FrameWriter::new(
+                out.clone(),
+                every,
+                options.frame_samples as usize,
+            ))),
         }
     }
     // Ctrl-C, SIGTERM (a batch scheduler's time limit) or SIGHUP: the first stops the run after
     // its step (outputs and, if asked, a checkpoint written), a second one exits.
-    let stop = sim.stop.clone();
+    let stop = sim.stop_flag();
     ctrlc::set_handler(move || {
         if stop.swap(true, Ordering::Relaxed) {
             std::process::exit(INTERRUPTED.into());
@@ -213,7 +211,7 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
                     "interrupted at t = {:.6e} s; wrote {} (valid up to there{})",
                     summary.sim_time_s,
                     out.display(),
-                    if sim.checkpoints.is_some() {
+                    if sim.checkpoints().is_some() {
                         "; continue with `snare resume`"
                     } else {
                         ""
@@ -325,25 +323,25 @@ fn main() -> ExitCode {
                 out!(
                     "{}: ok ({} threads, {} elements, {} DOFs)",
                     scene.display(),
-                    sim.state.thread_nodes.len(),
-                    sim.state.elements.slots.len(),
-                    sim.state.n_dofs()
+                    sim.state().thread_nodes.len(),
+                    sim.state().elements.slots.len(),
+                    sim.state().n_dofs()
                 );
-                match sim.critical {
+                match sim.critical() {
                     Some(c) if c.dt.is_finite() => {
                         out!(", explicit critical step {:.3e} s", c.dt)
                     }
                     Some(_) => out!(", no thread to limit an explicit step"),
                     None => {}
                 }
-                match sim.contact_step {
+                match sim.contact_step() {
                     Some(c) => outln!(", penalty contact ({}) limit {:.3e} s", c.pair, c.dt),
                     None => outln!(),
                 }
                 if let Some(note) = sim.step_note() {
                     outln!("{note}");
                 }
-                let stages = sim.assembler.schedule.stages().iter().map(|s| s.name());
+                let stages = sim.assembler().schedule.stages().iter().map(|s| s.name());
                 outln!("schedule: {}", stages.collect::<Vec<_>>().join(" → "));
                 ExitCode::SUCCESS
             }

@@ -44,34 +44,32 @@ pub struct Simulation {
     /// The hecs world the state was packed from, written back at every sample and at the end
     /// of a run ([`State::write_back`]): query a node's, bullet's or sphere's `Position` and
     /// `Velocity` by its entity.
-    pub world: snare_engine::hecs::World,
-    /// The packed state (read it; the systems write it).
-    pub state: State,
+    world: snare_engine::hecs::World,
+    /// The packed state ([`Simulation::state`]; the systems write it).
+    state: State,
     /// The global assembler (pattern, gravity, schedule, stage timers).
-    pub assembler: Assembler,
+    assembler: Assembler,
     /// Time series recorded by the last run.
-    pub series: TimeSeries,
+    series: TimeSeries,
     /// The explicit critical step of the threads estimated at the initial state (dynamic
     /// scenes).
-    pub critical: Option<CriticalStep>,
+    critical: Option<CriticalStep>,
     /// The explicit limit penalty contact sets (dynamic scenes with debris): a bound the
     /// threads' estimate cannot see, since no contact is closed when it runs.
-    pub contact_step: Option<ContactStep>,
+    contact_step: Option<ContactStep>,
     estimator: Option<CriticalStepEstimator>,
     /// The net's deployment observer (scenes with a net).
-    pub deployment: Option<DeploymentObserver>,
-    /// Snapshots to take during a dynamic run (set before [`Simulation::run`]).
-    pub snapshots: Option<SnapshotSchedule>,
+    deployment: Option<DeploymentObserver>,
+    /// Snapshots to take during a dynamic run ([`Simulation::set_snapshots`]).
+    snapshots: Option<SnapshotSchedule>,
     /// The captured-count observer (scenes with a net and debris).
-    pub capture: Option<CaptureObserver>,
-    /// ParaView frames to write during a dynamic run (set before [`Simulation::run`]).
-    pub frames: Option<FrameWriter>,
-    /// Checkpoints to write during a dynamic run (set before [`Simulation::run`]).
-    pub checkpoints: Option<CheckpointPlan>,
-    /// Set it (from a signal handler or another thread) to stop a dynamic run cleanly after
-    /// the current step: the run returns with status `interrupted`, its outputs valid, and a
-    /// checkpoint if [`Simulation::checkpoints`] is set.
-    pub stop: Arc<AtomicBool>,
+    capture: Option<CaptureObserver>,
+    /// ParaView frames to write during a dynamic run ([`Simulation::set_frames`]).
+    frames: Option<FrameWriter>,
+    /// Checkpoints to write during a dynamic run ([`Simulation::set_checkpoints`]).
+    checkpoints: Option<CheckpointPlan>,
+    /// The flag that stops a run ([`Simulation::stop_flag`]).
+    stop: Arc<AtomicBool>,
     /// How the run ended, once it has (complete or failed): a second run would start again
     /// from the end state (or from a failed one), so it is refused instead.
     ended: Option<RunStatus>,
@@ -124,7 +122,7 @@ struct SampleInfo {
 pub enum RunStatus {
     /// Ran to the end.
     Complete,
-    /// Stopped by [`Simulation::stop`] (Ctrl-C): outputs valid up to `sim_time_s`.
+    /// Stopped by [`Simulation::stop_flag`] (Ctrl-C): outputs valid up to `sim_time_s`.
     Interrupted,
     /// Blew up or Newton failed: see `failure`.
     Failed,
@@ -306,7 +304,68 @@ struct DynamicReport {
     wall_before_s: f64,
 }
 
+/// A simulation's scene and the outputs of its runs, set before it is built
+/// ([`Simulation::builder`]).
+#[must_use]
+pub struct SimulationBuilder {
+    scene: Scene,
+    frames: Option<FrameWriter>,
+    checkpoints: Option<CheckpointPlan>,
+    snapshots: Option<SnapshotSchedule>,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+impl SimulationBuilder {
+    /// Write ParaView frames during the runs.
+    pub fn frames(mut self, frames: FrameWriter) -> Self {
+        self.frames = Some(frames);
+        self
+    }
+
+    /// Write checkpoints during the runs.
+    pub fn checkpoints(mut self, plan: CheckpointPlan) -> Self {
+        self.checkpoints = Some(plan);
+        self
+    }
+
+    /// Take snapshots during the runs.
+    pub fn snapshots(mut self, snapshots: SnapshotSchedule) -> Self {
+        self.snapshots = Some(snapshots);
+        self
+    }
+
+    /// Stop the runs when `stop` is set (shared with another simulation or a signal handler);
+    /// else the simulation has its own ([`Simulation::stop_flag`]).
+    pub fn stop_flag(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Check the scene and build the simulation ([`Simulation::from_scene`]).
+    pub fn build(self) -> Result<Simulation, Error> {
+        let mut sim = Simulation::from_scene(self.scene)?;
+        sim.frames = self.frames;
+        sim.checkpoints = self.checkpoints;
+        sim.snapshots = self.snapshots;
+        if let Some(stop) = self.stop {
+            sim.stop = stop;
+        }
+        Ok(sim)
+    }
+}
+
 impl Simulation {
+    /// A builder over `scene`, to set a run's outputs before the simulation is built.
+    pub fn builder(scene: Scene) -> SimulationBuilder {
+        SimulationBuilder {
+            scene,
+            frames: None,
+            checkpoints: None,
+            snapshots: None,
+            stop: None,
+        }
+    }
+
     /// Build from a validated scene. For a dynamic scene the explicit critical step is estimated
     /// here; an explicit integrator asked to step above it is refused (unless
     /// `solver.force_step`), with the estimate in the message.
@@ -1271,6 +1330,99 @@ impl Simulation {
             l += State::slot(&st.q, s as u32).cross(f);
         }
         (p, l)
+    }
+
+    /// The hecs world the state was packed from, written back at every sample and at the end
+    /// of a run ([`State::write_back`]): query a node's, bullet's or sphere's `Position` and
+    /// `Velocity` by its entity.
+    pub fn world(&self) -> &snare_engine::hecs::World {
+        &self.world
+    }
+
+    /// The packed state now.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The assembler: pattern, gravity, schedule, contact system and stage timers.
+    pub fn assembler(&self) -> &Assembler {
+        &self.assembler
+    }
+
+    /// The packed state and the assembler, to drive the systems directly (a custom stepper,
+    /// a Jacobian check) or to set initial conditions the scene cannot express. The checks
+    /// made when the simulation was built (the explicit-step refusal and its critical-step
+    /// estimate) are not made again, and the world is stale until the next sample writes the
+    /// state back.
+    pub fn parts_mut(&mut self) -> (&mut State, &mut Assembler) {
+        (&mut self.state, &mut self.assembler)
+    }
+
+    /// The time series recorded so far (columns in its header).
+    pub fn series(&self) -> &TimeSeries {
+        &self.series
+    }
+
+    /// The time series, taking the simulation apart (a sweep keeps the series, not the state).
+    pub fn into_series(self) -> TimeSeries {
+        self.series
+    }
+
+    /// The explicit critical step of the threads estimated at the initial state (dynamic
+    /// scenes).
+    pub fn critical(&self) -> Option<CriticalStep> {
+        self.critical
+    }
+
+    /// The explicit limit penalty contact sets (dynamic scenes with debris): a bound the
+    /// threads' estimate cannot see, since no contact is closed when it runs.
+    pub fn contact_step(&self) -> Option<ContactStep> {
+        self.contact_step
+    }
+
+    /// Which spheres the net encloses now, in the cloud's order (scenes with a net and debris;
+    /// the capture count's test, [`CaptureObserver::captured`]), without recording a sample.
+    pub fn captured_now(&mut self) -> Option<Vec<bool>> {
+        let state = &self.state;
+        self.capture.as_mut().map(|c| c.captured(state))
+    }
+
+    /// The flag that stops a dynamic run or a static solve cleanly: set it (from a signal
+    /// handler or another thread) and the run returns after the current step or Newton
+    /// iteration with status `interrupted`, its outputs valid, and a checkpoint if
+    /// [`Simulation::set_checkpoints`] set a plan.
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.stop)
+    }
+
+    /// The checkpoint plan, if any.
+    pub fn checkpoints(&self) -> Option<&CheckpointPlan> {
+        self.checkpoints.as_ref()
+    }
+
+    /// Write checkpoints during the next dynamic run (`None`: none).
+    pub fn set_checkpoints(&mut self, plan: Option<CheckpointPlan>) {
+        self.checkpoints = plan;
+    }
+
+    /// The ParaView frame writer, if any (a resumed run carries on its predecessor's).
+    pub fn frames_mut(&mut self) -> Option<&mut FrameWriter> {
+        self.frames.as_mut()
+    }
+
+    /// Write ParaView frames during the next dynamic run (`None`: none).
+    pub fn set_frames(&mut self, frames: Option<FrameWriter>) {
+        self.frames = frames;
+    }
+
+    /// The snapshot schedule, if any.
+    pub fn snapshots(&self) -> Option<&SnapshotSchedule> {
+        self.snapshots.as_ref()
+    }
+
+    /// Take snapshots during the next dynamic run (`None`: none).
+    pub fn set_snapshots(&mut self, snapshots: Option<SnapshotSchedule>) {
+        self.snapshots = snapshots;
     }
 
     /// The scene this simulation was built from (to run another, change a copy and build a

@@ -63,6 +63,8 @@ pub enum Axis {
     Gravity(Vec<NamedGravity>),
     /// `solver.dt` (s).
     Dt(Vec<f64>),
+    /// `solver.duration` of a dynamic scene (s).
+    Duration(Vec<f64>),
     /// `solver.integrator`.
     Integrator(Vec<Integrator>),
     /// `thread.model`.
@@ -96,6 +98,7 @@ impl Axis {
             Axis::FoldScale(_) => "fold_scale",
             Axis::Gravity(_) => "gravity",
             Axis::Dt(_) => "dt",
+            Axis::Duration(_) => "duration",
             Axis::ThreadModel(_) => "thread_model",
             Axis::CloudDistance(_) => "cloud_distance",
             Axis::ThreadContact(_) => "thread_contact",
@@ -119,6 +122,7 @@ impl Axis {
             | Axis::ShootingAngleDeg(v)
             | Axis::FoldScale(v)
             | Axis::Dt(v)
+            | Axis::Duration(v)
             | Axis::Restitution(v)
             | Axis::Friction(v)
             | Axis::CloudDistance(v) => v.len(),
@@ -172,11 +176,14 @@ impl Axis {
                 }
                 .to_string()
             }
-            Axis::Dt(v) => {
+            Axis::Dt(v) | Axis::Duration(v) => {
                 let Solver::Dynamic(d) = &mut scene.solver else {
-                    bail!("dt needs a dynamic scene");
+                    bail!("{} needs a dynamic scene", self.name());
                 };
-                d.dt = v[i];
+                *match self {
+                    Axis::Dt(_) => &mut d.dt,
+                    _ => &mut d.duration,
+                } = v[i];
                 format!("{}", v[i])
             }
             Axis::Restitution(v) => {
@@ -431,7 +438,7 @@ pub fn run(
         .map(|(k, (params, scene))| {
             let mut sim = Simulation::from_scene(scene).with_context(|| context(k))?;
             if k == 0 && !study.snapshots.is_empty() {
-                sim.snapshots = Some(SnapshotSchedule::new(study.snapshots.clone()));
+                sim.set_snapshots(Some(SnapshotSchedule::new(study.snapshots.clone())));
             }
             let (summary, failure) = match sim.run() {
                 Ok(s) => (s, None),
@@ -441,8 +448,11 @@ pub fn run(
             // Each case's outputs as soon as it ends: a sweep stopped later keeps them.
             let dir = out.join("cases").join(format!("{k:03}"));
             write_atomic(&dir.join("summary.json"), summary.to_json().as_bytes())?;
-            write_atomic(&dir.join("timeseries.csv"), sim.series.to_csv()?.as_bytes())?;
-            if let (Some(shots), Some(net)) = (&sim.snapshots, &sim.scene().net) {
+            write_atomic(
+                &dir.join("timeseries.csv"),
+                sim.series().to_csv()?.as_bytes(),
+            )?;
+            if let (Some(shots), Some(net)) = (sim.snapshots(), &sim.scene().net) {
                 for (view, file) in [
                     (View::Oblique, "snapshots.png"),
                     (View::Side, "snapshots_side.png"),
@@ -461,7 +471,7 @@ pub fn run(
                 params,
                 summary,
                 failure,
-                series: sim.series,
+                series: sim.into_series(),
             })
         })
         .collect();

@@ -79,13 +79,13 @@ fn run_once(
         Err(e) => return Err(e.into()),
     };
     let wall_s = start.elapsed().as_secs_f64();
-    let st = &sim.state;
+    let st = sim.state();
     let positions = (0..st.n_slots())
         .filter(|&s| st.slot_kind[s] == SlotKind::Position)
         .flat_map(|s| State::slot(&st.q, s as u32).to_array())
         .collect();
-    let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
-    let ke_max = sim.series.rows.iter().map(|r| r[1]).fold(0.0, f64::max);
+    let total: Vec<f64> = sim.series().rows.iter().map(|r| r[5]).collect();
+    let ke_max = sim.series().rows.iter().map(|r| r[1]).fold(0.0, f64::max);
     let energy_error = (total.last().unwrap_or(&0.0) - total.first().unwrap_or(&0.0)).abs()
         / ke_max.max(f64::MIN_POSITIVE);
     Ok(Outcome {
@@ -118,8 +118,8 @@ pub fn study(scene: &Scene) -> Result<Vec<TradeoffRow>> {
         s
     })?;
     let critical = [
-        probe.critical.map(|c| c.dt),
-        probe.contact_step.map(|c| c.dt),
+        probe.critical().map(|c| c.dt),
+        probe.contact_step().map(|c| c.dt),
     ]
     .into_iter()
     .flatten()

@@ -28,8 +28,11 @@ const SCENE: &str = r#"Scene(
 fn crossing_threads_share_the_knot_position_but_not_its_gradients() {
     let sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
     // Thread 0: 3 nodes, thread 1: 5 nodes, one shared: 7 positions; 8 gradients.
-    assert_eq!(sim.state.n_slots(), 7 + 8);
-    assert_eq!(sim.state.thread_nodes[0][1], sim.state.thread_nodes[1][2]);
+    assert_eq!(sim.state().n_slots(), 7 + 8);
+    assert_eq!(
+        sim.state().thread_nodes[0][1],
+        sim.state().thread_nodes[1][2]
+    );
 }
 
 #[test]
@@ -44,8 +47,8 @@ fn mass_spring_global_jacobians_match_finite_differences() {
         .replace("damping: 0.01,", "damping: 0.01, model: mass_spring,")
         .replace("kind: clamped", "kind: pinned");
     let sim = Simulation::from_ron_str(&scene, "cross").unwrap();
-    assert_eq!(sim.state.n_slots(), 7, "positions only");
-    assert_eq!(sim.state.springs.slots.len(), 6);
+    assert_eq!(sim.state().n_slots(), 7, "positions only");
+    assert_eq!(sim.state().springs.slots.len(), 6);
     check_jacobians(&scene, |_| {}, |_, _| {});
 }
 
@@ -144,23 +147,24 @@ fn check_jacobians(
     contacts: impl Fn(&ContactSystem, &State),
 ) {
     let mut sim = Simulation::from_ron_str(scene, "cross").unwrap();
-    prepare(&mut sim.state);
+    let (state, asm) = sim.parts_mut();
+    prepare(state);
     // A strongly deformed, moving state.
-    let n = sim.state.n_dofs();
+    let n = state.n_dofs();
     for i in 0..n {
         let x = (i as f64 * 0.7).sin();
-        if !sim.state.fixed[i] {
-            sim.state.q[i] += 0.2 * x;
-            sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
+        if !state.fixed[i] {
+            state.q[i] += 0.2 * x;
+            state.v[i] = 3.0 * (i as f64 * 1.3).cos();
         }
     }
-    let asm = &mut sim.assembler;
-    asm.ensure_contact_pattern(&sim.state);
+    let state = &*state;
+    asm.ensure_contact_pattern(state);
     let mut k = asm.matrix();
     let mut c = asm.matrix();
     let mut r = vec![0.0; n];
     asm.residual(
-        &sim.state,
+        state,
         1.0,
         &mut r,
         Some(snare::systems::assembly::Jacobians {
@@ -173,7 +177,7 @@ fn check_jacobians(
     // this scene's two threads have elements of 1 m and 0.5 m) is the residual evaluated with
     // the Jacobians (the scalar kernel, one element at a time), to the bit.
     let mut alone = vec![0.0; n];
-    asm.residual(&sim.state, 1.0, &mut alone, None);
+    asm.residual(state, 1.0, &mut alone, None);
     let bits = |r: &[f64]| r.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&alone), bits(&r));
     let dense = |vals: &[f64]| {
@@ -185,13 +189,13 @@ fn check_jacobians(
         m
     };
     if let Some(contact) = &asm.contact {
-        contacts(contact, &sim.state);
+        contacts(contact, state);
     }
     let (kd, cd) = (dense(&k), dense(&c));
-    let mut st = sim.state.clone();
+    let mut st = state.clone();
     let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
     let (mut worst_k, mut worst_c, mut scale_k, mut scale_c) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for j in (0..n).filter(|&j| !sim.state.fixed[j]) {
+    for j in (0..n).filter(|&j| !state.fixed[j]) {
         for (buf, worst, scale, m) in [
             (0, &mut worst_k, &mut scale_k, &kd),
             (1, &mut worst_c, &mut scale_c, &cd),
@@ -206,7 +210,7 @@ fn check_jacobians(
             set(&mut st, x0 - h);
             asm.residual(&st, 1.0, &mut rm, None);
             set(&mut st, x0);
-            for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
+            for i in (0..n).filter(|&i| !state.fixed[i]) {
                 let fd = (rp[i] - rm[i]) / (2.0 * h);
                 *worst = worst.max((fd - m[i][j]).abs());
                 *scale = scale.max(m[i][j].abs());
@@ -237,14 +241,14 @@ fn newton_solver_picks_cholesky_only_for_symmetric_positive_definite_matrices() 
         let scene = SCENE.replace("damping: 0.01,", &format!("damping: {damping},"));
         let mut sim = Simulation::from_ron_str(&scene, "cross").unwrap();
         let s = newton_matrix(&mut sim, mass_factor);
-        let mut solver = NewtonSolver::new(&sim.assembler.pattern);
+        let mut solver = NewtonSolver::new(&sim.assembler().pattern);
         solver.factor(&s).unwrap();
         assert_eq!(
             solver.is_cholesky(),
             cholesky,
             "damping {damping}, mass × {mass_factor}"
         );
-        check_solve(&sim.assembler.pattern, &s, |x| solver.solve(x));
+        check_solve(&sim.assembler().pattern, &s, |x| solver.solve(x));
     }
 }
 
@@ -258,30 +262,30 @@ fn block_ldl_solves_a_nets_newton_matrix() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_deploy.ron");
     let mut sim = Simulation::from_file(&path).unwrap();
     let s = newton_matrix(&mut sim, 4e3);
-    let mut solver = NewtonSolver::new(&sim.assembler.pattern);
+    let mut solver = NewtonSolver::new(&sim.assembler().pattern);
     solver.factor(&s).unwrap();
     assert!(solver.is_cholesky());
-    check_solve(&sim.assembler.pattern, &s, |x| solver.solve(x));
+    check_solve(&sim.assembler().pattern, &s, |x| solver.solve(x));
 }
 
 /// `M/β' + K` of an implicit step with `1/β' = mass_factor` (4e6 s⁻² at h = 1e-3 s; negative:
 /// an indefinite matrix), the fixed DOFs' rows and columns the identity's, at a deformed and
 /// moving state of `sim`.
 fn newton_matrix(sim: &mut Simulation, mass_factor: f64) -> Vec<f64> {
-    let n = sim.state.n_dofs();
-    for i in (0..n).filter(|&i| !sim.state.fixed[i]) {
-        sim.state.q[i] += 1e-3 * (i as f64 * 0.7).sin();
-        sim.state.v[i] = 3.0 * (i as f64 * 1.3).cos();
+    let (state, asm) = sim.parts_mut();
+    let n = state.n_dofs();
+    for i in (0..n).filter(|&i| !state.fixed[i]) {
+        state.q[i] += 1e-3 * (i as f64 * 0.7).sin();
+        state.v[i] = 3.0 * (i as f64 * 1.3).cos();
     }
-    let asm = &mut sim.assembler;
     let (mut k, mut r) = (asm.matrix(), vec![0.0; n]);
     let jac = snare::systems::assembly::Jacobians {
         stiffness: &mut k,
         damping: None,
         contact: true,
     };
-    asm.residual(&sim.state, 1.0, &mut r, Some(jac));
-    let m = asm.mass(&sim.state);
+    asm.residual(state, 1.0, &mut r, Some(jac));
+    let m = asm.mass(state);
     let mut s: Vec<f64> = m.iter().zip(&k).map(|(m, k)| mass_factor * m + k).collect();
     asm.pattern.apply_fixed(&mut s, 1.0);
     s
@@ -318,9 +322,9 @@ fn check_solve(
 #[test]
 fn consistent_mass_solve_inverts_the_mass_matrix() {
     use snare::systems::solve::linear::MassSolver;
-    let mut sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
-    let asm = &mut sim.assembler;
-    let m = asm.mass(&sim.state);
+    let sim = Simulation::from_ron_str(SCENE, "cross").unwrap();
+    let asm = sim.assembler();
+    let m = asm.mass(sim.state());
     let mut solver = MassSolver::new(&asm.pattern, &asm.pattern.scalar_part(&m), false).unwrap();
     assert!(matches!(solver, MassSolver::Cholesky(_)));
     let (b, x) = check_solve(&asm.pattern, &m, |x| solver.solve(x));

@@ -25,7 +25,7 @@ fn full_run(text: &str) -> String {
     let mut sim = Simulation::from_ron_str(text, "scene").unwrap();
     let s = sim.run().unwrap();
     assert_eq!(s.status, RunStatus::Complete);
-    sim.series.to_csv().unwrap()
+    sim.series().to_csv().unwrap()
 }
 
 /// Run to `pause` with checkpoints every `every`, then resume from the file in a new
@@ -33,18 +33,18 @@ fn full_run(text: &str) -> String {
 fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
     let path = dir.join("checkpoint.json");
     let mut first = Simulation::from_ron_str(text, "scene").unwrap();
-    first.checkpoints = Some(CheckpointPlan {
+    first.set_checkpoints(Some(CheckpointPlan {
         every_s: every,
         path: path.clone(),
         outputs: None,
-    });
+    }));
     let paused = first.run_until(pause, &mut |_| {}).unwrap();
     assert_eq!(paused.status, RunStatus::Paused);
     drop(first);
     let mut second = Simulation::resume(&path).unwrap();
     let rest = second.run().unwrap();
     assert_eq!(rest.status, RunStatus::Complete);
-    second.series.to_csv().unwrap()
+    second.series().to_csv().unwrap()
 }
 
 #[test]
@@ -98,11 +98,11 @@ fn paused_runs_continue_where_they_stopped() {
     let nan = format!("{:#}", sim.run_until(f64::NAN, &mut |_| {}).unwrap_err());
     assert!(nan.contains("pause time is NaN"), "{nan}");
     assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
-    assert!(sim.series.to_csv().unwrap() == full);
+    assert!(sim.series().to_csv().unwrap() == full);
     // Once complete, another run would start over from the end state: refused.
     let again = format!("{:#}", sim.run().expect_err("a second run is refused"));
     assert!(again.contains("its run is over (complete)"), "{again}");
-    assert!(sim.series.to_csv().unwrap() == full);
+    assert!(sim.series().to_csv().unwrap() == full);
 }
 
 #[test]
@@ -110,11 +110,11 @@ fn a_checkpoint_of_another_format_or_damaged_is_refused() {
     let dir = temp("format");
     let path = dir.join("checkpoint.json");
     let mut sim = Simulation::from_ron_str(&throw(), "scene").unwrap();
-    sim.checkpoints = Some(CheckpointPlan {
+    sim.set_checkpoints(Some(CheckpointPlan {
         every_s: 0.01,
         path: path.clone(),
         outputs: None,
-    });
+    }));
     sim.run_until(0.015, &mut |_| {}).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(

@@ -28,17 +28,15 @@ fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 0.03)),
     )"#;
     let mut sim = Simulation::from_ron_str(text, "impact").unwrap();
-    let p = sim.state.particles.slots.clone();
-    sim.state.v[3 * p[0] as usize] = 1.0;
-    sim.state.v[3 * p[1] as usize] = -1.0;
-    let mut stepper =
-        Stepper::new(Integrator::VelocityVerlet, &sim.state, &mut sim.assembler).unwrap();
+    let p = sim.state().particles.slots.clone();
+    sim.parts_mut().0.v[3 * p[0] as usize] = 1.0;
+    sim.parts_mut().0.v[3 * p[1] as usize] = -1.0;
+    let (st, asm) = sim.parts_mut();
+    let mut stepper = Stepper::new(Integrator::VelocityVerlet, st, asm).unwrap();
     let (dt, mut inside, mut first, mut last) = (1e-6, false, 0.0, 0.0);
     for step in 1..=30_000 {
-        stepper
-            .step(&mut sim.state, &mut sim.assembler, dt)
-            .unwrap();
-        let d = (State::slot(&sim.state.q, p[0]) - State::slot(&sim.state.q, p[1])).length();
+        stepper.step(st, asm, dt).unwrap();
+        let d = (State::slot(&st.q, p[0]) - State::slot(&st.q, p[1])).length();
         let now = d < 0.3;
         if now && !inside {
             first = step as f64 * dt;
@@ -52,7 +50,7 @@ fn head_on_sphere_impact_lasts_half_a_period_and_restores_the_speed() {
     let expected = std::f64::consts::PI / (2.0 * 1e6 / 0.1f64).sqrt();
     println!("contact {duration:.4e} s, expected {expected:.4e} s");
     assert!((duration - expected).abs() < 0.01 * expected);
-    let v = sim.state.v[3 * p[1] as usize];
+    let v = sim.state().v[3 * p[1] as usize];
     assert!((v - 1.0).abs() < 1e-3, "restitution {v}");
 }
 
@@ -75,13 +73,13 @@ fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
         )"#
         );
         let mut sim = Simulation::from_ron_str(&text, "impact").unwrap();
-        let p = sim.state.particles.slots.clone();
-        sim.state.v[3 * p[0] as usize] = 1.0;
-        sim.state.v[3 * p[1] as usize] = -1.0;
+        let p = sim.state().particles.slots.clone();
+        sim.parts_mut().0.v[3 * p[0] as usize] = 1.0;
+        sim.parts_mut().0.v[3 * p[1] as usize] = -1.0;
         let omega = (2.0 * 1e6 / 0.1f64).sqrt();
         let log = f64::ln(e);
         let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
-        let limit = sim.contact_step.unwrap().dt;
+        let limit = sim.contact_step().unwrap().dt;
         let damped = 2.0 * ((1.0 + zeta * zeta).sqrt() - zeta) / omega;
         assert!(
             (limit - damped).abs() < 1e-12 * damped,
@@ -89,7 +87,7 @@ fn a_damped_head_on_impact_rebounds_with_the_set_restitution() {
         );
         let summary = sim.run().unwrap();
         let a = summary.audit.unwrap();
-        let v = sim.state.v[3 * p[1] as usize];
+        let v = sim.state().v[3 * p[1] as usize];
         println!("e = {e}: rebound {v}, {a:?}");
         assert!((v / e - 1.0).abs() < 0.01, "restitution {v} against {e}");
         let lost = 0.1 * (1.0 - v * v);
@@ -141,12 +139,16 @@ fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_abo
         let mut sim = Simulation::from_ron_str(&text, "slope").unwrap();
         // Down the slope, and the thread's normal above it.
         let (along, normal) = (Vec3::new(c, 0.0, -s), Vec3::new(s, 0.0, c));
-        let sphere = sim.state.particles.slots[0];
+        let sphere = sim.state().particles.slots[0];
         let overlap = m * g * c / penalty;
-        set(&mut sim.state, sphere, normal * (radius + 0.001 - overlap));
+        set(
+            sim.parts_mut().0,
+            sphere,
+            normal * (radius + 0.001 - overlap),
+        );
         let summary = sim.run().unwrap();
         let a = summary.audit.unwrap();
-        let v = State::slot(&sim.state.v, sphere).dot(along);
+        let v = State::slot(&sim.state().v, sphere).dot(along);
         println!("{integrator}, tan θ = {tan}: v = {v:e} m/s, {a:?}");
         if tan < mu {
             let creep = slip * tan / (mu * mu - tan * tan).sqrt();
@@ -157,7 +159,7 @@ fn a_sphere_on_an_inclined_thread_sticks_below_the_friction_angle_and_slides_abo
                 (v / 0.5 / expected - 1.0).abs() < 5e-3,
                 "{v} against {expected}"
             );
-            let slid = State::slot(&sim.state.q, sphere).dot(along);
+            let slid = State::slot(&sim.state().q, sphere).dot(along);
             let rubbed = mu * m * g * c * slid;
             assert!(
                 (a.friction_dissipated_j / rubbed - 1.0).abs() < 0.01,
@@ -186,22 +188,22 @@ fn an_oblique_sphere_impact_loses_the_coulomb_share_of_its_slip() {
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 0.05)),
     )"#;
     let mut sim = Simulation::from_ron_str(text, "oblique").unwrap();
-    let p = sim.state.particles.slots.clone();
+    let p = sim.state().particles.slots.clone();
     // Aligned along x when they meet, 0.025 s in.
-    let x0 = State::slot(&sim.state.q, p[0]);
+    let x0 = State::slot(&sim.state().q, p[0]);
     for (k, sign) in [(0, 1.0), (1, -1.0)] {
         let at = Vec3::new(x0.x + 0.35 * k as f64, x0.y - 0.0125 * sign, x0.z);
-        set(&mut sim.state, p[k], at);
-        let v = &mut sim.state.v[3 * p[k] as usize..][..2];
+        set(sim.parts_mut().0, p[k], at);
+        let v = &mut sim.parts_mut().0.v[3 * p[k] as usize..][..2];
         v.copy_from_slice(&[sign, 0.5 * sign]);
     }
     let kinetic = |st: &State| 0.05 * (st.v.iter().map(|v| v * v).sum::<f64>());
-    let before = kinetic(&sim.state);
+    let before = kinetic(sim.state());
     let summary = sim.run().unwrap();
     let a = summary.audit.unwrap();
     let (v0, v1) = (
-        State::slot(&sim.state.v, p[0]),
-        State::slot(&sim.state.v, p[1]),
+        State::slot(&sim.state().v, p[0]),
+        State::slot(&sim.state().v, p[1]),
     );
     let (u, w) = (v0.x - v1.x, v0.y - v1.y);
     println!("after: normal {u}, slip {w}, {a:?}");
@@ -212,7 +214,7 @@ fn an_oblique_sphere_impact_loses_the_coulomb_share_of_its_slip() {
         "momentum {}",
         (v0 + v1).length()
     );
-    let lost = before - kinetic(&sim.state);
+    let lost = before - kinetic(sim.state());
     assert!((a.friction_dissipated_j / lost - 1.0).abs() < 1e-3, "{a:?}");
     assert!(
         a.angular_momentum_drift_n_m_s.is_none(),
@@ -275,7 +277,7 @@ fn string_under_a_sphere_matches_the_closed_form() {
     );
     let mut sim = Simulation::from_ron_str(&text, "string").unwrap();
     let a = 1.01;
-    let st = &mut sim.state;
+    let st = sim.parts_mut().0;
     // Stretch along x: positions and gradients alike.
     for s in 0..st.n_slots() {
         st.q[3 * s] *= a;
@@ -285,8 +287,8 @@ fn string_under_a_sphere_matches_the_closed_form() {
     set(st, sphere, Vec3::new(0.0, 0.0, 0.1 + 0.001 - 1e-4));
     let summary = sim.run().unwrap();
     // Where the sphere rests: its centre is R cos φ above the contact points.
-    let centre = State::slot(&sim.state.q, sphere).z;
-    let contacts = &sim.assembler.contact.as_ref().unwrap().thread_contacts;
+    let centre = State::slot(&sim.state().q, sphere).z;
+    let contacts = &sim.assembler().contact.as_ref().unwrap().thread_contacts;
     assert_eq!(contacts.len(), 2, "{contacts:?}");
     let (ea, w, reach) = (1e4, 9.81, 0.1 + 0.001 - contacts[0].gap.abs());
     // The closed form of a round load on a string: the sphere touches the V at ±x_c, where the
@@ -344,19 +346,19 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
     )"#;
     let mut sim = Simulation::from_ron_str(text, "slide").unwrap();
-    let sphere = sim.state.particles.slots[0] as usize;
-    let mut r = vec![0.0; sim.state.n_dofs()];
+    let sphere = sim.state().particles.slots[0] as usize;
+    let mut r = vec![0.0; sim.state().n_dofs()];
     let expected = 1e5 * 0.01;
     let mut worst: f64 = 0.0;
     for k in 0..=1800 {
         let x = -0.9 + 1.8 * k as f64 / 1800.0;
-        let mut st = sim.state.clone();
+        let mut st = sim.state().clone();
         set(
             &mut st,
             sphere as u32,
             Vec3::new(x, 0.0, 0.1 + 0.001 - 0.01),
         );
-        sim.assembler.residual(&st, 1.0, &mut r, None);
+        sim.parts_mut().1.residual(&st, 1.0, &mut r, None);
         // r = ∂V/∂x: the push on the sphere is −r.
         let f = -Vec3::new(r[3 * sphere], r[3 * sphere + 1], r[3 * sphere + 2]);
         worst = worst.max((f - Vec3::new(0.0, 0.0, expected)).length() / expected);
@@ -387,8 +389,8 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
     )"#
     );
     let mut sim = Simulation::from_ron_str(&text, "slide").unwrap();
-    let sphere = sim.state.particles.slots[0] as usize;
-    let mut r = vec![0.0; sim.state.n_dofs()];
+    let sphere = sim.state().particles.slots[0] as usize;
+    let mut r = vec![0.0; sim.state().n_dofs()];
     let reach = rp + rt;
     let h = reach - delta;
     let sm = (reach * reach - h * h).sqrt();
@@ -396,9 +398,9 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
     let (mut worst, mut along): (f64, f64) = (0.0, 0.0);
     for i in 0..=1800 {
         let x = -0.9 + 1.8 * i as f64 / 1800.0;
-        let mut st = sim.state.clone();
+        let mut st = sim.state().clone();
         set(&mut st, sphere as u32, Vec3::new(x, 0.0, h));
-        sim.assembler.residual(&st, 1.0, &mut r, None);
+        sim.parts_mut().1.residual(&st, 1.0, &mut r, None);
         let f = -Vec3::new(r[3 * sphere], r[3 * sphere + 1], r[3 * sphere + 2]);
         worst = worst.max((f.z - expected).abs() / expected);
         along = along.max(f.x.abs() / expected);
@@ -475,15 +477,15 @@ fn contact_conserves_momentum_and_energy() {
     let p1 = sim.momenta().0;
     assert!((p1 - p0).length() < 1e-12 * p0.length(), "{p0} -> {p1}");
     let sphere_speed = sim
-        .state
+        .state()
         .particles
         .slots
         .iter()
-        .map(|&s| State::slot(&sim.state.v, s).z)
+        .map(|&s| State::slot(&sim.state().v, s).z)
         .fold(0.0, f64::max);
     assert!(sphere_speed > 1.0, "the spheres were hit: {sphere_speed}");
-    let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
-    let ke0 = sim.series.rows[0][1];
+    let total: Vec<f64> = sim.series().rows.iter().map(|r| r[5]).collect();
+    let ke0 = sim.series().rows[0][1];
     let worst = total
         .iter()
         .map(|e| (e - total[0]).abs())
@@ -514,7 +516,7 @@ fn implicit_contact_converges_to_the_explicit_answer() {
         }
         let mut sim = Simulation::from_scene(scene).unwrap();
         sim.run().unwrap();
-        State::slot(&sim.state.v, sim.state.particles.slots[0]).z
+        State::slot(&sim.state().v, sim.state().particles.slots[0]).z
     };
     let reference = speed(Integrator::VelocityVerlet, 2e-6);
     assert!(reference > 1.0, "the sphere was hit: {reference}");
@@ -559,7 +561,7 @@ fn a_step_that_could_tunnel_is_reported() {
 fn winding_number_counts_what_the_bent_net_encloses() {
     let text = std::fs::read_to_string("scenes/paper_capture.ron").unwrap();
     let mut sim = Simulation::from_ron_str(&text, "scenes/paper_capture.ron").unwrap();
-    let st = &mut sim.state;
+    let st = sim.parts_mut().0;
     let first_particle = st.particles.slots[0] as usize;
     for s in 0..first_particle {
         if st.slot_kind[s] == snare::engine::state::SlotKind::Position {
@@ -584,7 +586,7 @@ fn winding_number_counts_what_the_bent_net_encloses() {
         set(st, s, Vec3::new(0.0, 0.0, 10.0));
     }
     let expected = spots.iter().filter(|s| s.1).count();
-    let captured = sim.capture.as_mut().unwrap().observe(&sim.state);
+    let captured = sim.captured_now().unwrap().iter().filter(|&&c| c).count();
     assert_eq!(captured, expected);
 }
 
@@ -601,7 +603,7 @@ fn the_pair_lists_are_searched_apart_and_stay_supersets() {
         .map(Simulation::from_scene)
         .unwrap()
         .unwrap();
-    let mut st = sim.state.clone();
+    let mut st = sim.state().clone();
     let mut b = Broadphase::new(&st, 0.1);
     let spheres = st.particle_dofs();
     let contains = |all: &[(u32, u32)], some: &[(u32, u32)]| some.iter().all(|p| all.contains(p));
@@ -645,8 +647,8 @@ fn kept_clearances_miss_no_contact() {
     use snare::systems::contact::ContactSystem;
     let text = std::fs::read_to_string("scenes/paper_capture.ron").unwrap();
     let mut sim = Simulation::from_ron_str(&text, "capture").unwrap();
-    let (dt, mut st) = (1e-5, sim.state.clone());
-    let asm = &mut sim.assembler;
+    let (dt, mut st) = (1e-5, sim.state().clone());
+    let asm = sim.parts_mut().1;
     let mut stepper = Stepper::new(Integrator::VelocityVerlet, &st, asm).unwrap();
     let (mut compared, mut touching) = (0, 0);
     for step in 1..=45_000 {
@@ -683,7 +685,7 @@ fn kept_clearances_follow_a_moving_sphere_and_a_moving_thread() {
     use snare::engine::state::SlotKind;
     use snare::systems::contact::ContactSystem;
     let sim = Simulation::from_ron_str(&throw(), "throw").unwrap();
-    let start = &sim.state;
+    let start = sim.state();
     let sphere = 3 * start.particles.slots[1] as usize + 2;
     let thread: Vec<usize> = (0..start.particle_dofs().start / 3)
         .filter(|&s| start.slot_kind[s] == SlotKind::Position)

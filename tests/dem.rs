@@ -26,12 +26,12 @@ fn cloud_forces_are_the_direct_pairwise_sum() {
     let scene = lattice("dem-direct", 15, 1);
     let mut sim = Simulation::from_file(&scene).unwrap();
     // Shuffle the lattice a little so the gaps differ (some pairs part, some close).
-    for (i, q) in sim.state.q.iter_mut().enumerate() {
+    for (i, q) in sim.parts_mut().0.q.iter_mut().enumerate() {
         *q += 0.012 * ((i as f64) * 0.618).sin();
     }
-    let st = sim.state.clone();
+    let st = sim.state().clone();
     let mut r = vec![0.0; st.n_dofs()];
-    let en = sim.assembler.residual(&st, 1.0, &mut r, None);
+    let en = sim.parts_mut().1.residual(&st, 1.0, &mut r, None);
     let n = st.particles.slots.len();
     let centre = |k: usize| State::slot(&st.q, st.particles.slots[k]);
     let (mut direct, mut energy, mut contacts) = (vec![Vec3::ZERO; n], 0.0, 0);
@@ -79,11 +79,11 @@ fn cloud_runs_are_the_same_on_any_thread_count_and_conserve_momentum() {
     };
     let (one, s1) = run(1);
     let (two, s2) = run(2);
-    assert!(one.state.q == two.state.q && one.state.v == two.state.v);
+    assert!(one.state().q == two.state().q && one.state().v == two.state().v);
     assert_eq!(s1.kinetic_energy_j.to_bits(), s2.kinetic_energy_j.to_bits());
     let audit = s1.audit.unwrap();
     let momentum_scale: f64 = one
-        .state
+        .state()
         .v
         .chunks(3)
         .map(|v| 0.1 * Vec3::from_slice(v).length())

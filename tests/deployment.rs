@@ -19,7 +19,7 @@ fn paper(duration: f64) -> Scene {
 #[test]
 fn the_paper_net_has_shared_knots_own_gradients_and_four_bullets() {
     let sim = Simulation::from_scene(paper(0.01)).unwrap();
-    let st = &sim.state;
+    let st = sim.state();
     let count = |k| st.slot_kind.iter().filter(|x| **x == k).count();
     // 9 × 9 knots; 18 threads × 9 nodes of gradients; 18 × 8 elements.
     assert_eq!(count(SlotKind::Position), 81);
@@ -115,7 +115,7 @@ fn accordion_fold_starts_nearly_stress_free_under_the_full_law() {
         let ea = sim.scene().thread.section.properties().ea;
         let summary = sim.run().unwrap();
         let rms = (2.0 * summary.initial_axial_energy_j / (ea * 72.0)).sqrt();
-        let ratio = sim.series.rows[0][7];
+        let ratio = sim.series().rows[0][7];
         println!("{per} elements per cell: rms strain {rms:.3e}, area ratio {ratio:.4}");
         assert!(rms < last, "refinement must help: {rms} after {last}");
         last = rms;
@@ -143,14 +143,14 @@ fn bullets_set_the_momentum_and_the_travel_is_the_centre_of_mass_motion() {
     assert!((p1 - p0).length() < 1e-11 * p0.length(), "{p0} -> {p1}");
     let m_net = 18.0 * 4.0 * rho_a;
     let vc = expected.z / (4.0 * mb + m_net);
-    let row = sim.series.rows.last().unwrap();
+    let row = sim.series().rows.last().unwrap();
     let (t, travel) = (row[0], row[8]);
     assert!(
         (travel - vc * t).abs() < 1e-9 * vc * t,
         "{travel} vs {}",
         vc * t
     );
-    assert!((sim.series.rows[0][7] - 0.01).abs() < 1e-12);
+    assert!((sim.series().rows[0][7] - 0.01).abs() < 1e-12);
 }
 
 /// The paper's trends with shooting speed (docs/theory.md §6), at 18 and 24 m/s: the deployment

@@ -20,12 +20,12 @@ fn pendulum(integrator: Integrator, dt: f64) -> Scene {
 
 fn column(sim: &Simulation, name: &str) -> Vec<f64> {
     let i = sim
-        .series
+        .series()
         .header
         .iter()
         .position(|h| h.starts_with(name))
         .unwrap();
-    sim.series.rows.iter().map(|r| r[i]).collect()
+    sim.series().rows.iter().map(|r| r[i]).collect()
 }
 
 /// Velocity Verlet is symplectic: the energy error stays bounded at O(h²) without drift. The
@@ -105,7 +105,7 @@ fn fixed_free_bar_first_frequency_is_c_over_4l() {
         let mut sim = Simulation::from_scene(scene).unwrap();
         let v0 = 1e-3;
         let k = std::f64::consts::FRAC_PI_2;
-        let st = &mut sim.state;
+        let (st, asm) = sim.parts_mut();
         for s in 0..st.n_slots() {
             let x = st.q[3 * s];
             if st.fixed[3 * s] {
@@ -125,13 +125,11 @@ fn fixed_free_bar_first_frequency_is_c_over_4l() {
         let tip = *nodes.last().unwrap() as usize;
         let mut crossings = vec![];
         // Stepped by hand: the tip is needed after every step.
-        let mut stepper = Stepper::new(integrator, &sim.state, &mut sim.assembler).unwrap();
+        let mut stepper = Stepper::new(integrator, st, asm).unwrap();
         let mut prev = (0.0, 0.0);
         for step in 1..=(0.0125 / dt).round() as usize {
-            stepper
-                .step(&mut sim.state, &mut sim.assembler, dt)
-                .unwrap();
-            let (t, u) = (step as f64 * dt, sim.state.q[3 * tip] - 1.0);
+            stepper.step(st, asm, dt).unwrap();
+            let (t, u) = (step as f64 * dt, st.q[3 * tip] - 1.0);
             if step > 1 && (prev.1 > 0.0 && u <= 0.0 || prev.1 < 0.0 && u >= 0.0) {
                 crossings.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - u));
             }
@@ -167,11 +165,11 @@ fn free_flying_thread_conserves_linear_momentum() {
         }
         let mut sim = Simulation::from_scene(scene).unwrap();
         // Spin and stretch: transverse velocity varying along the thread, end pulled out.
-        let nodes = sim.state.thread_nodes[0].clone();
+        let nodes = sim.state().thread_nodes[0].clone();
         for (i, &n) in nodes.iter().enumerate() {
             let s = n as usize;
-            sim.state.v[3 * s + 1] += 5.0 * (i as f64 - 3.0);
-            sim.state.q[3 * s] *= 1.01;
+            sim.parts_mut().0.v[3 * s + 1] += 5.0 * (i as f64 - 3.0);
+            sim.parts_mut().0.q[3 * s] *= 1.01;
         }
         let p0 = sim.momenta().0.to_array();
         sim.run().unwrap();
@@ -244,8 +242,8 @@ fn the_energy_audit_accounts_for_damping() {
             }
         }
         let mut sim = Simulation::from_scene(scene).unwrap();
-        for &n in &sim.state.thread_nodes[0].clone() {
-            sim.state.q[3 * n as usize] *= 1.01;
+        for &n in &sim.state().thread_nodes[0].clone() {
+            sim.parts_mut().0.q[3 * n as usize] *= 1.01;
         }
         let audit = sim.run().unwrap().audit.unwrap();
         println!("{integrator:?}: {audit:?}");
@@ -300,7 +298,7 @@ fn the_energy_audit_splits_the_error_by_mechanism() {
                 (a.axial_injected_j - a.integrator_error_j).abs() < 0.01 * a.integrator_error_j
             );
         } else {
-            let st = &sim.state;
+            let st = sim.state();
             let hit = (st.particles.slots.iter()).any(|&s| State::slot(&st.v, s).length() > 0.1);
             assert!(hit, "the thread strikes the spheres");
         }
@@ -319,7 +317,7 @@ fn modified_newton_matches_full_newton_with_fewer_factorizations() {
     let run = |method: &str| {
         let mut sim = Simulation::from_ron_str(&cantilever(0.3, method), method).unwrap();
         let s = sim.run().unwrap();
-        let tip = State::slot(&sim.state.q, *sim.state.thread_nodes[0].last().unwrap());
+        let tip = State::slot(&sim.state().q, *sim.state().thread_nodes[0].last().unwrap());
         (
             tip,
             s.newton_iterations.unwrap(),
@@ -355,8 +353,11 @@ fn modified_newton_matches_full_newton_with_fewer_factorizations() {
 fn implicit_steps_report_the_energies_of_the_state_they_accept() {
     let mut sim = Simulation::from_ron_str(&cantilever(0.05, "modified"), "cantilever").unwrap();
     let summary = sim.run().unwrap();
-    let mut r = vec![0.0; sim.state.n_dofs()];
-    let fresh = sim.assembler.residual(&sim.state, 1.0, &mut r, None);
+    let mut r = vec![0.0; sim.state().n_dofs()];
+    let fresh = {
+        let (st, asm) = sim.parts_mut();
+        asm.residual(st, 1.0, &mut r, None)
+    };
     assert!(
         fresh.bending > 1e-4,
         "the cantilever bent: {}",

@@ -129,7 +129,7 @@ fn each_bending_law_meets_its_closed_form_on_a_stretched_arc() {
             )"#
             );
             let mut sim = Simulation::from_ron_str(&text, "arc").unwrap();
-            let st = &mut sim.state;
+            let st = sim.parts_mut().0;
             let l = length / n as f64;
             for (e, slots) in st.elements.slots.clone().iter().enumerate() {
                 for (node, x) in [(0, e as f64 * l), (2, (e + 1) as f64 * l)] {
@@ -139,8 +139,11 @@ fn each_bending_law_meets_its_closed_form_on_a_stretched_arc() {
                     }
                 }
             }
-            let mut r = vec![0.0; sim.state.n_dofs()];
-            let en = sim.assembler.residual(&sim.state, 0.0, &mut r, None);
+            let mut r = vec![0.0; sim.state().n_dofs()];
+            let en = {
+                let (st, asm) = sim.parts_mut();
+                asm.residual(st, 0.0, &mut r, None)
+            };
             errors.push((en.bending - exact).abs() / exact);
         }
         println!("{law}: U_b closed form {exact:.6} J, relative errors at 16/32/64: {errors:?}");

@@ -119,18 +119,18 @@ fn same_on_one_and_two_threads(name: &str, contact: &str) {
 fn the_world_holds_the_state_after_a_run() {
     use snare::engine::components::{Particle, Position, Velocity};
     let mut sim = snare::Simulation::from_file("scenes/throw.ron".as_ref()).unwrap();
-    let before: Vec<_> = sim.state.q.clone();
+    let before: Vec<_> = sim.state().q.clone();
     let mut seen = 0;
     sim.run_with(&mut |s| seen += usize::from(s.state.time > 0.0))
         .unwrap();
-    assert!(seen > 0 && sim.state.q != before, "it moved");
-    let st = &sim.state;
+    assert!(seen > 0 && sim.state().q != before, "it moved");
+    let st = sim.state();
     for (s, &e) in st.slot_entity.iter().enumerate() {
         if st.slot_kind[s] != snare::engine::state::SlotKind::Position {
             continue;
         }
-        let x = sim.world.get::<&Position>(e).unwrap().0;
-        let v = sim.world.get::<&Velocity>(e).unwrap().0;
+        let x = sim.world().get::<&Position>(e).unwrap().0;
+        let v = sim.world().get::<&Velocity>(e).unwrap().0;
         let slot = snare::engine::state::State::slot;
         assert_eq!(
             (x, v),
@@ -141,7 +141,7 @@ fn the_world_holds_the_state_after_a_run() {
     for (k, &s) in st.particles.slots.iter().enumerate() {
         let e = st.slot_entity[s as usize];
         assert_eq!(
-            sim.world.get::<&Particle>(e).unwrap().id,
+            sim.world().get::<&Particle>(e).unwrap().id,
             st.particles.id[k]
         );
     }
@@ -210,8 +210,8 @@ fn a_run_advanced_in_pieces_is_one_run() {
         assert_eq!(s.steps, 10 * calls);
     };
     assert_eq!((last.steps, calls), (full.steps, full.steps.div_ceil(10)));
-    assert!(pieces.state.q == whole.state.q && pieces.state.v == whole.state.v);
-    assert!(pieces.series.to_csv().unwrap() == whole.series.to_csv().unwrap());
+    assert!(pieces.state().q == whole.state().q && pieces.state().v == whole.state().v);
+    assert!(pieces.series().to_csv().unwrap() == whole.series().to_csv().unwrap());
 }
 
 /// The typed accessors: a thread under an axial tip load `P` carries `P` at every element's
@@ -244,10 +244,49 @@ fn typed_accessors_read_the_model() {
     }
     assert!(touching > 0, "the thread pressed a sphere at some pause");
     let spheres: Vec<_> = sim.spheres().collect();
-    assert_eq!(spheres.len(), sim.state.particles.slots.len());
-    for (s, &slot) in spheres.iter().zip(&sim.state.particles.slots) {
-        let at = snare::engine::state::State::slot(&sim.state.q, slot);
+    assert_eq!(spheres.len(), sim.state().particles.slots.len());
+    for (s, &slot) in spheres.iter().zip(&sim.state().particles.slots) {
+        let at = snare::engine::state::State::slot(&sim.state().q, slot);
         assert_eq!(s.position, at);
     }
-    assert_eq!(sim.bullets().count(), sim.state.bullets.len());
+    assert_eq!(sim.bullets().count(), sim.state().bullets.len());
+}
+
+/// The builder sets a run's outputs before the scene is built: frames are written, snapshots
+/// taken at their times; a stop flag shared with the caller, already set, stops the run after
+/// its first step with status `interrupted`; an invalid scene is refused as a scene error.
+#[test]
+fn the_builder_sets_a_runs_outputs() {
+    use snare::simulation::RunStatus;
+    use snare::snapshot::SnapshotSchedule;
+    use snare::vtk::FrameWriter;
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    let text = std::fs::read_to_string("scenes/throw.ron").unwrap();
+    let scene = snare::engine::scene::parse_scene(&text, "throw").unwrap();
+    let dir = std::env::temp_dir().join(format!("snare-builder-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut sim = snare::Simulation::builder(scene.clone())
+        .frames(FrameWriter::new(dir.clone(), 0.05, 1))
+        .snapshots(SnapshotSchedule::new(vec![0.02, 0.06]))
+        .build()
+        .unwrap();
+    let full = sim.run().unwrap();
+    assert_eq!(full.status, RunStatus::Complete);
+    assert!(dir.join("frames.pvd").exists());
+    assert_eq!(sim.snapshots().unwrap().taken.len(), 2);
+
+    let stop = Arc::new(AtomicBool::new(true));
+    let mut stopped = snare::Simulation::builder(scene.clone())
+        .stop_flag(Arc::clone(&stop))
+        .build()
+        .unwrap();
+    let s = stopped.run().unwrap();
+    assert_eq!((s.status, s.steps), (RunStatus::Interrupted, 1));
+
+    let mut bad = scene;
+    bad.contact.penalty = -1.0;
+    let refused = snare::Simulation::builder(bad).build();
+    assert!(matches!(refused, Err(snare::Error::Scene(_))));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -40,7 +40,7 @@ fn outcome(text: &str) -> Outcome {
         Err(e) => return Outcome::Refused(format!("{e:#}")),
     };
     let result = sim.run();
-    for row in &sim.series.rows {
+    for row in &sim.series().rows {
         assert!(
             row.iter().all(|v| v.is_finite()),
             "non-finite output row {row:?}"
@@ -172,13 +172,13 @@ fn a_thousand_elements_per_thread_runs() {
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-7, duration: 1e-6)),
     )"#;
     let mut sim = Simulation::from_ron_str(text, "long").unwrap();
-    let dt = sim.critical.unwrap().dt;
+    let dt = sim.critical().unwrap().dt;
     let rule = 2.0 / (9.6 * (131e9f64 / 1440.0).sqrt() / 0.01);
     assert!((dt / rule - 1.0).abs() < 0.25, "{dt:e} against {rule:e}");
-    let y0: Vec<f64> = sim.state.q.iter().skip(1).step_by(3).copied().collect();
+    let y0: Vec<f64> = sim.state().q.iter().skip(1).step_by(3).copied().collect();
     let summary = sim.run().unwrap();
     assert_eq!(summary.steps, 10);
-    let st = &sim.state;
+    let st = sim.state();
     for s in st.thread_slots(snare::engine::state::SlotKind::Position) {
         let (v, y) = (State::slot(&st.v, s), State::slot(&st.q, s).y);
         assert!(

@@ -226,7 +226,7 @@ fn exercise(text: &str, name: &str, tally: &mut Tally) -> Result<(), String> {
                 if !finite_json(&json) {
                     return Err(format!("non-finite summary: {}", summary.to_json()));
                 }
-                if sim.series.rows.iter().flatten().any(|v| !v.is_finite()) {
+                if sim.series().rows.iter().flatten().any(|v| !v.is_finite()) {
                     return Err("non-finite time series".into());
                 }
             }

@@ -29,7 +29,7 @@ fn paraview_frames_read_back_with_vtk() {
     let dir = temp("vtk");
     let mut sim = Simulation::from_ron_str(scene, "frames").unwrap();
     let samples = 4;
-    sim.frames = Some(FrameWriter::new(dir.clone(), 0.02, samples));
+    sim.set_frames(Some(FrameWriter::new(dir.clone(), 0.02, samples)));
     let summary = sim.run().unwrap();
     let out = Command::new("python3")
         .arg("tests/scripts/read_vtk.py")
@@ -62,7 +62,7 @@ fn paraview_frames_read_back_with_vtk() {
     for (name, components) in [("tension", 1), ("radius", 1), ("velocity", 3), ("id", 1)] {
         assert_eq!(last["arrays"][name], components, "{name}");
     }
-    let st = &sim.state;
+    let st = sim.state();
     for (k, sphere) in last["spheres"].as_array().unwrap().iter().enumerate() {
         let s = st.particles.slots[k];
         let x: Vec<f64> = serde_json::from_value(sphere["x"].clone()).unwrap();

@@ -377,7 +377,7 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     )
     .unwrap();
     let sim = snare::Simulation::from_file(&scene).unwrap();
-    let st = &sim.state;
+    let st = sim.state();
     assert_eq!(st.particles.radius, vec![0.1, 0.15, 0.05]);
     // The file's ids, in the file's order.
     assert_eq!(st.particles.id, vec![30, 10, 20]);
@@ -446,19 +446,23 @@ fn csv_cloud_loads_relative_to_the_scene_and_bad_rows_name_their_line() {
     )
     .unwrap();
     let sim = snare::Simulation::from_file(&scene).unwrap();
-    assert_eq!(sim.state.particles.id, vec![4]);
+    assert_eq!(sim.state().particles.id, vec![4]);
     // The spec's velocity is added to the file's (it was dropped).
     let moving = std::fs::read_to_string(&scene).unwrap().replace(
         "csv(path: \"cloud.csv\"))",
         "csv(path: \"cloud.csv\"), velocity: (0.0, 2.0, 0.0))",
     );
     std::fs::write(&scene, moving).unwrap();
-    let v = snare::Simulation::from_file(&scene).unwrap().state.v;
-    let s = sim.state.particles.slots[0] as usize;
+    let v = snare::Simulation::from_file(&scene)
+        .unwrap()
+        .state()
+        .v
+        .clone();
+    let s = sim.state().particles.slots[0] as usize;
     assert_eq!(&v[3 * s..3 * s + 3], &[1.0, 2.0, 0.0]);
-    assert_eq!(sim.state.particles.radius, vec![0.1]);
+    assert_eq!(sim.state().particles.radius, vec![0.1]);
     assert_eq!(
-        sim.state.lumped_mass[sim.state.particles.slots[0] as usize],
+        sim.state().lumped_mass[sim.state().particles.slots[0] as usize],
         0.2
     );
     std::fs::remove_dir_all(&dir).ok();

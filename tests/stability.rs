@@ -30,7 +30,7 @@ fn paper_thread(elements: usize, integrator: &str, dt: f64, duration: f64, force
 
 fn critical_step(elements: usize) -> f64 {
     let sim = Simulation::from_scene(paper_thread(elements, "newmark", 1e-3, 1e-3, false)).unwrap();
-    sim.critical.unwrap().dt
+    sim.critical().unwrap().dt
 }
 
 /// The estimate against docs/theory.md §4: `dt_crit ≈ 0.2 l/c` for a chain of cubic elements with
@@ -121,8 +121,8 @@ fn explicit_just_below_the_estimate_is_stable_and_above_it_is_refused_or_caught(
         ))
         .unwrap();
         let summary = sim.run().unwrap();
-        let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
-        let swing = sim.series.rows.iter().map(|r| r[1]).fold(0.0, f64::max);
+        let total: Vec<f64> = sim.series().rows.iter().map(|r| r[5]).collect();
+        let swing = sim.series().rows.iter().map(|r| r[1]).fold(0.0, f64::max);
         assert!(swing > 0.0 && summary.failure.is_none());
         let worst = total.iter().fold(0.0f64, |a, b| a.max(b.abs()));
         println!("{elements} elements at 0.9x: energy error {worst:.3e} J of {swing:.3e} J");
@@ -162,7 +162,7 @@ fn explicit_just_below_the_estimate_is_stable_and_above_it_is_refused_or_caught(
         let stopped = failed.summary.steps;
         assert!(stopped < 2000, "caught late: step {stopped}");
         assert!(
-            forced.series.rows.iter().flatten().all(|v| v.is_finite()),
+            forced.series().rows.iter().flatten().all(|v| v.is_finite()),
             "outputs stay finite"
         );
     }
@@ -194,7 +194,7 @@ fn implicit_at_a_hundred_times_the_critical_step_is_bounded_and_converges() {
             ))
             .unwrap();
             let s = sim.run().unwrap();
-            let total = sim.series.rows.last().unwrap()[5];
+            let total = sim.series().rows.last().unwrap()[5];
             println!(
                 "{elements} elements {integrator} at 100x: KE {:.5e} vs {ke_ref:.5e}, energy {total:.2e} J, \
                  {} Newton iterations over {} steps, {} rejected",
@@ -235,17 +235,16 @@ fn rho_infinity_zero_damps_the_spurious_axial_modes() {
             d.integrator = integrator;
         }
         let mut sim = Simulation::from_scene(scene).unwrap();
-        for (i, &s) in sim.state.thread_nodes[0].clone().iter().enumerate() {
-            sim.state.v[3 * s as usize] = if i % 2 == 0 { 0.01 } else { -0.01 };
+        let (st, asm) = sim.parts_mut();
+        for (i, &s) in st.thread_nodes[0].clone().iter().enumerate() {
+            st.v[3 * s as usize] = if i % 2 == 0 { 0.01 } else { -0.01 };
         }
-        let mut stepper = Stepper::new(integrator, &sim.state, &mut sim.assembler).unwrap();
-        let e0 = stepper.kinetic_energy(&sim.state, &sim.assembler);
+        let mut stepper = Stepper::new(integrator, st, asm).unwrap();
+        let e0 = stepper.kinetic_energy(st, asm);
         for _ in 0..10 {
-            stepper
-                .step(&mut sim.state, &mut sim.assembler, 100.0 * crit)
-                .unwrap();
+            stepper.step(st, asm, 100.0 * crit).unwrap();
         }
-        let e = stepper.kinetic_energy(&sim.state, &sim.assembler) + stepper.energies().potential();
+        let e = stepper.kinetic_energy(st, asm) + stepper.energies().potential();
         println!("{integrator:?}: energy {e:.3e} of {e0:.3e}");
         if keep {
             assert!(e > 0.9 * e0, "{integrator:?} kept {e:e} of {e0:e}");
@@ -284,14 +283,14 @@ fn free_folded_thread_conserves_linear_and_angular_momentum() {
         let mut sim = Simulation::from_scene(scene).unwrap();
         // Spin about z plus a stretch: velocity ω × r + 0.5 r on positions, ω × r' on gradients.
         let w = snare::engine::Vec3::new(0.3, -1.0, 4.0);
-        for s in 0..sim.state.n_slots() {
-            let e = State::slot(&sim.state.q, s as u32);
+        for s in 0..sim.state().n_slots() {
+            let e = State::slot(&sim.state().q, s as u32);
             let v = w.cross(e)
-                + match sim.state.slot_kind[s] {
+                + match sim.state().slot_kind[s] {
                     snare::engine::state::SlotKind::Position => 0.5 * e,
                     snare::engine::state::SlotKind::Gradient => snare::engine::Vec3::ZERO,
                 };
-            sim.state.v[3 * s..3 * s + 3].copy_from_slice(&v.to_array());
+            sim.parts_mut().0.v[3 * s..3 * s + 3].copy_from_slice(&v.to_array());
         }
         let (p0, l0) = sim.momenta();
         sim.run().unwrap();
@@ -324,15 +323,15 @@ fn verlet_energy_does_not_drift_over_a_hundred_thousand_steps() {
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1.0, output_every: 100)),
     )"#;
     let mut sim = Simulation::from_ron_str(text, "free_drift").unwrap();
-    let crit = sim.critical.unwrap().dt;
-    for (i, &s) in sim.state.thread_nodes[0].clone().iter().enumerate() {
+    let crit = sim.critical().unwrap().dt;
+    for (i, &s) in sim.state().thread_nodes[0].clone().iter().enumerate() {
         let s = s as usize;
-        sim.state.v[3 * s + 1] += 2.0 * (i as f64 - 3.0);
-        sim.state.q[3 * s] *= 1.002;
+        sim.parts_mut().0.v[3 * s + 1] += 2.0 * (i as f64 - 3.0);
+        sim.parts_mut().0.q[3 * s] *= 1.002;
     }
     let summary = sim.run().unwrap();
     assert_eq!(summary.steps, 100_000);
-    let total: Vec<f64> = sim.series.rows.iter().map(|r| r[5]).collect();
+    let total: Vec<f64> = sim.series().rows.iter().map(|r| r[5]).collect();
     let e0 = total[0];
     let err: Vec<f64> = total.iter().map(|e| (e - e0) / e0).collect();
     let worst = err.iter().fold(0.0f64, |a, b| a.max(b.abs()));
@@ -377,8 +376,8 @@ fn string_under_a_sphere(dt: f64, duration: f64, force: bool) -> Scene {
 #[test]
 fn penalty_contact_has_an_explicit_limit_that_is_checked() {
     let probe = Simulation::from_scene(string_under_a_sphere(1.0, 1.0, true)).unwrap();
-    let c = probe.contact_step.expect("a contact limit");
-    let threads = probe.critical.unwrap().dt;
+    let c = probe.contact_step().expect("a contact limit");
+    let threads = probe.critical().unwrap().dt;
     println!("contact {c:?}, threads' critical step {threads:.4e} s");
     assert_eq!(c.pair, ContactPair::ThreadSphere);
     let exact = 2.353613e5;
@@ -443,10 +442,10 @@ fn a_distributed_contact_is_limited_by_one_of_its_points() {
         Simulation::from_scene(scene)
     };
     let point = Simulation::from_scene(string_under_a_sphere(1e-6, 0.3, false)).unwrap();
-    let point = point.contact_step.unwrap();
-    let same = with(8e7, 1e-6).unwrap().contact_step.unwrap();
+    let point = point.contact_step().unwrap();
+    let same = with(8e7, 1e-6).unwrap().contact_step().unwrap();
     assert!((same.omega - point.omega).abs() < 1e-12 * point.omega);
-    let stiff = with(3.2e8, 1e-6).unwrap().contact_step.unwrap();
+    let stiff = with(3.2e8, 1e-6).unwrap().contact_step().unwrap();
     assert!((stiff.omega - 2.0 * point.omega).abs() < 1e-12 * point.omega);
     let message = format!("{:#}", with(3.2e8, 0.75 * point.dt).err().unwrap());
     assert!(
@@ -472,11 +471,11 @@ fn a_cloud_alone_is_limited_by_its_contacts() {
         Simulation::from_scene(parse_scene(&text, "pair").unwrap())
     };
     let sim = scene(1e-5).unwrap();
-    let c = sim.contact_step.unwrap();
+    let c = sim.contact_step().unwrap();
     let omega = (2.0 * 1e6 / 0.1f64).sqrt();
     assert_eq!(c.pair, ContactPair::SphereSphere);
     assert!((c.omega - omega).abs() < 1e-12 * omega && (c.dt - 2.0 / omega).abs() < 1e-15);
-    assert!(sim.critical.unwrap().dt.is_infinite() && sim.step_note().is_none());
+    assert!(sim.critical().unwrap().dt.is_infinite() && sim.step_note().is_none());
     let message = format!(
         "{:#}",
         scene(5e-4).err().expect("above 2/ω must be refused")

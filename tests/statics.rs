@@ -52,12 +52,12 @@ fn slack_law_carries_tension_like_the_full_law_and_no_compression() {
     for law in ["full", "slack"] {
         let mut sim = Simulation::from_ron_str(&axial_scene(ea, 15.0, 4, law), law).unwrap();
         for stretch in [1.01, 0.99] {
-            let mut st = sim.state.clone();
+            let mut st = sim.state().clone();
             for x in st.q.iter_mut().step_by(3) {
                 *x *= stretch;
             }
             let mut r = vec![0.0; st.n_dofs()];
-            let en = sim.assembler.residual(&st, 0.0, &mut r, None);
+            let en = sim.parts_mut().1.residual(&st, 0.0, &mut r, None);
             let strain: f64 = 0.5 * (stretch * stretch - 1.0);
             let stored = 0.5 * ea * strain * strain * length;
             let force = r.iter().map(|f| f.abs()).fold(0.0, f64::max);
@@ -102,8 +102,8 @@ fn mass_matrix_total_mass_and_first_moment() {
     );
     let scene = parse_scene(&text, "m").unwrap();
     let sim = Simulation::from_scene(scene).unwrap();
-    let st = &sim.state;
-    let m = sim.assembler.mass(st);
+    let st = sim.state();
+    let m = sim.assembler().mass(st);
     let n = st.n_dofs();
     let mut unit = vec![0.0; n];
     for (s, kind) in st.slot_kind.iter().enumerate() {
@@ -112,7 +112,7 @@ fn mass_matrix_total_mass_and_first_moment() {
         }
     }
     let mut mu = vec![0.0; n];
-    sim.assembler.pattern.mul(&m, &unit, &mut mu);
+    sim.assembler().pattern.mul(&m, &unit, &mut mu);
     let total: f64 = mu.iter().zip(&unit).map(|(a, b)| a * b).sum();
     let first: f64 = mu.iter().zip(&st.q).map(|(a, b)| a * b).sum();
     let (rho_a, length) = (2.0, 2.0);
@@ -121,9 +121,9 @@ fn mass_matrix_total_mass_and_first_moment() {
     // The m ⊗ I₃ product the steppers use is the full product (it skips only exact zeros).
     let x: Vec<f64> = (0..n).map(|i| (1.7 * i as f64).sin()).collect();
     let (mut full, mut kron) = (vec![0.0; n], vec![0.0; n]);
-    sim.assembler.pattern.mul(&m, &x, &mut full);
-    let slots = sim.assembler.pattern.scalar_part(&m);
-    sim.assembler.pattern.mul_mass(&slots, &x, &mut kron);
+    sim.assembler().pattern.mul(&m, &x, &mut full);
+    let slots = sim.assembler().pattern.scalar_part(&m);
+    sim.assembler().pattern.mul_mass(&slots, &x, &mut kron);
     for (a, b) in full.iter().zip(&kron) {
         assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0), "{a} vs {b}");
     }
@@ -146,7 +146,7 @@ fn hanging_mass_spring_thread_carries_the_weight_below() {
     )"#;
     let mut sim = snare::Simulation::from_ron_str(text, "hanging_chain").unwrap();
     // Start pre-stretched: a straight string without tension has no transverse stiffness.
-    sim.state.q.iter_mut().for_each(|x| *x *= 1.001);
+    sim.parts_mut().0.q.iter_mut().for_each(|x| *x *= 1.001);
     let s = sim.run().unwrap();
     let expected = 9.81 * 0.2 * (2.0 - 0.1);
     assert!(
@@ -167,8 +167,8 @@ fn a_zero_load_is_solved_at_once_and_an_unsupported_thread_is_named() {
     let mut sim = snare::Simulation::from_ron_str(&unloaded, "unloaded").unwrap();
     let s = sim.run().unwrap();
     assert_eq!(s.status, snare::simulation::RunStatus::Complete);
-    let tip_slot = *sim.state.thread_nodes[0].last().unwrap();
-    let tip = snare::engine::state::State::slot(&sim.state.q, tip_slot);
+    let tip_slot = *sim.state().thread_nodes[0].last().unwrap();
+    let tip = snare::engine::state::State::slot(&sim.state().q, tip_slot);
     assert!(
         (tip - snare::engine::Vec3::new(1.0, 0.0, 0.0)).length() < 1e-12,
         "{tip}"
@@ -189,11 +189,13 @@ fn a_zero_load_is_solved_at_once_and_an_unsupported_thread_is_named() {
 fn a_static_solve_stops_when_asked() {
     let text = std::fs::read_to_string("scenes/cantilever.ron").unwrap();
     let mut sim = Simulation::from_ron_str(&text, "cantilever").unwrap();
-    sim.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    sim.stop_flag()
+        .store(true, std::sync::atomic::Ordering::Relaxed);
     let s = sim.run().unwrap();
     assert_eq!(s.status, snare::simulation::RunStatus::Interrupted);
     assert_eq!(s.steps, 0, "no iteration after the stop");
-    sim.stop.store(false, std::sync::atomic::Ordering::Relaxed);
+    sim.stop_flag()
+        .store(false, std::sync::atomic::Ordering::Relaxed);
     assert_eq!(
         sim.run().unwrap().status,
         snare::simulation::RunStatus::Complete

@@ -6,7 +6,7 @@
 
 use snare_engine::Vec3;
 use snare_engine::ancf::{
-    AxialLaw, BendingLaw, CableElement, Coords, ElementForces, ElementJacobian, element_forces,
+    AxialLaw, BendingLaw, CableElement, Coords, ElementJacobian, ElementResidual, element_forces,
 };
 
 /// A small deterministic generator (no dependency needed for test data).
@@ -48,14 +48,14 @@ fn unflat(x: &[f64; 12]) -> Coords {
 }
 
 /// The scalar kernel's forces and energies with its Jacobians.
-fn eval(el: &CableElement, e: &Coords, v: Option<&Coords>) -> (ElementForces, ElementJacobian) {
-    let (mut out, mut jac) = (ElementForces::default(), ElementJacobian::default());
+fn eval(el: &CableElement, e: &Coords, v: Option<&Coords>) -> (ElementResidual, ElementJacobian) {
+    let (mut out, mut jac) = (ElementResidual::default(), ElementJacobian::default());
     element_forces(el, e, v, &mut out, Some(&mut jac));
     (out, jac)
 }
 
-fn force_flat(f: &ElementForces) -> [f64; 12] {
-    flat(&f.force)
+fn force_flat(f: &ElementResidual) -> [f64; 12] {
+    flat(&f.residual)
 }
 
 /// Max relative error between the analytic matrix and central differences of `force(x)`.
@@ -145,14 +145,14 @@ fn stiffness_matches_finite_differences_for_every_law() {
 fn four_lanes_give_the_bits_of_the_scalar_kernel() {
     use snare_engine::ancf::element_forces_lanes;
     let mut rng = Lcg(13);
-    let bits = |o: &ElementForces| {
+    let bits = |o: &ElementResidual| {
         let mut b = vec![
             o.axial_energy,
             o.bending_energy,
             o.max_tension,
             o.dissipation,
         ];
-        b.extend(flat(&o.force));
+        b.extend(flat(&o.residual));
         b.into_iter().map(f64::to_bits).collect::<Vec<_>>()
     };
     for bending in BENDING_LAWS {
@@ -164,10 +164,10 @@ fn four_lanes_give_the_bits_of_the_scalar_kernel() {
                     .map(|_| std::array::from_fn(|_| rng.vec() * 3.0))
                     .collect();
                 for n in 1..=4 {
-                    let mut lanes = vec![ElementForces::default(); n];
+                    let mut lanes = vec![ElementResidual::default(); n];
                     element_forces_lanes(&el, &e[..n], Some(&v[..n]), &mut lanes);
                     for (i, lane) in lanes.iter().enumerate() {
-                        let mut one = ElementForces::default();
+                        let mut one = ElementResidual::default();
                         let mut jac = ElementJacobian::default();
                         element_forces(&el, &e[i], Some(&v[i]), &mut one, Some(&mut jac));
                         assert_eq!(
@@ -261,7 +261,7 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
         let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
         let out = eval(&el, &e, None).0;
         let fmax = out
-            .force
+            .residual
             .iter()
             .map(|f| f.abs().max_element())
             .fold(0.0, f64::max);

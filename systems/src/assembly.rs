@@ -18,7 +18,7 @@ use crate::par;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
 use snare_engine::ancf::{
-    Coords, ElementForces, ElementJacobian, LANES, element_forces, element_forces_lanes,
+    Coords, ElementJacobian, ElementResidual, LANES, element_forces, element_forces_lanes,
 };
 use snare_engine::gravity::Gravity;
 use snare_engine::math::dot_lanes;
@@ -101,7 +101,7 @@ pub struct Assembler {
     /// Use the HRZ lumped mass instead of the consistent one (see [`Assembler::mass`]).
     pub lumped_mass: bool,
     /// One evaluation's output per element, filled in parallel and scattered in element order.
-    outputs: Vec<ElementForces>,
+    outputs: Vec<ElementResidual>,
     /// The element Jacobians of the last evaluation that asked for them (empty until then).
     jacobians: Vec<ElementJacobian>,
     /// The eigen-solver of [`Assembler::remove_negative_stiffness`] (built on first use).
@@ -123,7 +123,7 @@ impl Assembler {
             contact: None,
             couplings: vec![],
             lumped_mass: false,
-            outputs: vec![ElementForces::default(); state.elements.slots.len()],
+            outputs: vec![ElementResidual::default(); state.elements.slots.len()],
             jacobians: vec![],
             projector: None,
             needed: vec![],
@@ -310,7 +310,7 @@ impl Assembler {
                         self.timers.time(stage, || c.narrowphase(st));
                     }
                 }
-                Stage::ElementForces => self.element_stage(st, r, &mut jac, &mut en),
+                Stage::ElementResidual => self.element_stage(st, r, &mut jac, &mut en),
                 Stage::SpringForces => self.spring_stage(st, r, &mut jac, &mut en),
                 Stage::Gravity => self.gravity_stage(st, lambda, r, &mut jac, &mut en),
                 Stage::ContactForces => self.contact_stage(st, r, &mut jac, &mut en),
@@ -374,13 +374,13 @@ impl Assembler {
                 .resize_with(outputs.len(), ElementJacobian::default);
         }
         let jacobians = &mut self.jacobians;
-        self.timers.time(Stage::ElementForces, || {
+        self.timers.time(Stage::ElementResidual, || {
             // Elements are independent: evaluate them in parallel (rayon), then sum in element
             // order on one thread, so the result is the same bits whatever the thread count.
             // Work stealing, not `par`'s blocks: the outputs are summed on this thread
             // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
             // stealing's 1.93 s.
-            type Both<'a> = (&'a mut ElementForces, &'a mut ElementJacobian);
+            type Both<'a> = (&'a mut ElementResidual, &'a mut ElementJacobian);
             let evaluate = |(el, (out, jac)): (usize, Both<'_>)| {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
                 let e = st.gather(&st.q, el);
@@ -390,7 +390,7 @@ impl Assembler {
             // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
             // the same bits as one at a time), split where the kind changes (elements of a
             // thread share one, so a four spans two kinds only at a thread's end).
-            let evaluate_four = |(four, outs): (usize, &mut [ElementForces])| {
+            let evaluate_four = |(four, outs): (usize, &mut [ElementResidual])| {
                 let first = LANES * four;
                 let kinds = &st.elements.kind[first..first + outs.len()];
                 let mut at = 0;
@@ -432,7 +432,7 @@ impl Assembler {
                 en.bending += out.bending_energy;
                 en.max_tension = en.max_tension.max(out.max_tension);
                 en.dissipation += out.dissipation;
-                scatter(r, &st.elements.slots[el], &out.force, 1.0);
+                scatter(r, &st.elements.slots[el], &out.residual, 1.0);
                 if let Some(j) = jac.as_mut() {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
                     let damped = kind.cable.damping > 0.0;
@@ -595,7 +595,7 @@ impl Assembler {
     /// residual's part negated). Elements in order on one thread: the same bits on any count.
     pub fn powers(&mut self, st: &State, acc: &[Real]) -> Powers {
         let mut p = Powers::default();
-        if self.schedule.has(Stage::ElementForces) {
+        if self.schedule.has(Stage::ElementResidual) {
             let damped = st.element_kinds.iter().any(|k| k.cable.damping > 0.0);
             // Products summed componentwise per element and reduced once: a running scalar
             // sum over every slot was a chain of dependent additions (~10 % of a capture run).
@@ -605,8 +605,8 @@ impl Assembler {
                 let (v, a) = (st.gather(&st.v, el), st.gather(acc, el));
                 let [mut tv, mut ta, mut av, mut aa] = [Vec3::ZERO; 4];
                 for k in 0..4 {
-                    tv += out.force[k] * v[k];
-                    ta += out.force[k] * a[k];
+                    tv += out.residual[k] * v[k];
+                    ta += out.residual[k] * a[k];
                     av += out.axial[k] * v[k];
                     aa += out.axial[k] * a[k];
                 }

@@ -18,7 +18,7 @@ pub enum Stage {
     Narrowphase,
     /// Internal forces of every cable element: axial, bending (unless `none`), damping (if
     /// `α > 0`), and their Jacobians when an implicit method asks.
-    ElementForces,
+    ElementResidual,
     /// Forces of the springs of mass–spring threads (and their Jacobians).
     SpringForces,
     /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
@@ -49,7 +49,7 @@ impl Stage {
     pub const ALL: [Stage; 11] = [
         Stage::Broadphase,
         Stage::Narrowphase,
-        Stage::ElementForces,
+        Stage::ElementResidual,
         Stage::SpringForces,
         Stage::Gravity,
         Stage::ContactForces,
@@ -65,7 +65,7 @@ impl Stage {
         match self {
             Stage::Broadphase => "broadphase",
             Stage::Narrowphase => "narrowphase",
-            Stage::ElementForces => "element_forces",
+            Stage::ElementResidual => "element_forces",
             Stage::SpringForces => "spring_forces",
             Stage::Gravity => "gravity",
             Stage::ContactForces => "contact_forces",
@@ -92,7 +92,7 @@ impl Schedule {
         let stages = Stage::ALL
             .into_iter()
             .filter(|s| match s {
-                Stage::ElementForces => threads && scene.thread.model == ThreadKind::Ancf,
+                Stage::ElementResidual => threads && scene.thread.model == ThreadKind::Ancf,
                 Stage::SpringForces => threads && scene.thread.model == ThreadKind::MassSpring,
                 Stage::Broadphase | Stage::Narrowphase | Stage::ContactForces => {
                     scene.debris.is_some()

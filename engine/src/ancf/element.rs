@@ -98,7 +98,7 @@ impl CableElement {
 /// fixed-size arrays); 320 bytes, so an assembler's per-element outputs stay compact (the
 /// Jacobian blocks, 7 times as large, are [`ElementJacobian`]s, kept only where asked for).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct ElementForces {
+pub struct ElementResidual {
     /// Axial strain energy (J).
     pub axial_energy: Real,
     /// Bending strain energy (J).
@@ -109,12 +109,13 @@ pub struct ElementForces {
     /// Power dissipated by the Kelvin–Voigt damping, `∫ EA α ε̇² dx` (W): the energy audit's
     /// dissipation rate.
     pub dissipation: Real,
-    /// `Q = ∂U/∂e` plus the viscous force, per slot.
-    pub force: [Vec3; 4],
-    /// The axial part of `force`, `∂U_a/∂e` (the energy audit's work per mechanism: the
-    /// bending part is `force − axial − viscous`).
+    /// The element's residual per slot: the generalized internal force `Q = ∂U/∂e` plus the
+    /// viscous force (the physical force on the slot is `−residual`).
+    pub residual: [Vec3; 4],
+    /// The axial part of `residual`, `∂U_a/∂e` (the energy audit's work per mechanism: the
+    /// bending part is `residual − axial − viscous`).
     pub axial: [Vec3; 4],
-    /// The Kelvin–Voigt part of `force` (zero undamped).
+    /// The Kelvin–Voigt part of `residual` (zero undamped).
     pub viscous: [Vec3; 4],
 }
 
@@ -144,7 +145,7 @@ pub fn element_forces(
     el: &CableElement,
     e: &Coords,
     edot: Option<&Coords>,
-    out: &mut ElementForces,
+    out: &mut ElementResidual,
     jacobian: Option<&mut ElementJacobian>,
 ) {
     if let Some(jac) = jacobian {
@@ -173,7 +174,7 @@ pub fn element_forces_lanes(
     el: &CableElement,
     e: &[Coords],
     edot: Option<&[Coords]>,
-    out: &mut [ElementForces],
+    out: &mut [ElementResidual],
 ) {
     let n = out.len();
     assert!((1..=LANES).contains(&n) && e.len() == n && edot.is_none_or(|v| v.len() == n));
@@ -274,7 +275,7 @@ pub fn element_forces_lanes(
         out.max_tension = el.ea * stretch[i].sqrt();
         out.dissipation = dissipation[i];
         out.viscous = [Vec3::ZERO; 4];
-        for (to, lf) in [&mut out.force, &mut out.axial, &mut out.viscous]
+        for (to, lf) in [&mut out.residual, &mut out.axial, &mut out.viscous]
             .into_iter()
             .zip(&lane_force)
             .take(parts)
@@ -329,7 +330,7 @@ fn mirror_second_position(k: &mut [[Mat3; 4]; 4]) {
 fn add_linear_bending(
     el: &CableElement,
     e: &Coords,
-    out: &mut ElementForces,
+    out: &mut ElementResidual,
     mut jacobian: Option<&mut ElementJacobian>,
 ) {
     if el.bending != BendingLaw::Linear {
@@ -338,7 +339,7 @@ fn add_linear_bending(
     for k in 0..4 {
         for m in 0..4 {
             let c = el.linear_bending[k][m];
-            out.force[k] += e[m] * c;
+            out.residual[k] += e[m] * c;
             out.bending_energy += 0.5 * c * e[k].dot(e[m]);
             if let Some(j) = jacobian.as_deref_mut() {
                 j.stiffness[k][m] += scaled_identity(c);
@@ -353,10 +354,10 @@ fn with_jacobian(
     el: &CableElement,
     e: &Coords,
     edot: Option<&Coords>,
-    out: &mut ElementForces,
+    out: &mut ElementResidual,
     jac: &mut ElementJacobian,
 ) {
-    *out = ElementForces::default();
+    *out = ElementResidual::default();
     *jac = ElementJacobian::default();
     let l = el.length;
     let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
@@ -391,7 +392,7 @@ fn with_jacobian(
         }
         let g1 = rx * (2.0 * dens.d[0]) + rxx * dens.d[1];
         let g2 = rx * dens.d[1] + rxx * (2.0 * dens.d[2]);
-        add_gradient(&mut out.force, sh, scale, g1, g2);
+        add_gradient(&mut out.residual, sh, scale, g1, g2);
         let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
         let mut h11 = scaled_identity(2.0 * dens.d[0]);
         let mut h12 = scaled_identity(dens.d[1]);
@@ -420,7 +421,7 @@ fn with_jacobian(
             let c = el.ea * el.damping;
             let rate = rx.dot(vx);
             out.dissipation += scale * c * rate * rate;
-            add_gradient(&mut out.force, sh, scale, rx * (c * rate), Vec3::ZERO);
+            add_gradient(&mut out.residual, sh, scale, rx * (c * rate), Vec3::ZERO);
             add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
             let z = Mat3::ZERO;
             let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
@@ -428,7 +429,7 @@ fn with_jacobian(
             add_hessian(&mut jac.damping, sh, scale, outer(rx, rx) * c, z, z, z);
         }
     }
-    for f in [&mut out.force, &mut out.axial, &mut out.viscous] {
+    for f in [&mut out.residual, &mut out.axial, &mut out.viscous] {
         f[2] = -f[0];
     }
     mirror_second_position(&mut jac.stiffness);

@@ -22,7 +22,7 @@ pub mod shape;
 pub mod strain;
 
 pub use element::{
-    CableElement, ElementForces, ElementJacobian, LANES, element_forces, element_forces_lanes,
+    CableElement, ElementJacobian, ElementResidual, LANES, element_forces, element_forces_lanes,
 };
 pub use mass::element_mass;
 pub use shape::Shape;

@@ -11,7 +11,7 @@
 //! stays orders of magnitude below the limit (its integrator error is O(h²) relative).
 
 use crate::assembly::Energies;
-use snare_engine::ancf::{ElementForces, element_forces};
+use snare_engine::ancf::{ElementResidual, element_forces};
 use snare_engine::state::{SlotKind, State};
 use snare_engine::{Real, Vec3};
 
@@ -167,7 +167,7 @@ fn worse(a: Real, b: Real) -> bool {
 
 /// Find the [`Hotspot`] of `st` (allocates: call it once, on failure).
 pub fn hotspot(st: &State) -> Hotspot {
-    let mut out = ElementForces::default();
+    let mut out = ElementResidual::default();
     let mut element: Option<(usize, usize, Real)> = None;
     let mut along = vec![0usize; st.thread_nodes.len()];
     for el in 0..st.elements.slots.len() {
