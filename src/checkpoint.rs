@@ -12,7 +12,10 @@
 //! Format: JSON (serde), with [`FORMAT`] in the field `format`; floats are written in their
 //! shortest round-trip form and read back exactly (serde_json's `float_roundtrip`). A file of
 //! another format is refused with both numbers named. Files are written atomically (temporary
-//! file, then rename), so a run killed mid-write leaves the previous checkpoint.
+//! file, then rename), so a run killed mid-write leaves the previous checkpoint. The file opens
+//! with `{"checksum":N,`: the CRC-32 of the rest of its text (the checkpoint's JSON), so a
+//! file changed by hand or damaged on disk (a `q`, a penalty) is refused instead of resumed
+//! into another history.
 
 use crate::output::{TimeSeries, write_atomic};
 use crate::simulation::RunState;
@@ -26,7 +29,7 @@ use snare_systems::metrics::deployment::DeploymentObserver;
 use std::path::{Path, PathBuf};
 
 /// The checkpoint format this build writes and reads.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 
 /// When and where a run writes checkpoints.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +78,25 @@ pub struct Checkpoint {
     pub(crate) snapshots: Option<SnapshotSchedule>,
     pub(crate) frames: Option<crate::vtk::FrameWriter>,
     pub(crate) series: TimeSeries,
+    /// The broadphase's element–sphere and sphere–sphere search counts so far (its trees are
+    /// re-optimized on the count, and the summary reports the whole run's).
+    #[serde(default)]
+    pub(crate) pair_searches: Option<(usize, usize)>,
+    /// The CRC-32 of the scene's CSV cloud file when the checkpoint was written (a cloud file
+    /// changed since would resume into another cloud's masses and radii).
+    #[serde(default)]
+    pub(crate) cloud_crc: Option<u32>,
+}
+
+/// The CRC-32 of `scene`'s CSV cloud file, if it has one (`None` too if it cannot be read:
+/// the resume then fails where the cloud is read, naming the file).
+pub(crate) fn cloud_crc(scene: &Scene) -> Option<u32> {
+    match scene.debris.as_ref().map(|d| &d.cloud) {
+        Some(snare_engine::scene::Cloud::Csv { path }) => {
+            std::fs::read(path).ok().map(|b| crc32fast::hash(&b))
+        }
+        _ => None,
+    }
 }
 
 #[derive(Deserialize)]
@@ -82,14 +104,22 @@ struct Header {
     format: u32,
 }
 
+/// What a checkpoint file opens with, before its checksum's digits.
+const CHECKSUM_KEY: &str = "{\"checksum\":";
+
 impl Checkpoint {
-    /// Write to `path` atomically.
+    /// Write to `path` atomically, its checksum first.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string(self).context("serializing the checkpoint")?;
+        let body = serde_json::to_string(self).context("serializing the checkpoint")?;
+        let rest = body
+            .strip_prefix('{')
+            .context("a checkpoint is a JSON object")?;
+        let text = format!("{CHECKSUM_KEY}{},{rest}", crc32fast::hash(body.as_bytes()));
         write_atomic(path, text.as_bytes())
     }
 
-    /// Read `path`; refuses another format and names both.
+    /// Read `path`; refuses another format and names both, and a file whose checksum is not
+    /// its text's.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading checkpoint {}", path.display()))?;
@@ -103,7 +133,25 @@ impl Checkpoint {
                 header.format
             );
         }
-        serde_json::from_str(&text)
+        // The checkpoint's own JSON is the text after the checksum, `{` restored.
+        let body = text.strip_prefix(CHECKSUM_KEY).and_then(|after| {
+            let (digits, rest) = after.split_once(',')?;
+            Some((digits.parse::<u32>().ok()?, format!("{{{rest}")))
+        });
+        let Some((sum, body)) = body else {
+            bail!(
+                "{}: damaged checkpoint: it does not open with its checksum",
+                path.display()
+            );
+        };
+        if sum != crc32fast::hash(body.as_bytes()) {
+            bail!(
+                "{}: damaged checkpoint: its checksum does not match its contents (changed \
+                 since it was written)",
+                path.display()
+            );
+        }
+        serde_json::from_str(&body)
             .with_context(|| format!("{}: damaged checkpoint", path.display()))
     }
 }

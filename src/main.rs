@@ -156,8 +156,29 @@ fn progress_bar(quiet: bool) -> ProgressBar {
     bar
 }
 
-fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Result<ExitCode> {
-    snare::output::ready_dir(&out)?;
+/// The files a run writes into its output folder, which a scene inside it must not be.
+const OUTPUTS: [&str; 4] = [
+    "summary.json",
+    "timeseries.csv",
+    "checkpoint.json",
+    "frames.pvd",
+];
+
+/// Run `sim` into `out`, held for the run; a `fresh` run (not a resumed one) first removes a
+/// checkpoint an earlier run left there, which is not this run's.
+fn execute(
+    mut sim: snare::Simulation,
+    options: RunOptions,
+    out: PathBuf,
+    fresh: bool,
+) -> Result<ExitCode> {
+    let _lock = snare::output::ready_dir(&out)?;
+    let stale = out.join("checkpoint.json");
+    if fresh && stale.exists() {
+        std::fs::remove_file(&stale)
+            .with_context(|| format!("removing the earlier run's {}", stale.display()))?;
+        eprintln!("removed {}: an earlier run's checkpoint", stale.display());
+    }
     if let Some(every_s) = options.checkpoint_every {
         sim.set_checkpoints(Some(CheckpointPlan {
             every_s,
@@ -165,11 +186,17 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
             outputs: Some(out.clone()),
         }));
     }
+    // Frames are written into the absolute folder (a checkpoint stores it), and a resumed
+    // run's go where its other outputs go, the earlier ones copied there.
+    let frames_dir = std::path::absolute(&out).unwrap_or_else(|_| out.clone());
+    if let Some(frames) = sim.frames_mut() {
+        frames.move_to(frames_dir.clone())?;
+    }
     if let Some(every) = options.frames_every {
         match sim.frames_mut() {
             Some(f) => f.every_s = every,
             None => sim.set_frames(Some(FrameWriter::new(
-                out.clone(),
+                frames_dir,
                 every,
                 options.frame_samples as usize,
             ))),
@@ -236,7 +263,20 @@ fn execute(mut sim: snare::Simulation, options: RunOptions, out: PathBuf) -> Res
 fn run(scene: PathBuf, options: RunOptions) -> Result<ExitCode> {
     let sim = snare::Simulation::from_file(&scene)?;
     let out = options.out.clone().unwrap_or_else(|| "out".into());
-    execute(sim, options, out)
+    // The scene would be overwritten by an output of the same name in the same folder.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(name) = OUTPUTS.iter().find(|name| same(&scene, &out.join(name))) {
+        anyhow::bail!(
+            "the scene {} is the run's own {name} in {}: the run would overwrite it; choose \
+             another --out",
+            scene.display(),
+            out.display()
+        );
+    }
+    execute(sim, options, out, true)
 }
 
 fn resume(checkpoint: PathBuf, options: RunOptions) -> Result<ExitCode> {
@@ -247,12 +287,12 @@ fn resume(checkpoint: PathBuf, options: RunOptions) -> Result<ExitCode> {
             .map(Path::to_path_buf)
             .unwrap_or_default()
     });
-    execute(sim, options, out)
+    execute(sim, options, out, false)
 }
 
 fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
     let parsed = snare::engine::scene::load_scene_file(&scene)?;
-    snare::output::ready_dir(&out)?;
+    let _lock = snare::output::ready_dir(&out)?;
     let rows = snare::tradeoff::study(&parsed)?;
     let csv = snare::tradeoff::to_csv(&rows);
     snare::output::write_atomic(&out.join("tradeoff.csv"), csv.as_bytes())?;
@@ -264,7 +304,7 @@ fn tradeoff(scene: PathBuf, out: PathBuf) -> Result<ExitCode> {
 
 fn sweep(study: PathBuf, out: PathBuf, shard: Option<snare::sweep::Shard>) -> Result<ExitCode> {
     let (parsed, base) = snare::sweep::load(&study)?;
-    snare::output::ready_dir(&out)?;
+    let _lock = snare::output::ready_dir(&out)?;
     let results = snare::sweep::run(&parsed, &base, &out, shard)
         .with_context(|| study.display().to_string())?;
     out!("{}", snare::sweep::table(&parsed, &results)?);

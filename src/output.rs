@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Write `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -17,17 +17,75 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
-/// Make sure the folder `dir` exists and takes files, before a run that writes there at its
-/// end: create it, write a probe file and remove it. A folder that cannot be written then
-/// fails the command at once, not after hours of stepping whose results it cannot keep.
-pub fn ready_dir(dir: &Path) -> Result<()> {
+/// The lock file of an output folder held by a snare process (its pid inside).
+pub const LOCK_FILE: &str = ".snare.lock";
+
+/// An output folder held by this process ([`ready_dir`]): its lock file is removed when this
+/// is dropped. A killed process leaves the file behind; the next one finds its pid gone and
+/// takes the folder over.
+#[derive(Debug)]
+pub struct OutputLock {
+    path: PathBuf,
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        std::fs::remove_file(&self.path).ok();
+    }
+}
+
+/// Whether process `pid` is running (on Linux, from `/proc`; elsewhere a lock is taken to be
+/// held, and the message says which file to remove).
+fn alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+/// Make sure the folder `dir` exists, takes files and is no other snare process's, before a
+/// run that writes there: create it and its lock file ([`LOCK_FILE`], exclusively). A folder
+/// that cannot be written fails the command at once, not after hours of stepping whose
+/// results it cannot keep; two runs into one folder mixed their outputs (one's summary beside
+/// the other's series), so the second is refused while the first holds the lock.
+pub fn ready_dir(dir: &Path) -> Result<OutputLock> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating the output folder {}", dir.display()))?;
-    let probe = dir.join(format!(".probe{}", std::process::id()));
-    std::fs::write(&probe, b"")
-        .with_context(|| format!("writing into the output folder {}", dir.display()))?;
-    std::fs::remove_file(&probe).ok();
-    Ok(())
+    let path = dir.join(LOCK_FILE);
+    // Twice at most: the second time after removing a lock whose process is gone.
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(mut f) => {
+                f.write_all(std::process::id().to_string().as_bytes())
+                    .with_context(|| format!("writing into the output folder {}", dir.display()))?;
+                return Ok(OutputLock { path });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let holder = std::fs::read_to_string(&path).ok();
+                let pid = holder.as_deref().and_then(|s| s.trim().parse::<u32>().ok());
+                if let Some(pid) = pid.filter(|&p| alive(p)) {
+                    anyhow::bail!(
+                        "the output folder {} is in use by snare process {pid} ({}): wait for \
+                         it to end, choose another --out, or remove the lock file if that \
+                         process is not snare",
+                        dir.display(),
+                        path.display()
+                    );
+                }
+                std::fs::remove_file(&path).ok();
+            }
+            Err(e) => {
+                return Err(e)
+                    .with_context(|| format!("writing into the output folder {}", dir.display()));
+            }
+        }
+    }
+    anyhow::bail!("could not take the output folder {}", dir.display())
 }
 
 /// Let `write` create a temporary file beside `path`, then rename it over `path` (for writers

@@ -79,11 +79,37 @@ pub struct Simulation {
     resume: Option<Box<Checkpoint>>,
     /// Where a run pauses ([`Simulation::run_until`], [`Simulation::advance`]).
     until: Option<Pause>,
+    /// What the initial state gives a run's summary to warn about (a cloud starting
+    /// overlapping).
+    start_warnings: Vec<String>,
 }
 
 /// The fraction of a slack net's linear critical step above which `snare check` notes that
 /// the energy may not close ([`Simulation::step_note`]).
 pub const SLACK_NOTE: f64 = 0.3;
+
+/// A warning if the cloud of `st` starts with spheres overlapping (a CSV cloud may: lattice
+/// and random clouds are placed apart): the penalty energy of the overlaps is released as
+/// kinetic energy when they part (a pair overlapping by 0.1 m at the paper's penalty, 5 J).
+fn overlap_warning(contact: &ContactSystem, st: &State) -> Option<String> {
+    let (mut pairs, mut energy, mut deepest) = (0, 0.0, None::<(f64, (u32, u32))>);
+    for c in contact.sphere_contacts(st) {
+        pairs += 1;
+        energy += 0.5 * contact.penalty * c.gap * c.gap;
+        if deepest.is_none_or(|(g, _)| c.gap < g) {
+            deepest = Some((c.gap, c.pair));
+        }
+    }
+    let (gap, (a, b)) = deepest?;
+    let id = |k: u32| st.particles.id[k as usize];
+    Some(format!(
+        "debris: the cloud starts with {pairs} overlapping sphere pairs, the deepest by {:.3e} m \
+         (spheres {} and {}); their penalty energy, {energy:.3e} J, is released as they part",
+        -gap,
+        id(a),
+        id(b)
+    ))
+}
 
 /// Fewest steps between two refreshes of the explicit critical-step estimate.
 const REFRESH_MIN_STEPS: usize = 1000;
@@ -159,8 +185,8 @@ pub struct NodeDisplacement {
     pub displacement: [f64; 3],
 }
 
-/// How often the broadphase searched its two candidate lists (scenes with contact), in this
-/// process: a resumed run counts from its resume. An element search every few steps means the
+/// How often the broadphase searched its two candidate lists (scenes with contact), over the
+/// whole run (a resumed one's count goes on from its checkpoint's). An element search every few steps means the
 /// threads' gradients sweep the skin (`contact.margin`) that fast; the contacts found do not
 /// depend on the margin, only the cost does (`docs/performance.md`).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -405,6 +431,10 @@ impl Simulation {
                 .then(|| ContactDamping::new(&state, c.restitution, friction));
             assembler.contact = Some(contact);
         }
+        let start_warnings: Vec<String> = (assembler.contact.as_ref())
+            .and_then(|c| overlap_warning(c, &state))
+            .into_iter()
+            .collect();
         let (mut estimator, mut critical, mut contact_step) = (None, None, None);
         let penalty = scene.contact.penalty;
         let thread_penalty =
@@ -527,6 +557,7 @@ impl Simulation {
             ended: None,
             resume: None,
             until: None,
+            start_warnings,
             scene,
             world,
             state,
@@ -608,7 +639,7 @@ impl Simulation {
     }
 
     /// Rebuild the simulation a checkpoint saved, ready to [`Simulation::run`] on from where
-    /// it stopped (frames and snapshots continue too; set [`Simulation::checkpoints`] again to
+    /// it stopped (frames and snapshots continue too; call [`Simulation::set_checkpoints`] again to
     /// keep checkpointing).
     pub fn resume(path: &Path) -> Result<Self, Error> {
         Self::rebuild(path).map_err(|e| Error::from_anyhow(e, Error::Checkpoint))
@@ -616,7 +647,19 @@ impl Simulation {
 
     /// [`Simulation::resume`]'s work.
     fn rebuild(path: &Path) -> Result<Self> {
-        let c = Checkpoint::load(path)?;
+        let mut c = Checkpoint::load(path)?;
+        if let Some(saved) = c.cloud_crc
+            && let Some(now) = crate::checkpoint::cloud_crc(&c.scene)
+            && now != saved
+            && let Some(snare_engine::scene::Cloud::Csv { path: csv }) =
+                c.scene.debris.as_ref().map(|d| &d.cloud)
+        {
+            bail!(
+                "{}: the debris cloud {csv} has changed since the checkpoint was written: \
+                 resume with the file the run started from",
+                path.display()
+            );
+        }
         let mut sim = Self::build(c.scene.clone())
             .with_context(|| format!("checkpoint {}", path.display()))?;
         if c.q.len() != sim.state.q.len() || c.v.len() != sim.state.v.len() {
@@ -673,6 +716,9 @@ impl Simulation {
                 );
             }
         }
+        // The frame writer is the simulation's from here (a resume into another folder moves
+        // it, `FrameWriter::move_to`); the rest is put back when the run starts.
+        sim.frames = c.frames.take();
         sim.resume = Some(Box::new(c));
         Ok(sim)
     }
@@ -697,6 +743,10 @@ impl Simulation {
             contact
                 .broadphase
                 .restore_anchors(&self.state, anchor, spheres);
+            if let Some((elements, spheres)) = c.pair_searches {
+                contact.broadphase.element_searches = elements;
+                contact.broadphase.sphere_searches = spheres;
+            }
         }
         if let (Some(est), Some(x)) = (self.estimator.as_mut(), &c.estimator) {
             est.restore_iterate(x);
@@ -704,7 +754,6 @@ impl Simulation {
         self.deployment = c.deployment;
         self.capture = c.capture;
         self.snapshots = c.snapshots;
-        self.frames = c.frames;
         self.series = c.series;
         Ok(c.run)
     }
@@ -746,6 +795,9 @@ impl Simulation {
             frames: self.frames.clone(),
             series: self.series.clone(),
             run,
+            pair_searches: (self.assembler.contact.as_ref())
+                .map(|c| (c.broadphase.element_searches, c.broadphase.sphere_searches)),
+            cloud_crc: crate::checkpoint::cloud_crc(&self.scene),
         }
     }
 
@@ -1166,8 +1218,8 @@ impl Simulation {
             // torque a sphere's spin would take): not a conserved quantity of the model.
             audit.angular_momentum_drift_n_m_s = None;
         }
-        let mut warnings: Vec<String> =
-            run.tunnel.iter().filter_map(TunnelWatch::warning).collect();
+        let mut warnings = self.start_warnings.clone();
+        warnings.extend(run.tunnel.iter().filter_map(TunnelWatch::warning));
         warnings.extend(audit.warning());
         let tunnelled = self.capture.as_ref().map_or(0, |c| c.metrics().tunnelled);
         if tunnelled > 0 {

@@ -274,9 +274,21 @@ pub struct Manifest {
     pub cases: usize,
     /// Which shard this folder holds, `(K, N)`: `(1, 1)` for a whole sweep.
     pub shard: (usize, usize),
+    /// The CRC-32 of the study and its base scene as built ([`Manifest::digest_of`]): two
+    /// versions of a study that share its name have different digests, so their shards do not
+    /// merge (0 in folders written before it).
+    #[serde(default)]
+    pub digest: u32,
 }
 
 impl Manifest {
+    /// The digest of `study` over `base`: the CRC-32 of both as RON (every field, defaults
+    /// included), so any change of an axis, a value or the scene changes it.
+    pub fn digest_of(study: &Study, base: &Scene) -> Result<u32> {
+        let text = ron::ser::to_string(&(study, base)).context("serializing the study")?;
+        Ok(crc32fast::hash(text.as_bytes()))
+    }
+
     /// The manifest's file in a sweep folder.
     fn path(dir: &Path) -> PathBuf {
         dir.join("sweep.json")
@@ -418,6 +430,7 @@ pub fn run(
         study: study.name.clone(),
         cases: all.len(),
         shard: shard.map_or((1, 1), |s| (s.index, s.count)),
+        digest: Manifest::digest_of(study, base)?,
     };
     let cases: Vec<(usize, (Params, Scene))> = all
         .into_iter()
@@ -432,6 +445,13 @@ pub fn run(
             .map(drop)
             .with_context(|| context(*k))
     })?;
+    // A folder used before: its table is an earlier sweep's until this one writes its own
+    // (a merge took the stale table of a rerun that was killed).
+    let stale = out.join("sweep.csv");
+    if stale.exists() {
+        std::fs::remove_file(&stale)
+            .with_context(|| format!("removing the earlier {}", stale.display()))?;
+    }
     manifest.write(out)?;
     let results: Vec<Result<CaseResult>> = cases
         .into_par_iter()
@@ -561,6 +581,21 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
                 m.cases
             );
         }
+        if let Some((m, at)) = &first
+            && m.digest != manifest.digest
+        {
+            bail!(
+                "{}: shard {}/{} of study {:?} was run from another version of the study or its \
+                 scene than {} (digests {:08x} and {:08x}): run every shard from the same files",
+                dir.display(),
+                manifest.shard.0,
+                manifest.shard.1,
+                manifest.study,
+                at.display(),
+                manifest.digest,
+                m.digest
+            );
+        }
         if seen.contains(&manifest.shard.0) {
             bail!(
                 "{}: shard {}/{} is given twice",
@@ -636,15 +671,27 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
     }
     // The merged folder is a whole sweep's.
     let whole = first.map(|(m, _)| Manifest { shard: (1, 1), ..m });
+    let files = ["summary.json", "timeseries.csv"];
+    let case_dir = |dir: &Path, case: usize| dir.join("cases").join(format!("{case:03}"));
+    // Every case's files are there before any is copied (a missing one failed the merge
+    // halfway, its folder half written).
     for (case, (_, dir)) in &rows {
-        let (from, to) = (
-            dir.join("cases").join(format!("{case:03}")),
-            out.join("cases").join(format!("{case:03}")),
-        );
-        for file in ["summary.json", "timeseries.csv"] {
-            let bytes = std::fs::read(from.join(file))
-                .with_context(|| format!("reading {}", from.join(file).display()))?;
-            write_atomic(&to.join(file), &bytes)?;
+        for file in files {
+            let from = case_dir(dir, *case).join(file);
+            if !from.is_file() {
+                bail!(
+                    "{}: missing, though its shard's table lists case {case}",
+                    from.display()
+                );
+            }
+        }
+    }
+    for (case, (_, dir)) in &rows {
+        for file in files {
+            let from = case_dir(dir, *case).join(file);
+            let bytes =
+                std::fs::read(&from).with_context(|| format!("reading {}", from.display()))?;
+            write_atomic(&case_dir(out, *case).join(file), &bytes)?;
         }
     }
     let header = header.unwrap_or_default();

@@ -12,7 +12,7 @@
 //! after each frame, so a killed run leaves a playable one.
 
 use crate::output::write_atomic;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use snare_engine::ancf::Shape;
 use snare_engine::state::State;
@@ -58,6 +58,33 @@ impl FrameWriter {
             next: 0.0,
             written: vec![],
         }
+    }
+
+    /// Write the frames from now on into `dir` (a run resumed into another output folder),
+    /// copying those already written there, so its `frames.pvd` lists files beside it (the
+    /// command line gives a writer an absolute folder, so a checkpoint resumed from another
+    /// working folder finds the earlier frames).
+    pub fn move_to(&mut self, dir: PathBuf) -> Result<()> {
+        let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
+        if self.dir == dir || same(&self.dir, &dir) {
+            return Ok(());
+        }
+        for (_, name) in &self.written {
+            let (from, to) = (self.dir.join(name), dir.join(name));
+            std::fs::create_dir_all(to.parent().unwrap_or(&dir))?;
+            std::fs::copy(&from, &to).with_context(|| {
+                format!(
+                    "copying the frame {} into {}",
+                    from.display(),
+                    dir.display()
+                )
+            })?;
+        }
+        self.dir = dir;
+        if !self.written.is_empty() {
+            write_atomic(&self.dir.join("frames.pvd"), self.collection().as_bytes())?;
+        }
+        Ok(())
     }
 
     /// Write a frame if one is due at `st.time` (within half a step `h`).

@@ -21,15 +21,17 @@ fn throw() -> String {
         .replace("density: 1440.0))", "density: 1440.0), damping: 1e-5)")
 }
 
+/// A run's series and its summary's pair-search counts, as text to compare.
 fn full_run(text: &str) -> String {
     let mut sim = Simulation::from_ron_str(text, "scene").unwrap();
     let s = sim.run().unwrap();
     assert_eq!(s.status, RunStatus::Complete);
-    sim.series().to_csv().unwrap()
+    format!("{}{:?}", sim.series().to_csv().unwrap(), s.pair_searches)
 }
 
 /// Run to `pause` with checkpoints every `every`, then resume from the file in a new
-/// simulation: the whole series equals that of one uninterrupted run.
+/// simulation: the whole series and the whole run's pair-search counts ([`full_run`]'s text)
+/// equal those of one uninterrupted run.
 fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
     let path = dir.join("checkpoint.json");
     let mut first = Simulation::from_ron_str(text, "scene").unwrap();
@@ -44,7 +46,11 @@ fn resumed_run(text: &str, dir: &Path, every: f64, pause: f64) -> String {
     let mut second = Simulation::resume(&path).unwrap();
     let rest = second.run().unwrap();
     assert_eq!(rest.status, RunStatus::Complete);
-    second.series().to_csv().unwrap()
+    format!(
+        "{}{:?}",
+        second.series().to_csv().unwrap(),
+        rest.pair_searches
+    )
 }
 
 #[test]
@@ -97,12 +103,28 @@ fn paused_runs_continue_where_they_stopped() {
     // A NaN pause would never be reached (the run would go on to its end): refused, no step.
     let nan = format!("{:#}", sim.run_until(f64::NAN, &mut |_| {}).unwrap_err());
     assert!(nan.contains("pause time is NaN"), "{nan}");
-    assert_eq!(sim.run().unwrap().status, RunStatus::Complete);
-    assert!(sim.series().to_csv().unwrap() == full);
+    let last = sim.run().unwrap();
+    assert_eq!(last.status, RunStatus::Complete);
+    let series =
+        |sim: &Simulation| format!("{}{:?}", sim.series().to_csv().unwrap(), last.pair_searches);
+    assert!(series(&sim) == full);
     // Once complete, another run would start over from the end state: refused.
     let again = format!("{:#}", sim.run().expect_err("a second run is refused"));
     assert!(again.contains("its run is over (complete)"), "{again}");
-    assert!(sim.series().to_csv().unwrap() == full);
+    assert!(series(&sim) == full);
+}
+
+/// `json` as a checkpoint file, its checksum first as `Checkpoint::save` writes it: an edit
+/// that also fixes the checksum reaches the checks behind it.
+fn sealed(json: &serde_json::Value) -> String {
+    let mut json = json.clone();
+    json.as_object_mut().unwrap().remove("checksum");
+    let body = json.to_string();
+    format!(
+        "{{\"checksum\":{},{}",
+        crc32fast::hash(body.as_bytes()),
+        &body[1..]
+    )
 }
 
 #[test]
@@ -127,14 +149,22 @@ fn a_checkpoint_of_another_format_or_damaged_is_refused() {
         err.contains("format 99") && err.contains(&format!("reads format {FORMAT}")),
         "{err}"
     );
-    // A time that is not its step's (a hand edit, a bit flipped in a digit) is refused too:
-    // resumed, it would report a run ending at another time.
+    // Any change to the file is refused by its checksum (a velocity edited by hand resumed
+    // silently into another history).
+    std::fs::write(&path, text.replacen("\"v\":[", "\"v\":[1.0,", 1)).unwrap();
+    let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+    assert!(err.contains("checksum does not match"), "{err}");
+    std::fs::write(&path, text.replacen("{\"checksum\":", "{\"sum\":", 1)).unwrap();
+    let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+    assert!(err.contains("does not open with its checksum"), "{err}");
+    // Behind the checksum, a time that is not its step's (a hand edit with the checksum
+    // fixed) is refused too: resumed, it would report a run ending at another time.
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let time = json["time"].as_f64().unwrap();
     for shifted in [-1.0, time + 0.01, 1e300] {
         let mut edited = json.clone();
         edited["time"] = shifted.into();
-        std::fs::write(&path, edited.to_string()).unwrap();
+        std::fs::write(&path, sealed(&edited)).unwrap();
         let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
         assert!(
             err.contains("damaged checkpoint") && err.contains("after step 1000 of 10000"),
@@ -151,7 +181,7 @@ fn a_checkpoint_of_another_format_or_damaged_is_refused() {
         (short, "stepper accelerations"),
         (far, "couples slots 0 and"),
     ] {
-        std::fs::write(&path, edited.to_string()).unwrap();
+        std::fs::write(&path, sealed(&edited)).unwrap();
         let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
         assert!(
             err.contains("damaged checkpoint") && err.contains(what),
@@ -180,6 +210,16 @@ fn snare(args: &[&std::ffi::OsStr]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_snare"));
     c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
     c
+}
+
+/// Run `command` to its end; it must succeed (its error output in the message if not).
+fn succeeds(command: &mut Command) {
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Wait until `path` exists and the run has passed simulated time `t` (per the time series
@@ -300,5 +340,106 @@ fn stops_cleanly_on(signal: &str) {
         .status()
         .unwrap();
     assert!(resumed.success());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A checkpoint of a scene with a CSV cloud resumes from another working folder (the cloud's
+/// path, relative to the scene file, was kept relative to the first run's folder, so a resume
+/// elsewhere failed or read another file) to the uninterrupted run's series; once the cloud file
+/// has changed, the resume is refused naming it.
+#[test]
+fn a_csv_cloud_checkpoint_resumes_elsewhere_and_refuses_a_changed_cloud() {
+    let dir = temp("csv");
+    let scene = dir.join("cloud_scene.ron");
+    std::fs::write(
+        &scene,
+        r#"Scene(
+            debris: Some(DebrisSpec(cloud: csv(path: "cloud.csv"))),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.2, output_every: 100)),
+        )"#,
+    )
+    .unwrap();
+    let cloud = dir.join("cloud.csv");
+    std::fs::write(
+        &cloud,
+        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,1,0,0,0.1,0.2\n2,0.5,0,0,-1,0,0,0.15,0.3\n",
+    )
+    .unwrap();
+    // The first run from the scene's folder, the scene named relative to it.
+    succeeds(
+        snare(
+            &[
+                "run",
+                "cloud_scene.ron",
+                "--out",
+                "first",
+                "--checkpoint-every",
+                "0.07",
+            ]
+            .map(std::ffi::OsStr::new),
+        )
+        .current_dir(&dir),
+    );
+    let path = dir.join("first/checkpoint.json");
+    let mut whole = Simulation::from_file(&scene).unwrap();
+    whole.run().unwrap();
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let resume = [
+        "resume".as_ref(),
+        path.as_os_str(),
+        "--out".as_ref(),
+        "out".as_ref(),
+    ];
+    succeeds(snare(&resume).current_dir(&elsewhere));
+    let series = std::fs::read_to_string(elsewhere.join("out/timeseries.csv")).unwrap();
+    assert_eq!(series, whole.series().to_csv().unwrap());
+    std::fs::write(
+        &cloud,
+        "id,x,y,z,vx,vy,vz,radius,mass\n1,0,0,0,1,0,0,0.1,0.2\n2,0.5,0,0,-1,0,0,0.15,0.35\n",
+    )
+    .unwrap();
+    let err = format!("{:#}", Simulation::resume(&path).err().unwrap());
+    assert!(err.contains("cloud.csv has changed"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A run resumed into another output folder (`resume --out NEW`) writes its frames there, with
+/// the earlier ones copied beside them, so `frames.pvd` in the new folder lists files that are
+/// there (they went on into the first run's folder).
+#[test]
+fn a_run_resumed_elsewhere_writes_all_its_frames_there() {
+    let dir = temp("frames");
+    let (first_out, new_out) = (dir.join("first"), dir.join("new"));
+    let path = first_out.join("checkpoint.json");
+    let mut first = Simulation::from_ron_str(&throw(), "scene").unwrap();
+    first.set_frames(Some(snare::vtk::FrameWriter::new(
+        first_out.clone(),
+        0.01,
+        1,
+    )));
+    first.set_checkpoints(Some(CheckpointPlan {
+        every_s: 0.03,
+        path: path.clone(),
+        outputs: None,
+    }));
+    first.run_until(0.04, &mut |_| {}).unwrap();
+    succeeds(&mut snare(&[
+        "resume".as_ref(),
+        path.as_os_str(),
+        "--out".as_ref(),
+        new_out.as_os_str(),
+    ]));
+    let index = std::fs::read_to_string(new_out.join("frames.pvd")).unwrap();
+    let files: Vec<&str> = index
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    // 0.1 s of frames every 0.01 s: 11, the first four written before the checkpoint.
+    assert_eq!(files.len(), 11, "{index}");
+    for f in files {
+        assert!(new_out.join(f).exists(), "{f} missing beside {index}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -198,6 +198,52 @@ fn sweep_shards_merge_into_the_whole_study() {
         "{stderr}"
     );
     assert!(!dir.join("bad").join("cases").exists());
+    // Shard 2/2 of another version of the study (a value changed, the name and the case count
+    // the same) is refused: its digest differs.
+    let study = std::fs::read_to_string(dir.join("study.ron")).unwrap();
+    std::fs::write(dir.join("study.ron"), study.replace("1e-5", "5e-6")).unwrap();
+    snare(&["sweep", "study.ron", "--out", "v2", "--shard", "2/2"]);
+    let versions = refused(&["merge", "s1", "v2", "--out", "versions"]);
+    assert!(
+        versions.contains("another version of the study"),
+        "{versions}"
+    );
+    // A case listed in a shard's table whose files are gone is named before anything is
+    // copied.
+    std::fs::remove_file(dir.join("s2/cases/003/summary.json")).unwrap();
+    let gone = refused(&["merge", "s1", "s2", "--out", "partial"]);
+    assert!(gone.contains("003/summary.json: missing"), "{gone}");
+    assert!(!dir.join("partial/cases").exists());
+    // A folder swept before loses its old table before the cases of a new sweep run, so a
+    // rerun killed before its end leaves no earlier table to merge (it was merged as this
+    // run's).
+    let long = std::fs::read_to_string(&pendulum)
+        .unwrap()
+        .replace("duration: 1.0", "duration: 30.0");
+    std::fs::write(dir.join("long.ron"), long).unwrap();
+    std::fs::write(
+        dir.join("study.ron"),
+        study.replace("pendulum.ron", "long.ron"),
+    )
+    .unwrap();
+    let mut rerun = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .current_dir(&dir)
+        .args(["sweep", "study.ron", "--out", "s1", "--shard", "1/2"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while dir.join("s1/sweep.csv").exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    rerun.kill().unwrap();
+    rerun.wait().unwrap();
+    assert!(
+        !dir.join("s1/sweep.csv").exists(),
+        "the earlier table is gone"
+    );
+    let killed = refused(&["merge", "s1", "s2", "--out", "killed"]);
+    assert!(killed.contains("has not finished"), "{killed}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -61,6 +61,23 @@ fn meaning_errors_name_path_value_and_range() {
             "solver.duration",
             "shorter than one step (solver.dt = 0.01 s)",
         ),
+        // Elements shorter than 1 µm: a net of 5e-301 m cells failed its mass factorization
+        // with a pivot error that named no field.
+        (
+            deploy
+                .replace("size: (4.0, 4.0)", "size: (4e-300, 4e-300)")
+                .replace("mesh: 0.5", "mesh: 5e-301"),
+            "net.mesh: 5e-301 m cells of 1 elements",
+            "shorter than the allowed 1e-6 m",
+        ),
+        (
+            GOOD.replace(
+                "end: (1.0, 0.0, 0.0), elements: 16",
+                "end: (1e-8, 0.0, 0.0), elements: 100",
+            ),
+            "threads[0].elements: 100 elements over 1e-8 m",
+            "shorter than the allowed 1e-6 m",
+        ),
         // A fold that collapses the net to a point: its first sample was NaN.
         (
             deploy.replace("compact(scale: 0.1)", "compact(scale: 1e-300)"),
@@ -501,4 +518,171 @@ fn a_closed_stdout_is_no_panic_and_tiny_intervals_are_refused() {
         assert_eq!(out.status.code(), Some(2), "{flag}: {stderr}");
         assert!(stderr.contains("[1e-9, 1e9]"), "{flag}: {stderr}");
     }
+}
+
+/// A scene whose fields are each in range but multiply past what a machine holds is refused by
+/// its budget before anything is allocated (a 1000 m net of 0.1 m cells with 1000 elements a
+/// cell, 2e11 elements, grew `check` to 6 GB in 19 s): the error names the budget, the count
+/// and how to raise it; a raised budget admits the scene; the budget's own range is checked.
+#[test]
+fn a_scene_beyond_its_budget_is_refused_before_it_is_built() {
+    let deploy = include_str!("../scenes/paper_deploy.ron");
+    let started = std::time::Instant::now();
+    let huge_net = deploy
+        .replace("size: (4.0, 4.0)", "size: (1000.0, 1000.0)")
+        .replace("mesh: 0.5", "mesh: 0.1")
+        .replace("elements_per_cell: 1", "elements_per_cell: 1000");
+    let many_threads = GOOD.replace(
+        "ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16),",
+        &"ThreadSpec(start: (0.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 100000), "
+            .repeat(1000),
+    );
+    assert_ne!(many_threads, GOOD);
+    let capture = include_str!("../scenes/paper_capture.ron");
+    let huge_cloud = capture.replace(
+        "layers: 4, rows: 7, columns: 7",
+        "layers: 100, rows: 100, columns: 101",
+    );
+    let rows = deploy.replace(
+        "dt: 4e-6, duration: 0.6, output_every: 250",
+        "dt: 4e-7, duration: 0.6, output_every: 1",
+    );
+    for (text, path, count) in [
+        (huge_net, "budget.elements", "200020000000 cable elements"),
+        (many_threads, "budget.elements", "100000000 cable elements"),
+        (huge_cloud, "budget.spheres", "1010000 debris spheres"),
+        (rows.clone(), "budget.rows", "1500001 time-series rows"),
+    ] {
+        let msg = err(&text).to_string();
+        assert!(
+            msg.contains(path) && msg.contains(count) && msg.contains("raises the limit"),
+            "expected `{path}` and `{count}` in: {msg}"
+        );
+    }
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "refused before building"
+    );
+    // The same rows with a budget for them; a budget outside its range.
+    let raised = rows.replace("solver:", "budget: Budget(rows: 2000000), solver:");
+    parse_scene(&raised, "raised.ron").unwrap();
+    let msg = err(&GOOD.replace("solver:", "budget: Budget(elements: 0), solver:")).to_string();
+    assert!(
+        msg.contains("budget.elements: 0 is outside the allowed range [1, 100000000]"),
+        "{msg}"
+    );
+}
+
+/// A syntax error on a very long line shows a window of it around the column, the caret under
+/// the offending character, not the whole line (a 50 MB line was echoed twice); a UTF-8
+/// byte-order mark before the scene is skipped (it gave "Expected opening `(`").
+#[test]
+fn a_long_line_is_shown_clipped_and_a_byte_order_mark_is_skipped() {
+    parse_scene(&format!("\u{feff}{GOOD}"), "bom.ron").unwrap();
+    let long = GOOD.replace(
+        "elements: 16)",
+        &format!("elements: 16{},,)", " ".repeat(1_000_000)),
+    );
+    let msg = err(&long).to_string();
+    assert!(msg.len() < 1000, "{} bytes", msg.len());
+    let lines: Vec<&str> = msg.lines().collect();
+    let (shown, caret) = (lines[lines.len() - 2], lines[lines.len() - 1]);
+    let at = caret.chars().position(|c| c == '^').unwrap();
+    assert_eq!(shown.chars().nth(at), Some(','), "{shown}\n{caret}");
+    assert!(shown.contains('…'), "{shown}");
+}
+
+/// An output folder is held by one run at a time: a lock held by a live process refuses a
+/// second run into it (two runs mixed their outputs), a lock left by a process that is gone is
+/// taken over and removed at the end; a fresh run removes an earlier run's `checkpoint.json`
+/// (it was left beside the new outputs); a scene that is the run's own `summary.json` is
+/// refused instead of overwritten.
+#[test]
+fn an_output_folder_is_one_runs_at_a_time() {
+    let dir = std::env::temp_dir().join(format!("snare-lock-{}", std::process::id()));
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let scene = dir.join("pendulum.ron");
+    let text = std::fs::read_to_string("scenes/pendulum.ron").unwrap();
+    std::fs::write(&scene, text.replace("duration: 1.0", "duration: 0.01")).unwrap();
+    let run = |scene: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_snare"))
+            .arg("run")
+            .arg(scene)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let lock = out.join(snare::output::LOCK_FILE);
+    let mut holder = Command::new("sleep").arg("30").spawn().unwrap();
+    std::fs::write(&lock, holder.id().to_string()).unwrap();
+    let refused = run(&scene);
+    assert_eq!(refused.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("in use by snare process"), "{stderr}");
+    assert!(!out.join("summary.json").exists());
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    std::fs::write(out.join("checkpoint.json"), "an earlier run's").unwrap();
+    let ran = run(&scene);
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    assert!(out.join("summary.json").exists() && !lock.exists());
+    assert!(!out.join("checkpoint.json").exists());
+
+    let inside = out.join("summary.json");
+    std::fs::write(&inside, &text).unwrap();
+    let refused = run(&inside);
+    assert_eq!(refused.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("would overwrite it"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&inside).unwrap(), text);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A CSV cloud may start with spheres overlapping (the DEM benchmark's lattice does, by
+/// design): the run's summary warns, naming the count, the deepest pair and the penalty energy
+/// the overlaps release (a pair blasted apart by 200 J did so silently); a cloud placed apart
+/// gets no such warning.
+#[test]
+fn an_overlapping_csv_cloud_is_run_with_a_warning() {
+    let dir = std::env::temp_dir().join(format!("snare-overlap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("overlap.ron");
+    std::fs::write(
+        &scene,
+        r#"Scene(
+            debris: Some(DebrisSpec(cloud: csv(path: "cloud.csv"))),
+            solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-3)),
+        )"#,
+    )
+    .unwrap();
+    let warnings = |rows: &str| {
+        std::fs::write(
+            dir.join("cloud.csv"),
+            format!("id,x,y,z,vx,vy,vz,radius,mass\n{rows}"),
+        )
+        .unwrap();
+        let mut sim = snare::Simulation::from_file(&scene).unwrap();
+        sim.run().unwrap().warnings
+    };
+    let overlapping =
+        warnings("7,0,0,0,0,0,0,0.1,1\n9,0.15,0,0,0,0,0,0.1,1\n20,3,0,0,0,0,0,0.1,1\n");
+    assert!(
+        overlapping.iter().any(|w| w.contains(
+            "starts with 1 overlapping sphere pairs, the deepest by 5.000e-2 m (spheres 7 and 9); \
+             their penalty energy, 1.250e3 J"
+        )),
+        "{overlapping:?}"
+    );
+    let apart = warnings("7,0,0,0,0,0,0,0.1,1\n9,0.25,0,0,0,0,0,0.1,1\n");
+    assert!(
+        !apart.iter().any(|w| w.contains("overlapping")),
+        "{apart:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -56,6 +56,36 @@ pub struct Excerpt {
     column: usize,
 }
 
+/// Characters of a source line shown on either side of an error's column: a syntax error on
+/// a 50 MB line echoed the whole line.
+const EXCERPT_HALF_WIDTH: usize = 60;
+
+impl Excerpt {
+    /// The excerpt of `line` at 1-based `column`: the line itself if short, else the
+    /// [`EXCERPT_HALF_WIDTH`] characters either side of the column, elided with `…`.
+    fn new(line: &str, column: usize) -> Self {
+        let n = line.chars().count();
+        if n <= 2 * EXCERPT_HALF_WIDTH {
+            return Excerpt {
+                line: line.to_string(),
+                column,
+            };
+        }
+        let at = column.saturating_sub(1).min(n);
+        let start = at.saturating_sub(EXCERPT_HALF_WIDTH);
+        let end = (at + EXCERPT_HALF_WIDTH).min(n);
+        let (head, tail) = (
+            if start > 0 { "…" } else { "" },
+            if end < n { "…" } else { "" },
+        );
+        let shown: String = line.chars().skip(start).take(end - start).collect();
+        Excerpt {
+            line: format!("{head}{shown}{tail}"),
+            column: at - start + 1 + head.chars().count(),
+        }
+    }
+}
+
 impl fmt::Display for Excerpt {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let pad: String = self
@@ -68,9 +98,23 @@ impl fmt::Display for Excerpt {
     }
 }
 
+/// At most [`EXCERPT_HALF_WIDTH`] × 4 characters of a parser's message (it may quote the
+/// offending token whole).
+fn clipped(message: String) -> String {
+    let limit = 4 * EXCERPT_HALF_WIDTH;
+    if message.chars().count() <= limit {
+        return message;
+    }
+    let mut short: String = message.chars().take(limit).collect();
+    short.push('…');
+    short
+}
+
 /// Parse RON `text` into any schema type; a syntax or shape error names `file`, line and column
 /// and shows the line (used for scenes and for study files).
+/// A UTF-8 byte-order mark (some Windows editors write one) is skipped: it is not RON.
 pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, SceneError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     ron::Options::default()
         .from_str(text)
         .map_err(|e: ron::error::SpannedError| {
@@ -79,11 +123,8 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Resu
                 file: file.to_string(),
                 line,
                 column,
-                message: e.code.to_string(),
-                excerpt: Excerpt {
-                    line: text.lines().nth(line - 1).unwrap_or("").to_string(),
-                    column,
-                },
+                message: clipped(e.code.to_string()),
+                excerpt: Excerpt::new(text.lines().nth(line - 1).unwrap_or(""), column),
             }
         })
 }
@@ -140,12 +181,17 @@ pub fn load_validated(path: &Path) -> Result<ValidatedScene, SceneError> {
         cause,
     })?;
     let mut scene: Scene = parse_ron(&text, &file)?;
-    // Files a scene names are relative to the scene file.
+    // Files a scene names are relative to the scene file; kept absolute, so a checkpoint of
+    // the scene resumed from another folder reads the same file.
     if let Some(Cloud::Csv { path: csv }) = scene.debris.as_mut().map(|d| &mut d.cloud)
         && Path::new(csv.as_str()).is_relative()
     {
         let dir = path.parent().unwrap_or(Path::new("."));
-        *csv = dir.join(&*csv).display().to_string();
+        let joined = dir.join(&*csv);
+        *csv = std::path::absolute(&joined)
+            .unwrap_or(joined)
+            .display()
+            .to_string();
     }
     check(scene, &file)
 }

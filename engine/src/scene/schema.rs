@@ -45,6 +45,46 @@ pub struct Scene {
     pub gravity: Gravity,
     /// How the scene is solved.
     pub solver: Solver,
+    /// What the scene may allocate, checked before anything is built. Default: [`Budget`]'s.
+    #[serde(default)]
+    pub budget: Budget,
+}
+
+/// The most a scene may allocate, checked by validation before anything is built: a scene
+/// whose per-field values are each in range can still multiply to more than the machine holds
+/// (a 1000 m net of 0.1 m cells with 1000 elements a cell is 2e11 elements). A larger model
+/// raises a limit here, up to its `MAX`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Budget {
+    /// Cable elements over every thread and the net's (≈ 6 KB each when built). Default
+    /// 100,000; at most [`Budget::MAX_ELEMENTS`].
+    pub elements: usize,
+    /// Debris spheres (a lattice's product, a random cloud's count or a CSV file's rows).
+    /// Default 1,000,000; at most [`Budget::MAX_SPHERES`].
+    pub spheres: usize,
+    /// Rows of the time series kept in memory: a dynamic run's steps over `output_every`, a
+    /// static solve's load steps. Default 1,000,000 (≈ 100 MB); at most [`Budget::MAX_ROWS`].
+    pub rows: usize,
+}
+
+impl Budget {
+    /// The largest `elements` a scene may ask for.
+    pub const MAX_ELEMENTS: usize = 100_000_000;
+    /// The largest `spheres` a scene may ask for.
+    pub const MAX_SPHERES: usize = 100_000_000;
+    /// The largest `rows` a scene may ask for.
+    pub const MAX_ROWS: usize = 1_000_000_000;
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget {
+            elements: 100_000,
+            spheres: 1_000_000,
+            rows: 1_000_000,
+        }
+    }
 }
 
 impl Scene {

@@ -103,6 +103,12 @@ pub(crate) const MAX_SPEED: Real = 1e5;
 /// of 1e-300 collapsed the net to a point and the first sample was NaN.
 const MIN_FOLD_SCALE: Real = 1e-3;
 
+/// Shortest cable element (m): far below any modelled thread's (the paper's are 0.2–0.5 m; one
+/// of 1 µm of the paper's thread has an explicit critical step of about 1e-10 s), and far above
+/// where the element's mass (∝ l) and bending stiffness (∝ 1/l³) leave f64's range: a net of
+/// 5e-301 m cells failed its mass factorization with a pivot error that named no field.
+const MIN_ELEMENT_LENGTH: Real = 1e-6;
+
 const TRIES_NOTE: &str = "1000 random tries per sphere";
 
 /// Check the debris spec; true if it is valid enough to generate.
@@ -126,9 +132,6 @@ fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
             c.count("debris.cloud.layers", layers, 1, 10_000);
             c.count("debris.cloud.rows", rows, 1, 10_000);
             c.count("debris.cloud.columns", columns, 1, 10_000);
-            if layers.saturating_mul(rows).saturating_mul(columns) > 10_000_000 {
-                c.fail("debris.cloud", "more than 1e7 spheres");
-            }
             c.real("debris.cloud.spacing", spacing, 0.0, 1e3, true);
             c.real("debris.cloud.layer_spacing", layer_spacing, 0.0, 1e3, true);
             c.real("debris.cloud.distance", distance, 0.0, 1e6, false);
@@ -155,7 +158,7 @@ fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
             density,
             ..
         } => {
-            c.count("debris.cloud.count", count, 1, 10_000_000);
+            c.count("debris.cloud.count", count, 1, Budget::MAX_SPHERES);
             c.vec("debris.cloud.center", center, MAX_COORD);
             c.vec("debris.cloud.half_extent", half_extent, 1e6);
             if half_extent.is_finite() && half_extent.min_element() <= 0.0 {
@@ -237,6 +240,19 @@ fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
     if c.errors.len() > before {
         return false;
     }
+    let element = net.mesh / net.elements_per_cell as Real;
+    if element < MIN_ELEMENT_LENGTH {
+        c.fail(
+            "net.mesh",
+            format!(
+                "{} m cells of {} elements give elements {element:e} m long, shorter than the \
+                 allowed {MIN_ELEMENT_LENGTH:e} m",
+                shown(net.mesh),
+                net.elements_per_cell
+            ),
+        );
+        return false;
+    }
     for (path, side) in [("net.size.0", a), ("net.size.1", b)] {
         let n = side / net.mesh;
         if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
@@ -282,6 +298,64 @@ fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw) -> bool {
         c.real("net.bullets.angle_deg", bl.angle_deg, 0.0, 90.0, false);
     }
     c.errors.len() == before
+}
+
+/// `"{n} {what}, over the budget of {limit}"` and how to raise it.
+fn over_budget(what: &str, n: impl std::fmt::Display, limit: usize) -> String {
+    format!(
+        "the scene has {n} {what}, over its budget of {limit}: a larger model raises the limit \
+         in the scene's `budget` (see `Budget`), if the machine has the memory"
+    )
+}
+
+/// The scene against its [`Budget`], before anything is allocated: the budget's own ranges,
+/// the cable elements of every thread (`elements`, one entry a thread, the net's included),
+/// the spheres a lattice or random cloud would place, and the time-series rows of its solver.
+fn check_budget(c: &mut Checker, scene: &Scene, elements: &[usize]) {
+    let b = &scene.budget;
+    c.count("budget.elements", b.elements, 1, Budget::MAX_ELEMENTS);
+    c.count("budget.spheres", b.spheres, 1, Budget::MAX_SPHERES);
+    c.count("budget.rows", b.rows, 1, Budget::MAX_ROWS);
+    let total = elements.iter().fold(0usize, |a, &n| a.saturating_add(n));
+    if total > b.elements {
+        c.fail(
+            "budget.elements",
+            over_budget("cable elements (≈ 6 KB each)", total, b.elements),
+        );
+    }
+    let spheres = scene.debris.as_ref().and_then(|d| match d.cloud {
+        Cloud::Lattice {
+            layers,
+            rows,
+            columns,
+            ..
+        } => Some(layers.saturating_mul(rows).saturating_mul(columns)),
+        Cloud::Random { count, .. } => Some(count),
+        Cloud::Csv { .. } => None,
+    });
+    if let Some(n) = spheres.filter(|&n| n > b.spheres) {
+        c.fail(
+            "budget.spheres",
+            over_budget("debris spheres", n, b.spheres),
+        );
+    }
+    let rows = match &scene.solver {
+        Solver::Static(s) => Some(s.load_steps as Real),
+        Solver::Dynamic(d) if d.dt > 0.0 && d.output_every > 0 => {
+            Some((d.duration / d.dt).ceil() / d.output_every as Real)
+        }
+        Solver::Dynamic(_) => None,
+    };
+    if let Some(n) = rows.filter(|n| n.is_finite() && *n + 1.0 > b.rows as Real) {
+        c.fail(
+            "budget.rows",
+            over_budget(
+                "time-series rows (steps over output_every, or load steps)",
+                format!("{:.0}", n + 1.0),
+                b.rows,
+            ),
+        );
+    }
 }
 
 /// All meaning errors of `scene` (empty when valid).
@@ -387,6 +461,16 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
                 format!("{p}.end"),
                 format!("the thread has length {len:e} m: end must differ from start by more than 1e-9 m"),
             );
+        } else if th.elements > 0 && len / (th.elements as Real) < MIN_ELEMENT_LENGTH {
+            c.fail(
+                format!("{p}.elements"),
+                format!(
+                    "{} elements over {len:e} m are {:e} m long, shorter than the allowed \
+                     {MIN_ELEMENT_LENGTH:e} m",
+                    th.elements,
+                    len / th.elements as Real
+                ),
+            );
         }
     }
     // Elements of every thread, the net's after the straight ones (if the net is valid).
@@ -399,6 +483,7 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
         elements.extend(std::iter::repeat_n(na * per, nb + 1));
         elements.extend(std::iter::repeat_n(nb * per, na + 1));
     }
+    check_budget(&mut c, scene, &elements);
     let node_ref = |c: &mut Checker, path: &str, at: &NodeRef| match elements.get(at.thread) {
         None => c.fail(
             format!("{path}.thread"),
@@ -457,8 +542,8 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
         c.real("contact.thread.penalty", penalty, 0.0, 1e15, true);
         c.count("contact.thread.points", points as usize, 1, 64);
     }
-    // The cloud is placed against the threads only once they (net included) are valid: an
-    // invalid net has no layout to test against.
+    // The cloud is placed against the threads only once they (net included) are valid and
+    // the scene is within its budget: an invalid net has no layout to test against.
     if let Some(d) = &scene.debris
         && check_debris(&mut c, d)
         && c.errors.is_empty()
@@ -472,6 +557,14 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Vec<ParticleInit>>) {
                 ),
             ),
             Err(crate::debris::CloudError::Csv(why)) => c.fail("debris.cloud.path", why),
+            Ok(cloud) if cloud.len() > scene.budget.spheres => c.fail(
+                "budget.spheres",
+                over_budget(
+                    "spheres (rows of the cloud file)",
+                    cloud.len(),
+                    scene.budget.spheres,
+                ),
+            ),
             Ok(cloud) => {
                 check_clear_of_threads(&mut c, scene, &cloud);
                 placed = Some(cloud);
