@@ -104,6 +104,10 @@ struct Header {
     format: u32,
 }
 
+/// The longest checkpoint read (bytes): a scene at its default budget (1e5 elements, 1e6 rows)
+/// writes a few hundred MB; without a cap `/dev/zero` given as a checkpoint grew to gigabytes.
+pub const MAX_CHECKPOINT_BYTES: u64 = 4 << 30;
+
 /// What a checkpoint file opens with, before its checksum's digits.
 const CHECKSUM_KEY: &str = "{\"checksum\":";
 
@@ -121,7 +125,7 @@ impl Checkpoint {
     /// Read `path`; refuses another format and names both, and a file whose checksum is not
     /// its text's.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
+        let text = snare_engine::scene::read_text(path, MAX_CHECKPOINT_BYTES)
             .with_context(|| format!("reading checkpoint {}", path.display()))?;
         let header: Header = serde_json::from_str(&text)
             .with_context(|| format!("{} is not a snare checkpoint", path.display()))?;

@@ -53,6 +53,10 @@ struct CsvParticle {
 /// Read a CSV cloud; every value must be finite, radius in (0, 100] m, mass in (0, 1e9] kg,
 /// and every id its own and at most 2⁶³ − 1 (a repeated one is a file joined twice or a broken export; the spheres
 /// keep the file's order).
+/// The longest CSV cloud file read (bytes): a cloud of 1e7 spheres is about 1 GB of text, and
+/// without a cap `/dev/zero` given as a cloud grew to gigabytes in seconds.
+pub const MAX_CLOUD_BYTES: u64 = 1 << 30;
+
 fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     // csv's own line numbers drift after a blank line (it skips them, and counts a CRLF
     // file's first blank line as none): a record's line is counted from its first byte, in
@@ -80,10 +84,10 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
     };
     // Spaces around names and values are allowed (`id, x, y`: a hand-written or spreadsheet
     // export); the header names the columns, in any order (others are ignored).
+    let file = std::fs::File::open(path).map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| CloudError::Csv(format!("{path}: {e}")))?;
+        .from_reader(std::io::Read::take(file, MAX_CLOUD_BYTES + 1));
     let header = reader.headers().map_err(|e| csv_fail(&e))?.clone();
     const COLUMNS: [&str; 9] = ["id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass"];
     let absent: Vec<&str> = COLUMNS
@@ -174,6 +178,12 @@ fn csv_cloud(path: &str) -> Result<Vec<ParticleInit>, CloudError> {
             radius: row.radius,
             mass: row.mass,
         });
+    }
+    // Read no further than the cap: a longer file stops one byte past it.
+    if reader.position().byte() > MAX_CLOUD_BYTES {
+        return Err(CloudError::Csv(format!(
+            "{path}: longer than {MAX_CLOUD_BYTES} bytes, the most a cloud file may be"
+        )));
     }
     if out.is_empty() {
         return Err(CloudError::Csv(format!("{path}: no particles")));

@@ -162,7 +162,7 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
         .read_to_string(&mut text)?;
     if text.len() as u64 > limit {
         return Err(std::io::Error::other(format!(
-            "longer than {limit} bytes, the most a scene or study file may be"
+            "longer than {limit} bytes, the most snare reads from such a file"
         )));
     }
     Ok(text)
