@@ -264,11 +264,10 @@ fn run(scene: PathBuf, options: RunOptions) -> Result<ExitCode> {
     let sim = snare::Simulation::from_file(&scene)?;
     let out = options.out.clone().unwrap_or_else(|| "out".into());
     // The scene would be overwritten by an output of the same name in the same folder.
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    };
-    if let Some(name) = OUTPUTS.iter().find(|name| same(&scene, &out.join(name))) {
+    if let Some(name) = OUTPUTS
+        .iter()
+        .find(|name| snare::output::same_path(&scene, &out.join(name)))
+    {
         anyhow::bail!(
             "the scene {} is the run's own {name} in {}: the run would overwrite it; choose \
              another --out",

@@ -17,6 +17,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Whether `a` and `b` name the same existing file or folder (both resolved; false if either
+/// does not exist).
+pub fn same_path(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
+}
+
 /// The lock file of an output folder held by a snare process (its pid inside).
 pub const LOCK_FILE: &str = ".snare.lock";
 

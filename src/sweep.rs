@@ -545,11 +545,7 @@ fn plots(name: &str, cases: &[Plotted], out: &Path) -> Result<()> {
 /// shards and cases missing; returns the table.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String> {
     // Into a shard's own folder, the merge would overwrite the shard it reads.
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    };
-    if let Some(dir) = shards.iter().find(|d| same(d, out)) {
+    if let Some(dir) = shards.iter().find(|d| crate::output::same_path(d, out)) {
         bail!(
             "--out {} is the shard folder {}: merge into a folder of its own",
             out.display(),

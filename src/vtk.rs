@@ -65,8 +65,7 @@ impl FrameWriter {
     /// command line gives a writer an absolute folder, so a checkpoint resumed from another
     /// working folder finds the earlier frames).
     pub fn move_to(&mut self, dir: PathBuf) -> Result<()> {
-        let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
-        if self.dir == dir || same(&self.dir, &dir) {
+        if self.dir == dir || crate::output::same_path(&self.dir, &dir) {
             return Ok(());
         }
         for (_, name) in &self.written {
