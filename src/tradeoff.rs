@@ -153,7 +153,7 @@ pub fn study_with(
     let lumped = [1.8, 0.9, 0.45, 0.225];
     let implicit = [512.0, 128.0, 32.0, 8.0, 2.0, 0.5];
     use MassMatrix::{Consistent, Lumped};
-    let plan: [((Integrator, MassMatrix), &[f64]); 6] = [
+    let plan: [((Integrator, MassMatrix), &[f64]); 7] = [
         ((Integrator::VelocityVerlet, Consistent), &explicit),
         ((Integrator::VelocityVerlet, Lumped), &lumped),
         ((Integrator::SymplecticEuler, Consistent), &explicit),
@@ -166,6 +166,7 @@ pub fn study_with(
             (Integrator::GeneralizedAlpha { rho_inf: 0.0 }, Consistent),
             &implicit,
         ),
+        ((Integrator::EnergyMomentum, Consistent), &implicit),
     ];
     // Rungs of fewer than 20 steps are not run.
     let planned = (plan.iter())

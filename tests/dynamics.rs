@@ -185,8 +185,9 @@ fn free_flying_thread_conserves_linear_momentum() {
 
 /// Convergence under step refinement, from the work–precision study (`snare tradeoff`): the
 /// observed order between successive steps of the ladder, `log(e₁/e₂)/log(h₁/h₂)`. Velocity
-/// Verlet is second order and symplectic Euler first (within ±0.25 at every rung); Newmark and
-/// generalized-α are second order (±0.3) once the steps come near the axial modes (the rungs
+/// Verlet is second order and symplectic Euler first (within ±0.25 at every rung); Newmark,
+/// generalized-α and the energy–momentum step are second order (±0.3) once the steps come near
+/// the axial modes (the rungs
 /// from 8× to 0.5× the critical step, measured 2.1–2.2; the coarsest rung is pre-asymptotic,
 /// dominated by the phase of the unresolved axial vibration: 1.45).
 #[test]
@@ -221,6 +222,7 @@ fn each_integrator_converges_at_its_order_on_the_pendulum() {
         ("symplectic_euler", 1.0, 0.25, true),
         ("newmark", 2.0, 0.3, false),
         ("generalized_alpha(rho_inf=0.8)", 2.0, 0.3, false),
+        ("energy_momentum", 2.0, 0.3, false),
     ] {
         let o = order(name);
         println!("{name}: observed orders {o:.2?}");

@@ -293,3 +293,71 @@ fn uniform_stretch_energy_matches_closed_form() {
         }
     }
 }
+
+/// The discrete gradient (the energy-consistent step's element force) between two strongly
+/// deformed states closes the energy balance, `F̄·(e₁ − e₀) = U(e₁) − U(e₀)`, to round-off of
+/// the energies (1e-12 of the larger), for every law, slack points crossing included; it is
+/// the force and its Newton matrix half the stiffness where the states meet (to 1e-12); and a
+/// small step's Newton matrix is within `O(|Δe|)` of central differences in `e₁` (a missing
+/// factor or term is `O(1)`).
+#[test]
+fn discrete_gradient_closes_the_energy_and_meets_the_tangent() {
+    use snare_engine::ancf::element_discrete_gradient;
+    let mut rng = Lcg(5);
+    let between = |el: &CableElement, a: &Coords, b: &Coords| {
+        let (mut out, mut jac) = (ElementResidual::default(), ElementJacobian::default());
+        element_discrete_gradient(el, a, b, None, &mut out, Some(&mut jac));
+        (out, jac)
+    };
+    for bending in BENDING_LAWS {
+        for axial in AXIAL_LAWS {
+            for trial in 0..5 {
+                let el = element(bending, axial, 0.0);
+                let (e0, e1) = (deformed(&mut rng, el.length), deformed(&mut rng, el.length));
+                let (f, _) = between(&el, &e0, &e1);
+                let energy = |e: &Coords| {
+                    let out = eval(&el, e, None).0;
+                    out.axial_energy + out.bending_energy
+                };
+                let (u0, u1) = (energy(&e0), energy(&e1));
+                let work: f64 = (0..4).map(|k| f.residual[k].dot(e1[k] - e0[k])).sum();
+                let err = (work - (u1 - u0)).abs() / u0.abs().max(u1.abs());
+                assert!(err < 1e-12, "{bending:?} {axial:?} {trial}: {err:e}");
+                assert_eq!(f.axial_energy + f.bending_energy, u1);
+                let (at, tangent) = eval(&el, &e0, None);
+                let (same, half) = between(&el, &e0, &e0);
+                let scale = flat(&at.residual)
+                    .iter()
+                    .fold(0.0f64, |m, x| m.max(x.abs()));
+                for (a, b) in flat(&same.residual).iter().zip(flat(&at.residual)) {
+                    assert!(
+                        (a - b).abs() <= 1e-12 * scale,
+                        "{bending:?} {axial:?} force"
+                    );
+                }
+                for k in 0..4 {
+                    for m in 0..4 {
+                        let d = half.stiffness[k][m] * 2.0 - tangent.stiffness[k][m];
+                        let s = tangent.stiffness[k][m].abs().to_cols_array();
+                        let s = s.iter().fold(1e-300f64, |a, b| a.max(*b));
+                        assert!(
+                            d.abs()
+                                .to_cols_array()
+                                .iter()
+                                .all(|x| *x <= 1e-9 * s.max(1.0))
+                        );
+                    }
+                }
+                let step: Coords = std::array::from_fn(|k| e0[k] + rng.vec() * 1e-5);
+                let (_, jac) = between(&el, &e0, &step);
+                let err = fd_error(&jac.stiffness, flat(&step), |x| {
+                    force_flat(&between(&el, &e0, &unflat(x)).0)
+                });
+                assert!(
+                    err < 1e-3,
+                    "{bending:?} {axial:?} {trial}: Newton matrix {err:e}"
+                );
+            }
+        }
+    }
+}

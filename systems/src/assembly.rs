@@ -18,7 +18,8 @@ use crate::par;
 use crate::schedule::{Schedule, Stage, StageTimers};
 use rayon::prelude::*;
 use snare_engine::ancf::{
-    Coords, ElementJacobian, ElementResidual, LANES, element_forces, element_forces_lanes,
+    Coords, ElementJacobian, ElementResidual, LANES, element_discrete_gradient, element_forces,
+    element_forces_lanes,
 };
 use snare_engine::gravity::Gravity;
 use snare_engine::math::dot_lanes;
@@ -64,6 +65,18 @@ impl Energies {
     pub fn potential(&self) -> Real {
         self.axial + self.bending + self.gravity + self.load + self.contact
     }
+}
+
+/// Which forces [`Assembler::evaluate`] forms.
+#[derive(Debug, Clone, Copy)]
+pub enum Forces<'a> {
+    /// Every scheduled stage's: the residual.
+    All,
+    /// Every stage's but the elements'.
+    AllButElements,
+    /// Only the elements', as discrete gradients between these positions and the state's
+    /// (the energy-consistent step's: `ancf::element_discrete_gradient`).
+    ElementsBetween(&'a [Real]),
 }
 
 /// The matrices [`Assembler::residual`] may fill (values in pattern order, overwritten).
@@ -281,7 +294,20 @@ impl Assembler {
         st: &State,
         lambda: Real,
         r: &mut [Real],
+        jac: Option<Jacobians<'_>>,
+    ) -> Energies {
+        self.evaluate(st, lambda, r, jac, Forces::All)
+    }
+
+    /// The part `forces` of the residual at `st` into `r` (and of its Jacobians, if asked),
+    /// as [`Assembler::residual`] forms it all. Returns the energies of that part.
+    pub fn evaluate(
+        &mut self,
+        st: &State,
+        lambda: Real,
+        r: &mut [Real],
         mut jac: Option<Jacobians<'_>>,
+        forces: Forces<'_>,
     ) -> Energies {
         par::for_chunks(r, par::STREAM, |_, r| r.fill(0.0));
         if let Some(j) = jac.as_mut() {
@@ -296,7 +322,12 @@ impl Assembler {
         // Only a scheduled stage is timed (two clock reads a call are a few per cent of a
         // small cloud's step).
         for stage in Stage::ALL {
-            if !self.schedule.has(stage) {
+            let wanted = match forces {
+                Forces::All => true,
+                Forces::AllButElements => stage != Stage::ElementResidual,
+                Forces::ElementsBetween(_) => stage == Stage::ElementResidual,
+            };
+            if !wanted || !self.schedule.has(stage) {
                 continue;
             }
             match stage {
@@ -306,7 +337,13 @@ impl Assembler {
                         self.timers.time(stage, || c.narrowphase(st));
                     }
                 }
-                Stage::ElementResidual => self.element_stage(st, r, &mut jac, &mut en),
+                Stage::ElementResidual => {
+                    let start = match forces {
+                        Forces::ElementsBetween(q0) => Some(q0),
+                        _ => None,
+                    };
+                    self.element_stage(st, start, r, &mut jac, &mut en)
+                }
                 Stage::SpringForces => self.spring_stage(st, r, &mut jac, &mut en),
                 Stage::Gravity => self.gravity_stage(st, lambda, r, &mut jac, &mut en),
                 Stage::ContactForces => self.contact_stage(st, r, &mut jac, &mut en),
@@ -363,10 +400,12 @@ impl Assembler {
     }
 
     /// The element stage: every cable element's internal forces (and Jacobians), evaluated in
-    /// parallel and summed in element order.
+    /// parallel and summed in element order; with `start`, their discrete gradients between
+    /// the positions `start` and `st.q` (whose Newton blocks are always formed).
     fn element_stage(
         &mut self,
         st: &State,
+        start: Option<&[Real]>,
         r: &mut [Real],
         jac: &mut Option<Jacobians<'_>>,
         en: &mut Energies,
@@ -387,13 +426,19 @@ impl Assembler {
             // Work stealing, not `par`'s blocks: the outputs are summed on this thread
             // anyway, and on the scale study's 3,280 elements blocks took 2.34 s against
             // stealing's 1.93 s.
-            type Both<'a> = (&'a mut ElementResidual, &'a mut ElementJacobian);
-            let evaluate = |(el, (out, jac)): (usize, Both<'_>)| {
-                let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                let e = st.gather(&st.q, el);
-                let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
-                element_forces(&kind.cable, &e, edot.as_ref(), out, Some(jac));
-            };
+            let evaluate =
+                |el: usize, out: &mut ElementResidual, jac: Option<&mut ElementJacobian>| {
+                    let kind = &st.element_kinds[st.elements.kind[el] as usize];
+                    let e = st.gather(&st.q, el);
+                    let edot = (kind.cable.damping > 0.0).then(|| st.gather(&st.v, el));
+                    match start {
+                        Some(q0) => {
+                            let e0 = st.gather(q0, el);
+                            element_discrete_gradient(&kind.cable, &e0, &e, edot.as_ref(), out, jac)
+                        }
+                        None => element_forces(&kind.cable, &e, edot.as_ref(), out, jac),
+                    }
+                };
             // Without the Jacobian, four consecutive elements at once (the kernel's lanes;
             // the same bits as one at a time), split where the kind changes (elements of a
             // thread share one, so a four spans two kinds only at a thread's end).
@@ -416,20 +461,28 @@ impl Assembler {
                 }
             };
             let parallel = outputs.len() >= PARALLEL_ELEMENTS && rayon::current_num_threads() > 1;
-            match (want, parallel) {
-                (true, true) => (outputs.par_iter_mut().zip(jacobians.par_iter_mut()))
+            let min_len = PARALLEL_ELEMENTS / 2;
+            match (want, start.is_some(), parallel) {
+                (true, _, true) => (outputs.par_iter_mut().zip(jacobians.par_iter_mut()))
                     .enumerate()
-                    .with_min_len(PARALLEL_ELEMENTS / 2)
-                    .for_each(evaluate),
-                (true, false) => (outputs.iter_mut().zip(jacobians.iter_mut()))
+                    .with_min_len(min_len)
+                    .for_each(|(el, (out, jac))| evaluate(el, out, Some(jac))),
+                (true, _, false) => (outputs.iter_mut().zip(jacobians.iter_mut()))
                     .enumerate()
-                    .for_each(evaluate),
-                (false, true) => outputs
+                    .for_each(|(el, (out, jac))| evaluate(el, out, Some(jac))),
+                // Discrete gradients have no lanes kernel.
+                (false, true, true) => (outputs.par_iter_mut().enumerate())
+                    .with_min_len(min_len)
+                    .for_each(|(el, out)| evaluate(el, out, None)),
+                (false, true, false) => {
+                    (outputs.iter_mut().enumerate()).for_each(|(el, out)| evaluate(el, out, None))
+                }
+                (false, false, true) => outputs
                     .par_chunks_mut(LANES)
                     .enumerate()
                     .with_min_len(PARALLEL_ELEMENTS / 2 / LANES)
                     .for_each(evaluate_four),
-                (false, false) => outputs
+                (false, false, false) => outputs
                     .chunks_mut(LANES)
                     .enumerate()
                     .for_each(evaluate_four),

@@ -438,6 +438,129 @@ fn with_jacobian(
     add_linear_bending(el, e, out, Some(jac));
 }
 
+/// The element's discrete gradient between coordinates `e0` and `e1`, for the energy-consistent
+/// midpoint step (docs/theory.md §7): the force `F̄` with `F̄·(e₁ − e₀) = U(e₁) − U(e₀)`
+/// exactly. The invariants are quadratic in `e`, so with `e_m = (e₀ + e₁)/2`,
+/// `I(e₁) − I(e₀) = ∇I(e_m)·(e₁ − e₀)`, and at every Gauss point
+///
+/// ```text
+/// F̄ = Σ_k d_k ∇I_k(e_m)       (d the laws' discrete gradients, strain::DiscreteGradient)
+/// ```
+///
+/// integrates to the energy difference. The Kelvin–Voigt force is taken at `e_m` with the
+/// velocities `edot` (the step's mean velocity). `out` holds the forces, the energies at `e1`
+/// and the dissipation rate at the midpoint; `jac`, if given, the Newton matrix's `∂F̄/∂e₁`,
+/// approximated by `½` the tangent at `e_m` built on `d` and `h` (exact as the step shrinks,
+/// and symmetric, so Cholesky solves it), and `∂F̄/∂ė` at `e_m`.
+pub fn element_discrete_gradient(
+    el: &CableElement,
+    e0: &Coords,
+    e1: &Coords,
+    edot: Option<&Coords>,
+    out: &mut ElementResidual,
+    mut jac: Option<&mut ElementJacobian>,
+) {
+    *out = ElementResidual::default();
+    if let Some(j) = jac.as_deref_mut() {
+        *j = ElementJacobian::default();
+    }
+    let l = el.length;
+    let em: Coords = std::array::from_fn(|k| (e0[k] + e1[k]) * 0.5);
+    let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
+    let mut stretch: Real = 0.0;
+    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
+        let scale = w * l;
+        let (rx0, rx1, rx) = (sh.gradient(e0), sh.gradient(e1), sh.gradient(&em));
+        let (r0, r1) = (rx0.dot(rx0), rx1.dot(rx1));
+        let eps1 = 0.5 * (r1 - 1.0);
+        out.axial_energy += scale * el.axial.density(el.ea, r1).psi;
+        if eps1 > 0.0 && eps1 * eps1 * r1 > stretch {
+            stretch = eps1 * eps1 * r1;
+        }
+        let axial = el.axial.discrete_gradient(el.ea, r0, r1);
+        add_gradient(
+            &mut out.axial,
+            sh,
+            scale,
+            rx * (2.0 * axial.d[0]),
+            Vec3::ZERO,
+        );
+        let (mut d, mut h) = (axial.d, axial.h);
+        let mut rxx = Vec3::ZERO;
+        if nonlinear_bending {
+            let (rxx0, rxx1) = (sh.curvature_vector(e0), sh.curvature_vector(e1));
+            rxx = sh.curvature_vector(&em);
+            let a = [r0, rx0.dot(rxx0), rxx0.dot(rxx0)];
+            let b = [r1, rx1.dot(rxx1), rxx1.dot(rxx1)];
+            out.bending_energy += scale * el.bending.density(el.ei, b[0], b[1], b[2]).psi;
+            let g = el.bending.discrete_gradient(el.ei, a, b);
+            for i in 0..3 {
+                d[i] += g.d[i];
+                for j in 0..3 {
+                    h[i][j] += g.h[i][j];
+                }
+            }
+        }
+        let g1 = rx * (2.0 * d[0]) + rxx * d[1];
+        let g2 = rx * d[1] + rxx * (2.0 * d[2]);
+        add_gradient(&mut out.residual, sh, scale, g1, g2);
+        let half = 0.5 * scale;
+        if let Some(j) = jac.as_deref_mut() {
+            let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
+            let mut h11 = scaled_identity(2.0 * d[0]);
+            let mut h12 = scaled_identity(d[1]);
+            let mut h22 = scaled_identity(2.0 * d[2]);
+            for (a, ga) in grads.iter().enumerate() {
+                for (b, gb) in grads.iter().enumerate() {
+                    let c = h[a][b];
+                    if c != 0.0 {
+                        h11 += outer(ga.0, gb.0) * c;
+                        h12 += outer(ga.0, gb.1) * c;
+                        h22 += outer(ga.1, gb.1) * c;
+                    }
+                }
+            }
+            add_hessian(&mut j.stiffness, sh, half, h11, h12, h12.transpose(), h22);
+        }
+        let taut = el.axial == AxialLaw::Full || rx.dot(rx) > 1.0;
+        if let (true, Some(v)) = (el.damping > 0.0 && taut, edot) {
+            let vx = sh.gradient(v);
+            let c = el.ea * el.damping;
+            let rate = rx.dot(vx);
+            out.dissipation += scale * c * rate * rate;
+            add_gradient(&mut out.residual, sh, scale, rx * (c * rate), Vec3::ZERO);
+            add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
+            if let Some(j) = jac.as_deref_mut() {
+                let z = Mat3::ZERO;
+                let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
+                add_hessian(&mut j.stiffness, sh, half, hk, z, z, z);
+                add_hessian(&mut j.damping, sh, scale, outer(rx, rx) * c, z, z, z);
+            }
+        }
+    }
+    for f in [&mut out.residual, &mut out.axial, &mut out.viscous] {
+        f[2] = -f[0];
+    }
+    if let Some(j) = jac.as_deref_mut() {
+        mirror_second_position(&mut j.stiffness);
+        mirror_second_position(&mut j.damping);
+    }
+    out.max_tension = el.ea * stretch.sqrt();
+    if el.bending == BendingLaw::Linear {
+        // A quadratic energy: its gradient at the midpoint is its discrete gradient.
+        for k in 0..4 {
+            for m in 0..4 {
+                let c = el.linear_bending[k][m];
+                out.residual[k] += em[m] * c;
+                out.bending_energy += 0.5 * c * e1[k].dot(e1[m]);
+                if let Some(j) = jac.as_deref_mut() {
+                    j.stiffness[k][m] += scaled_identity(0.5 * c);
+                }
+            }
+        }
+    }
+}
+
 #[inline]
 fn add_density(acc: &mut Density, b: &Density) {
     acc.psi += b.psi;

@@ -22,11 +22,12 @@ pub mod shape;
 pub mod strain;
 
 pub use element::{
-    CableElement, ElementJacobian, ElementResidual, LANES, element_forces, element_forces_lanes,
+    CableElement, ElementJacobian, ElementResidual, LANES, element_discrete_gradient,
+    element_forces, element_forces_lanes,
 };
 pub use mass::element_mass;
 pub use shape::Shape;
-pub use strain::{AxialLaw, BendingLaw};
+pub use strain::{AxialLaw, BendingLaw, DiscreteGradient};
 
 use crate::math::Vec3;
 

@@ -139,6 +139,87 @@ impl BendingLaw {
     }
 }
 
+/// A discrete gradient of a density between two states of the invariants, `I₀ = (R₀, N₀, Q₀)`
+/// and `I₁`: derivatives `d` with `d·(I₁ − I₀) = ψ(I₁) − ψ(I₀)` exactly, symmetric in the two
+/// states and equal to `∇ψ` where they meet (so a step built on it is second order), and the
+/// symmetric matrix `h` its Newton matrix uses for `2 ∂d/∂I₁` (docs/theory.md §7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteGradient {
+    /// `(d_R, d_N, d_Q)`.
+    pub d: [Real; 3],
+    /// The Newton matrix's Hessian with respect to `(R, N, Q)`.
+    pub h: [[Real; 3]; 3],
+}
+
+impl AxialLaw {
+    /// The discrete gradient of the axial density between `R = r0` and `R = r1`: the
+    /// difference quotient `(ψ(R₁) − ψ(R₀))/(R₁ − R₀)`, which for two taut (or two full-law)
+    /// states is `EA/4 ((R₀ + R₁)/2 − 1)`, the derivative at the mean, and across the slack
+    /// law's kink the secant; `h = 2 ∂d/∂R₁`, exact.
+    pub fn discrete_gradient(self, ea: Real, r0: Real, r1: Real) -> DiscreteGradient {
+        let (t0, t1) = (r0 > 1.0, r1 > 1.0);
+        let mut out = DiscreteGradient {
+            d: [0.0; 3],
+            h: [[0.0; 3]; 3],
+        };
+        if self == AxialLaw::Full || (t0 && t1) {
+            out.d[0] = 0.125 * ea * (r0 + r1 - 2.0);
+            out.h[0][0] = 0.25 * ea;
+        } else if t0 != t1 {
+            // One side slack (ψ = 0 there, and |R₁ − R₀| ≥ |R_taut − 1| > 0).
+            let (psi0, psi1) = (self.density(ea, r0).psi, self.density(ea, r1).psi);
+            let d = (psi1 - psi0) / (r1 - r0);
+            let slope1 = self.density(ea, r1).d[0];
+            out.d[0] = d;
+            out.h[0][0] = 2.0 * (slope1 - d) / (r1 - r0);
+        }
+        out
+    }
+}
+
+impl BendingLaw {
+    /// The discrete gradient of the bending density between the invariants `a = (R₀, N₀, Q₀)`
+    /// and `b = (R₁, N₁, Q₁)`. Each law is a sum of terms `c N^p Q^m / R^k` (`p + m ≤ 2`,
+    /// linear in `Q`, quadratic in `N`), and for each the two orderings of the coordinate
+    /// increments, averaged, have closed forms without a division by an increment:
+    ///
+    /// ```text
+    /// Q/R²:   d_Q = ½ (R₀⁻² + R₁⁻²)           d_R = −½ (Q₀ + Q₁)(R₀ + R₁)/(R₀² R₁²)
+    /// N²/R:   d_N = ½ (N₀ + N₁)(R₀⁻¹ + R₁⁻¹)  d_R = −½ (N₀² + N₁²)/(R₀ R₁)
+    /// N²/R³:  d_N = ½ (N₀ + N₁)(R₀⁻³ + R₁⁻³)  d_R = −½ (N₀² + N₁²)(R₀² + R₀R₁ + R₁²)/(R₀³ R₁³)
+    /// ```
+    ///
+    /// `h` is the law's Hessian at the mean invariants (the Newton matrix's approximation).
+    pub fn discrete_gradient(self, ei: Real, a: [Real; 3], b: [Real; 3]) -> DiscreteGradient {
+        let c = 0.5 * ei;
+        let [r0, n0, q0] = a;
+        let [r1, n1, q1] = b;
+        let (sn, nn) = (0.5 * (n0 + n1), 0.5 * (n0 * n0 + n1 * n1));
+        let d = match self {
+            BendingLaw::None => [0.0; 3],
+            BendingLaw::Linear => [0.0, 0.0, c],
+            BendingLaw::Paper => {
+                let (i0, i1) = (1.0 / r0, 1.0 / r1);
+                [c * nn * i0 * i1, -c * sn * (i0 + i1), c]
+            }
+            BendingLaw::Exact => {
+                let (i0, i1) = (1.0 / r0, 1.0 / r1);
+                let (i02, i12) = (i0 * i0, i1 * i1);
+                let (i03, i13) = (i02 * i0, i12 * i1);
+                let q_r = -0.5 * (q0 + q1) * (r0 + r1) * i02 * i12;
+                let n_r = -nn * (r0 * r0 + r0 * r1 + r1 * r1) * i03 * i13;
+                [
+                    c * (q_r - n_r),
+                    -c * 2.0 * sn * (i03 + i13) * 0.5,
+                    c * 0.5 * (i02 + i12),
+                ]
+            }
+        };
+        let mean = self.density(ei, 0.5 * (r0 + r1), sn, 0.5 * (q0 + q1));
+        DiscreteGradient { d, h: mean.dd }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,6 +253,50 @@ mod tests {
         check_derivatives(|v| AxialLaw::Slack.density(2.0, v[0]), x);
         for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
             check_derivatives(|v| law.density(0.7, v[0], v[1], v[2]), x);
+        }
+    }
+
+    /// `d·(I₁ − I₀) = ψ(I₁) − ψ(I₀)` to round-off, `d → ∇ψ` as the states meet, and the
+    /// axial `h` is `2 ∂d/∂R₁` (central differences).
+    #[test]
+    fn discrete_gradients_close_the_energy_and_meet_the_gradient() {
+        let states = [
+            [1.3, 0.4, 2.1],
+            [0.02, -0.3, 7.0],
+            [0.9, 0.05, 0.3],
+            [1.0004, 0.0, 1.0],
+        ];
+        for a in states {
+            for b in states {
+                for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+                    let g = law.discrete_gradient(0.7, a, b);
+                    let dpsi = law.density(0.7, b[0], b[1], b[2]).psi
+                        - law.density(0.7, a[0], a[1], a[2]).psi;
+                    let work: Real = (0..3).map(|i| g.d[i] * (b[i] - a[i])).sum();
+                    assert!((work - dpsi).abs() <= 1e-12 * (1.0 + dpsi.abs()), "{law:?}");
+                }
+                for law in [AxialLaw::Full, AxialLaw::Slack] {
+                    let g = law.discrete_gradient(2.0, a[0], b[0]);
+                    let dpsi = law.density(2.0, b[0]).psi - law.density(2.0, a[0]).psi;
+                    assert!((g.d[0] * (b[0] - a[0]) - dpsi).abs() <= 1e-14, "{law:?}");
+                    if (b[0] - a[0]).abs() > 1e-3 {
+                        let e = 1e-7;
+                        let dd = (law.discrete_gradient(2.0, a[0], b[0] + e).d[0]
+                            - law.discrete_gradient(2.0, a[0], b[0] - e).d[0])
+                            / (2.0 * e);
+                        assert!((2.0 * dd - g.h[0][0]).abs() <= 1e-6, "{law:?} h");
+                    }
+                }
+            }
+            for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+                let (g, grad) = (
+                    law.discrete_gradient(0.7, a, a),
+                    law.density(0.7, a[0], a[1], a[2]),
+                );
+                for i in 0..3 {
+                    assert!((g.d[i] - grad.d[i]).abs() <= 1e-12 * (1.0 + grad.d[i].abs()));
+                }
+            }
         }
     }
 

@@ -608,7 +608,8 @@ pub struct DynamicSolver {
     /// changes or contact changes the pattern) or `full` (a new Jacobian and factorization
     /// every iteration). Both converge to the same tolerances, which leave modified Newton
     /// less accurate below ~2× the critical step (docs/tradeoff.md); docs/performance.md
-    /// measures the cost. Default: `modified`.
+    /// measures the cost. Default: `auto`, each integrator's faster one on the capture
+    /// (`modified` for generalized-α and Newmark, `full` for `energy_momentum`).
     #[serde(default)]
     pub newton: NewtonMethod,
 }
@@ -617,11 +618,26 @@ pub struct DynamicSolver {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NewtonMethod {
-    /// Keep the factored Newton matrix while it converges fast (refresh when it slows).
+    /// The integrator's own choice: [`NewtonMethod::Modified`] for generalized-α (and Newmark),
+    /// [`NewtonMethod::Full`] for the energy–momentum step, whose slack net's matrices change
+    /// too much from step to step to keep (the 5 m capture's deployment at 1e-4 s: modified
+    /// 11,895 iterations and 193 rejected steps against full's 4,200 and 5).
     #[default]
+    Auto,
+    /// Keep the factored Newton matrix while it converges fast (refresh when it slows).
     Modified,
     /// A new Jacobian and factorization every iteration.
     Full,
+}
+
+impl NewtonMethod {
+    /// This method, or `default` for [`NewtonMethod::Auto`].
+    pub fn or(self, default: NewtonMethod) -> NewtonMethod {
+        match self {
+            NewtonMethod::Auto => default,
+            chosen => chosen,
+        }
+    }
 }
 
 fn default_output_every() -> usize {
@@ -655,6 +671,9 @@ pub enum Integrator {
         /// highest ones out in one step.
         rho_inf: Real,
     },
+    /// The average-vector-field midpoint step: implicit, energy-consistent (no numerical
+    /// dissipation), Newton on the Jacobian.
+    EnergyMomentum,
 }
 
 impl Integrator {
@@ -673,6 +692,7 @@ impl Integrator {
             Integrator::SymplecticEuler => "symplectic_euler",
             Integrator::Newmark => "newmark",
             Integrator::GeneralizedAlpha { .. } => "generalized_alpha",
+            Integrator::EnergyMomentum => "energy_momentum",
         }
     }
 }

@@ -2,6 +2,7 @@
 //! engine) steps, reads energies and kinetic energy without matching on the scheme.
 
 use crate::assembly::{Assembler, Energies};
+use crate::integrate::energy_momentum::EnergyMomentum;
 use crate::integrate::explicit::{Explicit, ExplicitScheme};
 use crate::integrate::implicit::{GeneralizedAlpha, ImplicitError, NewtonCounters};
 use crate::metrics::audit::Displacement;
@@ -48,6 +49,8 @@ pub enum Stepper {
     Explicit(Box<Explicit>),
     /// Generalized-α (Newmark at ρ∞ = 1).
     Alpha(Box<GeneralizedAlpha>),
+    /// The energy-momentum midpoint step.
+    EnergyMomentum(Box<EnergyMomentum>),
 }
 
 impl Stepper {
@@ -66,6 +69,9 @@ impl Stepper {
             Integrator::GeneralizedAlpha { rho_inf } => {
                 Stepper::Alpha(Box::new(GeneralizedAlpha::new(st, asm, rho_inf)?))
             }
+            Integrator::EnergyMomentum => {
+                Stepper::EnergyMomentum(Box::new(EnergyMomentum::new(st, asm)?))
+            }
         })
     }
 
@@ -74,6 +80,9 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.step(st, asm, h),
             Stepper::Alpha(a) => {
+                a.step(st, asm, h)?;
+            }
+            Stepper::EnergyMomentum(a) => {
                 a.step(st, asm, h)?;
             }
         }
@@ -85,6 +94,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.kinetic_energy(st, asm),
             Stepper::Alpha(a) => a.kinetic_energy(st, asm),
+            Stepper::EnergyMomentum(a) => a.kinetic_energy(st, asm),
         }
     }
 
@@ -94,6 +104,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.mass_slots(),
             Stepper::Alpha(a) => a.mass_slots(),
+            Stepper::EnergyMomentum(a) => a.mass_slots(),
         }
     }
 
@@ -103,6 +114,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(_) => None,
             Stepper::Alpha(a) => Some(a.counters),
+            Stepper::EnergyMomentum(a) => Some(a.counters),
         }
     }
 
@@ -111,6 +123,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.save(),
             Stepper::Alpha(a) => a.save(),
+            Stepper::EnergyMomentum(a) => a.save(),
         }
     }
 
@@ -120,14 +133,18 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.restore(saved),
             Stepper::Alpha(a) => a.restore(saved, time)?,
+            Stepper::EnergyMomentum(a) => a.restore(saved, time)?,
         }
         Ok(())
     }
 
-    /// Use `method` for Newton's iterations (implicit schemes; explicit ones have none).
+    /// Use `method` for Newton's iterations (implicit schemes; explicit ones have none;
+    /// [`NewtonMethod::Auto`] is the scheme's own choice).
     pub fn set_newton(&mut self, method: NewtonMethod) {
-        if let Stepper::Alpha(a) = self {
-            a.method = method;
+        match self {
+            Stepper::Alpha(a) => a.method = method.or(NewtonMethod::Modified),
+            Stepper::EnergyMomentum(a) => a.method = method.or(NewtonMethod::Full),
+            Stepper::Explicit(_) => {}
         }
     }
 
@@ -136,6 +153,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.acceleration(),
             Stepper::Alpha(a) => a.acceleration(),
+            Stepper::EnergyMomentum(a) => a.acceleration(),
         }
     }
 
@@ -154,6 +172,7 @@ impl Stepper {
         match self {
             Stepper::Explicit(v) => v.energies,
             Stepper::Alpha(a) => a.energies,
+            Stepper::EnergyMomentum(a) => a.energies,
         }
     }
 }
