@@ -36,9 +36,24 @@ const CLAIMS: &[(&str, &str, &str)] = &[
         "(Integrator::VelocityVerlet, 1e-13), (Integrator::SymplecticEuler, 1e-13), (Integrator::Newmark, 1e-8),",
     ),
     (
-        "observed orders of convergence 2 (Verlet, Newmark, generalized-α) and 1 (symplectic Euler)",
+        "observed orders of convergence 2 (Verlet, Newmark, generalized-α, energy–momentum) and 1 (symplectic Euler)",
         "tests/dynamics.rs",
-        "(\"velocity_verlet\", 2.0, 0.25, true), (\"symplectic_euler\", 1.0, 0.25, true), (\"newmark\", 2.0, 0.3, false),",
+        "(\"velocity_verlet\", 2.0, 0.25, true), (\"symplectic_euler\", 1.0, 0.25, true), (\"newmark\", 2.0, 0.3, false), (\"generalized_alpha(rho_inf=0.8)\", 2.0, 0.3, false), (\"energy_momentum\", 2.0, 0.3, false),",
+    ),
+    (
+        "energy to 1e-7 of its scale",
+        "tests/energy_momentum.rs",
+        "assert!(a.relative_error.abs() < 1e-7,",
+    ),
+    (
+        "momenta to 1e-9",
+        "tests/energy_momentum.rs",
+        "assert!(a.angular_momentum_drift_n_m_s.unwrap() < 1e-9 * momentum);",
+    ),
+    (
+        "`F̄·Δe = ΔU` to 1e-12 for every law",
+        "engine/tests/ancf_element.rs",
+        "assert!(err < 1e-12, \"{bending:?} {axial:?} {trial}: {err:e}\");",
     ),
     (
         "the critical step of a chain near 0.2 l/c (test bound 25 %)",

@@ -642,6 +642,14 @@ impl Assembler {
         f
     }
 
+    /// Whether any force depends on the velocities (contact dashpots or friction, Kelvin–Voigt
+    /// elements, damped springs): without one the damping matrix `C` is zero.
+    pub fn has_velocity_forces(&self, st: &State) -> bool {
+        self.contact.as_ref().is_some_and(|c| c.damping.is_some())
+            || st.element_kinds.iter().any(|k| k.cable.damping > 0.0)
+            || st.springs.spring.iter().any(|s| s.damping > 0.0)
+    }
+
     /// Whether the only velocity-dependent forces of `st` are the contacts' (dashpots or
     /// friction, and there are some): no thread or spring damping.
     pub fn only_contact_velocity_forces(&self, st: &State) -> bool {

@@ -5,4 +5,5 @@ pub mod energy_momentum;
 pub mod explicit;
 pub mod guard;
 pub mod implicit;
+pub mod newton;
 pub mod stepper;

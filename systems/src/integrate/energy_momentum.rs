@@ -32,9 +32,9 @@
 
 use crate::assembly::{Assembler, Energies, Forces, Jacobians};
 use crate::integrate::implicit::{ImplicitError, NewtonCounters, REFRESH_RATIO};
+use crate::integrate::newton::{self, NewtonMatrix, Substeps};
 use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
-use crate::solve::linear::{Cholesky, NewtonSolver};
 use snare_engine::Real;
 use snare_engine::math::max_abs_lanes;
 use snare_engine::scene::NewtonMethod;
@@ -83,14 +83,8 @@ pub struct EnergyMomentum {
     pub min_step: Real,
     /// Full or modified Newton.
     pub method: NewtonMethod,
-    /// The mass matrix in the pattern and its slot-level values.
-    mass: Vec<Real>,
-    mass_slots: Vec<Real>,
-    solver: NewtonSolver,
-    k: Vec<Real>,
-    c: Vec<Real>,
-    /// The Newton matrix (its values as factored).
-    s: Vec<Real>,
+    /// The Newton matrix, its Jacobians, the mass matrix and the factorization.
+    newton: NewtonMatrix,
     r: Vec<Real>,
     /// `r̄`, the step's mean residual.
     rbar: Vec<Real>,
@@ -103,10 +97,12 @@ pub struct EnergyMomentum {
     dq: Vec<Real>,
     dx: Vec<Real>,
     last_residual: Real,
-    /// The step the factored matrix was built for (`None`: none valid).
-    factored_for: Option<Real>,
-    /// `max |S|` of the factored matrix (the round-off floor's scale).
-    s_max: Real,
+    /// The rule the forces other than the elements' are averaged by: [`POINTS`], or the
+    /// midpoint alone where those forces do not depend on the positions (none, uniform
+    /// gravity, dead loads), for which it is exact.
+    rule: &'static [(Real, Real)],
+    /// Whether any force depends on the velocities (else `C = 0` is neither formed nor added).
+    damped: bool,
     /// Energies at the current state.
     pub energies: Energies,
     /// What the iterations have counted so far.
@@ -117,29 +113,20 @@ impl EnergyMomentum {
     /// Set up for `st` (the mass matrix, the initial acceleration).
     pub fn new(st: &State, asm: &mut Assembler) -> Result<Self, ImplicitError> {
         let n = st.n_dofs();
-        let mass = asm.mass(st);
-        let mut solver = NewtonSolver::new(&asm.pattern);
-        solver.factor(&mass).map_err(|e| ImplicitError::Factor {
-            time: st.time,
-            source: e,
-        })?;
-        let mut r = vec![0.0; n];
-        let energies = asm.residual(st, 1.0, &mut r, None);
-        let mut acc: Vec<Real> = r.iter().map(|x| -x).collect();
-        solver.solve(&mut acc);
+        let (newton, acc, energies) = NewtonMatrix::new(st, asm)?;
+        let varying = asm.schedule.has(Stage::ContactForces)
+            || asm.schedule.has(Stage::SpringForces)
+            || asm.gravity().has_gradient();
         Ok(EnergyMomentum {
+            rule: if varying { &POINTS } else { &[(0.5, 1.0)] },
+            damped: asm.has_velocity_forces(st),
             residual_tolerance: 1e-6,
             increment_tolerance: 1e-10,
             max_iterations: 20,
             min_step: 1e-12,
             method: NewtonMethod::Full,
-            mass_slots: asm.pattern.scalar_part(&mass),
-            mass,
-            solver,
-            k: asm.matrix(),
-            c: asm.matrix(),
-            s: asm.matrix(),
-            r,
+            newton,
+            r: vec![0.0; n],
             rbar: vec![0.0; n],
             tmp: vec![0.0; n],
             acc,
@@ -148,8 +135,6 @@ impl EnergyMomentum {
             dq: vec![0.0; n],
             dx: vec![0.0; n],
             last_residual: 0.0,
-            factored_for: None,
-            s_max: 0.0,
             energies,
             counters: NewtonCounters::default(),
         })
@@ -167,52 +152,13 @@ impl EnergyMomentum {
         asm: &mut Assembler,
         h: Real,
     ) -> Result<usize, ImplicitError> {
-        let target = st.time + h;
-        let mut sub = h;
-        let mut taken = 0;
-        while st.time < target - 1e-12 * h {
-            let trial = sub.min(target - st.time);
-            if self.try_step(st, asm, trial)? {
-                taken += 1;
-                self.counters.successes += 1;
-                if self.counters.successes >= 4 && sub < h {
-                    sub = (2.0 * sub).min(h);
-                    self.counters.successes = 0;
-                }
-            } else {
-                self.counters.rejected += 1;
-                self.counters.successes = 0;
-                sub *= 0.5;
-                if sub < self.min_step {
-                    return Err(ImplicitError::NoConvergence {
-                        time: st.time,
-                        step: sub,
-                        residual: self.last_residual,
-                        iterations: self.max_iterations,
-                    });
-                }
-            }
-        }
-        st.time = target;
-        Ok(taken)
-    }
-
-    /// New matrices and symbolic analyses after contact extended the pattern.
-    fn new_pattern(&mut self, st: &State, asm: &Assembler) {
-        self.mass = asm.mass(st);
-        self.mass_slots = asm.pattern.scalar_part(&self.mass);
-        self.solver = NewtonSolver::new(&asm.pattern);
-        self.k = asm.matrix();
-        self.c = asm.matrix();
-        self.s = asm.matrix();
-        self.counters.pattern_rebuilds += 1;
-        self.factored_for = None;
+        newton::advance(self, st, asm, h)
     }
 
     /// `r̄` at the increment `dq` into `rbar` and, with `jacobian`, the Newton matrix's force
     /// part `∫ (s K + C/h) ds` into `s`: the elements' discrete gradient between the step's
-    /// ends, every other force by the quadrature [`POINTS`] along the step. `st` is left at the
-    /// step's end with the mean velocity.
+    /// ends, every other force by the quadrature `rule` along the step. `st` is left at the
+    /// last quadrature point with the mean velocity.
     fn average_residual(
         &mut self,
         st: &mut State,
@@ -221,14 +167,15 @@ impl EnergyMomentum {
         t0: Real,
         jacobian: bool,
     ) {
-        self.rbar.fill(0.0);
-        if jacobian {
-            self.s.fill(0.0);
-        }
+        let rule = self.rule;
         let mut i = 0;
-        while i <= POINTS.len() {
-            // The quadrature points, then the step's end for the elements.
-            let (s, w) = POINTS.get(i).copied().unwrap_or((1.0, 1.0));
+        while i <= rule.len() {
+            // The elements at the step's end first, straight into `rbar` and `s`; then the
+            // quadrature points, added.
+            let (s, w) = match i {
+                0 => (1.0, 1.0),
+                _ => rule[i - 1],
+            };
             let qv = st.q.iter_mut().zip(st.v.iter_mut());
             for ((q, v), (q0, dq)) in qv.zip(self.q0.iter().zip(&self.dq)) {
                 *q = q0 + s * dq;
@@ -236,71 +183,54 @@ impl EnergyMomentum {
             }
             st.time = t0 + s * h;
             if jacobian && asm.ensure_contact_pattern(st) {
-                self.new_pattern(st, asm);
+                self.newton.rebuild(st, asm, &mut self.counters);
                 if i > 0 {
-                    // The earlier points' blocks were in the old pattern: take them again.
-                    self.rbar.fill(0.0);
-                    self.s.fill(0.0);
+                    // The earlier evaluations' blocks were in the old pattern: take them again.
                     i = 0;
                     continue;
                 }
             }
-            let forces = match i < POINTS.len() {
-                true => Forces::AllButElements,
-                false => Forces::ElementsBetween(&self.q0),
-            };
-            let jac = jacobian.then_some(Jacobians {
-                stiffness: &mut self.k,
-                damping: Some(&mut self.c),
-                contact: true,
-            });
-            asm.evaluate(st, 1.0, &mut self.r, jac, forces);
-            self.rbar
-                .iter_mut()
-                .zip(&self.r)
-                .for_each(|(a, r)| *a += w * r);
-            if jacobian {
-                let (ws, wh) = (w * s, w / h);
-                for (x, (k, c)) in self.s.iter_mut().zip(self.k.iter().zip(&self.c)) {
-                    *x += ws * k + wh * c;
+            let nm = &mut self.newton;
+            let damping = self.damped.then_some(&mut nm.c[..]);
+            if i == 0 {
+                let jac = jacobian.then_some(Jacobians {
+                    stiffness: &mut nm.s,
+                    damping,
+                    contact: true,
+                });
+                let forces = Forces::ElementsBetween(&self.q0);
+                asm.evaluate(st, 1.0, &mut self.rbar, jac, forces);
+                if jacobian && self.damped {
+                    let wh = 1.0 / h;
+                    nm.s.iter_mut().zip(&nm.c).for_each(|(x, c)| *x += wh * c);
+                }
+            } else {
+                let jac = jacobian.then_some(Jacobians {
+                    stiffness: &mut nm.k,
+                    damping,
+                    contact: true,
+                });
+                asm.evaluate(st, 1.0, &mut self.r, jac, Forces::AllButElements);
+                self.rbar
+                    .iter_mut()
+                    .zip(&self.r)
+                    .for_each(|(a, r)| *a += w * r);
+                if jacobian && self.damped {
+                    let (ws, wh) = (w * s, w / h);
+                    for (x, (k, c)) in nm.s.iter_mut().zip(nm.k.iter().zip(&nm.c)) {
+                        *x += ws * k + wh * c;
+                    }
+                } else if jacobian {
+                    let ws = w * s;
+                    nm.s.iter_mut().zip(&nm.k).for_each(|(x, k)| *x += ws * k);
                 }
             }
             i += 1;
         }
     }
 
-    /// Form the Newton matrix `(2/h²) M + s` and factor it (an indefinite one without its
-    /// elements' negative stiffness, as generalized-α does; LU if that fails too).
-    fn factor(&mut self, asm: &mut Assembler, h: Real, t0: Real) -> Result<(), ImplicitError> {
-        let inertia = 2.0 / (h * h);
-        for (x, m) in self.s.iter_mut().zip(&self.mass) {
-            *x += inertia * m;
-        }
-        self.s_max = max_abs_lanes(&self.s);
-        asm.pattern.apply_fixed(&mut self.s, 1.0);
-        let start = asm.timers.start();
-        let mut factored = self.solver.cholesky(&self.s);
-        if factored == Cholesky::Indefinite && asm.remove_negative_stiffness(&mut self.s) > 0 {
-            self.counters.projections += 1;
-            factored = self.solver.cholesky(&self.s);
-        }
-        let result = if factored == Cholesky::Factored {
-            Ok(())
-        } else {
-            self.solver.lu(&self.s)
-        };
-        asm.timers.stop(Stage::Solve, start);
-        result.map_err(|e| ImplicitError::Factor {
-            time: t0,
-            source: e,
-        })?;
-        self.counters.factorizations += 1;
-        self.factored_for = Some(h);
-        Ok(())
-    }
-
     /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
-    fn try_step(
+    fn attempt(
         &mut self,
         st: &mut State,
         asm: &mut Assembler,
@@ -322,14 +252,14 @@ impl EnergyMomentum {
         for it in 1..=self.max_iterations {
             iterations = it;
             self.counters.total_iterations += 1;
-            let refresh = self.method == NewtonMethod::Full || self.factored_for != Some(h);
+            let refresh = self.method == NewtonMethod::Full || self.newton.factored_for != Some(h);
             self.average_residual(st, asm, h, t0, refresh);
             // −G = −(2/h²) M (Δq − h v) − r̄ into `dx`, with the norms of both parts.
             for ((x, dq), v) in self.dx.iter_mut().zip(&self.dq).zip(&self.v0) {
                 *x = dq - h * v;
             }
             asm.pattern
-                .mul_mass(&self.mass_slots, &self.dx, &mut self.tmp);
+                .mul_mass(&self.newton.mass_slots, &self.dx, &mut self.tmp);
             let (mut gg, mut mm, mut rr) = (0.0, 0.0, 0.0);
             for ((x, m), r) in self.dx.iter_mut().zip(&self.tmp).zip(&self.rbar) {
                 let m = inertia * m;
@@ -340,10 +270,17 @@ impl EnergyMomentum {
                 *x = -g;
             }
             if refresh {
-                self.factor(asm, h, t0)?;
+                // The Newton matrix (no longer the factored one), and its scale for the
+                // round-off floor.
+                let nm = &mut self.newton;
+                nm.factored_for = None;
+                for (x, m) in nm.s.iter_mut().zip(&nm.mass) {
+                    *x += inertia * m;
+                }
+                nm.s_max = max_abs_lanes(&nm.s);
             }
             let floor =
-                ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
+                ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.newton.s_max * (n as Real).sqrt();
             let scale = mm.max(rr).sqrt().max(Real::MIN_POSITIVE);
             let res = gg.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
@@ -357,10 +294,14 @@ impl EnergyMomentum {
             }
             // A kept matrix that converges slowly is refreshed for the next iteration.
             if !refresh && res > REFRESH_RATIO * previous {
-                self.factored_for = None;
+                self.newton.factored_for = None;
             }
             previous = res;
-            let (solver, dx) = (&mut self.solver, &mut self.dx);
+            // Factored only now: the iterate the test above accepts needs no matrix.
+            if refresh {
+                self.newton.factor(asm, h, t0, &mut self.counters)?;
+            }
+            let (solver, dx) = (&mut self.newton.solver, &mut self.dx);
             asm.timers.time(Stage::Solve, || solver.solve(dx));
             last_increment = max_abs_lanes(&self.dx);
             if !last_increment.is_finite() {
@@ -378,7 +319,7 @@ impl EnergyMomentum {
             st.q.copy_from_slice(&self.q0);
             st.v.copy_from_slice(&self.v0);
             st.time = t0;
-            self.factored_for = None;
+            self.newton.factored_for = None;
             return Ok(false);
         }
         for j in 0..n {
@@ -402,7 +343,7 @@ impl EnergyMomentum {
             guess: None,
             energies: self.energies,
             counters: Some(self.counters),
-            newton_matrix: self.factored_for.map(|h| (self.s.clone(), h, self.s_max)),
+            newton_matrix: self.newton.save(),
         }
     }
 
@@ -411,24 +352,39 @@ impl EnergyMomentum {
         self.acc.copy_from_slice(&saved.acc);
         self.energies = saved.energies;
         self.counters = saved.counters.unwrap_or_default();
-        self.factored_for = None;
-        if let Some((s, h, s_max)) = &saved.newton_matrix {
-            self.s.copy_from_slice(s);
-            self.solver
-                .factor(&self.s)
-                .map_err(|e| ImplicitError::Factor { time, source: e })?;
-            (self.factored_for, self.s_max) = (Some(*h), *s_max);
-        }
-        Ok(())
+        self.newton.restore(saved.newton_matrix.as_ref(), time)
     }
 
     /// Kinetic energy of `st`.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.mass_slots, &st.v, &mut self.tmp)
+        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
     }
 
     /// The mass matrix's slot-level values (the assembler's current pattern order).
     pub fn mass_slots(&self) -> &[Real] {
-        &self.mass_slots
+        &self.newton.mass_slots
+    }
+}
+
+impl Substeps for EnergyMomentum {
+    fn try_step(
+        &mut self,
+        st: &mut State,
+        asm: &mut Assembler,
+        h: Real,
+    ) -> Result<bool, ImplicitError> {
+        self.attempt(st, asm, h)
+    }
+
+    fn counters(&mut self) -> &mut NewtonCounters {
+        &mut self.counters
+    }
+
+    fn min_step(&self) -> Real {
+        self.min_step
+    }
+
+    fn failure(&self) -> (Real, usize) {
+        (self.last_residual, self.max_iterations)
     }
 }

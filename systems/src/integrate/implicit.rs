@@ -58,9 +58,10 @@
 //! answer meets the same two tolerances as full Newton's.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
+use crate::integrate::newton::{self, NewtonMatrix, Substeps};
 use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
-use crate::solve::linear::{Cholesky, NewtonSolver, SolveError};
+use crate::solve::linear::SolveError;
 use snare_engine::Real;
 use snare_engine::math::{Lanes, dot_lanes, max_abs_lanes};
 use snare_engine::scene::NewtonMethod;
@@ -179,14 +180,8 @@ pub struct GeneralizedAlpha {
     pub max_iterations: usize,
     /// The smallest step tried before giving up (s).
     pub min_step: Real,
-    /// The mass matrix in the pattern (the Newton matrix's first term) and its slot-level
-    /// values `m` (`M = m ⊗ I₃`: its products).
-    mass: Vec<Real>,
-    mass_slots: Vec<Real>,
-    solver: NewtonSolver,
-    k: Vec<Real>,
-    c: Vec<Real>,
-    s: Vec<Real>,
+    /// The Newton matrix, its Jacobians, the mass matrix and the factorization.
+    newton: NewtonMatrix,
     acc: Vec<Real>,
     pseudo: Vec<Real>,
     r: Vec<Real>,
@@ -207,10 +202,6 @@ pub struct GeneralizedAlpha {
     pub counters: NewtonCounters,
     /// Full or modified Newton.
     pub method: NewtonMethod,
-    /// The step the factored matrix was built for (`None`: none valid).
-    factored_for: Option<Real>,
-    /// `max |S|` of the factored matrix (the round-off floor's scale).
-    s_max: Real,
 }
 
 impl GeneralizedAlpha {
@@ -226,17 +217,7 @@ impl GeneralizedAlpha {
         let gamma = 0.5 + alpha_f - alpha_m;
         let beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
         let n = st.n_dofs();
-        let mass = asm.mass(st);
-        let mut solver = NewtonSolver::new(&asm.pattern);
-        let factor = |e| ImplicitError::Factor {
-            time: st.time,
-            source: e,
-        };
-        solver.factor(&mass).map_err(factor)?;
-        let mut r = vec![0.0; n];
-        let energies = asm.residual(st, 1.0, &mut r, None);
-        let mut acc: Vec<Real> = r.iter().map(|x| -x).collect();
-        solver.solve(&mut acc);
+        let (newton, acc, energies) = NewtonMatrix::new(st, asm)?;
         Ok(GeneralizedAlpha {
             co: Coefficients {
                 am: alpha_m,
@@ -248,16 +229,11 @@ impl GeneralizedAlpha {
             increment_tolerance: 1e-10,
             max_iterations: 20,
             min_step: 1e-12,
-            k: asm.matrix(),
-            c: asm.matrix(),
-            s: asm.matrix(),
             pseudo: acc.clone(),
             guess: acc.clone(),
             acc,
-            mass_slots: asm.pattern.scalar_part(&mass),
-            mass,
-            solver,
-            r,
+            newton,
+            r: vec![0.0; n],
             tmp: vec![0.0; n],
             mass_guess: vec![0.0; n],
             mass_guess_known: false,
@@ -276,56 +252,23 @@ impl GeneralizedAlpha {
             energies,
             counters: NewtonCounters::default(),
             method: NewtonMethod::Full,
-            factored_for: None,
-            s_max: 0.0,
         })
     }
 
     /// Advance by `h` (or by smaller sub-steps if Newton needs them), ending exactly at
-    /// `st.time + h`. Returns the number of sub-steps taken.
+    /// `st.time + h`; on a step-size change the pseudo-acceleration `a` is reset to `q̈`.
+    /// Returns the number of sub-steps taken.
     pub fn step(
         &mut self,
         st: &mut State,
         asm: &mut Assembler,
         h: Real,
     ) -> Result<usize, ImplicitError> {
-        let target = st.time + h;
-        let mut sub = h;
-        let mut taken = 0;
-        while st.time < target - 1e-12 * h {
-            let trial = sub.min(target - st.time);
-            match self.try_step(st, asm, trial)? {
-                true => {
-                    taken += 1;
-                    self.counters.successes += 1;
-                    if self.counters.successes >= 4 && sub < h {
-                        sub = (2.0 * sub).min(h);
-                        self.counters.successes = 0;
-                        self.pseudo.copy_from_slice(&self.acc);
-                    }
-                }
-                false => {
-                    self.counters.rejected += 1;
-                    self.counters.successes = 0;
-                    sub *= 0.5;
-                    self.pseudo.copy_from_slice(&self.acc);
-                    if sub < self.min_step {
-                        return Err(ImplicitError::NoConvergence {
-                            time: st.time,
-                            step: sub,
-                            residual: self.last_residual,
-                            iterations: self.max_iterations,
-                        });
-                    }
-                }
-            }
-        }
-        st.time = target;
-        Ok(taken)
+        newton::advance(self, st, asm, h)
     }
 
     /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
-    fn try_step(
+    fn attempt(
         &mut self,
         st: &mut State,
         asm: &mut Assembler,
@@ -394,35 +337,29 @@ impl GeneralizedAlpha {
             self.counters.total_iterations += 1;
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
-                self.mass = asm.mass(st);
-                self.mass_slots = asm.pattern.scalar_part(&self.mass);
+                self.newton.rebuild(st, asm, &mut self.counters);
                 self.mass_guess_known = false;
-                self.solver = NewtonSolver::new(&asm.pattern);
-                self.k = asm.matrix();
-                self.c = asm.matrix();
-                self.s = asm.matrix();
-                self.counters.pattern_rebuilds += 1;
-                self.factored_for = None;
             }
             // Full Newton takes a new matrix for every iterate that will be solved from, not for
             // one that its increment already accepts (a factorization the step would not use).
             let settled = last_dq <= self.increment_tolerance * q_scale;
-            let refresh =
-                (self.method == NewtonMethod::Full && !settled) || self.factored_for != Some(h);
+            let refresh = (self.method == NewtonMethod::Full && !settled)
+                || self.newton.factored_for != Some(h);
             self.energies = asm.residual(
                 st,
                 1.0,
                 &mut self.r,
                 refresh.then_some(Jacobians {
-                    stiffness: &mut self.k,
-                    damping: Some(&mut self.c),
+                    stiffness: &mut self.newton.k,
+                    damping: Some(&mut self.newton.c),
                     contact: true,
                 }),
             );
             // The predictor's product was formed when it was evaluated.
             let known = it == 1 && self.mass_guess_known;
             if !known {
-                asm.pattern.mul_mass(&self.mass_slots, x, &mut self.tmp);
+                asm.pattern
+                    .mul_mass(&self.newton.mass_slots, x, &mut self.tmp);
             }
             let mass_x = if known { &self.mass_guess } else { &self.tmp };
             // One pass: the norms of r and M q̈', their sum, its norm, and the Newton
@@ -474,46 +411,24 @@ impl GeneralizedAlpha {
                     .for_each(|(d, s)| *d = fraction * s);
                 advance(st, x, Some(dx));
                 last_dq = Real::INFINITY;
-                self.factored_for = None;
+                self.newton.factored_for = None;
                 self.counters.backtracks += 1;
                 continue;
             }
             if refresh {
                 // Two loops: the sum vectorizes and the maximum runs in lanes (one loop with a
                 // running maximum was a scalar chain, a sixth of this function's time).
-                let (m, c, k) = (&self.mass, &self.c, &self.k);
+                let nm = &mut self.newton;
                 let damping = gp / bp;
-                for (s, ((m, c), k)) in self.s.iter_mut().zip(m.iter().zip(c).zip(k)) {
+                for (s, ((m, c), k)) in nm.s.iter_mut().zip(nm.mass.iter().zip(&nm.c).zip(&nm.k)) {
                     *s = m / bp + c * damping + k;
                 }
-                self.s_max = max_abs_lanes(&self.s);
-                asm.pattern.apply_fixed(&mut self.s, 1.0);
-                // An indefinite symmetric matrix loses its elements' negative stiffness
-                // (`assembly::projection`) and is factored again; LU only if that fails too.
-                let start = asm.timers.start();
-                let mut factored = self.solver.cholesky(&self.s);
-                if factored == Cholesky::Indefinite
-                    && asm.remove_negative_stiffness(&mut self.s) > 0
-                {
-                    self.counters.projections += 1;
-                    factored = self.solver.cholesky(&self.s);
-                }
-                let result = if factored == Cholesky::Factored {
-                    Ok(())
-                } else {
-                    self.solver.lu(&self.s)
-                };
-                asm.timers.stop(Stage::Solve, start);
-                result.map_err(|e| ImplicitError::Factor {
-                    time: t0,
-                    source: e,
-                })?;
-                self.counters.factorizations += 1;
-                self.factored_for = Some(h);
+                nm.s_max = max_abs_lanes(&nm.s);
+                nm.factor(asm, h, t0, &mut self.counters)?;
             }
             // The residual cannot fall below what round-off of q alone produces.
             let floor =
-                ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.s_max * (n as Real).sqrt();
+                ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.newton.s_max * (n as Real).sqrt();
             let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
             self.last_residual = res;
             let converged = res <= self.residual_tolerance;
@@ -524,10 +439,10 @@ impl GeneralizedAlpha {
             }
             // A stale matrix that converges slowly is refreshed for the next iteration.
             if !refresh && res > REFRESH_RATIO * previous {
-                self.factored_for = None;
+                self.newton.factored_for = None;
             }
             previous = res;
-            let solver = &mut self.solver;
+            let solver = &mut self.newton.solver;
             asm.timers.time(Stage::Solve, || solver.solve(dx));
             // (A NaN entry is skipped here: a NaN iterate shows in the next residual.)
             let dq = bp * max_abs_lanes(dx);
@@ -569,7 +484,7 @@ impl GeneralizedAlpha {
         st.v.copy_from_slice(v0);
         st.time = t0;
         // The retry starts from a fresh matrix.
-        self.factored_for = None;
+        self.newton.factored_for = None;
         Ok(false)
     }
 
@@ -581,7 +496,7 @@ impl GeneralizedAlpha {
             guess: Some(self.guess.clone()),
             energies: self.energies,
             counters: Some(self.counters),
-            newton_matrix: self.factored_for.map(|h| (self.s.clone(), h, self.s_max)),
+            newton_matrix: self.newton.save(),
         }
     }
 
@@ -596,24 +511,44 @@ impl GeneralizedAlpha {
         }
         self.energies = saved.energies;
         self.counters = saved.counters.unwrap_or_default();
-        self.factored_for = None;
-        if let Some((s, h, s_max)) = &saved.newton_matrix {
-            self.s.copy_from_slice(s);
-            self.solver
-                .factor(&self.s)
-                .map_err(|e| ImplicitError::Factor { time, source: e })?;
-            (self.factored_for, self.s_max) = (Some(*h), *s_max);
-        }
-        Ok(())
+        self.newton.restore(saved.newton_matrix.as_ref(), time)
     }
 
     /// Kinetic energy of `st`.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.mass_slots, &st.v, &mut self.tmp)
+        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
     }
 
     /// The mass matrix's slot-level values (the assembler's current pattern order).
     pub fn mass_slots(&self) -> &[Real] {
-        &self.mass_slots
+        &self.newton.mass_slots
+    }
+}
+
+impl Substeps for GeneralizedAlpha {
+    fn try_step(
+        &mut self,
+        st: &mut State,
+        asm: &mut Assembler,
+        h: Real,
+    ) -> Result<bool, ImplicitError> {
+        self.attempt(st, asm, h)
+    }
+
+    /// A new step size restarts `a` from `q̈` (first order for that one step).
+    fn step_changes(&mut self) {
+        self.pseudo.copy_from_slice(&self.acc);
+    }
+
+    fn counters(&mut self) -> &mut NewtonCounters {
+        &mut self.counters
+    }
+
+    fn min_step(&self) -> Real {
+        self.min_step
+    }
+
+    fn failure(&self) -> (Real, usize) {
+        (self.last_residual, self.max_iterations)
     }
 }
