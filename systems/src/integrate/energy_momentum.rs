@@ -229,8 +229,39 @@ impl EnergyMomentum {
         }
     }
 
-    /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
-    fn attempt(
+    /// The accelerations, energies, counters and kept matrix a checkpoint saves.
+    pub fn save(&self) -> StepperState {
+        StepperState {
+            acc: self.acc.clone(),
+            pseudo: None,
+            guess: None,
+            energies: self.energies,
+            counters: Some(self.counters),
+            newton_matrix: self.newton.save(),
+        }
+    }
+
+    /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
+    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
+        self.acc.copy_from_slice(&saved.acc);
+        self.energies = saved.energies;
+        self.counters = saved.counters.unwrap_or_default();
+        self.newton.restore(saved.newton_matrix.as_ref(), time)
+    }
+
+    /// Kinetic energy of `st`.
+    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
+        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
+    }
+
+    /// The mass matrix's slot-level values (the assembler's current pattern order).
+    pub fn mass_slots(&self) -> &[Real] {
+        &self.newton.mass_slots
+    }
+}
+
+impl Substeps for EnergyMomentum {
+    fn try_step(
         &mut self,
         st: &mut State,
         asm: &mut Assembler,
@@ -333,47 +364,6 @@ impl EnergyMomentum {
         self.energies = asm.residual(st, 1.0, &mut self.r, None);
         self.counters.last_iterations = iterations;
         Ok(true)
-    }
-
-    /// The accelerations, energies, counters and kept matrix a checkpoint saves.
-    pub fn save(&self) -> StepperState {
-        StepperState {
-            acc: self.acc.clone(),
-            pseudo: None,
-            guess: None,
-            energies: self.energies,
-            counters: Some(self.counters),
-            newton_matrix: self.newton.save(),
-        }
-    }
-
-    /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
-    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
-        self.acc.copy_from_slice(&saved.acc);
-        self.energies = saved.energies;
-        self.counters = saved.counters.unwrap_or_default();
-        self.newton.restore(saved.newton_matrix.as_ref(), time)
-    }
-
-    /// Kinetic energy of `st`.
-    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
-    }
-
-    /// The mass matrix's slot-level values (the assembler's current pattern order).
-    pub fn mass_slots(&self) -> &[Real] {
-        &self.newton.mass_slots
-    }
-}
-
-impl Substeps for EnergyMomentum {
-    fn try_step(
-        &mut self,
-        st: &mut State,
-        asm: &mut Assembler,
-        h: Real,
-    ) -> Result<bool, ImplicitError> {
-        self.attempt(st, asm, h)
     }
 
     fn counters(&mut self) -> &mut NewtonCounters {

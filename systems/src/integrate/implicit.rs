@@ -267,8 +267,45 @@ impl GeneralizedAlpha {
         newton::advance(self, st, asm, h)
     }
 
-    /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
-    fn attempt(
+    /// The accelerations, energies and counters a checkpoint saves.
+    pub fn save(&self) -> StepperState {
+        StepperState {
+            acc: self.acc.clone(),
+            pseudo: Some(self.pseudo.clone()),
+            guess: Some(self.guess.clone()),
+            energies: self.energies,
+            counters: Some(self.counters),
+            newton_matrix: self.newton.save(),
+        }
+    }
+
+    /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
+    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
+        self.acc.copy_from_slice(&saved.acc);
+        self.guess
+            .copy_from_slice(saved.guess.as_deref().unwrap_or(&saved.acc));
+        self.mass_guess_known = false;
+        if let Some(p) = &saved.pseudo {
+            self.pseudo.copy_from_slice(p);
+        }
+        self.energies = saved.energies;
+        self.counters = saved.counters.unwrap_or_default();
+        self.newton.restore(saved.newton_matrix.as_ref(), time)
+    }
+
+    /// Kinetic energy of `st`.
+    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
+        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
+    }
+
+    /// The mass matrix's slot-level values (the assembler's current pattern order).
+    pub fn mass_slots(&self) -> &[Real] {
+        &self.newton.mass_slots
+    }
+}
+
+impl Substeps for GeneralizedAlpha {
+    fn try_step(
         &mut self,
         st: &mut State,
         asm: &mut Assembler,
@@ -486,53 +523,6 @@ impl GeneralizedAlpha {
         // The retry starts from a fresh matrix.
         self.newton.factored_for = None;
         Ok(false)
-    }
-
-    /// The accelerations, energies and counters a checkpoint saves.
-    pub fn save(&self) -> StepperState {
-        StepperState {
-            acc: self.acc.clone(),
-            pseudo: Some(self.pseudo.clone()),
-            guess: Some(self.guess.clone()),
-            energies: self.energies,
-            counters: Some(self.counters),
-            newton_matrix: self.newton.save(),
-        }
-    }
-
-    /// Continue from a saved state at time `time` (refactoring modified Newton's kept matrix).
-    pub fn restore(&mut self, saved: &StepperState, time: Real) -> Result<(), ImplicitError> {
-        self.acc.copy_from_slice(&saved.acc);
-        self.guess
-            .copy_from_slice(saved.guess.as_deref().unwrap_or(&saved.acc));
-        self.mass_guess_known = false;
-        if let Some(p) = &saved.pseudo {
-            self.pseudo.copy_from_slice(p);
-        }
-        self.energies = saved.energies;
-        self.counters = saved.counters.unwrap_or_default();
-        self.newton.restore(saved.newton_matrix.as_ref(), time)
-    }
-
-    /// Kinetic energy of `st`.
-    pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        asm.kinetic_energy(&self.newton.mass_slots, &st.v, &mut self.tmp)
-    }
-
-    /// The mass matrix's slot-level values (the assembler's current pattern order).
-    pub fn mass_slots(&self) -> &[Real] {
-        &self.newton.mass_slots
-    }
-}
-
-impl Substeps for GeneralizedAlpha {
-    fn try_step(
-        &mut self,
-        st: &mut State,
-        asm: &mut Assembler,
-        h: Real,
-    ) -> Result<bool, ImplicitError> {
-        self.attempt(st, asm, h)
     }
 
     /// A new step size restarts `a` from `q̈` (first order for that one step).
