@@ -20,10 +20,11 @@
 //! error for penalty contact (whose onset is a kink), whose torques about the midpoint the
 //! rule also sums only approximately. (A Jacobian of those forces at the midpoint alone,
 //! `½ K + C/h`, took 2× the iterations and 150× the rejected steps on the 5 m capture's first
-//! 0.4 s.) Damping and friction are taken at the
-//! mean velocity `Δq/h` and dissipate; nothing else does, so a step too large to resolve the
-//! thread's axial modes keeps their energy rather than removing it as generalized-α's ρ∞ < 1
-//! does (which took 62–64 % of a capture's energy at 1e-4 s).
+//! 0.4 s.) Damping and friction are taken at the mean velocity `Δq/h` and dissipate; nothing
+//! else does, so a step too large to resolve the thread's axial modes keeps their energy rather
+//! than removing it as generalized-α's ρ∞ < 1 does (which took 62–64 % of a capture's energy at
+//! 1e-4 s). Their position Jacobians are not symmetric, so with them the matrix is factored by
+//! LU (docs/performance.md).
 //!
 //! Newton is full or modified ([`NewtonMethod`], with generalized-α's refresh rule
 //! [`REFRESH_RATIO`]); a step whose Newton does not meet both tolerances (generalized-α's, on
@@ -42,8 +43,9 @@ use snare_engine::state::State;
 
 /// The Gauss–Legendre rule on `[0, 1]` of the forces other than the elements' (contact,
 /// springs, gravity, loads): five points, exact for polynomials of degree 9 along the step.
-/// (On the 5 m capture at 1e-4 s three points left −0.73 % of the energy scale unaccounted by
-/// 1.2 s, five +0.29 %, at 4 % more wall time.)
+/// (On the 5 m capture at 1e-4 s five points left +0.29 % to +1.03 % of the energy scale
+/// unaccounted by 1.2 s in builds that differ only in the order of their roundings, the
+/// trajectory being chaotic; three points −0.73 %; five cost 4 % more wall time than three.)
 pub const POINTS: [(Real, Real); 5] = {
     const X: [Real; 5] = [
         -0.906_179_845_938_664,
