@@ -73,7 +73,7 @@ const TOKENS: &[&str] = &[
 /// elements, a static solve with a zero load, a tiny compact fold, a duration shorter than
 /// the step, a net with an accordion fold over a random cloud with every option set (budget,
 /// lumped mass, full Newton, Kelvin–Voigt damping, no bending, the slack law, dashpots,
-/// friction), and a CSV cloud (the file [`CLOUD`], written by [`cloud_file`]).
+/// friction) under generalized-α and under the energy–momentum step, and a CSV cloud (the file [`CLOUD`], written by [`cloud_file`]).
 fn shapes() -> Vec<(String, String)> {
     let rest = |section: &str, elements: usize, solver: &str| {
         format!(
@@ -83,6 +83,20 @@ fn shapes() -> Vec<(String, String)> {
         )
     };
     let csv = cloud_file().display().to_string();
+    let options = "Scene(name: \"options\", thread: ThreadModel(section: circular(young: 1e9, \
+             diameter: 0.002, density: 1440.0), axial: slack, bending: none, damping: 1e-4), \
+             net: Some(NetSpec(size: (1.0, 1.0), mesh: 0.25, elements_per_cell: 2, fold: \
+             accordion(angle_deg: 60.0, wavelength: 0.5), bullets: Some(NetBullets(mass: 0.1, \
+             speed: 5.0, angle_deg: 20.0)))), debris: Some(DebrisSpec(cloud: random(count: 20, \
+             seed: 7, center: (0.0, 0.0, 1.0), half_extent: (0.5, 0.5, 0.3), radius_range: \
+             (0.02, 0.05), density: 1000.0), velocity: (0.0, 0.0, -1.0), jitter: \
+             Some(Jitter(seed: 3, amplitude: 1e-6)))), contact: ContactSpec(penalty: 1e5, \
+             margin: 0.05, thread: distributed(penalty: 1e6, points: 4), restitution: 0.5, \
+             friction: 0.3, slip_velocity: 0.01), gravity: orbit_relative(mu: 3.986e14, \
+             radius: 7e6), budget: Budget(elements: 1000, spheres: 100, rows: 1000), solver: \
+             dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.5), dt: 1e-4, \
+             duration: 0.01, output_every: 2, mass: lumped, newton: full)))"
+        .to_string();
     [
         (
             "stiff_rest",
@@ -122,22 +136,10 @@ fn shapes() -> Vec<(String, String)> {
                 .unwrap()
                 .replace("compact(scale: 0.1)", "compact(scale: 0.001)"),
         ),
+        ("every_option", options.clone()),
         (
-            "every_option",
-            "Scene(name: \"options\", thread: ThreadModel(section: circular(young: 1e9, \
-             diameter: 0.002, density: 1440.0), axial: slack, bending: none, damping: 1e-4), \
-             net: Some(NetSpec(size: (1.0, 1.0), mesh: 0.25, elements_per_cell: 2, fold: \
-             accordion(angle_deg: 60.0, wavelength: 0.5), bullets: Some(NetBullets(mass: 0.1, \
-             speed: 5.0, angle_deg: 20.0)))), debris: Some(DebrisSpec(cloud: random(count: 20, \
-             seed: 7, center: (0.0, 0.0, 1.0), half_extent: (0.5, 0.5, 0.3), radius_range: \
-             (0.02, 0.05), density: 1000.0), velocity: (0.0, 0.0, -1.0), jitter: \
-             Some(Jitter(seed: 3, amplitude: 1e-6)))), contact: ContactSpec(penalty: 1e5, \
-             margin: 0.05, thread: distributed(penalty: 1e6, points: 4), restitution: 0.5, \
-             friction: 0.3, slip_velocity: 0.01), gravity: orbit_relative(mu: 3.986e14, \
-             radius: 7e6), budget: Budget(elements: 1000, spheres: 100, rows: 1000), solver: \
-             dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.5), dt: 1e-4, \
-             duration: 0.01, output_every: 2, mass: lumped, newton: full)))"
-                .to_string(),
+            "every_option_energy_momentum",
+            options.replace("generalized_alpha(rho_inf: 0.5)", "energy_momentum"),
         ),
         (
             "csv_cloud",

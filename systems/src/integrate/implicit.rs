@@ -10,8 +10,9 @@
 //! ```
 //!
 //! Newton matrix (scaled by `1/β'`): `M/β' + (γ'/β') C + K`, with `β' = h² β (1-αf)/(1-αm)` and
-//! `γ' = h γ (1-αf)/(1-αm)`. The symbolic analyses ([`NewtonSolver`]'s Cholesky and LU) are
-//! reused for every iteration of every step.
+//! `γ' = h γ (1-αf)/(1-αm)`. The symbolic analyses
+//! ([`crate::solve::linear::NewtonSolver`]'s Cholesky and LU) are reused for every iteration of
+//! every step; the matrix is kept and factored by [`NewtonMatrix`].
 //! A step is accepted when an iterate's residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
 //! an increment `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start) are both within tolerance
 //! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`): the
