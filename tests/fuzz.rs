@@ -27,6 +27,8 @@
 //! A failing input is written to `tests/fuzz-regressions.txt` (proptest's seed file, replayed
 //! first on every later run; commit it with the fix).
 
+mod common;
+
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
@@ -83,20 +85,7 @@ fn shapes() -> Vec<(String, String)> {
         )
     };
     let csv = cloud_file().display().to_string();
-    let options = "Scene(name: \"options\", thread: ThreadModel(section: circular(young: 1e9, \
-             diameter: 0.002, density: 1440.0), axial: slack, bending: none, damping: 1e-4), \
-             net: Some(NetSpec(size: (1.0, 1.0), mesh: 0.25, elements_per_cell: 2, fold: \
-             accordion(angle_deg: 60.0, wavelength: 0.5), bullets: Some(NetBullets(mass: 0.1, \
-             speed: 5.0, angle_deg: 20.0)))), debris: Some(DebrisSpec(cloud: random(count: 20, \
-             seed: 7, center: (0.0, 0.0, 1.0), half_extent: (0.5, 0.5, 0.3), radius_range: \
-             (0.02, 0.05), density: 1000.0), velocity: (0.0, 0.0, -1.0), jitter: \
-             Some(Jitter(seed: 3, amplitude: 1e-6)))), contact: ContactSpec(penalty: 1e5, \
-             margin: 0.05, thread: distributed(penalty: 1e6, points: 4), restitution: 0.5, \
-             friction: 0.3, slip_velocity: 0.01), gravity: orbit_relative(mu: 3.986e14, \
-             radius: 7e6), budget: Budget(elements: 1000, spheres: 100, rows: 1000), solver: \
-             dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.5), dt: 1e-4, \
-             duration: 0.01, output_every: 2, mass: lumped, newton: full)))"
-        .to_string();
+    let options = common::every_option_scene();
     [
         (
             "stiff_rest",

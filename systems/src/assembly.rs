@@ -163,6 +163,17 @@ impl Assembler {
     /// Returns true if it was rebuilt: every value array in the old order is then invalid
     /// (integrators rebuild their matrices and their symbolic factorization).
     pub fn ensure_contact_pattern(&mut self, st: &State) -> bool {
+        self.contact_pattern(st, true)
+    }
+
+    /// [`Assembler::ensure_contact_pattern`] without the rebuild that drops pairs: for a step
+    /// that needs the pairs of several states at once (the energy–momentum step's quadrature
+    /// points), each of which would otherwise drop the others' in turn, without end.
+    pub fn extend_contact_pattern(&mut self, st: &State) -> bool {
+        self.contact_pattern(st, false)
+    }
+
+    fn contact_pattern(&mut self, st: &State, may_drop: bool) -> bool {
         self.broadphase_stage(st);
         let Some(contact) = self.contact.as_ref() else {
             return false;
@@ -197,7 +208,7 @@ impl Assembler {
             .iter()
             .any(|&(i, j)| pattern.block(i, j).is_none());
         let limit = STALE_COUPLINGS * self.needed.len().max(MIN_COUPLINGS);
-        let stale = self.couplings.len() > limit;
+        let stale = may_drop && self.couplings.len() > limit;
         if stale {
             self.couplings.clone_from(&self.needed);
         } else if missing {

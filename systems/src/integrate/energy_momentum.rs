@@ -170,7 +170,9 @@ impl EnergyMomentum {
         jacobian: bool,
     ) {
         let rule = self.rule;
-        let mut i = 0;
+        // The first evaluation may rebuild the pattern with only its pairs; the others only
+        // add theirs, so a restart adds pairs and the restarts end.
+        let (mut i, mut first) = (0, true);
         while i <= rule.len() {
             // The elements at the step's end first, straight into `rbar` and `s`; then the
             // quadrature points, added.
@@ -184,7 +186,13 @@ impl EnergyMomentum {
                 *v = dq / h;
             }
             st.time = t0 + s * h;
-            if jacobian && asm.ensure_contact_pattern(st) {
+            let changed = jacobian
+                && match first {
+                    true => asm.ensure_contact_pattern(st),
+                    false => asm.extend_contact_pattern(st),
+                };
+            first = false;
+            if changed {
                 self.newton.rebuild(st, asm, &mut self.counters);
                 if i > 0 {
                     // The earlier evaluations' blocks were in the old pattern: take them again.

@@ -87,6 +87,23 @@ pub enum ImplicitError {
         /// Iterations used.
         iterations: usize,
     },
+    /// Newton needed more sub-steps than [`crate::integrate::newton::MAX_SUBSTEPS`] for one
+    /// step: it converges only at steps so small that the run would not end.
+    #[error(
+        "Newton needed more than {attempts} sub-steps to advance one step of {h:.3e} s from \
+         t = {time:.6e} s (cut to {step:.3e} s): the scene is far too stiff for this step, or \
+         unstable; reduce solver.dt, or check loads, supports and material values"
+    )]
+    TooManySubsteps {
+        /// Time at the start of the step (s).
+        time: Real,
+        /// The step (s).
+        h: Real,
+        /// The sub-step tried last (s).
+        step: Real,
+        /// Sub-steps tried, accepted and rejected.
+        attempts: usize,
+    },
     /// A linear solve failed.
     #[error("Newton matrix could not be factored at t = {time:.6e} s: {source}")]
     Factor {

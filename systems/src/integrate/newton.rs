@@ -147,10 +147,17 @@ pub trait Substeps {
     fn failure(&self) -> (Real, usize);
 }
 
+/// The most sub-steps, accepted and rejected, one step may take: a scene whose Newton
+/// converges only far below the step (a 2 m orbit under the Earth's μ, a friction regularized
+/// to 1e-300 m/s) would otherwise grind through millions of them before it reached the end of
+/// one step or the smallest sub-step. Enough to cut a step 2¹⁸-fold and grow it back (4
+/// accepted sub-steps a doubling).
+pub const MAX_SUBSTEPS: usize = 100;
+
 /// Advance `scheme` by `h`, ending exactly at `st.time + h`: a step whose Newton does not
 /// converge is rejected (the state restored) and halved; after 4 accepted steps it doubles
-/// again, up to `h`. Below the scheme's smallest step the run stops with an error. Returns the
-/// number of sub-steps taken.
+/// again, up to `h`. Below the scheme's smallest step, or after [`MAX_SUBSTEPS`] sub-steps, the
+/// run stops with an error. Returns the number of sub-steps taken.
 pub fn advance(
     scheme: &mut impl Substeps,
     st: &mut State,
@@ -159,8 +166,17 @@ pub fn advance(
 ) -> Result<usize, ImplicitError> {
     let target = st.time + h;
     let mut sub = h;
-    let mut taken = 0;
+    let (t0, mut taken, mut attempts) = (st.time, 0, 0);
     while st.time < target - 1e-12 * h {
+        if attempts == MAX_SUBSTEPS {
+            return Err(ImplicitError::TooManySubsteps {
+                time: t0,
+                h,
+                step: sub,
+                attempts,
+            });
+        }
+        attempts += 1;
         let trial = sub.min(target - st.time);
         if scheme.try_step(st, asm, trial)? {
             taken += 1;
