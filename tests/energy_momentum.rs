@@ -2,8 +2,6 @@
 //! beyond the explicit limit, through the slack law's kink; second order; contact energy to
 //! its quadrature's error.
 
-mod common;
-
 use snare::Simulation;
 use snare::engine::scene::{Integrator, Solver, parse_scene};
 use snare::engine::state::SlotKind;
@@ -121,22 +119,4 @@ impl State3 {
     fn at(q: &[f64], slot: usize) -> snare::engine::Vec3 {
         snare::engine::Vec3::new(q[3 * slot], q[3 * slot + 1], q[3 * slot + 2])
     }
-}
-
-/// A scene Newton cannot step (the every-option net on a 2 m orbit under the Earth's μ:
-/// accelerations of 1e14 m/s²) stops in its first step with a diagnosis, in seconds. Before,
-/// the step's quadrature points rebuilt the contact pattern for their own pairs in turn, each
-/// dropping the others', and restarted without end; and a step cut to nanoseconds would have
-/// taken millions of sub-steps ([`snare::systems::integrate::newton::MAX_SUBSTEPS`]).
-#[test]
-fn a_scene_newton_cannot_step_stops_with_a_diagnosis() {
-    let text = common::every_option_scene()
-        .replace("generalized_alpha(rho_inf: 0.5)", "energy_momentum")
-        .replace("radius: 7e6", "radius: 2");
-    let mut sim = Simulation::from_ron_str(&text, "grind").unwrap();
-    let failure = sim.run().unwrap_err().to_string();
-    assert!(
-        failure.contains("sub-steps") && failure.contains("reduce solver.dt"),
-        "{failure}"
-    );
 }

@@ -148,11 +148,11 @@ pub trait Substeps {
 }
 
 /// The most sub-steps, accepted and rejected, one step may take: a scene whose Newton
-/// converges only far below the step (a 2 m orbit under the Earth's μ, a friction regularized
-/// to 1e-300 m/s) would otherwise grind through millions of them before it reached the end of
-/// one step or the smallest sub-step. Enough to cut a step 2¹⁸-fold and grow it back (4
-/// accepted sub-steps a doubling).
-pub const MAX_SUBSTEPS: usize = 100;
+/// converges only far below the step would otherwise grind through millions of them before
+/// it reached the end of one step or the smallest sub-step. Generous: Newmark through a
+/// thread–sphere contact at 4e-4 s cuts a step 2¹¹-fold and takes over 100
+/// (`tests/contact.rs`).
+pub const MAX_SUBSTEPS: usize = 10_000;
 
 /// Advance `scheme` by `h`, ending exactly at `st.time + h`: a step whose Newton does not
 /// converge is rejected (the state restored) and halved; after 4 accepted steps it doubles
