@@ -1585,8 +1585,9 @@ impl Simulation {
     }
 
     /// The axial tension (N) at the point `xi ∈ [0, 1]` of each element of thread `thread`, in
-    /// order along it (`EA ε |r_x|`; 0 where a slack thread is slack; empty for a mass–spring
-    /// thread or no such thread).
+    /// order along it (`EA ε |r_x|` with the strain its axial rule defines,
+    /// [`snare_engine::ancf::CableElement::strain_at`]; 0 where a slack thread is slack; empty
+    /// for a mass–spring thread or no such thread).
     pub fn thread_tension(&self, thread: usize, xi: f64) -> Vec<f64> {
         let st = &self.state;
         if thread + 1 >= st.elements.starts.len() {
@@ -1596,8 +1597,7 @@ impl Simulation {
             .of_thread(thread)
             .map(|el| {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                let sh = snare_engine::ancf::Shape::at(xi, kind.cable.length);
-                kind.cable.tension(sh.gradient(&st.gather(&st.q, el)))
+                kind.cable.tension_at(&st.gather(&st.q, el), xi)
             })
             .collect()
     }

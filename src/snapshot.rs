@@ -63,8 +63,8 @@ impl Snapshot {
             // element's (its end gradients are coordinates of their own, and a slack net's
             // can be stretched far beyond any Gauss point's strain).
             for k in 0..SAMPLES {
-                let sh = Shape::at((k as f64 + 0.5) / SAMPLES as f64, kind.cable.length);
-                tension[thread].push(kind.cable.tension(sh.gradient(&e)).max(0.0));
+                let xi = (k as f64 + 0.5) / SAMPLES as f64;
+                tension[thread].push(kind.cable.tension_at(&e, xi).max(0.0));
             }
         }
         for (line, nodes) in threads.iter_mut().zip(&st.thread_nodes) {

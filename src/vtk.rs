@@ -158,9 +158,8 @@ impl FrameWriter {
                     let kind = &st.element_kinds[st.elements.kind[el] as usize];
                     let (e, ed) = (st.gather(&st.q, el), st.gather(&st.v, el));
                     let l = kind.cable.length;
-                    let gradients = GAUSS5.points.map(|xi| Shape::at(xi, l).gradient(&e));
-                    let tension = gradients.map(|rx| kind.cable.tension(rx));
-                    let strain = gradients.map(|rx| 0.5 * (rx.length_squared() - 1.0));
+                    let tension = GAUSS5.points.map(|xi| kind.cable.tension_at(&e, xi));
+                    let strain = GAUSS5.points.map(|xi| kind.cable.strain_at(&e, xi));
                     let last = el + 1 == elements.end;
                     for i in 0..n + usize::from(last) {
                         let xi = i as Real / n as Real;

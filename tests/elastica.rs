@@ -8,8 +8,9 @@
 
 use snare::Simulation;
 use snare::engine::Vec3;
-use snare::engine::ancf::BendingLaw;
-use snare::engine::scene::{Scene, parse_scene};
+use snare::engine::ancf::{AxialIntegration, BendingLaw};
+use snare::engine::math::GAUSS5;
+use snare::engine::scene::{Scene, Section, Solver, parse_scene};
 
 /// (λ = P L²/EI, w/L, u/L) from Mattiasson (1981), Table 1.
 const ELASTICA: [(f64, f64, f64); 4] = [
@@ -26,15 +27,152 @@ fn base() -> Scene {
 
 /// Tip (w/L, u/L) for load factor `lambda`, `n` elements and bending law `law`.
 fn tip(lambda: f64, n: usize, law: BendingLaw) -> (f64, f64) {
+    tip_of(lambda, n, law, 1e6, AxialIntegration::Full)
+}
+
+/// Tip (w/L, u/L) of the cantilever with axial stiffness `ea` (EI = L = 1, so `ea` is
+/// EA L²/EI) and the axial energy integrated by `rule`.
+fn tip_of(lambda: f64, n: usize, law: BendingLaw, ea: f64, rule: AxialIntegration) -> (f64, f64) {
     let mut s = base();
     s.threads[0].elements = n;
     s.thread.bending = law;
+    s.thread.axial_integration = rule;
+    s.thread.section = Section::Properties {
+        ea,
+        ei: 1.0,
+        rho_a: 1.0,
+        radius: 0.0,
+    };
+    if let Solver::Static(st) = &mut s.solver {
+        st.load_steps = 100;
+    }
     s.loads[0].at.node = n;
     s.loads[0].force = Vec3::new(0.0, 0.0, -lambda); // EI = L = 1
     let mut sim = Simulation::from_scene(s).unwrap();
     let sum = sim.run().unwrap();
     let d = sum.loaded_nodes[0].displacement;
     (-d[2], -d[0])
+}
+
+/// The inextensible elastica's tip `(w/L, u/L)` under `λ = P L²/EI`, in closed form up to two
+/// quadratures. With `θ(s)` the slope, `EI θ'' = −P cos θ`, `θ(0) = 0` and `θ'(L) = 0` give
+/// `EI θ'²/2 = P (sin α − sin θ)` with `α` the tip slope, and with `sin α − sin θ = t²`
+///
+/// ```text
+/// √(2λ) = ∫₀^√sinα 2 dt / √(1 − (sin α − t²)²)          (fixes α)
+/// w/L = (1/√(2λ)) ∫₀^√sinα 2 (sin α − t²) dt / √(1 − (sin α − t²)²)
+/// u/L = 1 − √(2 sin α / λ)                                (∫ cos θ ds in closed form)
+/// ```
+///
+/// The integrands are smooth for `α < π/2`; 200 panels of 5-point Gauss give them to 1e-13
+/// (at λ = 20, α = 1.533, the steepest), and bisection gives α to 1e-15. It reproduces
+/// Mattiasson's table to its 5 digits (`the_closed_form_reproduces_mattiassons_table`).
+fn elastica(lambda: f64) -> (f64, f64) {
+    let integrals = |alpha: f64| {
+        let sa = alpha.sin();
+        let (top, panels) = (sa.sqrt(), 200);
+        let (mut length, mut deflection) = (0.0, 0.0);
+        for k in 0..panels {
+            let h = top / panels as f64;
+            for (&x, &w) in GAUSS5.points.iter().zip(&GAUSS5.weights) {
+                let t = (k as f64 + x) * h;
+                let c = sa - t * t;
+                let f = 2.0 * w * h / (1.0 - c * c).sqrt();
+                length += f;
+                deflection += f * c;
+            }
+        }
+        (length, deflection)
+    };
+    let (mut lo, mut hi) = (0.0, std::f64::consts::FRAC_PI_2 - 1e-12);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if integrals(mid).0 < (2.0 * lambda).sqrt() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let alpha = 0.5 * (lo + hi);
+    let w = integrals(alpha).1 / (2.0 * lambda).sqrt();
+    (w, 1.0 - (2.0 * alpha.sin() / lambda).sqrt())
+}
+
+#[test]
+fn the_closed_form_reproduces_mattiassons_table() {
+    for &(lambda, w, u) in &ELASTICA {
+        let (wc, uc) = elastica(lambda);
+        // The table's 5 digits: half a unit of the last.
+        assert!(
+            (wc - w).abs() <= 5e-6 && (uc - u).abs() <= 5e-6,
+            "λ={lambda}: closed form ({wc:.7}, {uc:.7}), table ({w}, {u})"
+        );
+    }
+}
+
+/// Membrane locking and the Lobatto rule that frees a coarse thread of it, against the closed
+/// form at 2, 4 and 8 elements, `EA L²/EI` = 1e6 and 1e7 (`docs/elastica.md`'s locking table:
+/// `cargo test --release --test elastica locking -- --nocapture`). Measured at 4 elements, the
+/// largest relative error of w/L and u/L:
+///
+/// - full rule: 1.6e-2 (λ = 1) to 4.2e-2 (λ = 20) at 1e6, and 2.0e-2 to 1.0e-1 at 1e7: it grows
+///   with the axial stiffness, the mark of locking;
+/// - Lobatto: 8.7e-5 (λ = 1) to 5.1e-3 (λ = 20), the same at both stiffnesses to 3e-5 (the
+///   thread's stretch `P/EA`); at 8 elements 5.5e-6 to 4.8e-4.
+///
+/// Asserted: Lobatto at 4 elements within 1.5e-4 at λ = 1 and 7e-3 at every λ, at least 5× closer
+/// than the full rule at every λ and stiffness, within 5e-5 of itself across the stiffnesses,
+/// and within 6e-4 at 8 elements; the full rule's error at λ = 20 at least 1.5× larger at 1e7
+/// than at 1e6. A lost Lobatto point, a wrong weight or the full rule in its place fails these.
+#[test]
+fn the_lobatto_rule_frees_a_coarse_cantilever_of_locking() {
+    println!("| EA L²/EI | λ | axial rule | elements | w/L | u/L | err w | err u |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let error = |lambda: f64, n: usize, ea: f64, rule: AxialIntegration| {
+        let (w, u) = elastica(lambda);
+        let (wn, un) = tip_of(lambda, n, BendingLaw::Exact, ea, rule);
+        let (ew, eu) = ((wn - w) / w, (un - u) / u);
+        println!(
+            "| {ea:.0e} | {lambda} | {rule:?} | {n} | {wn:.6} | {un:.6} | {ew:.2e} | {eu:.2e} |"
+        );
+        (ew.abs().max(eu.abs()), wn)
+    };
+    let (mut full_at_20, mut lobatto_w) = (vec![], vec![]);
+    for ea in [1e6, 1e7] {
+        for lambda in [1.0, 3.0, 7.0, 10.0, 15.0, 20.0] {
+            let (full, _) = error(lambda, 4, ea, AxialIntegration::Full);
+            let (lobatto, w) = error(lambda, 4, ea, AxialIntegration::Lobatto);
+            let (fine, _) = error(lambda, 8, ea, AxialIntegration::Lobatto);
+            let bound = if lambda == 1.0 { 1.5e-4 } else { 7e-3 };
+            assert!(
+                lobatto < bound,
+                "λ={lambda} EA={ea:e}: Lobatto at 4 elements {lobatto:e}"
+            );
+            assert!(
+                5.0 * lobatto < full,
+                "λ={lambda} EA={ea:e}: {lobatto:e}, full {full:e}"
+            );
+            assert!(
+                fine < 6e-4,
+                "λ={lambda} EA={ea:e}: Lobatto at 8 elements {fine:e}"
+            );
+            lobatto_w.push(w);
+            if lambda == 20.0 {
+                full_at_20.push(full);
+            }
+        }
+    }
+    let (soft, stiff) = lobatto_w.split_at(lobatto_w.len() / 2);
+    for (a, b) in soft.iter().zip(stiff) {
+        assert!(
+            (a - b).abs() < 5e-5 * a,
+            "Lobatto w/L {a} at 1e6, {b} at 1e7"
+        );
+    }
+    assert!(
+        full_at_20[1] > 1.5 * full_at_20[0],
+        "full rule at λ = 20: {full_at_20:?}"
+    );
 }
 
 #[test]

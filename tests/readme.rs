@@ -21,6 +21,16 @@ const CLAIMS: &[(&str, &str, &str)] = &[
         "assert!(errors[2] < 1e-7, \"{law}: {errors:?}\"); assert!( errors.windows(2).all(|e| e[1] < 0.1 * e[0]),",
     ),
     (
+        "4 elements meet the closed-form elastica within 1.5e-4 at λ = 1 and 7e-3 up to λ = 20, at least 5× closer than the full rule",
+        "tests/elastica.rs",
+        "let bound = if lambda == 1.0 { 1.5e-4 } else { 7e-3 }; assert!( lobatto < bound,",
+    ),
+    (
+        "a free element has only its 5 rigid modes under either rule",
+        "engine/tests/ancf_element.rs",
+        "assert_eq!( zeros, 5,",
+    ),
+    (
         "axial tip load against the Green-strain closed form to 1e-10",
         "tests/statics.rs",
         "(d[0] - exact).abs() < 1e-10 * exact",

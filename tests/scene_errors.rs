@@ -183,6 +183,16 @@ fn meaning_errors_name_path_value_and_range() {
             "thread.model: mass_spring threads have no contact with spheres",
             "use ancf, or no debris",
         ),
+        // An axial rule for springs, which have no quadrature: refused, not ignored.
+        (
+            GOOD.replace(
+                "bending: exact,",
+                "bending: exact, model: mass_spring, axial_integration: lobatto,",
+            )
+            .replace("kind: clamped", "kind: pinned"),
+            "thread.axial_integration: applies to ancf elements",
+            "use full",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();

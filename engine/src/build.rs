@@ -29,6 +29,7 @@ pub fn build_world(validated: &ValidatedScene) -> World {
         damping: scene.thread.damping,
         axial: scene.thread.axial,
         bending: scene.thread.bending,
+        axial_integration: scene.thread.axial_integration,
     };
     let (layouts, net_bullets) = layouts(scene);
     let mut threads = Vec::with_capacity(layouts.len());

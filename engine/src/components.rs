@@ -6,7 +6,7 @@
 //! one thread's gradient at a node. A knot shared by two threads is one position entity with a
 //! gradient entity per thread.
 
-use crate::ancf::{AxialLaw, BendingLaw};
+use crate::ancf::{AxialIntegration, AxialLaw, BendingLaw};
 use crate::math::{Real, Vec3};
 use crate::spring::Spring;
 use hecs::Entity;
@@ -78,6 +78,8 @@ pub struct CableSection {
     pub axial: AxialLaw,
     /// Bending law.
     pub bending: BendingLaw,
+    /// How the axial energy is integrated.
+    pub axial_integration: AxialIntegration,
 }
 
 /// One ANCF cable element: its four slots `[r_i, r'_i, r_j, r'_j]` and reference length.

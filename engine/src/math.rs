@@ -166,7 +166,8 @@ pub fn scaled_identity(s: Real) -> Mat3 {
     Mat3::from_diagonal(Vec3::splat(s))
 }
 
-/// Gauss–Legendre points on `[0, 1]` and their weights (summing to 1).
+/// Quadrature points on `[0, 1]` and their weights (summing to 1): Gauss–Legendre unless
+/// named otherwise.
 #[derive(Debug, Clone, Copy)]
 pub struct Gauss<const N: usize> {
     /// Abscissae in `[0, 1]`.
@@ -174,6 +175,13 @@ pub struct Gauss<const N: usize> {
     /// Weights; they sum to 1.
     pub weights: [Real; N],
 }
+
+/// 3 Gauss–Lobatto points (the ends and the middle, Simpson's weights): exact for polynomials
+/// of degree 3 (the axial rule [`crate::ancf::AxialIntegration::Lobatto`]).
+pub const LOBATTO3: Gauss<3> = Gauss {
+    points: [0.0, 0.5, 1.0],
+    weights: [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0],
+};
 
 /// 4 points: exact for polynomials of degree 7 (the mass matrix, degree 6).
 pub const GAUSS4: Gauss<4> = {
@@ -228,6 +236,10 @@ mod tests {
             if k <= 7 {
                 let i4 = integrate(&GAUSS4, |x| x.powi(k));
                 assert!((i4 - exact).abs() < 1e-15, "4-point, degree {k}");
+            }
+            if k <= 3 {
+                let l3 = integrate(&LOBATTO3, |x| x.powi(k));
+                assert!((l3 - exact).abs() < 1e-15, "3-point Lobatto, degree {k}");
             }
         }
     }

@@ -216,7 +216,8 @@ impl State {
                         s.damping,
                         s.axial,
                         s.bending,
-                    ),
+                    )
+                    .with_axial_integration(s.axial_integration),
                     rho_a: s.rho_a,
                     radius: s.radius,
                 };

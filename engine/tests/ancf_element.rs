@@ -6,7 +6,8 @@
 
 use snare_engine::Vec3;
 use snare_engine::ancf::{
-    AxialLaw, BendingLaw, CableElement, Coords, ElementJacobian, ElementResidual, element_forces,
+    AxialIntegration, AxialLaw, BendingLaw, CableElement, Coords, ElementJacobian, ElementResidual,
+    element_forces,
 };
 
 /// A small deterministic generator (no dependency needed for test data).
@@ -98,6 +99,14 @@ const BENDING_LAWS: [BendingLaw; 4] = [
 ];
 const AXIAL_LAWS: [AxialLaw; 2] = [AxialLaw::Full, AxialLaw::Slack];
 
+/// The element under each axial rule: every kernel test runs on both.
+fn both_rules(el: CableElement) -> [CableElement; 2] {
+    [
+        el.clone(),
+        el.with_axial_integration(AxialIntegration::Lobatto),
+    ]
+}
+
 fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
     CableElement::new(
         0.5,
@@ -120,14 +129,15 @@ fn stiffness_matches_finite_differences_for_every_law() {
                 if bending != BendingLaw::None {
                     laws.push(CableElement::new(0.5, 0.0, 2.0, 0.0, axial, bending));
                 }
-                for el in laws {
+                for el in laws.into_iter().flat_map(both_rules) {
                     let e = deformed(&mut rng, el.length);
                     let k = eval(&el, &e, None).1.stiffness;
                     let err =
                         fd_error(&k, flat(&e), |x| force_flat(&eval(&el, &unflat(x), None).0));
                     assert!(
                         err < 1e-6,
-                        "{bending:?} {axial:?} trial {trial}: rel. error {err:e}"
+                        "{bending:?} {axial:?} {:?} trial {trial}: rel. error {err:e}",
+                        el.axial_integration
                     );
                 }
             }
@@ -158,23 +168,25 @@ fn four_lanes_give_the_bits_of_the_scalar_kernel() {
     for bending in BENDING_LAWS {
         for axial in AXIAL_LAWS {
             for damping in [0.0, 0.05] {
-                let el = CableElement::new(0.5, 40.0, 2.0, damping, axial, bending);
-                let e: Vec<Coords> = (0..4).map(|_| deformed(&mut rng, el.length)).collect();
-                let v: Vec<Coords> = (0..4)
-                    .map(|_| std::array::from_fn(|_| rng.vec() * 3.0))
-                    .collect();
-                for n in 1..=4 {
-                    let mut lanes = vec![ElementResidual::default(); n];
-                    element_forces_lanes(&el, &e[..n], Some(&v[..n]), &mut lanes);
-                    for (i, lane) in lanes.iter().enumerate() {
-                        let mut one = ElementResidual::default();
-                        let mut jac = ElementJacobian::default();
-                        element_forces(&el, &e[i], Some(&v[i]), &mut one, Some(&mut jac));
-                        assert_eq!(
-                            bits(lane),
-                            bits(&one),
-                            "{bending:?} {axial:?} damping {damping}: lane {i} of {n}"
-                        );
+                for el in both_rules(CableElement::new(0.5, 40.0, 2.0, damping, axial, bending)) {
+                    let e: Vec<Coords> = (0..4).map(|_| deformed(&mut rng, el.length)).collect();
+                    let v: Vec<Coords> = (0..4)
+                        .map(|_| std::array::from_fn(|_| rng.vec() * 3.0))
+                        .collect();
+                    for n in 1..=4 {
+                        let mut lanes = vec![ElementResidual::default(); n];
+                        element_forces_lanes(&el, &e[..n], Some(&v[..n]), &mut lanes);
+                        for (i, lane) in lanes.iter().enumerate() {
+                            let mut one = ElementResidual::default();
+                            let mut jac = ElementJacobian::default();
+                            element_forces(&el, &e[i], Some(&v[i]), &mut one, Some(&mut jac));
+                            assert_eq!(
+                                bits(lane),
+                                bits(&one),
+                                "{bending:?} {axial:?} {:?} damping {damping}: lane {i} of {n}",
+                                el.axial_integration
+                            );
+                        }
                     }
                 }
             }
@@ -214,18 +226,26 @@ fn forces_are_gradients_of_the_energy() {
 fn damping_jacobians_match_finite_differences() {
     let mut rng = Lcg(3);
     for axial in AXIAL_LAWS {
-        let el = CableElement::new(0.5, 40.0, 0.0, 0.05, axial, BendingLaw::None);
-        for _ in 0..5 {
-            let e = deformed(&mut rng, el.length);
-            let v: Coords = std::array::from_fn(|_| rng.vec() * 3.0);
-            let jac = eval(&el, &e, Some(&v)).1;
-            let ek = fd_error(&jac.stiffness, flat(&e), |x| {
-                force_flat(&eval(&el, &unflat(x), Some(&v)).0)
-            });
-            let ec = fd_error(&jac.damping, flat(&v), |x| {
-                force_flat(&eval(&el, &e, Some(&unflat(x))).0)
-            });
-            assert!(ek < 1e-6 && ec < 1e-6, "{axial:?}: K {ek:e}, C {ec:e}");
+        for el in both_rules(CableElement::new(
+            0.5,
+            40.0,
+            0.0,
+            0.05,
+            axial,
+            BendingLaw::None,
+        )) {
+            for _ in 0..5 {
+                let e = deformed(&mut rng, el.length);
+                let v: Coords = std::array::from_fn(|_| rng.vec() * 3.0);
+                let jac = eval(&el, &e, Some(&v)).1;
+                let ek = fd_error(&jac.stiffness, flat(&e), |x| {
+                    force_flat(&eval(&el, &unflat(x), Some(&v)).0)
+                });
+                let ec = fd_error(&jac.damping, flat(&v), |x| {
+                    force_flat(&eval(&el, &e, Some(&unflat(x))).0)
+                });
+                assert!(ek < 1e-6 && ec < 1e-6, "{axial:?}: K {ek:e}, C {ec:e}");
+            }
         }
     }
 }
@@ -256,18 +276,19 @@ fn straight(l: f64, stretch: f64, rot: glam::DQuat, shift: Vec3) -> Coords {
 #[test]
 fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
     for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
-        let el = element(bending, AxialLaw::Full, 0.0);
-        let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
-        let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
-        let out = eval(&el, &e, None).0;
-        let fmax = out
-            .residual
-            .iter()
-            .map(|f| f.abs().max_element())
-            .fold(0.0, f64::max);
-        // EA = 1e5 N: a force of 1e-6 N is a strain of 1e-11, far below any real load.
-        assert!(fmax < 1e-6, "{bending:?}: {fmax:e} N");
-        assert!(out.axial_energy.abs() < 1e-20 && out.bending_energy.abs() < 1e-12);
+        for el in both_rules(element(bending, AxialLaw::Full, 0.0)) {
+            let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
+            let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
+            let out = eval(&el, &e, None).0;
+            let fmax = out
+                .residual
+                .iter()
+                .map(|f| f.abs().max_element())
+                .fold(0.0, f64::max);
+            // EA = 1e5 N: a force of 1e-6 N is a strain of 1e-11, far below any real load.
+            assert!(fmax < 1e-6, "{bending:?}: {fmax:e} N");
+            assert!(out.axial_energy.abs() < 1e-20 && out.bending_energy.abs() < 1e-12);
+        }
     }
 }
 
@@ -275,8 +296,10 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
 fn uniform_stretch_energy_matches_closed_form() {
     // r_x = s t everywhere: ε = (s² - 1)/2, U = EA l ε²/2, bending zero.
     for s in [0.9, 1.01, 1.3] {
-        for axial in AXIAL_LAWS {
-            let el = element(BendingLaw::Exact, axial, 0.0);
+        for (axial, el) in AXIAL_LAWS
+            .into_iter()
+            .flat_map(|a| both_rules(element(BendingLaw::Exact, a, 0.0)).map(|el| (a, el)))
+        {
             let rot = glam::DQuat::from_rotation_z(0.4);
             let out = eval(&el, &straight(el.length, s, rot, Vec3::ZERO), None).0;
             let eps: f64 = 0.5 * (s * s - 1.0);
@@ -311,8 +334,12 @@ fn discrete_gradient_closes_the_energy_and_meets_the_tangent() {
     };
     for bending in BENDING_LAWS {
         for axial in AXIAL_LAWS {
-            for trial in 0..5 {
-                let el = element(bending, axial, 0.0);
+            for (trial, el) in (0..10).zip(
+                [element(bending, axial, 0.0)]
+                    .into_iter()
+                    .flat_map(both_rules)
+                    .cycle(),
+            ) {
                 let (e0, e1) = (deformed(&mut rng, el.length), deformed(&mut rng, el.length));
                 let (f, _) = between(&el, &e0, &e1);
                 let energy = |e: &Coords| {
@@ -356,6 +383,86 @@ fn discrete_gradient_closes_the_energy_and_meets_the_tangent() {
                 assert!(
                     err < 1e-3,
                     "{bending:?} {axial:?} {trial}: Newton matrix {err:e}"
+                );
+            }
+        }
+    }
+}
+
+/// The Lobatto rule's axial energy is Simpson's rule of the density over the element's ends and
+/// middle, `l (ψ(0) + 4 ψ(½) + ψ(1))/6`, computed here from the compatible strain there; the
+/// bending energy is untouched by the axial rule.
+#[test]
+fn the_lobatto_rule_is_simpsons_rule_of_the_axial_density() {
+    let mut rng = Lcg(17);
+    for axial in AXIAL_LAWS {
+        let full = element(BendingLaw::Exact, axial, 0.0);
+        let lobatto = full
+            .clone()
+            .with_axial_integration(AxialIntegration::Lobatto);
+        for _ in 0..5 {
+            // Stretched on the whole, so that the slack law has energy to compare.
+            let mut e = deformed(&mut rng, full.length);
+            e[1] *= 1.4;
+            e[3] *= 1.4;
+            let psi = |xi: f64| {
+                let rx = snare_engine::ancf::Shape::at(xi, full.length).gradient(&e);
+                let eps = 0.5 * (rx.dot(rx) - 1.0);
+                let eps = if axial == AxialLaw::Slack {
+                    eps.max(0.0)
+                } else {
+                    eps
+                };
+                0.5 * full.ea * eps * eps
+            };
+            let simpson = full.length * (psi(0.0) + 4.0 * psi(0.5) + psi(1.0)) / 6.0;
+            let (a, b) = (eval(&lobatto, &e, None).0, eval(&full, &e, None).0);
+            assert!(
+                (a.axial_energy - simpson).abs() <= 1e-12 * simpson,
+                "{axial:?}"
+            );
+            assert!((a.bending_energy - b.bending_energy).abs() <= 1e-12 * b.bending_energy);
+            // The rules differ on a deformed element (else this test could not tell them apart).
+            assert!((a.axial_energy - b.axial_energy).abs() > 1e-3 * simpson);
+        }
+    }
+}
+
+/// A free element has exactly the rigid motions as zero-energy modes, under either axial rule:
+/// straight, unstretched, in two orientations, its 12×12 stiffness has 5 zero
+/// eigenvalues (3 translations and the 2 rotations that move it: the turn about its own axis
+/// moves none of its coordinates). Only a stress-free state has them: under tension a rotation
+/// costs the second-order work of the element's unbalanced forces. A rule that left an axial motion without stiffness (two
+/// points: a quadratic strain can vanish at both) would show a sixth. Zero here is below 1e-9
+/// of the largest eigenvalue; the smallest non-zero one is the bending stiffness, ~1e-4 of it
+/// with these parameters.
+#[test]
+fn a_free_element_has_only_the_rigid_modes() {
+    for rule in [AxialIntegration::Full, AxialIntegration::Lobatto] {
+        for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+            let el = CableElement::new(0.5, 1e3, 2e-2, 0.0, AxialLaw::Full, bending)
+                .with_axial_integration(rule);
+            for (x, y, z) in [(0.0, 0.0, 0.0), (0.3, -0.8, 1.2)] {
+                let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, x, y, z);
+                let e = straight(el.length, 1.0, rot, Vec3::new(1.0, 2.0, -1.0));
+                let k = eval(&el, &e, None).1.stiffness;
+                let m = faer::Mat::<f64>::from_fn(12, 12, |i, j| k[i / 3][j / 3].col(j % 3)[i % 3]);
+                let sym = faer::Mat::<f64>::from_fn(12, 12, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
+                let eig = sym.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+                let top = eig.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                let zeros = eig.iter().filter(|x| x.abs() < 1e-9 * top).count();
+                let smallest = eig
+                    .iter()
+                    .map(|x| x.abs())
+                    .filter(|x| *x >= 1e-9 * top)
+                    .fold(f64::INFINITY, f64::min);
+                assert_eq!(
+                    zeros, 5,
+                    "{rule:?} {bending:?} turned ({x}, {y}, {z}): {eig:?}"
+                );
+                assert!(
+                    smallest > 1e-6 * top,
+                    "{rule:?} {bending:?}: smallest {smallest:e} of {top:e}"
                 );
             }
         }

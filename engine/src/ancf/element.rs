@@ -8,8 +8,10 @@
 //! ∂²ψ/∂u²  = ψ_R ∇²R + ψ_N ∇²N + ψ_Q ∇²Q + Σ_kl ψ_kl ∇I_k ∇I_lᵀ
 //! ```
 //!
-//! and `∂r_x/∂e_k = S_k,x I₃`, `∂r_xx/∂e_k = S_k,xx I₃`. Quadrature: 5-point Gauss, exact for the
-//! axial energy (degree 8) and for the linear bending matrix.
+//! and `∂r_x/∂e_k = S_k,x I₃`, `∂r_xx/∂e_k = S_k,xx I₃`. Quadrature: 5-point Gauss for the
+//! bending energy and the linear bending matrix; for the axial energy 5-point Gauss as well,
+//! exact for `ε²` (degree 8), or the 3-point Lobatto rule ([`AxialIntegration`]), which frees a
+//! coarse element of membrane locking (docs/theory.md §1).
 //!
 //! Kelvin–Voigt damping (`σ = E (ε + α ε̇)`, not in the paper): the viscous force density
 //! `EA α ε̇ r_x` with `ε̇ = r_x · ṙ_x`, its position Jacobian `EA α (ε̇ I + r_x ṙ_xᵀ)` and its
@@ -20,7 +22,48 @@
 //! order for what both compute; the strain laws ([`super::strain`]) are written once for both.
 
 use super::{AxialLaw, BendingLaw, Coords, Shape};
-use crate::math::{GAUSS5, Lanes, Mat3, Real, Vec3, outer, scaled_identity};
+use crate::math::{GAUSS5, Gauss, LOBATTO3, Lanes, Mat3, Real, Vec3, outer, scaled_identity};
+use serde::{Deserialize, Serialize};
+
+/// How the axial energy `∫ EA/2 ε² dx` of an element is integrated (docs/theory.md §1).
+///
+/// With the compatible strain a bent element must stretch: `ε = (r_x·r_x − 1)/2` is quartic in
+/// `ξ`, and an element bent into an arc can make it vanish at only some points, so the axial
+/// energy resists bending (membrane locking: a coarse thread is too stiff). A 3-point rule asks
+/// `ε = 0` at three points only, which the element can meet while it bends; and since the
+/// strain of an axial motion is quadratic in `ξ`, it cannot vanish at three points unless it
+/// vanishes everywhere, so no motion but the rigid ones is left without stiffness
+/// (`engine/tests/ancf_element.rs` checks the eigenvalues of a free element). The points must
+/// include the element's ends: there the strain depends only on the node's gradient, which the
+/// neighbouring element shares, so `n` elements ask `2n + 1` conditions of the thread, not
+/// `3n`, and leave it the freedom to bend. Three Gauss points, none shared, lock almost as
+/// much as the full rule (docs/elastica.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxialIntegration {
+    /// 5-point Gauss, exact for the compatible strain.
+    #[default]
+    Full,
+    /// 3-point Gauss–Lobatto (the ends and the middle, Simpson's rule): free of membrane
+    /// locking. The reduced rule of Exudyn's cable.
+    Lobatto,
+}
+
+/// One quadrature point of an element and what is integrated there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Point {
+    /// The shape functions there.
+    shape: Shape,
+    /// Its weight times the element's length.
+    scale: Real,
+    /// Whether the axial energy (and the Kelvin–Voigt force) is sampled there.
+    axial: bool,
+    /// Whether the nonlinear bending energy is sampled there.
+    bending: bool,
+}
+
+/// The most points an element integrates over: 5 bending and 3 Lobatto axial ones.
+const MAX_POINTS: usize = 8;
 
 /// The parameters of one element, with what can be precomputed from them.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,16 +80,22 @@ pub struct CableElement {
     pub axial: AxialLaw,
     /// Bending law.
     pub bending: BendingLaw,
+    /// How the axial energy is integrated.
+    pub axial_integration: AxialIntegration,
     /// The scalar factor `k` of the linear bending stiffness `K_b = k ⊗ I₃`,
     /// `k_km = EI l ∫ S_k,xx S_m,xx dξ`; zero unless `bending` is `Linear`.
     linear_bending: [[Real; 4]; 4],
-    /// The shape functions at the 5 Gauss points (they depend only on `l`: evaluated once, not
-    /// at every force evaluation, whose divisions by `l` and `l²` they were half the cost of).
-    gauss: [Shape; 5],
+    /// The quadrature points, `points[..n_points]` (their shape functions depend only on `l`:
+    /// evaluated once, not at every force evaluation, whose divisions by `l` and `l²` they were
+    /// half the cost of). With the full axial rule the axial and bending energies share the 5
+    /// Gauss points; with the Lobatto rule the bending has its 5 and the axial its 3.
+    points: [Point; MAX_POINTS],
+    n_points: usize,
 }
 
 impl CableElement {
-    /// An element, precomputing the constant linear bending stiffness if that law is chosen.
+    /// An element with the full axial integration, precomputing the constant linear bending
+    /// stiffness if that law is chosen.
     pub fn new(
         length: Real,
         ea: Real,
@@ -66,16 +115,63 @@ impl CableElement {
                 }
             }
         }
-        CableElement {
+        let mut el = CableElement {
             length,
             ea,
             ei,
             damping,
             axial,
             bending,
+            axial_integration: AxialIntegration::Full,
             linear_bending,
-            gauss: GAUSS5.points.map(|xi| Shape::at(xi, length)),
+            points: [Point {
+                shape: Shape::at(0.0, length),
+                scale: 0.0,
+                axial: false,
+                bending: false,
+            }; MAX_POINTS],
+            n_points: 0,
+        };
+        el.place_points();
+        el
+    }
+
+    /// The same element with the axial energy integrated by `rule`.
+    pub fn with_axial_integration(mut self, rule: AxialIntegration) -> Self {
+        self.axial_integration = rule;
+        self.place_points();
+        self
+    }
+
+    /// Lay out the quadrature points: the 5 Gauss points carry the nonlinear bending energy and,
+    /// under the full rule, the axial energy; the Lobatto rule adds its own 3 axial points. Points
+    /// with nothing to integrate (bending ones under the linear or no bending law) are left out.
+    fn place_points(&mut self) {
+        let bending = matches!(self.bending, BendingLaw::Paper | BendingLaw::Exact);
+        let rule = |g: Gauss<5>| g.points.into_iter().zip(g.weights);
+        let mut layout: Vec<(Real, Real, bool, bool)> = Vec::with_capacity(MAX_POINTS);
+        if self.axial_integration == AxialIntegration::Full {
+            layout.extend(rule(GAUSS5).map(|(xi, w)| (xi, w, true, bending)));
+        } else {
+            if bending {
+                layout.extend(rule(GAUSS5).map(|(xi, w)| (xi, w, false, true)));
+            }
+            let axial = LOBATTO3.points.into_iter().zip(LOBATTO3.weights);
+            layout.extend(axial.map(|(xi, w)| (xi, w, true, false)));
         }
+        for (point, &(xi, w, axial, bending)) in self.points.iter_mut().zip(&layout) {
+            *point = Point {
+                shape: Shape::at(xi, self.length),
+                scale: w * self.length,
+                axial,
+                bending,
+            };
+        }
+        self.n_points = layout.len();
+    }
+
+    fn points(&self) -> &[Point] {
+        &self.points[..self.n_points]
     }
 }
 
@@ -85,11 +181,46 @@ impl CableElement {
     /// slack.
     pub fn tension(&self, rx: Vec3) -> Real {
         let r = rx.dot(rx);
-        let eps = 0.5 * (r - 1.0);
+        self.tension_of_strain(0.5 * (r - 1.0), r)
+    }
+
+    /// `EA ε |r_x|` with `R = |r_x|²`, 0 where a slack thread is slack.
+    fn tension_of_strain(&self, eps: Real, r: Real) -> Real {
         if self.axial == AxialLaw::Slack && eps <= 0.0 {
             0.0
         } else {
             self.ea * eps * r.sqrt()
+        }
+    }
+
+    /// The element's axial strain at `xi ∈ [0, 1]` of coordinates `e`, as its axial rule
+    /// defines it: the compatible strain `(r_x·r_x − 1)/2` under the full rule; under the Lobatto
+    /// rule, which sees the strain only at its three points (the cubic stretches between them
+    /// at no cost), linear between the values there.
+    pub fn strain_at(&self, e: &Coords, xi: Real) -> Real {
+        let strain = |xi: Real| {
+            let rx = Shape::at(xi, self.length).gradient(e);
+            0.5 * (rx.dot(rx) - 1.0)
+        };
+        match self.axial_integration {
+            AxialIntegration::Full => strain(xi),
+            AxialIntegration::Lobatto => {
+                let (a, b) = if xi <= 0.5 { (0.0, 0.5) } else { (0.5, 1.0) };
+                let w = (xi - a) / (b - a);
+                strain(a) + w * (strain(b) - strain(a))
+            }
+        }
+    }
+
+    /// The axial force `EA ε |r_x|` at `xi` with the strain of [`Self::strain_at`] (so the
+    /// pointwise [`Self::tension`] under the full rule).
+    pub fn tension_at(&self, e: &Coords, xi: Real) -> Real {
+        match self.axial_integration {
+            AxialIntegration::Full => self.tension(Shape::at(xi, self.length).gradient(e)),
+            AxialIntegration::Lobatto => {
+                let eps = self.strain_at(e, xi);
+                self.tension_of_strain(eps, 2.0 * eps + 1.0)
+            }
         }
     }
 }
@@ -204,32 +335,38 @@ pub fn element_forces_lanes(
     // The axial and viscous parts of each Gauss point's `g1`, summed into their own forces
     // after the loop: accumulated inside it they took registers the force needed (the
     // element stage of the capture 1.8× longer).
-    let (mut axial_g1, mut viscous_g1) = ([[z; 3]; 5], [[z; 3]; 5]);
-    let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
-    for (p, (sh, &w)) in el.gauss.iter().zip(&GAUSS5.weights).enumerate() {
+    let (mut axial_g1, mut viscous_g1) = ([[z; 3]; MAX_POINTS], [[z; 3]; MAX_POINTS]);
+    for (p, pt) in el.points().iter().enumerate() {
+        let (sh, scale) = (&pt.shape, pt.scale);
         let rx = combine(&x, &sh.dx);
         let r = dot(&rx, &rx);
         let eps = (r - 1.0) * 0.5;
-        let scale = w * el.length;
-        let axial = el.axial.density(el.ea, r);
-        axial_energy += axial.psi * scale;
-        let s2 = eps * eps * r;
-        stretch = (eps.simd_gt(z) & s2.simd_gt(stretch)).select(s2, stretch);
-        let mut d = axial.d;
-        axial_g1[p] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0));
+        let mut d = [z; 3];
+        if pt.axial {
+            let axial = el.axial.density(el.ea, r);
+            axial_energy += axial.psi * scale;
+            let s2 = eps * eps * r;
+            stretch = (eps.simd_gt(z) & s2.simd_gt(stretch)).select(s2, stretch);
+            d = axial.d;
+            axial_g1[p] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0));
+        }
         let mut rxx = [z; 3];
-        if nonlinear_bending {
+        if pt.bending {
             rxx = combine(&x, &sh.dxx);
             let b = el
                 .bending
                 .density(el.ei, r, dot(&rx, &rxx), dot(&rxx, &rxx));
             bending_energy += b.psi * scale;
-            d = std::array::from_fn(|i| d[i] + b.d[i]);
+            d = if pt.axial {
+                std::array::from_fn(|i| d[i] + b.d[i])
+            } else {
+                b.d
+            };
         }
         let g1: [Lanes; 3] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0) + rxx[c] * d[1]);
         let g2: [Lanes; 3] = std::array::from_fn(|c| rx[c] * d[1] + rxx[c] * (d[2] * 2.0));
         add_gradient_lanes(&mut force, sh, scale, &g1, &g2);
-        if let Some(v) = &v {
+        if let (true, Some(v)) = (pt.axial, &v) {
             let c = el.ea * el.damping;
             let rate = dot(&rx, &combine(v, &sh.dx));
             // Kelvin–Voigt acts where the thread is taut (everywhere under the full law).
@@ -245,10 +382,10 @@ pub fn element_forces_lanes(
     }
     let parts = if v.is_some() { 3 } else { 2 };
     let (mut axial_force, mut viscous) = ([[z; 3]; 4], [[z; 3]; 4]);
-    for (p, (sh, &w)) in el.gauss.iter().zip(&GAUSS5.weights).enumerate() {
-        add_gradient_lanes(&mut axial_force, sh, w * el.length, &axial_g1[p], &[z; 3]);
+    for (p, pt) in el.points().iter().enumerate().filter(|(_, pt)| pt.axial) {
+        add_gradient_lanes(&mut axial_force, &pt.shape, pt.scale, &axial_g1[p], &[z; 3]);
         if v.is_some() {
-            add_gradient_lanes(&mut viscous, sh, w * el.length, &viscous_g1[p], &[z; 3]);
+            add_gradient_lanes(&mut viscous, &pt.shape, pt.scale, &viscous_g1[p], &[z; 3]);
         }
     }
     for f in [&mut force, &mut axial_force, &mut viscous]
@@ -359,32 +496,32 @@ fn with_jacobian(
 ) {
     *out = ElementResidual::default();
     *jac = ElementJacobian::default();
-    let l = el.length;
-    let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
     let mut stretch: Real = 0.0;
-    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
+    for pt in el.points() {
+        let (sh, scale) = (&pt.shape, pt.scale);
         let rx = sh.gradient(e);
         let r = rx.dot(rx);
         let eps = 0.5 * (r - 1.0);
-        let taut = el.axial == AxialLaw::Full || eps > 0.0;
-        let scale = w * l;
-        let axial = el.axial.density(el.ea, r);
-        out.axial_energy += scale * axial.psi;
-        // The largest tension `EA ε √R` is where `ε² R` is largest among the stretched points
-        // (one square root an element, after the loop, instead of one a point).
-        if eps > 0.0 && eps * eps * r > stretch {
-            stretch = eps * eps * r;
+        let mut dens = Density::default();
+        if pt.axial {
+            let axial = el.axial.density(el.ea, r);
+            out.axial_energy += scale * axial.psi;
+            // The largest tension `EA ε √R` is where `ε² R` is largest among the stretched
+            // points (one square root an element, after the loop, instead of one a point).
+            if eps > 0.0 && eps * eps * r > stretch {
+                stretch = eps * eps * r;
+            }
+            dens = axial;
+            add_gradient(
+                &mut out.axial,
+                sh,
+                scale,
+                rx * (2.0 * axial.d[0]),
+                Vec3::ZERO,
+            );
         }
-        let mut dens = axial;
-        add_gradient(
-            &mut out.axial,
-            sh,
-            scale,
-            rx * (2.0 * axial.d[0]),
-            Vec3::ZERO,
-        );
         let mut rxx = Vec3::ZERO;
-        if nonlinear_bending {
+        if pt.bending {
             rxx = sh.curvature_vector(e);
             let b = el.bending.density(el.ei, r, rx.dot(rxx), rxx.dot(rxx));
             out.bending_energy += scale * b.psi;
@@ -393,40 +530,10 @@ fn with_jacobian(
         let g1 = rx * (2.0 * dens.d[0]) + rxx * dens.d[1];
         let g2 = rx * dens.d[1] + rxx * (2.0 * dens.d[2]);
         add_gradient(&mut out.residual, sh, scale, g1, g2);
-        let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
-        let mut h11 = scaled_identity(2.0 * dens.d[0]);
-        let mut h12 = scaled_identity(dens.d[1]);
-        let mut h22 = scaled_identity(2.0 * dens.d[2]);
-        for (a, ga) in grads.iter().enumerate() {
-            for (b, gb) in grads.iter().enumerate() {
-                let c = dens.dd[a][b];
-                if c != 0.0 {
-                    h11 += outer(ga.0, gb.0) * c;
-                    h12 += outer(ga.0, gb.1) * c;
-                    h22 += outer(ga.1, gb.1) * c;
-                }
-            }
-        }
-        add_hessian(
-            &mut jac.stiffness,
-            sh,
-            scale,
-            h11,
-            h12,
-            h12.transpose(),
-            h22,
-        );
-        if let (true, Some(v)) = (el.damping > 0.0 && taut, edot) {
-            let vx = sh.gradient(v);
-            let c = el.ea * el.damping;
-            let rate = rx.dot(vx);
-            out.dissipation += scale * c * rate * rate;
-            add_gradient(&mut out.residual, sh, scale, rx * (c * rate), Vec3::ZERO);
-            add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
-            let z = Mat3::ZERO;
-            let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-            add_hessian(&mut jac.stiffness, sh, scale, hk, z, z, z);
-            add_hessian(&mut jac.damping, sh, scale, outer(rx, rx) * c, z, z, z);
+        add_density_hessian(&mut jac.stiffness, sh, scale, rx, rxx, &dens.d, &dens.dd);
+        let taut = el.axial == AxialLaw::Full || eps > 0.0;
+        if let (true, Some(v)) = (pt.axial && el.damping > 0.0 && taut, edot) {
+            add_viscous(el, out, Some(jac), sh, (scale, scale), rx, sh.gradient(v));
         }
     }
     for f in [&mut out.residual, &mut out.axial, &mut out.viscous] {
@@ -464,30 +571,31 @@ pub fn element_discrete_gradient(
     if let Some(j) = jac.as_deref_mut() {
         *j = ElementJacobian::default();
     }
-    let l = el.length;
     let em: Coords = std::array::from_fn(|k| (e0[k] + e1[k]) * 0.5);
-    let nonlinear_bending = matches!(el.bending, BendingLaw::Paper | BendingLaw::Exact);
     let mut stretch: Real = 0.0;
-    for (sh, &w) in el.gauss.iter().zip(&GAUSS5.weights) {
-        let scale = w * l;
+    for pt in el.points() {
+        let (sh, scale) = (&pt.shape, pt.scale);
         let (rx0, rx1, rx) = (sh.gradient(e0), sh.gradient(e1), sh.gradient(&em));
         let (r0, r1) = (rx0.dot(rx0), rx1.dot(rx1));
-        let eps1 = 0.5 * (r1 - 1.0);
-        out.axial_energy += scale * el.axial.density(el.ea, r1).psi;
-        if eps1 > 0.0 && eps1 * eps1 * r1 > stretch {
-            stretch = eps1 * eps1 * r1;
+        let (mut d, mut h) = ([0.0; 3], [[0.0; 3]; 3]);
+        if pt.axial {
+            let eps1 = 0.5 * (r1 - 1.0);
+            out.axial_energy += scale * el.axial.density(el.ea, r1).psi;
+            if eps1 > 0.0 && eps1 * eps1 * r1 > stretch {
+                stretch = eps1 * eps1 * r1;
+            }
+            let axial = el.axial.discrete_gradient(el.ea, r0, r1);
+            add_gradient(
+                &mut out.axial,
+                sh,
+                scale,
+                rx * (2.0 * axial.d[0]),
+                Vec3::ZERO,
+            );
+            (d, h) = (axial.d, axial.h);
         }
-        let axial = el.axial.discrete_gradient(el.ea, r0, r1);
-        add_gradient(
-            &mut out.axial,
-            sh,
-            scale,
-            rx * (2.0 * axial.d[0]),
-            Vec3::ZERO,
-        );
-        let (mut d, mut h) = (axial.d, axial.h);
         let mut rxx = Vec3::ZERO;
-        if nonlinear_bending {
+        if pt.bending {
             let (rxx0, rxx1) = (sh.curvature_vector(e0), sh.curvature_vector(e1));
             rxx = sh.curvature_vector(&em);
             let a = [r0, rx0.dot(rxx0), rxx0.dot(rxx0)];
@@ -506,36 +614,19 @@ pub fn element_discrete_gradient(
         add_gradient(&mut out.residual, sh, scale, g1, g2);
         let half = 0.5 * scale;
         if let Some(j) = jac.as_deref_mut() {
-            let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
-            let mut h11 = scaled_identity(2.0 * d[0]);
-            let mut h12 = scaled_identity(d[1]);
-            let mut h22 = scaled_identity(2.0 * d[2]);
-            for (a, ga) in grads.iter().enumerate() {
-                for (b, gb) in grads.iter().enumerate() {
-                    let c = h[a][b];
-                    if c != 0.0 {
-                        h11 += outer(ga.0, gb.0) * c;
-                        h12 += outer(ga.0, gb.1) * c;
-                        h22 += outer(ga.1, gb.1) * c;
-                    }
-                }
-            }
-            add_hessian(&mut j.stiffness, sh, half, h11, h12, h12.transpose(), h22);
+            add_density_hessian(&mut j.stiffness, sh, half, rx, rxx, &d, &h);
         }
         let taut = el.axial == AxialLaw::Full || rx.dot(rx) > 1.0;
-        if let (true, Some(v)) = (el.damping > 0.0 && taut, edot) {
-            let vx = sh.gradient(v);
-            let c = el.ea * el.damping;
-            let rate = rx.dot(vx);
-            out.dissipation += scale * c * rate * rate;
-            add_gradient(&mut out.residual, sh, scale, rx * (c * rate), Vec3::ZERO);
-            add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
-            if let Some(j) = jac.as_deref_mut() {
-                let z = Mat3::ZERO;
-                let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
-                add_hessian(&mut j.stiffness, sh, half, hk, z, z, z);
-                add_hessian(&mut j.damping, sh, scale, outer(rx, rx) * c, z, z, z);
-            }
+        if let (true, Some(v)) = (pt.axial && el.damping > 0.0 && taut, edot) {
+            add_viscous(
+                el,
+                out,
+                jac.as_deref_mut(),
+                sh,
+                (scale, half),
+                rx,
+                sh.gradient(v),
+            );
         }
     }
     for f in [&mut out.residual, &mut out.axial, &mut out.viscous] {
@@ -558,6 +649,60 @@ pub fn element_discrete_gradient(
                 }
             }
         }
+    }
+}
+
+/// The Hessian of one point's density in `e`, `scale ∂²ψ/∂e²` with the derivatives `d` and
+/// the Hessian `h` of `ψ` in `(R, N, Q)` (the module docs' chain rule), added to `k`.
+fn add_density_hessian(
+    k: &mut [[Mat3; 4]; 4],
+    sh: &Shape,
+    scale: Real,
+    rx: Vec3,
+    rxx: Vec3,
+    d: &[Real; 3],
+    h: &[[Real; 3]; 3],
+) {
+    let grads = [(rx * 2.0, Vec3::ZERO), (rxx, rx), (Vec3::ZERO, rxx * 2.0)];
+    let mut h11 = scaled_identity(2.0 * d[0]);
+    let mut h12 = scaled_identity(d[1]);
+    let mut h22 = scaled_identity(2.0 * d[2]);
+    for (a, ga) in grads.iter().enumerate() {
+        for (b, gb) in grads.iter().enumerate() {
+            let c = h[a][b];
+            if c != 0.0 {
+                h11 += outer(ga.0, gb.0) * c;
+                h12 += outer(ga.0, gb.1) * c;
+                h22 += outer(ga.1, gb.1) * c;
+            }
+        }
+    }
+    add_hessian(k, sh, scale, h11, h12, h12.transpose(), h22);
+}
+
+/// The Kelvin–Voigt force `EA α ε̇ r_x` at one point of a taut thread, `ε̇ = r_x·v_x`, with its
+/// dissipation, weighted by `scale`; and, if `jac` is given, its position Jacobian
+/// `EA α (ε̇ I + r_x v_xᵀ)` weighted by `stiffness_scale` and its velocity Jacobian
+/// `EA α r_x r_xᵀ` by `scale`.
+fn add_viscous(
+    el: &CableElement,
+    out: &mut ElementResidual,
+    jac: Option<&mut ElementJacobian>,
+    sh: &Shape,
+    (scale, stiffness_scale): (Real, Real),
+    rx: Vec3,
+    vx: Vec3,
+) {
+    let c = el.ea * el.damping;
+    let rate = rx.dot(vx);
+    out.dissipation += scale * c * rate * rate;
+    add_gradient(&mut out.residual, sh, scale, rx * (c * rate), Vec3::ZERO);
+    add_gradient(&mut out.viscous, sh, scale, rx * (c * rate), Vec3::ZERO);
+    if let Some(j) = jac {
+        let z = Mat3::ZERO;
+        let hk = (scaled_identity(rate) + outer(rx, vx)) * c;
+        add_hessian(&mut j.stiffness, sh, stiffness_scale, hk, z, z, z);
+        add_hessian(&mut j.damping, sh, scale, outer(rx, rx) * c, z, z, z);
     }
 }
 

@@ -22,8 +22,8 @@ pub mod shape;
 pub mod strain;
 
 pub use element::{
-    CableElement, ElementJacobian, ElementResidual, LANES, element_discrete_gradient,
-    element_forces, element_forces_lanes,
+    AxialIntegration, CableElement, ElementJacobian, ElementResidual, LANES,
+    element_discrete_gradient, element_forces, element_forces_lanes,
 };
 pub use mass::element_mass;
 pub use shape::Shape;

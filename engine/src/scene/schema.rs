@@ -1,7 +1,7 @@
 //! The scene schema. Every struct denies unknown fields; every field documents its unit and
 //! default; [`super::validate()`] enforces the allowed ranges written here.
 
-use crate::ancf::{AxialLaw, BendingLaw};
+use crate::ancf::{AxialIntegration, AxialLaw, BendingLaw};
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
@@ -110,6 +110,10 @@ pub struct ThreadModel {
     /// Bending law. Default: `exact`.
     #[serde(default)]
     pub bending: BendingLaw,
+    /// How an element integrates its axial energy: `full` (5-point Gauss, exact) or `lobatto`
+    /// (3 points, free of membrane locking on coarse threads). Default: `full`.
+    #[serde(default)]
+    pub axial_integration: AxialIntegration,
     /// Kelvin–Voigt time constant `α` in `σ = E (ε + α ε̇)` (s), `[0, 1]`. Default: 0.
     #[serde(default)]
     pub damping: Real,
@@ -128,6 +132,7 @@ impl Default for ThreadModel {
             },
             axial: AxialLaw::default(),
             bending: BendingLaw::default(),
+            axial_integration: AxialIntegration::default(),
             damping: 0.0,
             model: ThreadKind::default(),
         }

@@ -3,7 +3,7 @@
 //! for every real thread and debris cloud, narrow enough to reject typos and NaN/inf.
 
 use super::schema::*;
-use crate::ancf::AxialLaw;
+use crate::ancf::{AxialIntegration, AxialLaw};
 use crate::debris::ParticleInit;
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
@@ -556,6 +556,12 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Placed>) {
     for (i, b) in scene.bullets.iter().enumerate() {
         node_ref(&mut c, &format!("bullets[{i}].at"), &b.at);
         c.real(&format!("bullets[{i}].mass"), b.mass, 0.0, 1e6, true);
+    }
+    if t.model == ThreadKind::MassSpring && t.axial_integration != AxialIntegration::Full {
+        c.fail(
+            "thread.axial_integration",
+            "applies to ancf elements; a mass_spring thread's springs have no quadrature: use full",
+        );
     }
     // Only ANCF elements are searched against spheres: a mass–spring net would pass through the
     // cloud untouched, a silent wrong answer.
