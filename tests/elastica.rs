@@ -233,8 +233,9 @@ fn tip_bullet_under_uniform_gravity_equals_the_dead_load() {
 /// (length L = 2 m, EI = 1) is laid on the circle of radius R = 0.7 m with the stretch
 /// `g(x) = |r_x| = a + 2bx` growing from 1 to 1.1 along it: `r(x) = R (sin φ, 1 − cos φ, 0)`,
 /// `φ = (a x + b x²)/R`, so `r_xx = 2b t + (g²/R) n`. The laws' curvatures are then
-/// `κ² = 4b² + g⁴/R²` (linear), `g⁴/R²` (paper: the part normal to the tangent) and
-/// `κ = 1/R` (exact), and `U_b = (EI/2) ∫ κ² dx`. Nodes and gradients are set on the curve; the
+/// `κ² = 4b² + g⁴/R²` (linear), `g⁴/R²` (paper: the part normal to the tangent),
+/// `κ = 1/R` (exact) and `κ = g/R` (material: the turn per reference length), and
+/// `U_b = (EI/2) ∫ κ² dx`. Nodes and gradients are set on the curve; the
 /// Hermite interpolation's energy error falls as the fourth power of the element length
 /// (measured 1.8e-6, 1.1e-7, 6.9e-9 for linear at 16, 32, 64 elements; at least 10× a
 /// halving is asserted) to below 1e-7 at 64 elements, where linear and paper differ by 1e-3
@@ -250,11 +251,14 @@ fn each_bending_law_meets_its_closed_form_on_a_stretched_arc() {
     let gradient = |x: f64| Vec3::new(phi(x).cos(), phi(x).sin(), 0.0) * g(x);
     // ∫ g⁴ dx = [g⁵/(10 b)] from 0 to L.
     let g4 = (g(length).powi(5) - g(0.0).powi(5)) / (10.0 * b);
+    // ∫ g² dx = [g³/(6 b)] from 0 to L.
+    let g2 = (g(length).powi(3) - g(0.0).powi(3)) / (6.0 * b);
     let r2 = radius * radius;
     for (law, exact) in [
         ("linear", 0.5 * (4.0 * b * b * length + g4 / r2)),
         ("paper", 0.5 * g4 / r2),
         ("exact", 0.5 * length / r2),
+        ("material", 0.5 * g2 / r2),
     ] {
         let mut errors = vec![];
         for n in [16, 32, 64] {

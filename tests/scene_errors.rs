@@ -193,6 +193,15 @@ fn meaning_errors_name_path_value_and_range() {
             "thread.axial_integration: applies to ancf elements",
             "use full",
         ),
+        (
+            GOOD.replace(
+                "bending: exact,",
+                "bending: exact, model: mass_spring, axial_strain: engineering,",
+            )
+            .replace("kind: clamped", "kind: pinned"),
+            "thread.axial_strain: applies to ancf elements",
+            "use green",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();

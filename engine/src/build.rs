@@ -30,6 +30,7 @@ pub fn build_world(validated: &ValidatedScene) -> World {
         axial: scene.thread.axial,
         bending: scene.thread.bending,
         axial_integration: scene.thread.axial_integration,
+        axial_strain: scene.thread.axial_strain,
     };
     let (layouts, net_bullets) = layouts(scene);
     let mut threads = Vec::with_capacity(layouts.len());

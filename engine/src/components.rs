@@ -6,7 +6,7 @@
 //! one thread's gradient at a node. A knot shared by two threads is one position entity with a
 //! gradient entity per thread.
 
-use crate::ancf::{AxialIntegration, AxialLaw, BendingLaw};
+use crate::ancf::{AxialIntegration, AxialLaw, AxialStrain, BendingLaw};
 use crate::math::{Real, Vec3};
 use crate::spring::Spring;
 use hecs::Entity;
@@ -80,6 +80,8 @@ pub struct CableSection {
     pub bending: BendingLaw,
     /// How the axial energy is integrated.
     pub axial_integration: AxialIntegration,
+    /// The axial strain measure.
+    pub axial_strain: AxialStrain,
 }
 
 /// One ANCF cable element: its four slots `[r_i, r'_i, r_j, r'_j]` and reference length.

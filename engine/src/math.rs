@@ -30,6 +30,8 @@ pub trait Number:
     fn splat(x: Real) -> Self;
     /// `v` where `x ≥ 0` (or NaN), 0 where `x < 0`, lane by lane.
     fn unless_negative(x: Self, v: Self) -> Self;
+    /// The square root, lane by lane.
+    fn sqrt(self) -> Self;
 }
 
 impl Number for Real {
@@ -41,6 +43,10 @@ impl Number for Real {
     fn unless_negative(x: Self, v: Self) -> Self {
         if x < 0.0 { 0.0 } else { v }
     }
+    #[inline]
+    fn sqrt(self) -> Self {
+        Real::sqrt(self)
+    }
 }
 
 impl Number for Lanes {
@@ -51,6 +57,10 @@ impl Number for Lanes {
     #[inline]
     fn unless_negative(x: Self, v: Self) -> Self {
         x.simd_lt(Lanes::ZERO).select(Lanes::ZERO, v)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        Lanes::sqrt(self)
     }
 }
 

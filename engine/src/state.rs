@@ -217,7 +217,8 @@ impl State {
                         s.axial,
                         s.bending,
                     )
-                    .with_axial_integration(s.axial_integration),
+                    .with_axial_integration(s.axial_integration)
+                    .with_axial_strain(s.axial_strain),
                     rho_a: s.rho_a,
                     radius: s.radius,
                 };

@@ -6,8 +6,8 @@
 
 use snare_engine::Vec3;
 use snare_engine::ancf::{
-    AxialIntegration, AxialLaw, BendingLaw, CableElement, Coords, ElementJacobian, ElementResidual,
-    element_forces,
+    AxialIntegration, AxialLaw, AxialStrain, BendingLaw, CableElement, Coords, ElementJacobian,
+    ElementResidual, element_forces,
 };
 
 /// A small deterministic generator (no dependency needed for test data).
@@ -91,20 +91,29 @@ fn fd_error(
     worst / scale.max(1e-300)
 }
 
-const BENDING_LAWS: [BendingLaw; 4] = [
+const BENDING_LAWS: [BendingLaw; 5] = [
     BendingLaw::None,
     BendingLaw::Linear,
     BendingLaw::Paper,
     BendingLaw::Exact,
+    BendingLaw::Material,
 ];
 const AXIAL_LAWS: [AxialLaw; 2] = [AxialLaw::Full, AxialLaw::Slack];
 
-/// The element under each axial rule: every kernel test runs on both.
+/// The element under each axial rule.
 fn both_rules(el: CableElement) -> [CableElement; 2] {
     [
         el.clone(),
         el.with_axial_integration(AxialIntegration::Lobatto),
     ]
+}
+
+/// The element under each axial rule and each axial strain: every kernel test runs on all.
+fn variants(el: CableElement) -> Vec<CableElement> {
+    both_rules(el)
+        .into_iter()
+        .flat_map(|el| [el.clone(), el.with_axial_strain(AxialStrain::Engineering)])
+        .collect()
 }
 
 fn element(bending: BendingLaw, axial: AxialLaw, damping: f64) -> CableElement {
@@ -129,7 +138,7 @@ fn stiffness_matches_finite_differences_for_every_law() {
                 if bending != BendingLaw::None {
                     laws.push(CableElement::new(0.5, 0.0, 2.0, 0.0, axial, bending));
                 }
-                for el in laws.into_iter().flat_map(both_rules) {
+                for el in laws.into_iter().flat_map(variants) {
                     let e = deformed(&mut rng, el.length);
                     let k = eval(&el, &e, None).1.stiffness;
                     let err =
@@ -168,7 +177,7 @@ fn four_lanes_give_the_bits_of_the_scalar_kernel() {
     for bending in BENDING_LAWS {
         for axial in AXIAL_LAWS {
             for damping in [0.0, 0.05] {
-                for el in both_rules(CableElement::new(0.5, 40.0, 2.0, damping, axial, bending)) {
+                for el in variants(CableElement::new(0.5, 40.0, 2.0, damping, axial, bending)) {
                     let e: Vec<Coords> = (0..4).map(|_| deformed(&mut rng, el.length)).collect();
                     let v: Vec<Coords> = (0..4)
                         .map(|_| std::array::from_fn(|_| rng.vec() * 3.0))
@@ -197,7 +206,12 @@ fn four_lanes_give_the_bits_of_the_scalar_kernel() {
 #[test]
 fn forces_are_gradients_of_the_energy() {
     let mut rng = Lcg(11);
-    for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+    for bending in [
+        BendingLaw::Linear,
+        BendingLaw::Paper,
+        BendingLaw::Exact,
+        BendingLaw::Material,
+    ] {
         let el = CableElement::new(0.7, 30.0, 2.0, 0.0, AxialLaw::Full, bending);
         let e = deformed(&mut rng, el.length);
         let f = force_flat(&eval(&el, &e, None).0);
@@ -226,7 +240,7 @@ fn forces_are_gradients_of_the_energy() {
 fn damping_jacobians_match_finite_differences() {
     let mut rng = Lcg(3);
     for axial in AXIAL_LAWS {
-        for el in both_rules(CableElement::new(
+        for el in variants(CableElement::new(
             0.5,
             40.0,
             0.0,
@@ -275,8 +289,13 @@ fn straight(l: f64, stretch: f64, rot: glam::DQuat, shift: Vec3) -> Coords {
 
 #[test]
 fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
-    for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
-        for el in both_rules(element(bending, AxialLaw::Full, 0.0)) {
+    for bending in [
+        BendingLaw::Linear,
+        BendingLaw::Paper,
+        BendingLaw::Exact,
+        BendingLaw::Material,
+    ] {
+        for el in variants(element(bending, AxialLaw::Full, 0.0)) {
             let rot = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.7, -1.3, 2.1);
             let e = straight(el.length, 1.0, rot, Vec3::new(3.0, -2.0, 5.0));
             let out = eval(&el, &e, None).0;
@@ -288,6 +307,40 @@ fn rigid_motion_of_a_straight_unstretched_thread_gives_no_force() {
             // EA = 1e5 N: a force of 1e-6 N is a strain of 1e-11, far below any real load.
             assert!(fmax < 1e-6, "{bending:?}: {fmax:e} N");
             assert!(out.axial_energy.abs() < 1e-20 && out.bending_energy.abs() < 1e-12);
+        }
+    }
+}
+
+/// Under the engineering strain a uniform stretch `s` stores `EA l (s − 1)²/2` and carries the
+/// tension `EA (s − 1)`, where Green's strain gives `EA l ((s² − 1)/2)²/2`.
+#[test]
+fn engineering_strain_stores_its_closed_form() {
+    for s in [0.9, 1.01, 1.3] {
+        for axial in AXIAL_LAWS {
+            for el in both_rules(element(BendingLaw::Exact, axial, 0.0)) {
+                let el = el.with_axial_strain(AxialStrain::Engineering);
+                let rot = glam::DQuat::from_rotation_y(-0.7);
+                let e = straight(el.length, s, rot, Vec3::ONE);
+                let out = eval(&el, &e, None).0;
+                let taut = axial == AxialLaw::Full || s > 1.0;
+                let expect = if taut {
+                    0.5 * el.ea * el.length * (s - 1.0) * (s - 1.0)
+                } else {
+                    0.0
+                };
+                assert!(
+                    (out.axial_energy - expect).abs() <= 1e-12 * expect.max(1.0),
+                    "s = {s}"
+                );
+                let tension = if taut { el.ea * (s - 1.0) } else { 0.0 };
+                assert!(
+                    (el.tension_at(&e, 0.3) - tension).abs() <= 1e-9 * el.ea,
+                    "s = {s}"
+                );
+                if s > 1.0 {
+                    assert!((out.max_tension - tension).abs() <= 1e-9 * el.ea, "s = {s}");
+                }
+            }
         }
     }
 }
@@ -334,10 +387,10 @@ fn discrete_gradient_closes_the_energy_and_meets_the_tangent() {
     };
     for bending in BENDING_LAWS {
         for axial in AXIAL_LAWS {
-            for (trial, el) in (0..10).zip(
+            for (trial, el) in (0..12).zip(
                 [element(bending, axial, 0.0)]
                     .into_iter()
-                    .flat_map(both_rules)
+                    .flat_map(variants)
                     .cycle(),
             ) {
                 let (e0, e1) = (deformed(&mut rng, el.length), deformed(&mut rng, el.length));
@@ -439,7 +492,12 @@ fn the_lobatto_rule_is_simpsons_rule_of_the_axial_density() {
 #[test]
 fn a_free_element_has_only_the_rigid_modes() {
     for rule in [AxialIntegration::Full, AxialIntegration::Lobatto] {
-        for bending in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+        for bending in [
+            BendingLaw::Linear,
+            BendingLaw::Paper,
+            BendingLaw::Exact,
+            BendingLaw::Material,
+        ] {
             let el = CableElement::new(0.5, 1e3, 2e-2, 0.0, AxialLaw::Full, bending)
                 .with_axial_integration(rule);
             for (x, y, z) in [(0.0, 0.0, 0.0), (0.3, -0.8, 1.2)] {

@@ -88,12 +88,14 @@ pub fn succeeded(out: std::process::Output) -> std::process::Output {
 }
 
 /// A 1 m net with an accordion fold over a random cloud with every option set (budget, lumped
-/// mass, full Newton, Kelvin–Voigt damping, no bending, the slack law, the Lobatto axial rule,
-/// dashpots, friction, orbit-relative gravity) under generalized-α ρ∞ = 0.5 at 1e-4 s for 0.01 s.
+/// mass, full Newton, Kelvin–Voigt damping, no bending, the slack law, the engineering strain,
+/// the Lobatto axial rule, dashpots, friction, orbit-relative gravity) under generalized-α
+/// ρ∞ = 0.5 at 1e-4 s for 0.01 s.
 #[allow(dead_code)]
 pub fn every_option_scene() -> String {
     "Scene(name: \"options\", thread: ThreadModel(section: circular(young: 1e9, \
-             diameter: 0.002, density: 1440.0), axial: slack, bending: none, axial_integration: lobatto, damping: 1e-4), \
+             diameter: 0.002, density: 1440.0), axial: slack, axial_strain: engineering, \
+             bending: none, axial_integration: lobatto, damping: 1e-4), \
              net: Some(NetSpec(size: (1.0, 1.0), mesh: 0.25, elements_per_cell: 2, fold: \
              accordion(angle_deg: 60.0, wavelength: 0.5), bullets: Some(NetBullets(mass: 0.1, \
              speed: 5.0, angle_deg: 20.0)))), debris: Some(DebrisSpec(cloud: random(count: 20, \

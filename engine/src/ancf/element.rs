@@ -21,7 +21,7 @@
 //! Jacobian (one element in scalars, its forces included), the same operations in the same
 //! order for what both compute; the strain laws ([`super::strain`]) are written once for both.
 
-use super::{AxialLaw, BendingLaw, Coords, Shape};
+use super::{AxialLaw, AxialStrain, BendingLaw, Coords, Shape};
 use crate::math::{GAUSS5, Gauss, LOBATTO3, Lanes, Mat3, Real, Vec3, outer, scaled_identity};
 use serde::{Deserialize, Serialize};
 
@@ -82,6 +82,8 @@ pub struct CableElement {
     pub bending: BendingLaw,
     /// How the axial energy is integrated.
     pub axial_integration: AxialIntegration,
+    /// The axial strain measure.
+    pub axial_strain: AxialStrain,
     /// The scalar factor `k` of the linear bending stiffness `K_b = k ⊗ I₃`,
     /// `k_km = EI l ∫ S_k,xx S_m,xx dξ`; zero unless `bending` is `Linear`.
     linear_bending: [[Real; 4]; 4],
@@ -123,6 +125,7 @@ impl CableElement {
             axial,
             bending,
             axial_integration: AxialIntegration::Full,
+            axial_strain: AxialStrain::Green,
             linear_bending,
             points: [Point {
                 shape: Shape::at(0.0, length),
@@ -136,6 +139,12 @@ impl CableElement {
         el
     }
 
+    /// The same element with the axial strain measured by `strain`.
+    pub fn with_axial_strain(mut self, strain: AxialStrain) -> Self {
+        self.axial_strain = strain;
+        self
+    }
+
     /// The same element with the axial energy integrated by `rule`.
     pub fn with_axial_integration(mut self, rule: AxialIntegration) -> Self {
         self.axial_integration = rule;
@@ -147,7 +156,7 @@ impl CableElement {
     /// under the full rule, the axial energy; the Lobatto rule adds its own 3 axial points. Points
     /// with nothing to integrate (bending ones under the linear or no bending law) are left out.
     fn place_points(&mut self) {
-        let bending = matches!(self.bending, BendingLaw::Paper | BendingLaw::Exact);
+        let bending = !matches!(self.bending, BendingLaw::None | BendingLaw::Linear);
         let rule = |g: Gauss<5>| g.points.into_iter().zip(g.weights);
         let mut layout: Vec<(Real, Real, bool, bool)> = Vec::with_capacity(MAX_POINTS);
         if self.axial_integration == AxialIntegration::Full {
@@ -181,26 +190,26 @@ impl CableElement {
     /// slack.
     pub fn tension(&self, rx: Vec3) -> Real {
         let r = rx.dot(rx);
-        self.tension_of_strain(0.5 * (r - 1.0), r)
+        self.tension_of_strain(self.axial_strain.at(r), r)
     }
 
-    /// `EA ε |r_x|` with `R = |r_x|²`, 0 where a slack thread is slack.
+    /// The tension at strain `eps` and `R = |r_x|²`, 0 where a slack thread is slack.
     fn tension_of_strain(&self, eps: Real, r: Real) -> Real {
         if self.axial == AxialLaw::Slack && eps <= 0.0 {
             0.0
         } else {
-            self.ea * eps * r.sqrt()
+            self.axial_strain.tension(self.ea, eps, r)
         }
     }
 
-    /// The element's axial strain at `xi ∈ [0, 1]` of coordinates `e`, as its axial rule
-    /// defines it: the compatible strain `(r_x·r_x − 1)/2` under the full rule; under the Lobatto
+    /// The element's axial strain (its [`AxialStrain`]) at `xi ∈ [0, 1]` of coordinates `e`, as
+    /// its axial rule defines it: the compatible strain under the full rule; under the Lobatto
     /// rule, which sees the strain only at its three points (the cubic stretches between them
     /// at no cost), linear between the values there.
     pub fn strain_at(&self, e: &Coords, xi: Real) -> Real {
         let strain = |xi: Real| {
             let rx = Shape::at(xi, self.length).gradient(e);
-            0.5 * (rx.dot(rx) - 1.0)
+            self.axial_strain.at(rx.dot(rx))
         };
         match self.axial_integration {
             AxialIntegration::Full => strain(xi),
@@ -219,7 +228,7 @@ impl CableElement {
             AxialIntegration::Full => self.tension(Shape::at(xi, self.length).gradient(e)),
             AxialIntegration::Lobatto => {
                 let eps = self.strain_at(e, xi);
-                self.tension_of_strain(eps, 2.0 * eps + 1.0)
+                self.tension_of_strain(eps, self.axial_strain.stretch_squared(eps))
             }
         }
     }
@@ -343,9 +352,9 @@ pub fn element_forces_lanes(
         let eps = (r - 1.0) * 0.5;
         let mut d = [z; 3];
         if pt.axial {
-            let axial = el.axial.density(el.ea, r);
+            let axial = el.axial.density(el.axial_strain, el.ea, r);
             axial_energy += axial.psi * scale;
-            let s2 = eps * eps * r;
+            let s2 = el.axial_strain.tension_squared(eps, r);
             stretch = (eps.simd_gt(z) & s2.simd_gt(stretch)).select(s2, stretch);
             d = axial.d;
             axial_g1[p] = std::array::from_fn(|c| rx[c] * (d[0] * 2.0));
@@ -504,12 +513,13 @@ fn with_jacobian(
         let eps = 0.5 * (r - 1.0);
         let mut dens = Density::default();
         if pt.axial {
-            let axial = el.axial.density(el.ea, r);
+            let axial = el.axial.density(el.axial_strain, el.ea, r);
             out.axial_energy += scale * axial.psi;
-            // The largest tension `EA ε √R` is where `ε² R` is largest among the stretched
-            // points (one square root an element, after the loop, instead of one a point).
-            if eps > 0.0 && eps * eps * r > stretch {
-                stretch = eps * eps * r;
+            // The largest tension is where its square is largest among the stretched points
+            // (one square root an element, after the loop, instead of one a point).
+            let s2 = el.axial_strain.tension_squared(eps, r);
+            if eps > 0.0 && s2 > stretch {
+                stretch = s2;
             }
             dens = axial;
             add_gradient(
@@ -580,11 +590,12 @@ pub fn element_discrete_gradient(
         let (mut d, mut h) = ([0.0; 3], [[0.0; 3]; 3]);
         if pt.axial {
             let eps1 = 0.5 * (r1 - 1.0);
-            out.axial_energy += scale * el.axial.density(el.ea, r1).psi;
-            if eps1 > 0.0 && eps1 * eps1 * r1 > stretch {
-                stretch = eps1 * eps1 * r1;
+            out.axial_energy += scale * el.axial.density(el.axial_strain, el.ea, r1).psi;
+            let s2 = el.axial_strain.tension_squared(eps1, r1);
+            if eps1 > 0.0 && s2 > stretch {
+                stretch = s2;
             }
-            let axial = el.axial.discrete_gradient(el.ea, r0, r1);
+            let axial = el.axial.discrete_gradient(el.axial_strain, el.ea, r0, r1);
             add_gradient(
                 &mut out.axial,
                 sh,

@@ -27,7 +27,7 @@ pub use element::{
 };
 pub use mass::element_mass;
 pub use shape::Shape;
-pub use strain::{AxialLaw, BendingLaw, DiscreteGradient};
+pub use strain::{AxialLaw, AxialStrain, BendingLaw, DiscreteGradient};
 
 use crate::math::Vec3;
 

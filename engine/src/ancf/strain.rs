@@ -6,11 +6,12 @@
 //!
 //! | law | `ψ` |
 //! |---|---|
-//! | axial, full | `EA/2 ε²`, `ε = (R-1)/2` |
+//! | axial, full | `EA/2 ε²`, `ε = (R-1)/2` (Green) or `ε = √R − 1` (engineering) |
 //! | axial, slack | `EA/2 max(ε, 0)²` (tension only; its Jacobian is the tension branch) |
 //! | bending, linear | `EI/2 Q` |
 //! | bending, paper | `EI/2 (Q - N²/R)` (the seed's eq. 10: `r_xx` normal to the tangent) |
 //! | bending, exact | `EI/2 (Q/R² - N²/R³) = EI/2 |r_x × r_xx|²/|r_x|⁶` |
+//! | bending, material | `EI/2 (Q/R - N²/R²) = EI/2 |r_x × r_xx|²/|r_x|⁴` (Exudyn's cable) |
 
 //!
 //! The laws are generic over [`Number`] (one scalar, or four elements' lanes) and written with
@@ -75,17 +76,85 @@ pub enum BendingLaw {
     /// `κ = |r_x × r_xx| / |r_x|³`: the exact curvature of the deformed centre line.
     #[default]
     Exact,
+    /// `κ = |r_x × r_xx| / |r_x|²`: the tangent's turn per unit *reference* length (the exact
+    /// curvature times the stretch `|r_x|`), the measure of Exudyn's cable.
+    Material,
+}
+
+impl AxialStrain {
+    /// The strain at `R = r_x·r_x`.
+    pub fn at(self, r: Real) -> Real {
+        match self {
+            AxialStrain::Green => 0.5 * (r - 1.0),
+            AxialStrain::Engineering => r.sqrt() - 1.0,
+        }
+    }
+
+    /// `R` at the strain `eps` (the inverse of [`Self::at`]).
+    pub fn stretch_squared(self, eps: Real) -> Real {
+        match self {
+            AxialStrain::Green => 2.0 * eps + 1.0,
+            AxialStrain::Engineering => (eps + 1.0) * (eps + 1.0),
+        }
+    }
+
+    /// The tension `∂ψ/∂|r_x|` of the full law at strain `eps` and `R = |r_x|²`: `EA ε |r_x|`
+    /// (Green) or `EA ε` (engineering).
+    pub fn tension(self, ea: Real, eps: Real, r: Real) -> Real {
+        match self {
+            AxialStrain::Green => ea * eps * r.sqrt(),
+            AxialStrain::Engineering => ea * eps,
+        }
+    }
+
+    /// `(tension/EA)²` at `R`, from Green's strain `green = (R − 1)/2` (one square root an
+    /// element for the largest tension, not one a point, under Green's strain).
+    #[inline]
+    pub fn tension_squared<T: Number>(self, green: T, r: T) -> T {
+        match self {
+            AxialStrain::Green => green * green * r,
+            AxialStrain::Engineering => {
+                let e = r.sqrt() - 1.0;
+                e * e
+            }
+        }
+    }
+}
+
+/// The axial strain measure `ε` of the axial energy `EA/2 ε²`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxialStrain {
+    /// Green's strain `(|r_x|² − 1)/2`: a polynomial in the coordinates.
+    #[default]
+    Green,
+    /// The engineering strain `|r_x| − 1`, the measure of Exudyn's cable. The two agree to
+    /// first order; at a stretch `ε` Green's is `ε + ε²/2`.
+    Engineering,
 }
 
 impl AxialLaw {
-    /// The axial density for axial stiffness `ea` at `R = r_x·r_x`.
+    /// The axial density for axial stiffness `ea` at `R = r_x·r_x` with the strain `strain`.
+    /// Engineering: `ψ_R = EA/2 (1 − 1/√R)`, `ψ_RR = EA/(4 √R³)`.
     #[inline]
-    pub fn density<T: Number>(self, ea: Real, r: T) -> Density<T> {
+    pub fn density<T: Number>(self, strain: AxialStrain, ea: Real, r: T) -> Density<T> {
         let eps = (r - 1.0) * 0.5;
         let mut out = Density::zero();
-        out.psi = eps * (0.5 * ea) * eps;
-        out.d[0] = eps * (0.5 * ea);
-        out.dd[0][0] = T::splat(0.25 * ea);
+        match strain {
+            AxialStrain::Green => {
+                out.psi = eps * (0.5 * ea) * eps;
+                out.d[0] = eps * (0.5 * ea);
+                out.dd[0][0] = T::splat(0.25 * ea);
+            }
+            AxialStrain::Engineering => {
+                let s = r.sqrt();
+                let (e, is) = (s - 1.0, T::splat(1.0) / s);
+                out.psi = e * (0.5 * ea) * e;
+                out.d[0] = (T::splat(1.0) - is) * (0.5 * ea);
+                out.dd[0][0] = is * is * is * (0.25 * ea);
+            }
+        }
+        // The sign of either strain is that of `R − 1`.
         if self == AxialLaw::Slack {
             out.psi = T::unless_negative(eps, out.psi);
             out.d[0] = T::unless_negative(eps, out.d[0]);
@@ -135,6 +204,24 @@ impl BendingLaw {
                     dd: [[q_rr * h, n_rr * h, e3], [n_rr * h, e3, z], [e3, z, z]],
                 }
             }
+            BendingLaw::Material => {
+                let i1 = T::splat(1.0) / r;
+                let i2 = i1 * i1;
+                let i3 = i2 * i1;
+                let i4 = i3 * i1;
+                let nn = n * n;
+                let (q_rr, n_rr) = (q * 2.0 * i3 - nn * 6.0 * i4, n * 4.0 * i3);
+                let e2 = i2 * -ei;
+                Density {
+                    psi: (q * i1 - nn * i2) * h,
+                    d: [(q * -1.0 * i2 + nn * 2.0 * i3) * h, n * -ei * i2, i1 * h],
+                    dd: [
+                        [q_rr * h, n_rr * h, i2 * -h],
+                        [n_rr * h, e2, z],
+                        [i2 * -h, z, z],
+                    ],
+                }
+            }
         }
     }
 }
@@ -156,20 +243,40 @@ impl AxialLaw {
     /// difference quotient `(ψ(R₁) − ψ(R₀))/(R₁ − R₀)`, which for two taut (or two full-law)
     /// states is `EA/4 ((R₀ + R₁)/2 − 1)`, the derivative at the mean, and across the slack
     /// law's kink the secant; `h = 2 ∂d/∂R₁`, exact.
-    pub fn discrete_gradient(self, ea: Real, r0: Real, r1: Real) -> DiscreteGradient {
+    ///
+    /// The engineering strain's, with `s = √R`: `d = EA/2 (1 − 2/(s₀ + s₁))` and
+    /// `h = EA/((s₀ + s₁)² s₁)`.
+    pub fn discrete_gradient(
+        self,
+        strain: AxialStrain,
+        ea: Real,
+        r0: Real,
+        r1: Real,
+    ) -> DiscreteGradient {
         let (t0, t1) = (r0 > 1.0, r1 > 1.0);
         let mut out = DiscreteGradient {
             d: [0.0; 3],
             h: [[0.0; 3]; 3],
         };
         if self == AxialLaw::Full || (t0 && t1) {
-            out.d[0] = 0.125 * ea * (r0 + r1 - 2.0);
-            out.h[0][0] = 0.25 * ea;
+            match strain {
+                AxialStrain::Green => {
+                    out.d[0] = 0.125 * ea * (r0 + r1 - 2.0);
+                    out.h[0][0] = 0.25 * ea;
+                }
+                AxialStrain::Engineering => {
+                    let (s0, s1) = (r0.sqrt(), r1.sqrt());
+                    let sum = s0 + s1;
+                    out.d[0] = 0.5 * ea * (1.0 - 2.0 / sum);
+                    out.h[0][0] = ea / (sum * sum * s1);
+                }
+            }
         } else if t0 != t1 {
             // One side slack (ψ = 0 there, and |R₁ − R₀| ≥ |R_taut − 1| > 0).
-            let (psi0, psi1) = (self.density(ea, r0).psi, self.density(ea, r1).psi);
+            let psi = |r| self.density(strain, ea, r);
+            let (psi0, psi1) = (psi(r0).psi, psi(r1).psi);
             let d = (psi1 - psi0) / (r1 - r0);
-            let slope1 = self.density(ea, r1).d[0];
+            let slope1 = psi(r1).d[0];
             out.d[0] = d;
             out.h[0][0] = 2.0 * (slope1 - d) / (r1 - r0);
         }
@@ -184,8 +291,10 @@ impl BendingLaw {
     /// increments, averaged, have closed forms without a division by an increment:
     ///
     /// ```text
+    /// Q/R:    d_Q = ½ (R₀⁻¹ + R₁⁻¹)           d_R = −½ (Q₀ + Q₁)/(R₀ R₁)
     /// Q/R²:   d_Q = ½ (R₀⁻² + R₁⁻²)           d_R = −½ (Q₀ + Q₁)(R₀ + R₁)/(R₀² R₁²)
     /// N²/R:   d_N = ½ (N₀ + N₁)(R₀⁻¹ + R₁⁻¹)  d_R = −½ (N₀² + N₁²)/(R₀ R₁)
+    /// N²/R²:  d_N = ½ (N₀ + N₁)(R₀⁻² + R₁⁻²)  d_R = −½ (N₀² + N₁²)(R₀ + R₁)/(R₀² R₁²)
     /// N²/R³:  d_N = ½ (N₀ + N₁)(R₀⁻³ + R₁⁻³)  d_R = −½ (N₀² + N₁²)(R₀² + R₀R₁ + R₁²)/(R₀³ R₁³)
     /// ```
     ///
@@ -214,6 +323,13 @@ impl BendingLaw {
                     c * 0.5 * (i02 + i12),
                 ]
             }
+            BendingLaw::Material => {
+                let (i0, i1) = (1.0 / r0, 1.0 / r1);
+                let (i02, i12) = (i0 * i0, i1 * i1);
+                let q_r = -0.5 * (q0 + q1) * i0 * i1;
+                let n_r = -nn * (r0 + r1) * i02 * i12;
+                [c * (q_r - n_r), -c * sn * (i02 + i12), c * 0.5 * (i0 + i1)]
+            }
         };
         let mean = self.density(ei, 0.5 * (r0 + r1), sn, 0.5 * (q0 + q1));
         DiscreteGradient { d, h: mean.dd }
@@ -223,6 +339,14 @@ impl BendingLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const STRAINS: [AxialStrain; 2] = [AxialStrain::Green, AxialStrain::Engineering];
+    const BENDING: [BendingLaw; 4] = [
+        BendingLaw::Linear,
+        BendingLaw::Paper,
+        BendingLaw::Exact,
+        BendingLaw::Material,
+    ];
 
     fn check_derivatives(f: impl Fn([Real; 3]) -> Density, x: [Real; 3]) {
         let base = f(x);
@@ -249,9 +373,11 @@ mod tests {
     #[test]
     fn densities_have_consistent_derivatives() {
         let x = [1.3, 0.4, 2.1];
-        check_derivatives(|v| AxialLaw::Full.density(2.0, v[0]), x);
-        check_derivatives(|v| AxialLaw::Slack.density(2.0, v[0]), x);
-        for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+        for strain in STRAINS {
+            check_derivatives(|v| AxialLaw::Full.density(strain, 2.0, v[0]), x);
+            check_derivatives(|v| AxialLaw::Slack.density(strain, 2.0, v[0]), x);
+        }
+        for law in BENDING {
             check_derivatives(|v| law.density(0.7, v[0], v[1], v[2]), x);
         }
     }
@@ -268,27 +394,34 @@ mod tests {
         ];
         for a in states {
             for b in states {
-                for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+                for law in BENDING {
                     let g = law.discrete_gradient(0.7, a, b);
                     let dpsi = law.density(0.7, b[0], b[1], b[2]).psi
                         - law.density(0.7, a[0], a[1], a[2]).psi;
                     let work: Real = (0..3).map(|i| g.d[i] * (b[i] - a[i])).sum();
                     assert!((work - dpsi).abs() <= 1e-12 * (1.0 + dpsi.abs()), "{law:?}");
                 }
-                for law in [AxialLaw::Full, AxialLaw::Slack] {
-                    let g = law.discrete_gradient(2.0, a[0], b[0]);
-                    let dpsi = law.density(2.0, b[0]).psi - law.density(2.0, a[0]).psi;
-                    assert!((g.d[0] * (b[0] - a[0]) - dpsi).abs() <= 1e-14, "{law:?}");
+                for (law, strain) in [AxialLaw::Full, AxialLaw::Slack]
+                    .into_iter()
+                    .flat_map(|l| STRAINS.map(|s| (l, s)))
+                {
+                    let g = law.discrete_gradient(strain, 2.0, a[0], b[0]);
+                    let psi = |r| law.density(strain, 2.0, r).psi;
+                    let dpsi = psi(b[0]) - psi(a[0]);
+                    assert!(
+                        (g.d[0] * (b[0] - a[0]) - dpsi).abs() <= 1e-14,
+                        "{law:?} {strain:?}"
+                    );
                     if (b[0] - a[0]).abs() > 1e-3 {
                         let e = 1e-7;
-                        let dd = (law.discrete_gradient(2.0, a[0], b[0] + e).d[0]
-                            - law.discrete_gradient(2.0, a[0], b[0] - e).d[0])
+                        let dd = (law.discrete_gradient(strain, 2.0, a[0], b[0] + e).d[0]
+                            - law.discrete_gradient(strain, 2.0, a[0], b[0] - e).d[0])
                             / (2.0 * e);
-                        assert!((2.0 * dd - g.h[0][0]).abs() <= 1e-6, "{law:?} h");
+                        assert!((2.0 * dd - g.h[0][0]).abs() <= 1e-6, "{law:?} {strain:?} h");
                     }
                 }
             }
-            for law in [BendingLaw::Linear, BendingLaw::Paper, BendingLaw::Exact] {
+            for law in BENDING {
                 let (g, grad) = (
                     law.discrete_gradient(0.7, a, a),
                     law.density(0.7, a[0], a[1], a[2]),
@@ -302,7 +435,12 @@ mod tests {
 
     #[test]
     fn slack_carries_no_compression() {
-        assert_eq!(AxialLaw::Slack.density(5.0, 0.8), Density::default());
-        assert!(AxialLaw::Full.density(5.0, 0.8).psi > 0.0);
+        for strain in STRAINS {
+            assert_eq!(
+                AxialLaw::Slack.density(strain, 5.0, 0.8),
+                Density::default()
+            );
+            assert!(AxialLaw::Full.density(strain, 5.0, 0.8).psi > 0.0);
+        }
     }
 }

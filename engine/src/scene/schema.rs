@@ -1,7 +1,7 @@
 //! The scene schema. Every struct denies unknown fields; every field documents its unit and
 //! default; [`super::validate()`] enforces the allowed ranges written here.
 
-use crate::ancf::{AxialIntegration, AxialLaw, BendingLaw};
+use crate::ancf::{AxialIntegration, AxialLaw, AxialStrain, BendingLaw};
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
@@ -107,6 +107,10 @@ pub struct ThreadModel {
     /// Axial law. Default: `full`.
     #[serde(default)]
     pub axial: AxialLaw,
+    /// Axial strain measure: `green` (`(|r_x|² − 1)/2`) or `engineering` (`|r_x| − 1`).
+    /// Default: `green`.
+    #[serde(default)]
+    pub axial_strain: AxialStrain,
     /// Bending law. Default: `exact`.
     #[serde(default)]
     pub bending: BendingLaw,
@@ -131,6 +135,7 @@ impl Default for ThreadModel {
                 density: 1440.0,
             },
             axial: AxialLaw::default(),
+            axial_strain: AxialStrain::default(),
             bending: BendingLaw::default(),
             axial_integration: AxialIntegration::default(),
             damping: 0.0,

@@ -3,7 +3,7 @@
 //! for every real thread and debris cloud, narrow enough to reject typos and NaN/inf.
 
 use super::schema::*;
-use crate::ancf::{AxialIntegration, AxialLaw};
+use crate::ancf::{AxialIntegration, AxialLaw, AxialStrain};
 use crate::debris::ParticleInit;
 use crate::gravity::Gravity;
 use crate::math::{Real, Vec3};
@@ -561,6 +561,13 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Placed>) {
         c.fail(
             "thread.axial_integration",
             "applies to ancf elements; a mass_spring thread's springs have no quadrature: use full",
+        );
+    }
+    if t.model == ThreadKind::MassSpring && t.axial_strain != AxialStrain::Green {
+        c.fail(
+            "thread.axial_strain",
+            "applies to ancf elements; a mass_spring thread's springs are linear in their \
+             stretch already: use green (the default)",
         );
     }
     // Only ANCF elements are searched against spheres: a mass–spring net would pass through the
