@@ -1108,7 +1108,7 @@ impl Simulation {
             self.assembler.restore_couplings(&self.state, &c.couplings);
         }
         let mut stepper = Stepper::new(d.integrator, &self.state, &mut self.assembler)?;
-        stepper.set_newton(d.newton);
+        stepper.set_newton(d.newton, d.max_substeps);
         let n = (d.duration / dt).round().max(1.0) as usize;
         let mut run = match resume {
             Some(c) => self.restore(*c, &mut stepper)?,

@@ -2,6 +2,8 @@
 //! panic, never a NaN in an output. (The net at rest, shooting speed 0, once tripped the
 //! blow-up guard on −1e-49 J of round-off: it must simply run.)
 
+mod common;
+
 use snare::Simulation;
 use snare::engine::state::State;
 
@@ -186,5 +188,30 @@ fn a_thousand_elements_per_thread_runs() {
             "slot {s}: {v}"
         );
         assert!((y - y0[s as usize] - 1e-6).abs() < 1e-12, "slot {s}: {y}");
+    }
+}
+
+/// A scene whose Newton converges only at sub-steps far below its step stops with a diagnosis
+/// instead of grinding on: the every-option net on an orbit of 2 m radius under the Earth's
+/// `μ` (a gravity gradient `μ/r³` of 5e13 s⁻², a period near 1e-6 s against a step of 1e-4 s)
+/// under the energy–momentum step. At the default limit its first step took 2,400 sub-steps
+/// and 3 minutes; with `max_substeps: 30` it stops within its first step, naming the limit.
+#[test]
+fn a_step_that_would_grind_through_sub_steps_stops_at_the_limit() {
+    let text = common::every_option_scene()
+        .replace("generalized_alpha(rho_inf: 0.5)", "energy_momentum")
+        .replace("radius: 7e6", "radius: 2.0")
+        .replace("newton: full)", "newton: full, max_substeps: 30)");
+    assert!(text.contains("max_substeps: 30") && text.contains("radius: 2.0"));
+    match outcome(&text) {
+        Outcome::Stopped(m) => {
+            assert!(
+                m.contains("more than 30 sub-steps") && m.contains("solver.max_substeps"),
+                "{m}"
+            );
+            assert!(m.contains("t = 0.000000e0 s"), "within the first step: {m}");
+        }
+        Outcome::Ran(w) => panic!("ran to the end: {w:?}"),
+        Outcome::Refused(m) => panic!("refused: {m}"),
     }
 }

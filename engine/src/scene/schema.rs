@@ -622,6 +622,21 @@ pub struct DynamicSolver {
     /// (`modified` for generalized-α and Newmark, `full` for `energy_momentum`).
     #[serde(default)]
     pub newton: NewtonMethod,
+    /// The most sub-steps, accepted and rejected, an implicit step may take when its Newton
+    /// does not converge at the full step, `[1, 1e9]`; past it the run stops with a diagnosis
+    /// (a scene that converges only at tiny sub-steps would otherwise grind on without end).
+    /// Default: 10,000.
+    #[serde(default = "default_max_substeps")]
+    pub max_substeps: usize,
+}
+
+/// [`DynamicSolver::max_substeps`]'s default, generous: a hundred times what a legitimate
+/// contact cascade takes (Newmark through a thread–sphere contact at 4e-4 s cuts a step
+/// 2¹¹-fold and takes over 100 sub-steps).
+pub const DEFAULT_MAX_SUBSTEPS: usize = 10_000;
+
+fn default_max_substeps() -> usize {
+    DEFAULT_MAX_SUBSTEPS
 }
 
 /// How the implicit integrators run Newton's method.

@@ -657,6 +657,7 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Placed>) {
             c.real("solver.dt", d.dt, 0.0, 1.0, true);
             c.real("solver.duration", d.duration, 0.0, 1e6, true);
             c.count("solver.output_every", d.output_every, 1, 1_000_000_000);
+            c.count("solver.max_substeps", d.max_substeps, 1, 1_000_000_000);
             if let Integrator::GeneralizedAlpha { rho_inf } = d.integrator {
                 c.real("solver.integrator.rho_inf", rho_inf, 0.0, 1.0, false);
             }

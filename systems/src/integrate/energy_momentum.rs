@@ -28,12 +28,12 @@
 //!
 //! Newton is full or modified ([`NewtonMethod`], with generalized-α's refresh rule
 //! [`REFRESH_RATIO`]); a step whose Newton does not meet both tolerances (generalized-α's, on
-//! `|G|` and on the increment) within [`EnergyMomentum::max_iterations`] is rejected and
+//! `|G|` and on the increment) within [`NewtonSettings::max_iterations`] is rejected and
 //! halved, and the step grows back after 4 accepted ones.
 
 use crate::assembly::{Assembler, Energies, Forces, Jacobians};
 use crate::integrate::implicit::{ImplicitError, NewtonCounters, REFRESH_RATIO};
-use crate::integrate::newton::{self, NewtonMatrix, Substeps};
+use crate::integrate::newton::{self, NewtonMatrix, NewtonSettings, Substeps};
 use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
 use snare_engine::Real;
@@ -75,16 +75,8 @@ const ROUND_OFF_FACTOR: Real = 10.0;
 
 /// Energy–momentum stepping over a packed state.
 pub struct EnergyMomentum {
-    /// Newton tolerance on `|G|` relative to the larger of its inertia and force parts.
-    pub residual_tolerance: Real,
-    /// Newton tolerance on the increment relative to `1 + |q|∞` (`q` at the step's start).
-    pub increment_tolerance: Real,
-    /// Newton iterations before a step is rejected.
-    pub max_iterations: usize,
-    /// The smallest step tried before giving up (s).
-    pub min_step: Real,
-    /// Full or modified Newton.
-    pub method: NewtonMethod,
+    /// What Newton and the sub-steps are allowed.
+    pub settings: NewtonSettings,
     /// The Newton matrix, its Jacobians, the mass matrix and the factorization.
     newton: NewtonMatrix,
     r: Vec<Real>,
@@ -122,11 +114,7 @@ impl EnergyMomentum {
         Ok(EnergyMomentum {
             rule: if varying { &POINTS } else { &[(0.5, 1.0)] },
             damped: asm.has_velocity_forces(st),
-            residual_tolerance: 1e-6,
-            increment_tolerance: 1e-10,
-            max_iterations: 20,
-            min_step: 1e-12,
-            method: NewtonMethod::Full,
+            settings: NewtonSettings::new(NewtonMethod::Full),
             newton,
             r: vec![0.0; n],
             rbar: vec![0.0; n],
@@ -290,10 +278,11 @@ impl Substeps for EnergyMomentum {
         let (mut converged, mut last_increment, mut previous) =
             (false, Real::INFINITY, Real::INFINITY);
         let mut iterations = 0;
-        for it in 1..=self.max_iterations {
+        for it in 1..=self.settings.max_iterations {
             iterations = it;
             self.counters.total_iterations += 1;
-            let refresh = self.method == NewtonMethod::Full || self.newton.factored_for != Some(h);
+            let refresh =
+                self.settings.method == NewtonMethod::Full || self.newton.factored_for != Some(h);
             self.average_residual(st, asm, h, t0, refresh);
             // −G = −(2/h²) M (Δq − h v) − r̄ into `dx`, with the norms of both parts.
             for ((x, dq), v) in self.dx.iter_mut().zip(&self.dq).zip(&self.v0) {
@@ -323,13 +312,13 @@ impl Substeps for EnergyMomentum {
             let floor =
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.newton.s_max * (n as Real).sqrt();
             let scale = mm.max(rr).sqrt().max(Real::MIN_POSITIVE);
-            let res = gg.sqrt() / (scale + floor / self.residual_tolerance);
+            let res = gg.sqrt() / (scale + floor / self.settings.residual_tolerance);
             self.last_residual = res;
             if !res.is_finite() {
                 break;
             }
-            let settled = last_increment <= self.increment_tolerance * q_scale;
-            if res <= self.residual_tolerance && settled {
+            let settled = last_increment <= self.settings.increment_tolerance * q_scale;
+            if res <= self.settings.residual_tolerance && settled {
                 converged = true;
                 break;
             }
@@ -349,8 +338,8 @@ impl Substeps for EnergyMomentum {
                 break;
             }
             self.dq.iter_mut().zip(&self.dx).for_each(|(a, d)| *a += d);
-            if res <= self.residual_tolerance
-                && last_increment <= self.increment_tolerance * q_scale
+            if res <= self.settings.residual_tolerance
+                && last_increment <= self.settings.increment_tolerance * q_scale
             {
                 converged = true;
                 break;
@@ -380,11 +369,11 @@ impl Substeps for EnergyMomentum {
         &mut self.counters
     }
 
-    fn min_step(&self) -> Real {
-        self.min_step
+    fn settings(&self) -> &NewtonSettings {
+        &self.settings
     }
 
-    fn failure(&self) -> (Real, usize) {
-        (self.last_residual, self.max_iterations)
+    fn last_residual(&self) -> Real {
+        self.last_residual
     }
 }

@@ -15,7 +15,7 @@
 //! every step; the matrix is kept and factored by [`NewtonMatrix`].
 //! A step is accepted when an iterate's residual `|M q̈' + r| ≤ 1e-6 max(|M q̈'|, |r|) + f` and
 //! an increment `|Δq|∞ ≤ 1e-10 (1 + |q|∞)` (`q` at the step's start) are both within tolerance
-//! (the defaults of [`GeneralizedAlpha::residual_tolerance`] and `increment_tolerance`): the
+//! (the defaults of [`NewtonSettings`]): the
 //! iterate the increment leads to, not evaluated again, when the increment is the one solved
 //! from that residual and the residual not the predictor's (the usual end: the residual passes
 //! one solve before the increment does, and the evaluation of the last iterate was a quarter of
@@ -31,7 +31,7 @@
 //! Here `f = 10 ε (1 + |q|∞) max|S| √n` is the residual that round-off
 //! of `q` alone leaves: for stiff threads on fine meshes (the paper's Kevlar at 0.05 m elements)
 //! `1e-6` of the inertia/gravity scale is below it, and Newton would stagnate there. A step that
-//! does not converge in `max_iterations` is **rejected**: the state is restored and the step
+//! does not converge in [`NewtonSettings::max_iterations`] is **rejected**: the state is restored and the step
 //! halved; after 4 accepted steps it doubles again, up to the nominal step. Below `min_step` the
 //! run stops with an error. On a step-size change the pseudo-acceleration `a` is reset to `q̈`
 //! (first order for that one step).
@@ -59,7 +59,7 @@
 //! answer meets the same two tolerances as full Newton's.
 
 use crate::assembly::{Assembler, Energies, Jacobians};
-use crate::integrate::newton::{self, NewtonMatrix, Substeps};
+use crate::integrate::newton::{self, NewtonMatrix, NewtonSettings, Substeps};
 use crate::integrate::stepper::StepperState;
 use crate::schedule::Stage;
 use crate::solve::linear::SolveError;
@@ -87,12 +87,13 @@ pub enum ImplicitError {
         /// Iterations used.
         iterations: usize,
     },
-    /// Newton needed more sub-steps than [`crate::integrate::newton::MAX_SUBSTEPS`] for one
-    /// step: it converges only at steps so small that the run would not end.
+    /// Newton needed more sub-steps than [`NewtonSettings::max_substeps`] for one step: it
+    /// converges only at steps so small that the run would not end.
     #[error(
         "Newton needed more than {attempts} sub-steps to advance one step of {h:.3e} s from \
          t = {time:.6e} s (cut to {step:.3e} s): the scene is far too stiff for this step, or \
-         unstable; reduce solver.dt, or check loads, supports and material values"
+         unstable; reduce solver.dt, or check loads, supports and material values (the limit \
+         is solver.max_substeps)"
     )]
     TooManySubsteps {
         /// Time at the start of the step (s).
@@ -187,17 +188,8 @@ const ROUND_OFF_FACTOR: Real = 10.0;
 /// Generalized-α stepping over a packed state.
 pub struct GeneralizedAlpha {
     co: Coefficients,
-    /// Newton tolerance on the residual relative to the larger of `|M q̈'|` and `|r|`.
-    pub residual_tolerance: Real,
-    /// Newton tolerance on the position increment relative to `1 + |q|∞` (`q` at the step's
-    /// start).
-    pub increment_tolerance: Real,
-    /// Newton iterations (line-search cuts included) before a step is rejected; 20 by default
-    /// (modified Newton on the deployment scene's first 0.05 s at 1e-4 s: 12 rejected 9 % of
-    /// the steps, 20 2.6 %, 30 1.6 % with more iterations in all).
-    pub max_iterations: usize,
-    /// The smallest step tried before giving up (s).
-    pub min_step: Real,
+    /// What Newton and the sub-steps are allowed.
+    pub settings: NewtonSettings,
     /// The Newton matrix, its Jacobians, the mass matrix and the factorization.
     newton: NewtonMatrix,
     acc: Vec<Real>,
@@ -218,8 +210,6 @@ pub struct GeneralizedAlpha {
     pub energies: Energies,
     /// What the iterations have counted so far.
     pub counters: NewtonCounters,
-    /// Full or modified Newton.
-    pub method: NewtonMethod,
 }
 
 impl GeneralizedAlpha {
@@ -243,10 +233,7 @@ impl GeneralizedAlpha {
                 gamma,
                 beta,
             },
-            residual_tolerance: 1e-6,
-            increment_tolerance: 1e-10,
-            max_iterations: 20,
-            min_step: 1e-12,
+            settings: NewtonSettings::new(NewtonMethod::Full),
             pseudo: acc.clone(),
             guess: acc.clone(),
             acc,
@@ -269,7 +256,6 @@ impl GeneralizedAlpha {
             last_residual: 0.0,
             energies,
             counters: NewtonCounters::default(),
-            method: NewtonMethod::Full,
         })
     }
 
@@ -388,7 +374,7 @@ impl Substeps for GeneralizedAlpha {
         let mut fresh_step = false;
         // Once converged: the evaluations made and whether `guess`'s mass product was known.
         let mut accepted = None;
-        for it in 1..=self.max_iterations {
+        for it in 1..=self.settings.max_iterations {
             self.counters.total_iterations += 1;
             if asm.ensure_contact_pattern(st) {
                 // Contact reached new slot pairs: matrices and symbolic analyses in the new pattern.
@@ -397,8 +383,8 @@ impl Substeps for GeneralizedAlpha {
             }
             // Full Newton takes a new matrix for every iterate that will be solved from, not for
             // one that its increment already accepts (a factorization the step would not use).
-            let settled = last_dq <= self.increment_tolerance * q_scale;
-            let refresh = (self.method == NewtonMethod::Full && !settled)
+            let settled = last_dq <= self.settings.increment_tolerance * q_scale;
+            let refresh = (self.settings.method == NewtonMethod::Full && !settled)
                 || self.newton.factored_for != Some(h);
             self.energies = asm.residual(
                 st,
@@ -484,9 +470,9 @@ impl Substeps for GeneralizedAlpha {
             // The residual cannot fall below what round-off of q alone produces.
             let floor =
                 ROUND_OFF_FACTOR * Real::EPSILON * q_scale * self.newton.s_max * (n as Real).sqrt();
-            let res = ss.sqrt() / (scale + floor / self.residual_tolerance);
+            let res = ss.sqrt() / (scale + floor / self.settings.residual_tolerance);
             self.last_residual = res;
-            let converged = res <= self.residual_tolerance;
+            let converged = res <= self.settings.residual_tolerance;
             if converged && settled {
                 self.guess.copy_from_slice(x);
                 accepted = Some((it, known));
@@ -508,7 +494,7 @@ impl Substeps for GeneralizedAlpha {
             // predictor would stay the first step's guess, and the energies reported would be
             // a guess's (a stiff thread at rest: 1e-18 J of strain against the state's 1e-22 J,
             // growth to the energy guard).
-            if it > 1 && converged && dq <= self.increment_tolerance * q_scale {
+            if it > 1 && converged && dq <= self.settings.increment_tolerance * q_scale {
                 // The evaluated iterate is the next predictor; the step ends one increment on.
                 self.guess.copy_from_slice(x);
                 advance(st, x, Some(dx));
@@ -552,11 +538,11 @@ impl Substeps for GeneralizedAlpha {
         &mut self.counters
     }
 
-    fn min_step(&self) -> Real {
-        self.min_step
+    fn settings(&self) -> &NewtonSettings {
+        &self.settings
     }
 
-    fn failure(&self) -> (Real, usize) {
-        (self.last_residual, self.max_iterations)
+    fn last_residual(&self) -> Real {
+        self.last_residual
     }
 }

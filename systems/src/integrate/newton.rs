@@ -7,6 +7,7 @@ use crate::integrate::implicit::{ImplicitError, NewtonCounters};
 use crate::schedule::Stage;
 use crate::solve::linear::{Cholesky, NewtonSolver};
 use snare_engine::Real;
+use snare_engine::scene::{DEFAULT_MAX_SUBSTEPS, NewtonMethod};
 use snare_engine::state::State;
 
 /// The Newton matrix `S` of an implicit step, the Jacobians it is formed from and the mass
@@ -128,6 +129,42 @@ impl NewtonMatrix {
     }
 }
 
+/// What an implicit scheme's Newton iterations and sub-steps are allowed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    /// Tolerance on the residual relative to the larger of its inertia and force parts.
+    pub residual_tolerance: Real,
+    /// Tolerance on the position increment relative to `1 + |q|∞` (`q` at the step's start).
+    pub increment_tolerance: Real,
+    /// Iterations (line-search cuts included) before a step is rejected; 20 by default
+    /// (generalized-α's modified Newton on the deployment scene's first 0.05 s at 1e-4 s: 12
+    /// rejected 9 % of the steps, 20 2.6 %, 30 1.6 % with more iterations in all).
+    pub max_iterations: usize,
+    /// The smallest sub-step tried before giving up (s).
+    pub min_step: Real,
+    /// The most sub-steps, accepted and rejected, one step may take
+    /// ([`snare_engine::scene::DynamicSolver::max_substeps`]): a scene whose Newton converges
+    /// only far below the step would otherwise grind through millions of them before it
+    /// reached the end of one step or the smallest sub-step.
+    pub max_substeps: usize,
+    /// Full or modified Newton.
+    pub method: NewtonMethod,
+}
+
+impl NewtonSettings {
+    /// The defaults, with Newton's method `method`.
+    pub fn new(method: NewtonMethod) -> Self {
+        NewtonSettings {
+            residual_tolerance: 1e-6,
+            increment_tolerance: 1e-10,
+            max_iterations: 20,
+            min_step: 1e-12,
+            max_substeps: DEFAULT_MAX_SUBSTEPS,
+            method,
+        }
+    }
+}
+
 /// An implicit scheme's single step, which [`advance`] repeats, halves and grows.
 pub trait Substeps {
     /// One step of size `h`; `Ok(false)` if Newton did not converge (state restored).
@@ -141,23 +178,17 @@ pub trait Substeps {
     fn step_changes(&mut self) {}
     /// What the iterations have counted so far.
     fn counters(&mut self) -> &mut NewtonCounters;
-    /// The smallest step tried before giving up (s).
-    fn min_step(&self) -> Real;
-    /// The residual a failing step reached and the iterations it was given.
-    fn failure(&self) -> (Real, usize);
+    /// What the iterations and sub-steps are allowed.
+    fn settings(&self) -> &NewtonSettings;
+    /// The relative residual the last failing step reached.
+    fn last_residual(&self) -> Real;
 }
-
-/// The most sub-steps, accepted and rejected, one step may take: a scene whose Newton
-/// converges only far below the step would otherwise grind through millions of them before
-/// it reached the end of one step or the smallest sub-step. Generous: Newmark through a
-/// thread–sphere contact at 4e-4 s cuts a step 2¹¹-fold and takes over 100
-/// (`tests/contact.rs`).
-pub const MAX_SUBSTEPS: usize = 10_000;
 
 /// Advance `scheme` by `h`, ending exactly at `st.time + h`: a step whose Newton does not
 /// converge is rejected (the state restored) and halved; after 4 accepted steps it doubles
-/// again, up to `h`. Below the scheme's smallest step, or after [`MAX_SUBSTEPS`] sub-steps, the
-/// run stops with an error. Returns the number of sub-steps taken.
+/// again, up to `h`. Below the scheme's smallest step, or after its
+/// [`NewtonSettings::max_substeps`] sub-steps, the run stops with an error. Returns the number of
+/// sub-steps taken.
 pub fn advance(
     scheme: &mut impl Substeps,
     st: &mut State,
@@ -167,8 +198,9 @@ pub fn advance(
     let target = st.time + h;
     let mut sub = h;
     let (t0, mut taken, mut attempts) = (st.time, 0, 0);
+    let settings = *scheme.settings();
     while st.time < target - 1e-12 * h {
-        if attempts == MAX_SUBSTEPS {
+        if attempts == settings.max_substeps {
             return Err(ImplicitError::TooManySubsteps {
                 time: t0,
                 h,
@@ -193,13 +225,12 @@ pub fn advance(
             c.successes = 0;
             sub *= 0.5;
             scheme.step_changes();
-            if sub < scheme.min_step() {
-                let (residual, iterations) = scheme.failure();
+            if sub < settings.min_step {
                 return Err(ImplicitError::NoConvergence {
                     time: st.time,
                     step: sub,
-                    residual,
-                    iterations,
+                    residual: scheme.last_residual(),
+                    iterations: settings.max_iterations,
                 });
             }
         }

@@ -138,14 +138,17 @@ impl Stepper {
         Ok(())
     }
 
-    /// Use `method` for Newton's iterations (implicit schemes; explicit ones have none;
-    /// [`NewtonMethod::Auto`] is the scheme's own choice).
-    pub fn set_newton(&mut self, method: NewtonMethod) {
-        match self {
-            Stepper::Alpha(a) => a.method = method.or(NewtonMethod::Modified),
-            Stepper::EnergyMomentum(a) => a.method = method.or(NewtonMethod::Full),
-            Stepper::Explicit(_) => {}
-        }
+    /// Use `method` for Newton's iterations and allow a step `max_substeps` sub-steps
+    /// (implicit schemes; explicit ones have neither; [`NewtonMethod::Auto`] is the scheme's
+    /// own choice).
+    pub fn set_newton(&mut self, method: NewtonMethod, max_substeps: usize) {
+        let (settings, own) = match self {
+            Stepper::Alpha(a) => (&mut a.settings, NewtonMethod::Modified),
+            Stepper::EnergyMomentum(a) => (&mut a.settings, NewtonMethod::Full),
+            Stepper::Explicit(_) => return,
+        };
+        settings.method = method.or(own);
+        settings.max_substeps = max_substeps;
     }
 
     /// The acceleration `M⁻¹ F` at the current state (the last evaluation's).
