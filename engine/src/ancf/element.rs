@@ -514,21 +514,15 @@ fn with_jacobian(
         let mut dens = Density::default();
         if pt.axial {
             let axial = el.axial.density(el.axial_strain, el.ea, r);
-            out.axial_energy += scale * axial.psi;
-            // The largest tension is where its square is largest among the stretched points
-            // (one square root an element, after the loop, instead of one a point).
-            let s2 = el.axial_strain.tension_squared(eps, r);
-            if eps > 0.0 && s2 > stretch {
-                stretch = s2;
-            }
-            dens = axial;
-            add_gradient(
-                &mut out.axial,
-                sh,
-                scale,
-                rx * (2.0 * axial.d[0]),
-                Vec3::ZERO,
+            add_axial(
+                el,
+                out,
+                &mut stretch,
+                (sh, scale),
+                (axial.psi, r),
+                rx * axial.d[0],
             );
+            dens = axial;
         }
         let mut rxx = Vec3::ZERO;
         if pt.bending {
@@ -589,19 +583,15 @@ pub fn element_discrete_gradient(
         let (r0, r1) = (rx0.dot(rx0), rx1.dot(rx1));
         let (mut d, mut h) = ([0.0; 3], [[0.0; 3]; 3]);
         if pt.axial {
-            let eps1 = 0.5 * (r1 - 1.0);
-            out.axial_energy += scale * el.axial.density(el.axial_strain, el.ea, r1).psi;
-            let s2 = el.axial_strain.tension_squared(eps1, r1);
-            if eps1 > 0.0 && s2 > stretch {
-                stretch = s2;
-            }
+            let psi1 = el.axial.density(el.axial_strain, el.ea, r1).psi;
             let axial = el.axial.discrete_gradient(el.axial_strain, el.ea, r0, r1);
-            add_gradient(
-                &mut out.axial,
-                sh,
-                scale,
-                rx * (2.0 * axial.d[0]),
-                Vec3::ZERO,
+            add_axial(
+                el,
+                out,
+                &mut stretch,
+                (sh, scale),
+                (psi1, r1),
+                rx * axial.d[0],
             );
             (d, h) = (axial.d, axial.h);
         }
@@ -661,6 +651,26 @@ pub fn element_discrete_gradient(
             }
         }
     }
+}
+
+/// One axial point's outputs: its energy (density `psi` at `R = r`), the largest tension's
+/// square so far in `stretch` (one square root an element, after the loop, instead of one a
+/// point), and its axial force `2 d_R r_x` given as `half = d_R r_x`.
+fn add_axial(
+    el: &CableElement,
+    out: &mut ElementResidual,
+    stretch: &mut Real,
+    (sh, scale): (&Shape, Real),
+    (psi, r): (Real, Real),
+    half: Vec3,
+) {
+    out.axial_energy += scale * psi;
+    let eps = 0.5 * (r - 1.0);
+    let s2 = el.axial_strain.tension_squared(eps, r);
+    if eps > 0.0 && s2 > *stretch {
+        *stretch = s2;
+    }
+    add_gradient(&mut out.axial, sh, scale, half * 2.0, Vec3::ZERO);
 }
 
 /// The Hessian of one point's density in `e`, `scale ∂²ψ/∂e²` with the derivatives `d` and
