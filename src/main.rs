@@ -114,12 +114,14 @@ struct RunOptions {
     #[arg(long)]
     json: bool,
     /// Write no PNGs (by default OUT/plots/ holds the energies, the area ratio and the captured
-    /// count against time, and OUT/snapshots.png, OUT/snapshots_side.png six moments of a net).
+    /// count against time, and OUT/snapshots.png, OUT/snapshots_side.png six moments of a net
+    /// and the moment of its largest area).
     #[arg(long)]
     no_plots: bool,
 }
 
-/// Snapshots a run's pictures take: six moments, evenly from the start to the end.
+/// Snapshots a run's pictures take: six moments, evenly from the start to the end (and the
+/// moment of the largest area, [`snare::snapshot::SnapshotSchedule::panels`]).
 const SNAPSHOTS: usize = 6;
 
 /// Write the run's pictures into `out` (see [`RunOptions::no_plots`]).
@@ -130,7 +132,7 @@ fn pictures(sim: &snare::Simulation, out: &Path) -> Result<()> {
         plot.write_png(&dir.join(file))?;
     }
     if let (Some(shots), Some(net)) = (sim.snapshots(), &sim.scene().net) {
-        snare::snapshot::render_views(&shots.taken, net.travel, &sim.scene().name, out)?;
+        snare::snapshot::render_views(&shots.panels(), net.travel, &sim.scene().name, out)?;
     }
     Ok(())
 }

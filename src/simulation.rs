@@ -1364,6 +1364,9 @@ impl Simulation {
         if let Some(d) = self.deployment.as_mut() {
             let (ratio, travel) = d.observe(&self.state);
             row.extend([ratio, travel]);
+            if let Some(s) = self.snapshots.as_mut() {
+                s.observe_area(&self.state, ratio, self.capture.as_mut());
+            }
         }
         if let Some(c) = self.capture.as_mut() {
             row.push(c.observe(&self.state) as f64);

@@ -92,13 +92,16 @@ impl Snapshot {
     }
 }
 
-/// Times still to be captured, in order; `due` says whether the next is reached.
+/// Times still to be captured, in order, and the moment of the net's largest area so far.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct SnapshotSchedule {
     times: Vec<f64>,
     next: usize,
-    /// The snapshots taken.
+    /// The snapshots taken at the requested times.
     pub taken: Vec<Snapshot>,
+    /// The snapshot at the largest area ratio seen at an output sample, and that ratio.
+    #[serde(default)]
+    pub peak: Option<(Snapshot, f64)>,
 }
 
 impl SnapshotSchedule {
@@ -109,7 +112,25 @@ impl SnapshotSchedule {
             times,
             next: 0,
             taken: vec![],
+            peak: None,
         }
+    }
+
+    /// Keep `st` as the peak's snapshot if its area ratio `ratio` is the largest yet.
+    pub fn observe_area(&mut self, st: &State, ratio: f64, capture: Option<&mut CaptureObserver>) {
+        if self.peak.as_ref().is_none_or(|(_, top)| ratio > *top) {
+            let mut shot = Snapshot::take(st, capture);
+            shot.label = format!("peak area {ratio:.3}, t = {:.3} s", st.time);
+            self.peak = Some((shot, ratio));
+        }
+    }
+
+    /// The snapshots taken and the peak's, in time order: the panels of a run's pictures.
+    pub fn panels(&self) -> Vec<Snapshot> {
+        let mut all = self.taken.clone();
+        all.extend(self.peak.iter().map(|(s, _)| s.clone()));
+        all.sort_by(|a, b| a.time.total_cmp(&b.time));
+        all
     }
 
     /// Take every snapshot due at or before `st.time` (within half a step `h`), marking the

@@ -303,3 +303,48 @@ fn the_series_header_is_filled_before_a_run() {
     assert!(header.iter().any(|h| h == "area_ratio [1]"), "{header:?}");
     assert!(sim.series().rows.is_empty());
 }
+
+/// A run's snapshots keep the moment of the net's largest area ratio beside the requested
+/// times: its time and ratio are the time series' peak row's and the summary's peak, it is
+/// labelled with both, and the panels come in time order.
+#[test]
+fn the_snapshots_keep_the_moment_of_the_peak_area() {
+    use snare::engine::scene::Solver;
+    use snare::snapshot::SnapshotSchedule;
+    let text = std::fs::read_to_string("scenes/paper_deploy.ron").unwrap();
+    let mut scene = snare::engine::scene::parse_scene(&text, "deploy").unwrap();
+    if let Solver::Dynamic(d) = &mut scene.solver {
+        d.duration = 0.3; // the peak is near 0.26 s
+    }
+    let mut sim = snare::Simulation::builder(scene)
+        .snapshots(SnapshotSchedule::new(vec![0.0, 0.3]))
+        .build()
+        .unwrap();
+    let summary = sim.run().unwrap();
+    let series = sim.series();
+    let column = series
+        .header
+        .iter()
+        .position(|h| h.starts_with("area_ratio"))
+        .unwrap();
+    let top = series
+        .rows
+        .iter()
+        .max_by(|a, b| a[column].total_cmp(&b[column]))
+        .unwrap();
+    let shots = sim.snapshots().unwrap();
+    let (peak, ratio) = shots.peak.as_ref().unwrap();
+    assert_eq!((peak.time, *ratio), (top[0], top[column]));
+    assert_eq!(*ratio, summary.deployment.unwrap().max_area_ratio);
+    assert!(
+        peak.label.starts_with(&format!("peak area {ratio:.3}")),
+        "{}",
+        peak.label
+    );
+    let times: Vec<f64> = shots.panels().iter().map(|s| s.time).collect();
+    assert_eq!(times.len(), 3);
+    assert!(
+        times.windows(2).all(|w| w[0] <= w[1]) && times[1] == peak.time,
+        "{times:?}"
+    );
+}
