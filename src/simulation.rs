@@ -1374,7 +1374,8 @@ impl Simulation {
         self.assembler.timers.stop(Stage::Observe, measured);
         if let Some(f) = self.frames.as_mut() {
             let written = self.assembler.timers.start();
-            f.observe(&self.state, info.dt, self.capture.as_mut())?;
+            let contact = self.assembler.contact.as_ref();
+            f.observe(&self.state, info.dt, self.capture.as_mut(), contact)?;
             self.assembler.timers.stop(Stage::Output, written);
         }
         self.state.write_back(&mut self.world);
@@ -1588,9 +1589,9 @@ impl Simulation {
     }
 
     /// The axial tension (N) at the point `xi ∈ [0, 1]` of each element of thread `thread`, in
-    /// order along it (`EA ε |r_x|` with the strain its axial rule defines,
-    /// [`snare_engine::ancf::CableElement::strain_at`]; 0 where a slack thread is slack; empty
-    /// for a mass–spring thread or no such thread).
+    /// order along it ([`snare_engine::ancf::CableElement::tension_at`]: with the strain its
+    /// axial rule defines; 0 where a slack thread is slack; empty for a mass–spring thread or
+    /// no such thread).
     pub fn thread_tension(&self, thread: usize, xi: f64) -> Vec<f64> {
         let st = &self.state;
         if thread + 1 >= st.elements.starts.len() {

@@ -3,13 +3,15 @@
 //! `frames.py`, a ParaView script that opens them styled ([`FrameWriter::observe`]).
 //!
 //! A frame holds every thread as a polyline sampled on its cubic (`samples` points per element,
-//! so the curvature between nodes shows), with point data `tension` (the axial force
-//! `EA ε |r_x|`, N) and `strain` (`ε`), both taken at the element's Gauss points and
-//! interpolated between them (so a frame's largest tension is at most the time series'
-//! `max_tension`), `radius` (m), `velocity` (m/s, three components), `thread` and `element`
+//! so the curvature between nodes shows), with point data `tension` (the axial force, N) and
+//! `strain` (`ε`, the thread's strain measure), both taken at the element's Gauss points as its
+//! axial rule defines them (`CableElement::strain_at`) and interpolated between them (so a
+//! frame's largest tension is at most the time series' `max_tension`), `radius` (m), `velocity` (m/s, three components), `thread` and `element`
 //! (numbered over all threads); every debris sphere as a vertex at its centre with its
 //! `radius`, `velocity`, `id` (the cloud's number of the sphere, a CSV cloud's own; −1
-//! elsewhere) and `captured` (1 if the net holds it); and every bullet as a vertex on its node.
+//! elsewhere), `captured` (1 if the net holds it) and `contact_force` (N: the total force of
+//! its thread and sphere contacts, springs, dashpots and friction, in the step's last force
+//! evaluation; zero on other points); and every bullet as a vertex on its node.
 //! `kind` tells them apart (0 thread point, 1 sphere, 2 bullet). Mass–spring threads are
 //! polylines through their nodes with the spring tensions averaged onto the nodes. The
 //! simulated time is in the field data `TimeValue`. Files are ASCII with shortest round-trip
@@ -23,6 +25,7 @@ use snare_engine::ancf::Shape;
 use snare_engine::math::GAUSS5;
 use snare_engine::state::State;
 use snare_engine::{Real, Vec3};
+use snare_systems::contact::ContactSystem;
 use snare_systems::metrics::capture::CaptureObserver;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -58,7 +61,8 @@ const BULLET: i64 = 2;
 struct Frame {
     points: Vec<Vec3>,
     tension: Vec<Real>,
-    /// Green strain `ε = (|r_x|² − 1)/2`, between the Gauss points as `tension` is; 0 off threads.
+    /// The thread's strain `ε` ([`snare_engine::ancf::CableElement::strain_at`]), between the
+    /// Gauss points as `tension` is; 0 off threads.
     strain: Vec<Real>,
     radius: Vec<Real>,
     velocity: Vec<Vec3>,
@@ -72,6 +76,8 @@ struct Frame {
     element: Vec<i64>,
     /// 1 for a sphere the net holds (the capture count's), else 0.
     captured: Vec<i64>,
+    /// A sphere's total contact force (N; zero elsewhere).
+    contact_force: Vec<Vec3>,
     lines: Vec<Vec<usize>>,
     verts: Vec<usize>,
 }
@@ -116,21 +122,27 @@ impl FrameWriter {
     }
 
     /// Write a frame if one is due at `st.time` (within half a step `h`), the spheres `capture`
-    /// holds marked `captured`; with the first, `frames.py` (a ParaView script that opens them).
+    /// holds marked `captured` and each sphere's `contact_force` the last evaluation's of
+    /// `contact` (zero without); with the first, `frames.py` (a ParaView script that opens
+    /// them).
     pub fn observe(
         &mut self,
         st: &State,
         h: Real,
         capture: Option<&mut CaptureObserver>,
+        contact: Option<&ContactSystem>,
     ) -> Result<()> {
         if st.time + 0.5 * h < self.next {
             return Ok(());
         }
         let name = format!("frames/frame_{:05}.vtp", self.written.len());
         let captured = capture.map_or(vec![], |c| c.captured(st));
+        let forces = contact.map_or(vec![], |c| c.sphere_forces(st));
         write_atomic(
             &self.dir.join(&name),
-            self.frame(st, &captured).to_vtp(st.time).as_bytes(),
+            self.frame(st, &captured, &forces)
+                .to_vtp(st.time)
+                .as_bytes(),
         )?;
         if self.written.is_empty() {
             write_atomic(&self.dir.join("frames.py"), PARAVIEW_SCRIPT.as_bytes())?;
@@ -144,7 +156,7 @@ impl FrameWriter {
         Ok(())
     }
 
-    fn frame(&self, st: &State, captured: &[bool]) -> Frame {
+    fn frame(&self, st: &State, captured: &[bool], forces: &[Vec3]) -> Frame {
         let mut f = Frame::default();
         let n = self.samples;
         for (t, nodes) in st.thread_nodes.iter().enumerate() {
@@ -182,6 +194,7 @@ impl FrameWriter {
         f.id.resize(threads, -1);
         f.kind.resize(threads, THREAD_POINT);
         f.captured.resize(threads, 0);
+        f.contact_force.resize(threads, Vec3::ZERO);
         for (k, &s) in st.particles.slots.iter().enumerate() {
             f.verts.push(f.points.len());
             f.points.push(State::slot(&st.q, s));
@@ -196,6 +209,8 @@ impl FrameWriter {
             f.element.push(-1);
             f.captured
                 .push(i64::from(captured.get(k).copied().unwrap_or(false)));
+            f.contact_force
+                .push(forces.get(k).copied().unwrap_or(Vec3::ZERO));
         }
         // Each bullet as a point of its own, on its node (the thread it is on).
         for &s in &st.bullets {
@@ -211,6 +226,7 @@ impl FrameWriter {
             f.thread.push(thread.map_or(-1, |t| t as i64));
             f.element.push(-1);
             f.captured.push(0);
+            f.contact_force.push(Vec3::ZERO);
         }
         f
     }
@@ -293,7 +309,7 @@ fn between_gauss_points(xi: Real, gauss: &[Real; 5]) -> Real {
 const PARAVIEW_SCRIPT: &str = r#"# Open snare's frames in ParaView: `pvpython frames.py`, or paste into ParaView's Python shell
 # with this folder as the working folder. Point arrays: tension (N), strain, radius (m),
 # velocity (m/s), id (a sphere's), kind (0 thread point, 1 sphere, 2 bullet), thread, element,
-# captured (1 for a sphere the net holds).
+# captured (1 for a sphere the net holds), contact_force (N, a sphere's).
 import os
 from paraview.simple import *
 
@@ -388,6 +404,13 @@ impl Frame {
         data_array(&mut s, "thread", "Int64", 1, &join(self.thread.iter()));
         data_array(&mut s, "element", "Int64", 1, &join(self.element.iter()));
         data_array(&mut s, "captured", "Int64", 1, &join(self.captured.iter()));
+        data_array(
+            &mut s,
+            "contact_force",
+            "Float64",
+            3,
+            &vec3s(&self.contact_force),
+        );
         s.push_str("</PointData>\n<Points>\n");
         data_array(&mut s, "Points", "Float64", 3, &vec3s(&self.points));
         s.push_str("</Points>\n");

@@ -30,6 +30,20 @@ fn paraview_frames_read_back_with_vtk() {
     let mut sim = Simulation::from_ron_str(scene, "frames").unwrap();
     let samples = 4;
     sim.set_frames(Some(FrameWriter::new(dir.clone(), 0.02, samples)));
+    // Paused at 0.01 s, while the threads press on the spheres, a frame of its own: each
+    // sphere's contact force is minus the residual at its coordinates (no gravity, no loads).
+    sim.run_until(0.01, &mut |_| {}).unwrap();
+    let pressed_dir = temp("vtk-pressed");
+    let mut r = vec![0.0; sim.state().n_dofs()];
+    {
+        let (st, asm) = sim.parts_mut();
+        let mut frame = FrameWriter::new(pressed_dir.clone(), 1.0, samples);
+        frame.observe(st, 1e-5, None, asm.contact.as_ref()).unwrap();
+        asm.residual(st, 1.0, &mut r, None);
+    }
+    let pressed: Vec<[f64; 3]> = (sim.state().particles.slots.iter())
+        .map(|&s| std::array::from_fn(|c| -r[3 * s as usize + c]))
+        .collect();
     let summary = sim.run().unwrap();
     let out = Command::new("python3")
         .arg("tests/scripts/read_vtk.py")
@@ -69,6 +83,7 @@ fn paraview_frames_read_back_with_vtk() {
         ("thread", 1),
         ("element", 1),
         ("captured", 1),
+        ("contact_force", 3),
     ] {
         assert_eq!(last["arrays"][name], components, "{name}");
     }
@@ -79,6 +94,33 @@ fn paraview_frames_read_back_with_vtk() {
         .status()
         .unwrap();
     assert!(compiled.success(), "frames.py compiles");
+    let out = Command::new("python3")
+        .arg("tests/scripts/read_vtk.py")
+        .arg(&pressed_dir)
+        .output()
+        .unwrap();
+    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut largest: f64 = 0.0;
+    for (k, sphere) in read["frames"][0]["spheres"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let f: Vec<f64> = serde_json::from_value(sphere["contact_force"].clone()).unwrap();
+        for c in 0..3 {
+            let want = pressed[k][c];
+            assert!(
+                (f[c] - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                "sphere {k}: {f:?}"
+            );
+        }
+        largest = largest.max(f.iter().map(|x| x.abs()).fold(0.0, f64::max));
+    }
+    assert!(
+        largest > 1.0,
+        "the threads press on the spheres at 0.01 s: {largest} N"
+    );
     let st = sim.state();
     for (k, sphere) in last["spheres"].as_array().unwrap().iter().enumerate() {
         let s = st.particles.slots[k];
@@ -482,7 +524,7 @@ fn frames_sample_tension_where_the_element_defines_it() {
         asm.residual(st, 0.0, &mut r, None).max_tension
     };
     let mut frames = FrameWriter::new(dir.clone(), 1.0, 16);
-    frames.observe(sim.state(), 1e-6, None).unwrap();
+    frames.observe(sim.state(), 1e-6, None, None).unwrap();
     let vtp = std::fs::read_to_string(dir.join("frames/frame_00000.vtp")).unwrap();
     let values = vtp.split("Name=\"tension\"").nth(1).unwrap();
     let tension: Vec<f64> = values

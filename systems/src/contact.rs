@@ -702,6 +702,28 @@ impl ContactSystem {
         }
     }
 
+    /// The total contact force on each sphere in the last evaluation (N, in the cloud's
+    /// order): its thread contacts' springs, dashpots and friction, and its sphere contacts'.
+    pub fn sphere_forces(&self, st: &State) -> Vec<Vec3> {
+        let first = st.particle_dofs().start / 3;
+        let mut out = vec![Vec3::ZERO; st.particles.slots.len()];
+        let lists = [&self.forces, &self.damping_forces, &self.friction_forces];
+        for &(slot, f) in lists.into_iter().flatten() {
+            if let Some(sum) = (slot as usize)
+                .checked_sub(first)
+                .and_then(|p| out.get_mut(p))
+            {
+                *sum += f;
+            }
+        }
+        let per_sphere = self.spheres.chunks.iter().flat_map(|c| &c.force);
+        for (sum, f) in out.iter_mut().zip(per_sphere) {
+            // `force` is the residual's `∂V/∂x`: the force on the sphere is its negative.
+            *sum -= Vec3::from_array(*f);
+        }
+        out
+    }
+
     /// The last evaluation's contact forces dotted with the velocities of `st` and with the
     /// accelerations `acc`, `[F·v, F·a]`, of the penalty springs, of the dashpots and of the
     /// friction, over [`ContactSystem::forces`], [`ContactSystem::damping_forces`],

@@ -7,7 +7,7 @@ Reads OUT_DIR/frames.pvd (as XML: the collection format is VTK's, the reader Par
 and every frame it lists with vtkXMLPolyDataReader; for each frame prints its time (from the
 collection and from the TimeValue field data), the number of points, vertices and lines, the
 point-data arrays with their component counts, and for the vertices (the debris spheres) their
-coordinates, radii, velocities, ids, kinds and captured flags; for the lines, the largest
+coordinates, radii, velocities, ids, kinds, captured flags and contact forces; for the lines, the largest
 tension and strain and the ids, kinds, threads and elements their points carry.
 """
 
@@ -42,6 +42,7 @@ def frame(path):
     thread = vtk_to_numpy(pd.GetArray("thread"))
     element = vtk_to_numpy(pd.GetArray("element"))
     captured = vtk_to_numpy(pd.GetArray("captured"))
+    contact_force = vtk_to_numpy(pd.GetArray("contact_force"))
     strain = vtk_to_numpy(pd.GetArray("strain"))
     lines = poly.GetLines()
     line_ids = vtk_to_numpy(lines.GetConnectivityArray()) if poly.GetNumberOfLines() else []
@@ -61,6 +62,7 @@ def frame(path):
                 "id": int(ids[i]),
                 "kind": int(kind[i]),
                 "captured": int(captured[i]),
+                "contact_force": contact_force[i].tolist(),
             }
             for i in verts
         ],

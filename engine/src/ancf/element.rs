@@ -185,9 +185,9 @@ impl CableElement {
 }
 
 impl CableElement {
-    /// The axial force the deformed thread carries where its gradient is `r_x`: `EA ε |r_x|`
-    /// (N, `∂ψ/∂|r_x|`), negative in compression under the full law, 0 where a slack thread is
-    /// slack.
+    /// The axial force the deformed thread carries where its gradient is `r_x` (N,
+    /// `∂ψ/∂|r_x|`): `EA ε |r_x|` under Green's strain, `EA ε` under the engineering strain;
+    /// negative in compression under the full law, 0 where a slack thread is slack.
     pub fn tension(&self, rx: Vec3) -> Real {
         let r = rx.dot(rx);
         self.tension_of_strain(self.axial_strain.at(r), r)
@@ -221,8 +221,8 @@ impl CableElement {
         }
     }
 
-    /// The axial force `EA ε |r_x|` at `xi` with the strain of [`Self::strain_at`] (so the
-    /// pointwise [`Self::tension`] under the full rule).
+    /// The axial force ([`Self::tension`]'s) at `xi` with the strain of [`Self::strain_at`] (so
+    /// the pointwise [`Self::tension`] under the full rule).
     pub fn tension_at(&self, e: &Coords, xi: Real) -> Real {
         match self.axial_integration {
             AxialIntegration::Full => self.tension(Shape::at(xi, self.length).gradient(e)),
@@ -243,8 +243,9 @@ pub struct ElementResidual {
     pub axial_energy: Real,
     /// Bending strain energy (J).
     pub bending_energy: Real,
-    /// Largest axial tension `EA ε |r_x|` at a Gauss point (N): the force the deformed thread
-    /// carries (`∂U/∂|r_x|` per unit reference length); 0 if all slack or compressed.
+    /// Largest axial tension ([`CableElement::tension`]) at an axial quadrature point (N): the
+    /// force the deformed thread carries (`∂U/∂|r_x|` per unit reference length); 0 if all
+    /// slack or compressed.
     pub max_tension: Real,
     /// Power dissipated by the Kelvin–Voigt damping, `∫ EA α ε̇² dx` (W): the energy audit's
     /// dissipation rate.
