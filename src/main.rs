@@ -118,21 +118,48 @@ struct RunOptions {
     /// and the moment of its largest area).
     #[arg(long)]
     no_plots: bool,
+    /// Write OUT/movie.gif: a net's run at 61 moments from the start to the end, seen obliquely
+    /// (the snapshots then take those moments, and the pictures every twelfth).
+    #[arg(long)]
+    movie: bool,
 }
 
 /// Snapshots a run's pictures take: six moments, evenly from the start to the end (and the
 /// moment of the largest area, [`snare::snapshot::SnapshotSchedule::panels`]).
 const SNAPSHOTS: usize = 6;
 
-/// Write the run's pictures into `out` (see [`RunOptions::no_plots`]).
-fn pictures(sim: &snare::Simulation, out: &Path) -> Result<()> {
+/// The frames of `--movie`, evenly from the start to the end: every twelfth is one of the
+/// pictures' [`SNAPSHOTS`].
+const MOVIE_FRAMES: usize = 61;
+
+/// Write the run's pictures into `out` (see [`RunOptions::no_plots`]), the snapshots every
+/// `stride`-th of those taken.
+fn pictures(sim: &snare::Simulation, out: &Path, stride: usize) -> Result<()> {
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (file, plot) in snare::plot::series_plots(sim.series(), &sim.scene().name) {
         plot.write_png(&dir.join(file))?;
     }
     if let (Some(shots), Some(net)) = (sim.snapshots(), &sim.scene().net) {
-        snare::snapshot::render_views(&shots.panels(), net.travel, &sim.scene().name, out)?;
+        let panels = shots.panels(stride);
+        snare::snapshot::render_views(&panels, net.travel, &sim.scene().name, out)?;
+    }
+    Ok(())
+}
+
+/// Write `out/movie.gif` from every snapshot taken (see [`RunOptions::movie`]).
+fn movie(sim: &snare::Simulation, out: &Path) -> Result<()> {
+    if let (Some(shots), Some(net)) = (sim.snapshots(), &sim.scene().net) {
+        let axes = snare::engine::net::net_axes(net.travel);
+        let title = format!("{}: the net", sim.scene().name);
+        let view = snare::snapshot::View::Oblique;
+        snare::snapshot::render_movie(
+            &shots.taken,
+            axes,
+            view,
+            &title,
+            (&out.join("movie.gif"), 10),
+        )?;
     }
     Ok(())
 }
@@ -243,12 +270,24 @@ fn execute(
         }
     })
     .context("installing the Ctrl-C / SIGTERM handler")?;
+    let dynamic_net = matches!(sim.scene().solver, snare::engine::scene::Solver::Dynamic(_))
+        && sim.scene().net.is_some();
+    if options.movie && !dynamic_net {
+        anyhow::bail!("--movie draws a net's run: the scene needs a net and a dynamic solver");
+    }
     // A fresh run of a net takes its snapshots (a resumed one continues its own).
-    let fresh_net = !options.no_plots && sim.snapshots().is_none() && sim.scene().net.is_some();
+    let wanted = options.movie || !options.no_plots;
+    let fresh_net = wanted && sim.snapshots().is_none() && sim.scene().net.is_some();
+    let moments = if options.movie {
+        MOVIE_FRAMES
+    } else {
+        SNAPSHOTS
+    };
+    let stride = (moments - 1) / (SNAPSHOTS - 1);
     let times = match (fresh_net, &sim.scene().solver) {
         (true, snare::engine::scene::Solver::Dynamic(d)) => Some(
-            (0..SNAPSHOTS)
-                .map(|k| d.duration * k as f64 / (SNAPSHOTS - 1) as f64)
+            (0..moments)
+                .map(|k| d.duration * k as f64 / (moments - 1) as f64)
                 .collect(),
         ),
         _ => None,
@@ -295,7 +334,10 @@ fn execute(
         Ok(summary) => {
             sim.write_outputs(&out, &summary)?;
             if !options.no_plots {
-                pictures(&sim, &out)?;
+                pictures(&sim, &out, stride)?;
+            }
+            if options.movie {
+                movie(&sim, &out)?;
             }
             if options.json {
                 outln!("{}", summary.to_json());

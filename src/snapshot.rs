@@ -125,9 +125,10 @@ impl SnapshotSchedule {
         }
     }
 
-    /// The snapshots taken and the peak's, in time order: the panels of a run's pictures.
-    pub fn panels(&self) -> Vec<Snapshot> {
-        let mut all = self.taken.clone();
+    /// Every `stride`-th snapshot taken and the peak's, in time order: the panels of a run's
+    /// pictures.
+    pub fn panels(&self, stride: usize) -> Vec<Snapshot> {
+        let mut all: Vec<Snapshot> = self.taken.iter().step_by(stride.max(1)).cloned().collect();
         all.extend(self.peak.iter().map(|(s, _)| s.clone()));
         all.sort_by(|a, b| a.time.total_cmp(&b.time));
         all
@@ -206,12 +207,53 @@ pub fn render(
     {
         crate::plot::register_font();
         write_atomic_with(path, |tmp| {
-            draw(shots, axes, view, title, tmp).map_err(|e| anyhow!("snapshot: {e}"))
+            let root = BitMapBackend::new(tmp, grid_size(shots.len())).into_drawing_area();
+            draw(&root, shots, shots, (axes, view), title)
+                .and_then(|()| Ok(root.present()?))
+                .map_err(|e| anyhow!("snapshot: {e}"))
         })
     }
     #[cfg(not(feature = "plot"))]
     {
         let _ = (shots, axes, view, title, path);
+        Ok(())
+    }
+}
+
+/// Render `frames` as an animated GIF at `path`, one panel a frame, `delay_ms` apart, seen
+/// along `axes` in `view` on one scale and one tension colouring; nothing without the `plot`
+/// feature.
+pub fn render_movie(
+    frames: &[Snapshot],
+    axes: (Vec3, Vec3, Vec3),
+    view: View,
+    title: &str,
+    (path, delay_ms): (&Path, u32),
+) -> Result<()> {
+    #[cfg(feature = "plot")]
+    {
+        crate::plot::register_font();
+        write_atomic_with(path, |tmp| {
+            let movie = || -> Result<(), Box<dyn std::error::Error>> {
+                let root = BitMapBackend::gif(tmp, grid_size(1), delay_ms)?.into_drawing_area();
+                for frame in frames {
+                    draw(
+                        &root,
+                        std::slice::from_ref(frame),
+                        frames,
+                        (axes, view),
+                        title,
+                    )?;
+                    root.present()?;
+                }
+                Ok(())
+            };
+            movie().map_err(|e| anyhow!("movie: {e}"))
+        })
+    }
+    #[cfg(not(feature = "plot"))]
+    {
+        let _ = (frames, axes, view, title, path, delay_ms);
         Ok(())
     }
 }
@@ -238,39 +280,47 @@ fn tension_colour(t: f64, top: f64) -> RGBColor {
     }
 }
 
+/// The grid of panels `shots` (3 per row) and its title on `root`, on the one scale and
+/// tension colouring of `all` (the panels of a picture, or every frame of a movie).
 #[cfg(feature = "plot")]
 fn draw(
+    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     shots: &[Snapshot],
-    axes: (Vec3, Vec3, Vec3),
-    view: View,
+    all: &[Snapshot],
+    (axes, view): ((Vec3, Vec3, Vec3), View),
     title: &str,
-    path: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let project = |x: Vec3| view.project(x, axes);
     let cols = shots.len().clamp(1, 3);
     let rows = shots.len().div_ceil(cols).max(1);
-    let root =
-        BitMapBackend::new(path, (420 * cols as u32, 440 * rows as u32 + 64)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (top, body) = root.split_vertically(64);
+    let (top, body) = root.split_vertically(header(shots.len()));
     // One tension scale for every panel, so the colours compare.
     let top_tension =
-        (shots.iter().flat_map(|s| s.tension.iter().flatten())).fold(0.0f64, |m, t| m.max(*t));
-    let (head, legend) = top.split_vertically(34);
+        (all.iter().flat_map(|s| s.tension.iter().flatten())).fold(0.0f64, |m, t| m.max(*t));
+    let (head, legend) = top.split_vertically(30);
     head.titled(title, ("sans-serif", 22))?;
-    legend.draw(&Text::new(
-        format!(
-            "{}. Threads by tension: blue slack, green {:.0} N, red {:.0} N; spheres to scale, \
-             filled green when captured; bullets red.",
-            view.caption(),
-            0.5 * top_tension,
-            top_tension
-        ),
-        (10, 4),
-        ("sans-serif", 15),
-    ))?;
+    let tension = format!(
+        "Threads by tension: blue slack, green {:.0} N, red {:.0} N;",
+        0.5 * top_tension,
+        top_tension
+    );
+    let rest = "spheres to scale, filled green when captured; bullets red.";
+    // On one line above a row of panels; on three above a single one.
+    let lines = match cols {
+        1 => vec![view.caption().to_string(), tension, rest.to_string()],
+        _ => vec![format!("{}. {tension} {rest}", view.caption())],
+    };
+    let size = if cols == 1 { 12 } else { 15 };
+    for (k, line) in lines.into_iter().enumerate() {
+        legend.draw(&Text::new(
+            line,
+            (10, 4 + 16 * k as i32),
+            ("sans-serif", size),
+        ))?;
+    }
     // One common scale for every panel, so the panels compare.
-    let pts = shots
+    let pts = all
         .iter()
         .flat_map(|s| {
             s.threads
@@ -344,6 +394,22 @@ fn draw(
                 .map(|x| Circle::new(project(*x), 4, RGBColor(214, 39, 40).filled())),
         )?;
     }
-    root.present()?;
     Ok(())
+}
+
+/// The picture size of a grid of `n` panels, 3 per row.
+#[cfg(feature = "plot")]
+fn grid_size(n: usize) -> (u32, u32) {
+    let cols = n.clamp(1, 3);
+    (
+        420 * cols as u32,
+        440 * n.div_ceil(cols).max(1) as u32 + header(n),
+    )
+}
+
+/// The height of the title and legend above `n` panels (the legend takes three lines above a
+/// single panel).
+#[cfg(feature = "plot")]
+fn header(n: usize) -> u32 {
+    if n == 1 { 82 } else { 64 }
 }

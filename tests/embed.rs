@@ -341,7 +341,7 @@ fn the_snapshots_keep_the_moment_of_the_peak_area() {
         "{}",
         peak.label
     );
-    let times: Vec<f64> = shots.panels().iter().map(|s| s.time).collect();
+    let times: Vec<f64> = shots.panels(1).iter().map(|s| s.time).collect();
     assert_eq!(times.len(), 3);
     assert!(
         times.windows(2).all(|w| w[0] <= w[1]) && times[1] == peak.time,

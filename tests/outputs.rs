@@ -581,7 +581,8 @@ fn a_set_axis_sweeps_any_field() {
 
 /// `snare run` draws its pictures: the energies, and for a net the area ratio and six
 /// snapshots from the start to the end, oblique and from the side (PNG files); `--no-plots`
-/// draws none.
+/// draws none; `--movie` writes a GIF of 61 frames (with or without the pictures), and is
+/// refused for a scene without a net.
 #[test]
 fn a_run_draws_its_pictures_unless_asked_not_to() {
     let dir = temp("pictures");
@@ -622,4 +623,23 @@ fn a_run_draws_its_pictures_unless_asked_not_to() {
     run(&plain, &["--no-plots"]);
     assert!(!plain.join("plots").exists() && !plain.join("snapshots.png").exists());
     assert!(plain.join("summary.json").exists());
+    let movie = dir.join("movie");
+    run(&movie, &["--no-plots", "--movie"]);
+    assert!(!movie.join("snapshots.png").exists());
+    let file = std::fs::File::open(movie.join("movie.gif")).unwrap();
+    let mut gif = gif::DecodeOptions::new().read_info(file).unwrap();
+    let (w, h) = (gif.width(), gif.height());
+    let mut frames = 0;
+    while let Some(frame) = gif.read_next_frame().unwrap() {
+        assert_eq!((frame.width, frame.height), (w, h));
+        frames += 1;
+    }
+    assert_eq!((frames, w), (61, 420));
+    let refused = Command::new(env!("CARGO_BIN_EXE_snare"))
+        .args(["run", "scenes/pendulum.ron", "--quiet", "--movie", "--out"])
+        .arg(dir.join("no_net"))
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--movie draws a net's run"));
 }
