@@ -113,33 +113,35 @@ HEADER = ("| elements | Exudyn | snare (green, exact) | snare (engineering, mate
           + " | ".join(f"apart: {a}, {b}" for a, b in MEASURES) + " |\n|" + "---|" * (4 + len(MEASURES)))
 
 
-def snare_elastica(n, strain, bending, work):
-    p = ELASTICA
-    out = snare(f"""Scene(
-    name: "elastica",
+def snare_thread(p, n, measures, rest, work, name):
+    """Run snare on one straight thread of `n` elements with the problem `p`'s section, the
+    (strain, bending) `measures` and the scene's `rest` (supports, loads, gravity, solver)."""
+    strain, bending = measures
+    return snare(f"""Scene(
+    name: "{name}",
     thread: ThreadModel(section: properties(ea: {p['ea']:e}, ei: {p['ei']:e}, rho_a: {p['rho_a']:e}),
                         axial_strain: {strain}, bending: {bending}),
     threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: ({p['L']:e}, 0.0, 0.0), elements: {n})],
-    supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
+    {rest}
+)""", work, f"{name}_{n}_{strain}_{bending}")
+
+
+def snare_elastica(n, strain, bending, work):
+    p = ELASTICA
+    out = snare_thread(p, n, (strain, bending), f"""supports: [Support(at: NodeRef(thread: 0, node: 0), kind: clamped)],
     loads: [PointLoad(at: NodeRef(thread: 0, node: {n}), force: (0.0, 0.0, {-p['lam'] * p['ei'] / p['L'] ** 2:e}))],
-    solver: static(StaticSolver(load_steps: 20, tolerance: 1e-10)),
-)""", work, f"elastica_{n}_{strain}")
+    solver: static(StaticSolver(load_steps: 20, tolerance: 1e-10)),""", work, "elastica")
     d = json.loads((out / "summary.json").read_text())["loaded_nodes"][0]["displacement"]
     return -d[2] / p["L"], -d[0] / p["L"]
 
 
 def snare_pendulum(n, strain, bending, work):
     p = PENDULUM
-    out = snare(f"""Scene(
-    name: "pendulum",
-    thread: ThreadModel(section: properties(ea: {p['ea']:e}, ei: {p['ei']:e}, rho_a: {p['rho_a']:e}),
-                        axial_strain: {strain}, bending: {bending}),
-    threads: [ThreadSpec(start: (0.0, 0.0, 0.0), end: ({p['L']:e}, 0.0, 0.0), elements: {n})],
-    supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
+    out = snare_thread(p, n, (strain, bending), f"""supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned)],
     gravity: uniform(g: (0.0, 0.0, {-p['g']:e})),
     solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: {p['rho_inf']}), dt: {p['h']:e},
-                                  duration: {p['T']:e}, output_every: {int(round(p['T'] / p['h']))})),
-)""", work, f"pendulum_{n}_{strain}")
+                                  duration: {p['T']:e}, output_every: {int(round(p['T'] / p['h']))})),""",
+                       work, "pendulum")
     frames = ET.parse(out / "frames.pvd").getroot().findall(".//DataSet")
     vtp = ET.parse(out / frames[-1].get("file")).getroot()
     points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
