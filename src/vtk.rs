@@ -14,8 +14,10 @@
 //! evaluation; zero on other points); and every bullet as a vertex on its node.
 //! `kind` tells them apart (0 thread point, 1 sphere, 2 bullet). Mass–spring threads are
 //! polylines through their nodes with the spring tensions averaged onto the nodes. The
-//! simulated time is in the field data `TimeValue`. Files are ASCII with shortest round-trip
-//! numbers (readers get the values exactly) and written atomically; the collection is rewritten
+//! simulated time is in the field data `TimeValue`. Files are VTK's XML with the arrays'
+//! values appended raw, little-endian (`encoding="raw"`: readers get the values exactly, with
+//! no number formatted or parsed; a frame of the paper's capture is 118 kB, against 126 kB
+//! as shortest round-trip ASCII), and written atomically; the collection is rewritten
 //! after each frame, so a killed run leaves a playable one.
 
 use crate::output::write_atomic;
@@ -140,9 +142,7 @@ impl FrameWriter {
         let forces = contact.map_or(vec![], |c| c.sphere_forces(st));
         write_atomic(
             &self.dir.join(&name),
-            self.frame(st, &captured, &forces)
-                .to_vtp(st.time)
-                .as_bytes(),
+            &self.frame(st, &captured, &forces).to_vtp(st.time),
         )?;
         if self.written.is_empty() {
             write_atomic(&self.dir.join("frames.py"), PARAVIEW_SCRIPT.as_bytes())?;
@@ -336,87 +336,111 @@ view.ResetCamera()
 Render()
 "#;
 
-fn data_array(s: &mut String, name: &str, kind: &str, components: usize, values: &str) {
-    let _ = writeln!(
-        s,
-        "<DataArray type=\"{kind}\" Name=\"{name}\" NumberOfComponents=\"{components}\" \
-         format=\"ascii\">\n{values}\n</DataArray>"
-    );
+/// A frame's XML with its arrays' values appended raw ([`Appended::finish`]).
+#[derive(Default)]
+struct Appended {
+    xml: String,
+    data: Vec<u8>,
 }
 
-fn join<T: std::fmt::Display>(values: impl Iterator<Item = T>) -> String {
-    let mut s = String::new();
-    for (i, v) in values.enumerate() {
-        if i > 0 {
-            s.push(' ');
+impl Appended {
+    /// A `DataArray` of `components` per tuple whose little-endian values are `bytes`: its XML
+    /// points at its block in the appended data, which holds the block's byte count (the file's
+    /// `header_type`, `UInt64`) and then the values.
+    fn array(&mut self, name: &str, kind: &str, components: usize, bytes: Vec<u8>) {
+        let _ = writeln!(
+            self.xml,
+            "<DataArray type=\"{kind}\" Name=\"{name}\" NumberOfComponents=\"{components}\" \
+             format=\"appended\" offset=\"{}\"/>",
+            self.data.len()
+        );
+        self.data.extend((bytes.len() as u64).to_le_bytes());
+        self.data.extend(bytes);
+    }
+
+    fn floats(&mut self, name: &str, components: usize, values: impl Iterator<Item = Real>) {
+        let bytes = values.flat_map(Real::to_le_bytes).collect();
+        self.array(name, "Float64", components, bytes);
+    }
+
+    fn ints(&mut self, name: &str, values: impl Iterator<Item = i64>) {
+        self.array(
+            name,
+            "Int64",
+            1,
+            values.flat_map(i64::to_le_bytes).collect(),
+        );
+    }
+
+    fn vectors(&mut self, name: &str, v: &[Vec3]) {
+        self.floats(name, 3, v.iter().flat_map(|p| p.to_array()));
+    }
+
+    /// Connectivity and offsets of cells given as point lists.
+    fn cells(&mut self, tag: &str, cells: &[Vec<usize>]) {
+        if cells.is_empty() {
+            return;
         }
-        let _ = write!(s, "{v}");
+        let _ = writeln!(self.xml, "<{tag}>");
+        self.ints("connectivity", cells.iter().flatten().map(|&i| i as i64));
+        let offsets = cells.iter().scan(0, |o, c| {
+            *o += c.len() as i64;
+            Some(*o)
+        });
+        self.ints("offsets", offsets);
+        let _ = writeln!(self.xml, "</{tag}>");
     }
-    s
-}
 
-fn vec3s(v: &[Vec3]) -> String {
-    join(v.iter().flat_map(|p| p.to_array()))
-}
-
-/// Connectivity and offsets of cells given as point lists.
-fn cells(s: &mut String, tag: &str, cells: &[Vec<usize>]) {
-    if cells.is_empty() {
-        return;
+    /// The file: the XML, closed, and the appended data after it (VTK's `encoding="raw"`: an
+    /// underscore, then the blocks).
+    fn finish(mut self) -> Vec<u8> {
+        self.xml
+            .push_str("</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_");
+        let mut file = self.xml.into_bytes();
+        file.extend(self.data);
+        file.extend(b"\n</AppendedData>\n</VTKFile>\n");
+        file
     }
-    let _ = writeln!(s, "<{tag}>");
-    data_array(s, "connectivity", "Int64", 1, &join(cells.iter().flatten()));
-    let offsets = cells.iter().scan(0, |o, c| {
-        *o += c.len();
-        Some(*o)
-    });
-    data_array(s, "offsets", "Int64", 1, &join(offsets));
-    let _ = writeln!(s, "</{tag}>");
 }
 
 impl Frame {
-    fn to_vtp(&self, time: Real) -> String {
+    fn to_vtp(&self, time: Real) -> Vec<u8> {
         let verts: Vec<Vec<usize>> = self.verts.iter().map(|&v| vec![v]).collect();
-        let mut s = String::from(
+        let mut a = Appended::default();
+        a.xml.push_str(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" \
              byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n<FieldData>\n",
         );
         let _ = writeln!(
-            s,
+            a.xml,
             "<DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" \
              format=\"ascii\">{time}</DataArray>\n</FieldData>"
         );
         let _ = writeln!(
-            s,
+            a.xml,
             "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"{}\" NumberOfLines=\"{}\" \
              NumberOfStrips=\"0\" NumberOfPolys=\"0\">",
             self.points.len(),
             verts.len(),
             self.lines.len()
         );
-        s.push_str("<PointData Scalars=\"tension\" Vectors=\"velocity\">\n");
-        data_array(&mut s, "tension", "Float64", 1, &join(self.tension.iter()));
-        data_array(&mut s, "radius", "Float64", 1, &join(self.radius.iter()));
-        data_array(&mut s, "velocity", "Float64", 3, &vec3s(&self.velocity));
-        data_array(&mut s, "id", "Int64", 1, &join(self.id.iter()));
-        data_array(&mut s, "strain", "Float64", 1, &join(self.strain.iter()));
-        data_array(&mut s, "kind", "Int64", 1, &join(self.kind.iter()));
-        data_array(&mut s, "thread", "Int64", 1, &join(self.thread.iter()));
-        data_array(&mut s, "element", "Int64", 1, &join(self.element.iter()));
-        data_array(&mut s, "captured", "Int64", 1, &join(self.captured.iter()));
-        data_array(
-            &mut s,
-            "contact_force",
-            "Float64",
-            3,
-            &vec3s(&self.contact_force),
-        );
-        s.push_str("</PointData>\n<Points>\n");
-        data_array(&mut s, "Points", "Float64", 3, &vec3s(&self.points));
-        s.push_str("</Points>\n");
-        cells(&mut s, "Verts", &verts);
-        cells(&mut s, "Lines", &self.lines);
-        s.push_str("</Piece>\n</PolyData>\n</VTKFile>\n");
-        s
+        a.xml
+            .push_str("<PointData Scalars=\"tension\" Vectors=\"velocity\">\n");
+        a.floats("tension", 1, self.tension.iter().copied());
+        a.floats("radius", 1, self.radius.iter().copied());
+        a.vectors("velocity", &self.velocity);
+        a.ints("id", self.id.iter().copied());
+        a.floats("strain", 1, self.strain.iter().copied());
+        a.ints("kind", self.kind.iter().copied());
+        a.ints("thread", self.thread.iter().copied());
+        a.ints("element", self.element.iter().copied());
+        a.ints("captured", self.captured.iter().copied());
+        a.vectors("contact_force", &self.contact_force);
+        a.xml.push_str("</PointData>\n<Points>\n");
+        a.vectors("Points", &self.points);
+        a.xml.push_str("</Points>\n");
+        a.cells("Verts", &verts);
+        a.cells("Lines", &self.lines);
+        a.finish()
     }
 }

@@ -499,6 +499,29 @@ fn outputs_trace_back_to_their_scene_and_build() {
     );
 }
 
+/// The values of the `Float64` array `name` of a frame: its block in the raw appended data
+/// (after the underscore that opens it, at the array's `offset`: a `UInt64` byte count, then
+/// the values, little-endian).
+fn appended_floats(vtp: &[u8], name: &str) -> Vec<f64> {
+    let text = String::from_utf8_lossy(vtp);
+    let at = text.find(&format!("Name=\"{name}\"")).unwrap();
+    let offset: usize = text[at..]
+        .split("offset=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let base = text.find("<AppendedData encoding=\"raw\">").unwrap();
+    let start = base + text[base..].find('_').unwrap() + 1 + offset;
+    let count = u64::from_le_bytes(vtp[start..start + 8].try_into().unwrap()) as usize;
+    (vtp[start + 8..start + 8 + count].chunks(8))
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect()
+}
+
 /// A frame's thread tension is the element's where its quadrature defines it: one element,
 /// its end gradients stretched to 1.5 (the cubic's gradient is 1.5 at the ends and 0.75 at the
 /// middle, so its ends read 0.94 EA and its Gauss points at most 0.59 EA). Every sample is
@@ -525,15 +548,8 @@ fn frames_sample_tension_where_the_element_defines_it() {
     };
     let mut frames = FrameWriter::new(dir.clone(), 1.0, 16);
     frames.observe(sim.state(), 1e-6, None, None).unwrap();
-    let vtp = std::fs::read_to_string(dir.join("frames/frame_00000.vtp")).unwrap();
-    let values = vtp.split("Name=\"tension\"").nth(1).unwrap();
-    let tension: Vec<f64> = values
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(' ')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let vtp = std::fs::read(dir.join("frames/frame_00000.vtp")).unwrap();
+    let tension = appended_floats(&vtp, "tension");
     let end = 1000.0 * 0.5 * (1.5f64 * 1.5 - 1.0) * 1.5;
     let sampled = tension.iter().fold(0.0f64, |a, &b| a.max(b));
     println!("ends {end} N, Gauss points at most {gauss} N, frame at most {sampled} N");

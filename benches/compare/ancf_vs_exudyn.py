@@ -38,6 +38,8 @@ from exudyn.itemInterface import (
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benches"))
 import peak  # noqa: E402
+sys.path.insert(0, str(ROOT / "benches" / "compare"))
+import vtp  # noqa: E402
 SNARE = ROOT / "target" / "release" / "snare"
 L, RHO_A, EI, EA, G, RHO_INF, T = 1.0, 1.0, 10.0, 1e5, 9.81, 0.9, 1.0
 
@@ -93,8 +95,7 @@ def snare_run(n, h, work):
                     "--frame-samples", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     summary = json.loads((out / "summary.json").read_text())
     frames = ET.parse(out / "frames.pvd").getroot().findall(".//DataSet")
-    vtp = ET.parse(out / frames[-1].get("file")).getroot()
-    points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
+    points = vtp.floats(out / frames[-1].get("file"))
     tip = points[3 * n: 3 * n + 3]
     summary["peak_memory_b"] = rss
     integration = summary["wall_time_s"] - dict(summary["stage_time_s"])["output"]

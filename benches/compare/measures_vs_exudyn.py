@@ -32,6 +32,8 @@ from exudyn.itemInterface import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benches" / "compare"))
+import vtp  # noqa: E402
 SNARE = ROOT / "target" / "release" / "snare"
 # (axial strain, bending law): snare's defaults, Exudyn's, and the two mixtures that say which
 # measure a difference comes from.
@@ -143,8 +145,7 @@ def snare_pendulum(n, strain, bending, work):
                                   duration: {p['T']:e}, output_every: {int(round(p['T'] / p['h']))})),""",
                        work, "pendulum")
     frames = ET.parse(out / "frames.pvd").getroot().findall(".//DataSet")
-    vtp = ET.parse(out / frames[-1].get("file")).getroot()
-    points = [float(v) for v in vtp.find(".//Points/DataArray").text.split()]
+    points = vtp.floats(out / frames[-1].get("file"))
     return points[3 * n], points[3 * n + 2]
 
 
