@@ -10,7 +10,7 @@
     sim.threads()[0].points, sim.spheres().position   # (n, 3) arrays
 
 A scene is what `snare run` reads (docs/scenes.md): a path to a RON or JSON file, the RON text
-of a `Scene(...)`, or a dict of the JSON form. `set` changes fields by their paths before the
+of a `Scene(...)`, the JSON text of one, or a dict of the JSON form. `set` changes fields by their paths before the
 scene is validated, as `snare run --set` does. A scene that cannot run raises `SceneError`
 (its `fields` name each invalid field's path and what is allowed; a syntax error has `line`
 and `column`); a run that stops (a blow-up, Newton failing) raises `RunError`, whose `summary`
@@ -77,10 +77,12 @@ def _settings(set):
 
 def _build(scene, set):
     sets = _settings(set)
-    if isinstance(scene, os.PathLike) or (isinstance(scene, str) and "Scene(" not in scene):
+    json_text = isinstance(scene, str) and scene.lstrip().startswith("{")
+    if isinstance(scene, os.PathLike) or (isinstance(scene, str) and "Scene(" not in scene and not json_text):
         return _call(_snare.Sim.from_file, os.fspath(scene), sets)
-    if isinstance(scene, dict):
-        return _call(_snare.Sim.from_text, json.dumps(scene), "scene", True, sets)
+    if isinstance(scene, dict) or json_text:
+        text = json.dumps(scene) if isinstance(scene, dict) else scene
+        return _call(_snare.Sim.from_text, text, "scene", True, sets)
     if isinstance(scene, str):
         return _call(_snare.Sim.from_text, scene, "scene", False, sets)
     raise UsageError(f"a scene is a path, RON text or a dict, not {type(scene).__name__}")

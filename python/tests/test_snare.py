@@ -27,7 +27,9 @@ def test_a_path_a_ron_string_and_a_dict_give_the_same_run():
     # The dict form: the resolved scene the CLI writes, read back through JSON.
     scene = snare_scene_dict(PENDULUM, 0.05)
     by_dict = snare.run(scene)
+    by_json = snare.run(json.dumps(scene), set={"solver.output_every": 500})
     assert np.array_equal(by_dict.series["time"], by_path.series["time"])
+    assert np.array_equal(by_json.series["total_energy"], by_dict.series["total_energy"])
     assert np.array_equal(by_dict.series["kinetic_energy"], by_path.series["kinetic_energy"])
     assert as_dict["steps"] == by_path.summary["steps"]
 
