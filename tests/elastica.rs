@@ -8,7 +8,7 @@
 
 use snare::Simulation;
 use snare::engine::Vec3;
-use snare::engine::ancf::{AxialIntegration, BendingLaw};
+use snare::engine::ancf::{AxialIntegration, AxialStrain, BendingLaw};
 use snare::engine::math::GAUSS5;
 use snare::engine::scene::{Scene, Section, Solver, parse_scene};
 
@@ -27,15 +27,29 @@ fn base() -> Scene {
 
 /// Tip (w/L, u/L) for load factor `lambda`, `n` elements and bending law `law`.
 fn tip(lambda: f64, n: usize, law: BendingLaw) -> (f64, f64) {
-    tip_of(lambda, n, law, 1e6, AxialIntegration::Full)
+    tip_of(
+        lambda,
+        n,
+        (AxialStrain::Green, law),
+        1e6,
+        AxialIntegration::Full,
+    )
 }
 
-/// Tip (w/L, u/L) of the cantilever with axial stiffness `ea` (EI = L = 1, so `ea` is
-/// EA L²/EI) and the axial energy integrated by `rule`.
-fn tip_of(lambda: f64, n: usize, law: BendingLaw, ea: f64, rule: AxialIntegration) -> (f64, f64) {
+/// Tip (w/L, u/L) of the cantilever with the strain measure and bending law `measures`, axial
+/// stiffness `ea` (EI = L = 1, so `ea` is EA L²/EI) and the axial energy integrated by `rule`
+/// (Newton to 1e-10 of the load).
+fn tip_of(
+    lambda: f64,
+    n: usize,
+    (strain, law): (AxialStrain, BendingLaw),
+    ea: f64,
+    rule: AxialIntegration,
+) -> (f64, f64) {
     let mut s = base();
     s.threads[0].elements = n;
     s.thread.bending = law;
+    s.thread.axial_strain = strain;
     s.thread.axial_integration = rule;
     s.thread.section = Section::Properties {
         ea,
@@ -44,7 +58,7 @@ fn tip_of(lambda: f64, n: usize, law: BendingLaw, ea: f64, rule: AxialIntegratio
         radius: 0.0,
     };
     if let Solver::Static(st) = &mut s.solver {
-        st.load_steps = 100;
+        (st.load_steps, st.tolerance) = (100, 1e-10);
     }
     s.loads[0].at.node = n;
     s.loads[0].force = Vec3::new(0.0, 0.0, -lambda); // EI = L = 1
@@ -130,7 +144,7 @@ fn the_lobatto_rule_frees_a_coarse_cantilever_of_locking() {
     println!("|---|---|---|---|---|---|---|---|");
     let error = |lambda: f64, n: usize, ea: f64, rule: AxialIntegration| {
         let (w, u) = elastica(lambda);
-        let (wn, un) = tip_of(lambda, n, BendingLaw::Exact, ea, rule);
+        let (wn, un) = tip_of(lambda, n, (AxialStrain::Green, BendingLaw::Exact), ea, rule);
         let (ew, eu) = ((wn - w) / w, (un - u) / u);
         println!(
             "| {ea:.0e} | {lambda} | {rule:?} | {n} | {wn:.6} | {un:.6} | {ew:.2e} | {eu:.2e} |"
@@ -173,6 +187,31 @@ fn the_lobatto_rule_frees_a_coarse_cantilever_of_locking() {
         full_at_20[1] > 1.5 * full_at_20[0],
         "full rule at λ = 20: {full_at_20:?}"
     );
+}
+
+/// With Exudyn's measures (the engineering strain and the material curvature) the 64-element
+/// cantilever at λ = 10, `EA L²/EI` = 1e6, gives Exudyn's tip: (0.81061688, 0.55499434) from
+/// its `ObjectANCFCable2D` (PyPI `exudyn` 1.13.6, `benches/compare/measures_vs_exudyn.py`,
+/// where the two codes agree to 1e-8). snare's own measures land 5.6e-6 away, so the test
+/// tells the measures apart; the bound, 5e-8, is the reference's 8 digits and Newton's
+/// tolerance.
+#[test]
+fn exudyns_measures_give_exudyns_elastica() {
+    let exudyn = (0.81061688, 0.55499434);
+    let full = AxialIntegration::Full;
+    let (w, u) = tip_of(
+        10.0,
+        64,
+        (AxialStrain::Engineering, BendingLaw::Material),
+        1e6,
+        full,
+    );
+    assert!(
+        (w - exudyn.0).abs() < 5e-8 && (u - exudyn.1).abs() < 5e-8,
+        "({w:.9}, {u:.9}) against Exudyn's {exudyn:?}"
+    );
+    let (w, _) = tip_of(10.0, 64, (AxialStrain::Green, BendingLaw::Exact), 1e6, full);
+    assert!((w - exudyn.0).abs() > 1e-6, "snare's own measures: {w:.9}");
 }
 
 #[test]

@@ -26,6 +26,11 @@ const CLAIMS: &[(&str, &str, &str)] = &[
         "let bound = if lambda == 1.0 { 1.5e-4 } else { 7e-3 }; assert!( lobatto < bound,",
     ),
     (
+        "With Exudyn's strain and curvature measures the 64-element elastica is Exudyn's tip within 5e-8",
+        "tests/elastica.rs",
+        "(w - exudyn.0).abs() < 5e-8 && (u - exudyn.1).abs() < 5e-8",
+    ),
+    (
         "a free element has only its 5 rigid modes under either rule",
         "engine/tests/ancf_element.rs",
         "assert_eq!( zeros, 5,",
