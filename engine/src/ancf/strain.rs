@@ -189,40 +189,43 @@ impl BendingLaw {
                     dd: [[t * -ei * t * ir, ti, z], [ti, ir * -ei, z], [z; 3]],
                 }
             }
-            BendingLaw::Exact => {
-                let i1 = T::splat(1.0) / r;
-                let i2 = i1 * i1;
-                let i3 = i2 * i1;
-                let i4 = i3 * i1;
-                let i5 = i4 * i1;
-                let nn = n * n;
-                let (q_rr, n_rr) = (q * 6.0 * i4 - nn * 12.0 * i5, n * 6.0 * i4);
-                let e3 = i3 * -ei;
-                Density {
-                    psi: (q * i2 - nn * i3) * h,
-                    d: [(q * -2.0 * i3 + nn * 3.0 * i4) * h, n * -ei * i3, i2 * h],
-                    dd: [[q_rr * h, n_rr * h, e3], [n_rr * h, e3, z], [e3, z, z]],
-                }
-            }
-            BendingLaw::Material => {
-                let i1 = T::splat(1.0) / r;
-                let i2 = i1 * i1;
-                let i3 = i2 * i1;
-                let i4 = i3 * i1;
-                let nn = n * n;
-                let (q_rr, n_rr) = (q * 2.0 * i3 - nn * 6.0 * i4, n * 4.0 * i3);
-                let e2 = i2 * -ei;
-                Density {
-                    psi: (q * i1 - nn * i2) * h,
-                    d: [(q * -1.0 * i2 + nn * 2.0 * i3) * h, n * -ei * i2, i1 * h],
-                    dd: [
-                        [q_rr * h, n_rr * h, i2 * -h],
-                        [n_rr * h, e2, z],
-                        [i2 * -h, z, z],
-                    ],
-                }
-            }
+            BendingLaw::Exact => rational(2, ei, r, n, q),
+            BendingLaw::Material => rational(1, ei, r, n, q),
         }
+    }
+}
+
+/// The density `EI/2 (Q/Rᵃ − N²/Rᵃ⁺¹) = EI/2 |r_x × r_xx|²/|r_x|²⁽ᵃ⁺¹⁾` (`a = 2`: the exact
+/// curvature; `a = 1`: the material one) with its derivatives, with `p_k = R⁻ᵏ`:
+///
+/// ```text
+/// ψ_R = EI/2 (−a Q p_{a+1} + (a+1) N² p_{a+2})   ψ_N = −EI N p_{a+1}   ψ_Q = EI/2 p_a
+/// ψ_RR = EI/2 (a(a+1) Q p_{a+2} − (a+1)(a+2) N² p_{a+3})   ψ_RN = EI (a+1) N p_{a+2}
+/// ψ_RQ = −a EI/2 p_{a+1}   ψ_NN = −EI p_{a+1}   ψ_NQ = ψ_QQ = 0
+/// ```
+///
+/// One division, the powers of `1/R` by products.
+#[inline]
+fn rational<T: Number>(a: usize, ei: Real, r: T, n: T, q: T) -> Density<T> {
+    let (h, z) = (0.5 * ei, T::splat(0.0));
+    let mut p = [T::splat(1.0); 6];
+    p[1] = T::splat(1.0) / r;
+    for k in 2..=a + 3 {
+        p[k] = p[k - 1] * p[1];
+    }
+    let (a0, a1, a2) = (a as Real, (a + 1) as Real, (a + 2) as Real);
+    let nn = n * n;
+    let q_rr = q * (a0 * a1) * p[a + 2] - nn * (a1 * a2) * p[a + 3];
+    let n_rr = n * (2.0 * a1) * p[a + 2];
+    let (rq, n2) = (p[a + 1] * (-a0 * h), p[a + 1] * -ei);
+    Density {
+        psi: (q * p[a] - nn * p[a + 1]) * h,
+        d: [
+            (q * -a0 * p[a + 1] + nn * a1 * p[a + 2]) * h,
+            n * -ei * p[a + 1],
+            p[a] * h,
+        ],
+        dd: [[q_rr * h, n_rr * h, rq], [n_rr * h, n2, z], [rq, z, z]],
     }
 }
 
