@@ -208,7 +208,8 @@ pub fn render(
         crate::plot::register_font();
         write_atomic_with(path, |tmp| {
             let root = BitMapBackend::new(tmp, grid_size(shots.len())).into_drawing_area();
-            draw(&root, shots, shots, (axes, view), title)
+            let scale = Scale::of(shots, (axes, view));
+            draw(&root, shots, &scale, (axes, view), title)
                 .and_then(|()| Ok(root.present()?))
                 .map_err(|e| anyhow!("snapshot: {e}"))
         })
@@ -236,11 +237,12 @@ pub fn render_movie(
         write_atomic_with(path, |tmp| {
             let movie = || -> Result<(), Box<dyn std::error::Error>> {
                 let root = BitMapBackend::gif(tmp, grid_size(1), delay_ms)?.into_drawing_area();
+                let scale = Scale::of(frames, (axes, view));
                 for frame in frames {
                     draw(
                         &root,
                         std::slice::from_ref(frame),
-                        frames,
+                        &scale,
                         (axes, view),
                         title,
                     )?;
@@ -280,13 +282,55 @@ fn tension_colour(t: f64, top: f64) -> RGBColor {
     }
 }
 
-/// The grid of panels `shots` (3 per row) and its title on `root`, on the one scale and
-/// tension colouring of `all` (the panels of a picture, or every frame of a movie).
+/// What every panel of a picture, or every frame of a movie, is drawn on, so that they
+/// compare: one tension colouring and one square window `(centre, half width)` in metres.
+#[cfg(feature = "plot")]
+struct Scale {
+    top_tension: f64,
+    centre: (f64, f64),
+    half: f64,
+}
+
+#[cfg(feature = "plot")]
+impl Scale {
+    /// The scale that holds every point of `all` seen along `axes` in `view`.
+    fn of(all: &[Snapshot], (axes, view): ((Vec3, Vec3, Vec3), View)) -> Self {
+        let top_tension =
+            (all.iter().flat_map(|s| s.tension.iter().flatten())).fold(0.0f64, |m, t| m.max(*t));
+        let pts = all
+            .iter()
+            .flat_map(|s| {
+                s.threads
+                    .iter()
+                    .flatten()
+                    .chain(&s.bullets)
+                    .chain(s.debris.iter().map(|(x, _)| x))
+            })
+            .map(|x| view.project(*x, axes));
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for (x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if x0 > x1 {
+            (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
+        }
+        Scale {
+            top_tension,
+            centre: (0.5 * (x0 + x1), 0.5 * (y0 + y1)),
+            half: 0.55 * (x1 - x0).max(y1 - y0).max(1e-3),
+        }
+    }
+}
+
+/// The grid of panels `shots` (3 per row) and its title on `root`, on `scale`.
 #[cfg(feature = "plot")]
 fn draw(
     root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     shots: &[Snapshot],
-    all: &[Snapshot],
+    scale: &Scale,
     (axes, view): ((Vec3, Vec3, Vec3), View),
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
@@ -295,9 +339,7 @@ fn draw(
     let rows = shots.len().div_ceil(cols).max(1);
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(header(shots.len()));
-    // One tension scale for every panel, so the colours compare.
-    let top_tension =
-        (all.iter().flat_map(|s| s.tension.iter().flatten())).fold(0.0f64, |m, t| m.max(*t));
+    let (top_tension, half, (cx, cy)) = (scale.top_tension, scale.half, scale.centre);
     let (head, legend) = top.split_vertically(30);
     head.titled(title, ("sans-serif", 22))?;
     let tension = format!(
@@ -319,28 +361,6 @@ fn draw(
             ("sans-serif", size),
         ))?;
     }
-    // One common scale for every panel, so the panels compare.
-    let pts = all
-        .iter()
-        .flat_map(|s| {
-            s.threads
-                .iter()
-                .flatten()
-                .chain(&s.bullets)
-                .chain(s.debris.iter().map(|(x, _)| x))
-        })
-        .map(|x| project(*x));
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if x0 > x1 {
-        (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
-    }
-    let half = 0.55 * (x1 - x0).max(y1 - y0).max(1e-3);
     let panels = body.split_evenly((rows, cols));
     for (shot, panel) in shots.iter().zip(panels) {
         let mut chart = ChartBuilder::on(&panel)
@@ -355,10 +375,7 @@ fn draw(
             .margin(8)
             .x_label_area_size(22)
             .y_label_area_size(34)
-            .build_cartesian_2d(
-                0.5 * (x0 + x1) - half..0.5 * (x0 + x1) + half,
-                0.5 * (y0 + y1) - half..0.5 * (y0 + y1) + half,
-            )?;
+            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
         chart
             .configure_mesh()
             .disable_mesh()
