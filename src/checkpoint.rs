@@ -29,7 +29,7 @@ use snare_systems::metrics::deployment::DeploymentObserver;
 use std::path::{Path, PathBuf};
 
 /// The checkpoint format this build writes and reads.
-pub const FORMAT: u32 = 3;
+pub const FORMAT: u32 = 4;
 
 /// When and where a run writes checkpoints.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,6 +86,9 @@ pub struct Checkpoint {
     /// changed since would resume into another cloud's masses and radii).
     #[serde(default)]
     pub(crate) cloud_crc: Option<u32>,
+    /// The tether's brake's slip so far (m; scenes with a tether).
+    #[serde(default)]
+    pub(crate) tether_slip: Option<f64>,
 }
 
 #[derive(Deserialize)]

@@ -639,11 +639,7 @@ impl Simulation {
         let resolved = crate::provenance::resolved_scene(&scene);
         let provenance = crate::provenance::Provenance::of_resolved(&resolved);
         let series = match &scene.solver {
-            Solver::Dynamic(_) => dynamic_series(
-                deployment.is_some(),
-                capture.is_some(),
-                scene.drawstring.is_some(),
-            ),
+            Solver::Dynamic(_) => dynamic_series(deployment.is_some(), capture.is_some(), &scene),
             Solver::Static(_) => TimeSeries::default(),
         };
         Ok(Simulation {
@@ -838,6 +834,9 @@ impl Simulation {
         self.state.time = c.time;
         self.state.q.copy_from_slice(&c.q);
         self.state.v.copy_from_slice(&c.v);
+        if let (Some(tie), Some(slip)) = (self.state.tether.as_mut(), c.tether_slip) {
+            tie.slip = slip;
+        }
         if let Some((s, _, _)) = &c.stepper.newton_matrix
             && s.len() != self.assembler.matrix().len()
         {
@@ -908,6 +907,7 @@ impl Simulation {
             pair_searches: (self.assembler.contact.as_ref())
                 .map(|c| (c.broadphase.element_searches, c.broadphase.sphere_searches)),
             cloud_crc: self.cloud_crc,
+            tether_slip: self.state.tether.as_ref().map(|t| t.slip),
         }
     }
 
@@ -1390,6 +1390,9 @@ impl Simulation {
         if self.state.drawstring.is_some() {
             row.extend([en.drawstring_tension, en.drawstring_length]);
         }
+        if self.state.tether.is_some() {
+            row.extend([en.tether_tension, en.tether_length, en.tether_paid_out]);
+        }
         self.assembler.timers.stop(Stage::Observe, measured);
         if let Some(f) = self.frames.as_mut() {
             let written = self.assembler.timers.start();
@@ -1670,8 +1673,9 @@ impl Simulation {
 
 /// The empty time series of a dynamic run, its header filled (so an observer or an embedder
 /// knows the columns before the run): time, the energies, the largest tension, and the
-/// deployment's and the capture's columns where the scene has them.
-fn dynamic_series(deployment: bool, capture: bool, drawstring: bool) -> TimeSeries {
+/// deployment's and the capture's columns where the scene has them, and the drawstring's and
+/// the tether's where `scene` has one.
+fn dynamic_series(deployment: bool, capture: bool, scene: &Scene) -> TimeSeries {
     let mut columns = vec![
         ("time", "s"),
         ("kinetic_energy", "J"),
@@ -1687,8 +1691,15 @@ fn dynamic_series(deployment: bool, capture: bool, drawstring: bool) -> TimeSeri
     if capture {
         columns.push(("captured", "1"));
     }
-    if drawstring {
+    if scene.drawstring.is_some() {
         columns.extend([("drawstring_tension", "N"), ("drawstring_length", "m")]);
+    }
+    if scene.tether.is_some() {
+        columns.extend([
+            ("tether_tension", "N"),
+            ("tether_length", "m"),
+            ("tether_paid_out", "m"),
+        ]);
     }
     TimeSeries::new(&columns)
 }

@@ -1,7 +1,8 @@
 //! Snapshots of the configuration at requested times, and their PNG rendering (the view of the
 //! paper's Figs. 8–9): every thread drawn as its cubic sampled at 8 points per element and
 //! coloured by its tension, bullets as red dots, spheres as discs to scale (filled green when
-//! captured), a drawstring as a black loop through its rings, on axes in metres. Two views ([`View`]): oblique — the net's plane seen from 30°
+//! captured), a drawstring as a black loop through its rings, a tether as a purple line from
+//! its chaser (a purple square) to its knot, on axes in metres. Two views ([`View`]): oblique — the net's plane seen from 30°
 //! above it, so both the opening of the net and its travel are visible — and from the side,
 //! along the net's second axis, where the travel is the vertical and a sphere leaving the net
 //! is seen leaving.
@@ -42,6 +43,9 @@ pub struct Snapshot {
     /// The drawstring's rings in loop order (m; empty without one).
     #[serde(default)]
     pub drawstring: Vec<Vec3>,
+    /// The tether's chaser and knot (m; empty without one).
+    #[serde(default)]
+    pub tether: Vec<Vec3>,
 }
 
 /// Points sampled per element on the cubic.
@@ -93,6 +97,9 @@ impl Snapshot {
             captured: capture.map_or(vec![], |c| c.captured(st)),
             drawstring: (st.drawstring.iter())
                 .flat_map(|d| d.slots.iter().map(|&s| State::slot(&st.q, s)))
+                .collect(),
+            tether: (st.tether.iter())
+                .flat_map(|t| t.slots.map(|s| State::slot(&st.q, s)))
                 .collect(),
         }
     }
@@ -353,14 +360,17 @@ fn draw(
         0.5 * top_tension,
         top_tension
     );
-    let rest = if shots.iter().any(|s| !s.drawstring.is_empty()) {
-        "spheres to scale, filled green when captured; bullets red; drawstring black."
-    } else {
-        "spheres to scale, filled green when captured; bullets red."
-    };
+    let mut rest = "spheres to scale, filled green when captured; bullets red".to_string();
+    if shots.iter().any(|s| !s.drawstring.is_empty()) {
+        rest += "; drawstring black";
+    }
+    if shots.iter().any(|s| !s.tether.is_empty()) {
+        rest += "; tether purple";
+    }
+    rest += ".";
     // On one line above a row of panels; on three above a single one.
     let lines = match cols {
-        1 => vec![view.caption().to_string(), tension, rest.to_string()],
+        1 => vec![view.caption().to_string(), tension, rest],
         _ => vec![format!("{}. {tension} {rest}", view.caption())],
     };
     let size = if cols == 1 { 12 } else { 15 };
@@ -418,6 +428,17 @@ fn draw(
         if let Some(first) = shot.drawstring.first() {
             let ring = shot.drawstring.iter().chain([first]).map(|x| project(*x));
             chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(2)))?;
+        }
+        if let [chaser, _] = shot.tether[..] {
+            let purple = RGBColor(120, 40, 160);
+            let line = shot.tether.iter().map(|x| project(*x));
+            chart.draw_series(LineSeries::new(line, purple.stroke_width(2)))?;
+            let (x, y) = project(chaser);
+            let d = 6.0 / px;
+            chart.draw_series([Rectangle::new(
+                [(x - d, y - d), (x + d, y + d)],
+                purple.filled(),
+            )])?;
         }
         chart.draw_series(
             shot.bullets

@@ -12,8 +12,10 @@
 //! elsewhere), `captured` (1 if the net holds it) and `contact_force` (N: the total force of
 //! its thread and sphere contacts, springs, dashpots and friction, in the step's last force
 //! evaluation; zero on other points); every bullet as a vertex on its node; and a drawstring
-//! as a closed polyline through its rings, its `tension` the string's one tension.
-//! `kind` tells them apart (0 thread point, 1 sphere, 2 bullet, 3 drawstring ring). Mass–spring threads are
+//! as a closed polyline through its rings, its `tension` the string's one tension; a tether as a
+//! line from its chaser (a vertex too) to its knot, at the tether's tension.
+//! `kind` tells them apart (0 thread point, 1 sphere, 2 bullet, 3 drawstring ring, 4 tether
+//! end: the chaser, then the knot). Mass–spring threads are
 //! polylines through their nodes with the spring tensions averaged onto the nodes. The
 //! simulated time is in the field data `TimeValue`. Files are VTK's XML with the arrays'
 //! values appended raw, little-endian (`encoding="raw"`: readers get the values exactly, with
@@ -60,6 +62,8 @@ const SPHERE: i64 = 1;
 const BULLET: i64 = 2;
 /// A drawstring's ring.
 const RING: i64 = 3;
+/// A tether's end (chaser or knot).
+const TETHER_END: i64 = 4;
 
 /// The geometry and point data of one frame.
 #[derive(Debug, Default)]
@@ -73,7 +77,7 @@ struct Frame {
     velocity: Vec<Vec3>,
     /// A sphere's number ([`State`]'s `particles.id`); −1 on a thread.
     id: Vec<i64>,
-    /// [`THREAD_POINT`], [`SPHERE`], [`BULLET`] or [`RING`].
+    /// [`THREAD_POINT`], [`SPHERE`], [`BULLET`], [`RING`] or [`TETHER_END`].
     kind: Vec<i64>,
     /// The thread a thread point or bullet is on (−1 for a sphere).
     thread: Vec<i64>,
@@ -236,6 +240,19 @@ impl FrameWriter {
             }
             f.lines
                 .push((first..f.points.len()).chain([first]).collect());
+        }
+        // The tether: a line from the chaser (a vertex of its own) to the knot.
+        if let Some(t) = &st.tether {
+            let tension = t.evaluate(st).law.tension;
+            let first = f.points.len();
+            f.verts.push(first);
+            for &s in &t.slots {
+                f.push(Point {
+                    tension,
+                    ..slot(s, TETHER_END)
+                });
+            }
+            f.lines.push(vec![first, first + 1]);
         }
         f
     }

@@ -71,6 +71,28 @@ fn hill_frame_jacobians_match_finite_differences() {
     check_jacobians(&lumped, |_| {}, |_, _| {});
 }
 
+/// The same with a tether from a 3 kg chaser to the loaded knot, taut on its elastic branch
+/// and, with a brake below its tension, sliding (a dynamic scene: a tether's reel has a
+/// history).
+#[test]
+fn tether_jacobians_match_finite_differences() {
+    let dynamic = SCENE.replace(
+        "solver: static(StaticSolver()),",
+        "solver: dynamic(DynamicSolver(integrator: newmark, dt: 1e-3, duration: 1e-3)),",
+    );
+    for brake in ["None", "Some(50.0)"] {
+        let tethered = dynamic.replace(
+            "    gravity:",
+            &format!(
+                "    tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.5, 0.5, 1.0), \
+                 mass: Some(3.0)), knot: node((thread: 1, node: 4)), ea: 1e3, paid_out: 1.0, \
+                 brake: {brake})),\n    gravity:"
+            ),
+        );
+        check_jacobians(&tethered, |_| {}, |_, _| {});
+    }
+}
+
 /// [`SCENE`] with three spheres, pressed into it by [`press_spheres`].
 fn contact_scene(thread_contact: &str) -> String {
     SCENE

@@ -78,11 +78,13 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A net drawn in by a drawstring's winch and pushed by its corner units, checkpointed while
-/// the winch's pull rises and the units burn: the resumed run's series and energy audit (the
-/// winch's and the thrust's work included) are the uninterrupted run's, bit for bit.
+/// A net drawn in by a drawstring's winch, pushed by its corner units and held back by a tether
+/// whose chaser pulls away against the reel's brake, checkpointed while the winch's pull
+/// rises, the units burn and the brake slips: the resumed run's series and energy audit (the
+/// winch's and the thrust's work, the brake's dissipation included) are the uninterrupted
+/// run's, bit for bit.
 #[test]
-fn a_resumed_run_with_a_winch_and_corner_units_is_bit_identical() {
+fn a_resumed_run_with_a_winch_corner_units_and_a_tether_is_bit_identical() {
     let dir = temp("winch");
     let text = format!(
         r#"Scene(
@@ -92,6 +94,8 @@ fn a_resumed_run_with_a_winch_and_corner_units_is_bit_identical() {
             speed: 0.0, angle_deg: 0.0,
             thrust: Some(Thrust(force: 0.5, angle_deg: 45.0, start: 0.01, duration: 0.05)))))),
         drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.02, ramp: 0.05)),
+        tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.3), velocity: (0.0, 0.0, -3.0),
+            mass: Some(0.2)), ea: 1e3, paid_out: 0.3, brake: Some(0.5))),
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
     )"#,
         common::SOFT_SLACK_THREAD
@@ -114,6 +118,11 @@ fn a_resumed_run_with_a_winch_and_corner_units_is_bit_identical() {
     drop(first);
     let resumed = run(&mut Simulation::resume(&path).unwrap());
     assert!(full.contains("winch_work_j") && full.contains("thrust_work_j"));
+    let braked = |s: &str| {
+        let at = s.find("brake_dissipated_j: ").unwrap() + 20;
+        s[at..].split(',').next().unwrap().parse::<f64>().unwrap()
+    };
+    assert!(braked(&full) > 0.01, "the brake slips: {}", braked(&full));
     assert!(full == resumed, "the resumed run differs");
     std::fs::remove_dir_all(&dir).ok();
 }

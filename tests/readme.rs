@@ -6,6 +6,31 @@
 /// `(claim in the README, test file, the assertion's text in that file)`.
 const CLAIMS: &[(&str, &str, &str)] = &[
     (
+        "a tethered mass's pendulum period within 1e-6 of the closed form",
+        "tests/tether.rs",
+        "assert!((period / exact - 1.0).abs() < 1e-6);",
+    ),
+    (
+        "the brake's dissipation equals the work of its tension to 1e-10",
+        "tests/tether.rs",
+        "assert!(gap.abs() < 1e-10);",
+    ),
+    (
+        "the braked mass stops where the closed form says to 1e-5",
+        "tests/tether.rs",
+        "assert!((paid / lf - 1.0).abs() < 1e-5);",
+    ),
+    (
+        "keeps its angular momentum to 1e-10 and the balance credits the motor's work to 1e-5",
+        "tests/tether.rs",
+        "assert!(worst < 1e-10, \"{worst}\");",
+    ),
+    (
+        "the balance credits the motor's work to 1e-5",
+        "tests/tether.rs",
+        "audit.relative_error.abs() < 1e-5,",
+    ),
+    (
         "a net's momentum after its units' burn is their impulse to one step's impulse, with nothing across it to 1e-12 N s",
         "tests/corner_units.rs",
         "(along - 4.0 * force * tau).abs() <= 1.001 * 4.0 * force * h, \"{along}\" ); assert!(across < 1e-12, \"{across}\");",

@@ -13,6 +13,7 @@ fn every_schema_field_is_documented() {
         "scenes/pendulum.ron",
         "scenes/paper_capture_closing.ron",
         "scenes/paper_capture_corner_units.ron",
+        "scenes/paper_capture_tether.ron",
     ] {
         let text = std::fs::read_to_string(file).unwrap();
         let scene = parse_scene(&text, file).unwrap();

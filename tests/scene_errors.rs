@@ -280,6 +280,34 @@ fn meaning_errors_name_path_value_and_range() {
             "drawstring.ramp: 0 is outside the allowed range (0e0, 1e6]",
             "",
         ),
+        // The tether: dynamic scenes only, its knot, its chaser, its reel.
+        (
+            GOOD.replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5)), ea: 1e3, paid_out: 0.5)), solver:"),
+            "tether: a tether's reel pays out over time and a static scene has none",
+            "tether.knot: centre is a net's middle knot and the scene has no net",
+        ),
+        (
+            deploy
+                .replace("size: (4.0, 4.0)", "size: (3.5, 3.5)")
+                .replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5)), ea: 1e3, paid_out: 0.5)), solver:"),
+            "tether.knot: the net has 7 × 7 cells",
+            "name the node",
+        ),
+        (
+            deploy.replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5), velocity: (0.0, 0.0, -1.0)), ea: 1e3, paid_out: 0.5)), solver:"),
+            "tether.chaser.velocity: a chaser without a mass is held in place",
+            "give it a mass, or no velocity",
+        ),
+        (
+            deploy.replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5)), ea: 1e3, paid_out: 0.5, rate: -1.0)), solver:"),
+            "tether.rate: -1 m/s from 0 s reels the 0.5 m paid out in completely before the run ends at 0.6 s",
+            "-0.8333",
+        ),
+        (
+            deploy.replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5)), ea: -1.0, paid_out: 0.5, brake: Some(0.0))), solver:"),
+            "tether.ea: -1 is outside the allowed range (0e0, 1e12]",
+            "tether.brake: 0 is outside the allowed range (0e0, 1e9]",
+        ),
     ];
     for (text, path, range) in cases {
         let msg = err(&text).to_string();

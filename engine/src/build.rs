@@ -1,13 +1,14 @@
 //! Scene → hecs world. Threads (straight ones and a net's, as [`ThreadLayout`]s) become node,
 //! gradient and element entities; supports and loads become components on the nodes they name,
-//! and so do bullets (lumped masses).
+//! and so do bullets (lumped masses). A tether's chaser is a position entity of its own.
 
 use crate::components::*;
 use crate::drawstring::Drawstring;
-use crate::math::Vec3;
-use crate::net::{ThreadLayout, corner_heading, corner_points, net_layout, rim};
-use crate::scene::{BulletSpec, Rings, Scene, SupportKind, ThreadKind, ValidatedScene};
+use crate::math::{Real, Vec3};
+use crate::net::{ThreadLayout, centre, corner_heading, corner_points, net_layout, rim};
+use crate::scene::{BulletSpec, Rings, Scene, SupportKind, TetherKnot, ThreadKind, ValidatedScene};
 use crate::spring::Spring;
+use crate::tether::Tether;
 use hecs::{Entity, World};
 use std::collections::HashMap;
 
@@ -173,6 +174,39 @@ pub fn build_world(validated: &ValidatedScene) -> World {
             ramp: d.ramp,
         };
         world.spawn((DrawstringLoop { rings, string },));
+    }
+    if let Some(t) = &scene.tether {
+        let knot = match t.knot {
+            TetherKnot::Centre => centre(
+                scene.net.as_ref().expect("validated: centre needs a net"),
+                scene.threads.len(),
+            )
+            .expect("validated: the net has a centre knot"),
+            TetherKnot::Node(at) => at,
+        };
+        let x = t.chaser.position;
+        let chaser = world.spawn((
+            Position(x),
+            Velocity(t.chaser.velocity),
+            Reference(x),
+            Chaser {
+                mass: t.chaser.mass.unwrap_or(0.0),
+            },
+        ));
+        if t.chaser.mass.is_none() {
+            world.insert_one(chaser, Fixed).expect("spawned above");
+        }
+        let tether = Tether {
+            ea: t.ea,
+            paid_out: t.paid_out,
+            brake: t.brake.unwrap_or(Real::INFINITY),
+            rate: t.rate,
+            start: t.start,
+        };
+        world.spawn((TetherLine {
+            ends: [chaser, threads[knot.thread].nodes[knot.node]],
+            tether,
+        },));
     }
     for th in threads {
         world.spawn((th,));

@@ -129,6 +129,23 @@ pub struct DrawstringLoop {
     pub string: crate::drawstring::Drawstring,
 }
 
+/// The chaser a tether is reeled from: a point mass (kg) on its position entity, or, with
+/// [`Fixed`], a point held in place (mass 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chaser {
+    /// Mass (kg).
+    pub mass: Real,
+}
+
+/// The main tether: the chaser's and the knot's position entities, and its line and reel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TetherLine {
+    /// `[chaser, knot]`.
+    pub ends: [Entity; 2],
+    /// Line and reel.
+    pub tether: crate::tether::Tether,
+}
+
 /// A corner unit's thruster on a bullet's node: a dead force while it burns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Thruster {

@@ -38,6 +38,7 @@
 //! and ends fall inside no interval). In a static solve the pull is the full `pull` times the
 //! load factor.
 
+use crate::line;
 use crate::math::{Mat3, Real, Vec3, outer};
 
 /// The drawstring's string and winch.
@@ -89,21 +90,11 @@ impl Drawstring {
         }
     }
 
-    /// Tension, potential, `dT/dL` and `∂U/∂P` at length `length` under pull `p`.
+    /// Tension, potential, `dT/dL` and `∂U/∂P` at length `length` under pull `p`
+    /// ([`crate::line::law`] at rest length `L_c` and cap `P`).
     pub fn law(&self, length: Real, p: Real) -> (Real, Real, Real, Real) {
-        let lc = self.closed_length;
-        let stretch = length - lc;
-        if stretch <= 0.0 {
-            return (0.0, 0.0, 0.0, 0.0);
-        }
-        let elastic = self.ea * stretch / lc;
-        if elastic < p {
-            (elastic, 0.5 * elastic * stretch, self.ea / lc, 0.0)
-        } else {
-            let taut = lc * (1.0 + p / self.ea);
-            let energy = 0.5 * p * p * lc / self.ea + p * (length - taut);
-            (p, energy, 0.0, length - taut)
-        }
+        let l = line::law(self.ea, self.closed_length, p, length);
+        (l.tension, l.energy, l.stiffness, l.per_cap)
     }
 
     /// The state of the string through the rings at `x` (in loop order) at time `t` and load

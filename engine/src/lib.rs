@@ -24,6 +24,8 @@
 //! * [`debris`]: the debris cloud generators (lattice, seeded random).
 //! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`drawstring`]: the closing drawstring through rings, pulled in by a winch.
+//! * [`mod@line`]: the capped-tension law of a line held by a winch or a reel.
+//! * [`tether`]: the main tether from a chaser to the net, paid out by a braked reel.
 //! * [`gravity`]: the four gravity models with their Jacobians (docs/theory.md §2).
 
 #![warn(missing_docs)]
@@ -37,11 +39,13 @@ pub mod components;
 pub mod debris;
 pub mod drawstring;
 pub mod gravity;
+pub mod line;
 pub mod math;
 pub mod net;
 pub mod scene;
 pub mod spring;
 pub mod state;
+pub mod tether;
 
 pub use hecs;
 pub use math::{Mat3, Real, Vec3};

@@ -154,6 +154,17 @@ pub fn rim(spec: &NetSpec, first_thread: usize) -> Vec<NodeRef> {
         .collect()
 }
 
+/// The net's centre knot (design point `(0, 0)`), named on the e₁ thread through it: where a
+/// tether's `centre` is tied. `None` unless both cell counts are even (otherwise no knot is
+/// there).
+pub fn centre(spec: &NetSpec, first_thread: usize) -> Option<NodeRef> {
+    let (na, nb) = (cells(spec.size.0, spec.mesh), cells(spec.size.1, spec.mesh));
+    (na % 2 == 0 && nb % 2 == 0).then(|| NodeRef {
+        thread: first_thread + nb / 2,
+        node: na / 2 * spec.elements_per_cell,
+    })
+}
+
 /// The unit direction `angle_deg` from the net's travel towards the outward diagonal of its
 /// corner at design point `(u, w)`: where a bullet is shot, and where a corner unit pushes.
 pub fn corner_heading(spec: &NetSpec, u: Real, w: Real, angle_deg: Real) -> Vec3 {

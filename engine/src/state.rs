@@ -9,6 +9,7 @@ use crate::components::*;
 use crate::drawstring::Drawstring;
 use crate::math::{Real, Vec3};
 use crate::spring::Spring;
+use crate::tether::{Tether, TetherState};
 use hecs::{Entity, World};
 use std::collections::HashMap;
 
@@ -73,6 +74,31 @@ pub struct Rings {
     pub string: Drawstring,
 }
 
+/// The packed main tether: the chaser's and the knot's position slots, line and reel, and the
+/// brake's slip so far (the history the run carries from step to step).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tie {
+    /// `[chaser, knot]`.
+    pub slots: [u32; 2],
+    /// Line and reel.
+    pub tether: Tether,
+    /// The brake's slip `s` (m): the rest length is `ℓ_m(t) + s`.
+    pub slip: Real,
+}
+
+impl Tie {
+    /// The tether's state in `st`.
+    pub fn evaluate(&self, st: &State) -> TetherState {
+        let [a, b] = self.slots;
+        (self.tether).evaluate(
+            State::slot(&st.q, a),
+            State::slot(&st.q, b),
+            st.time,
+            self.slip,
+        )
+    }
+}
+
 /// Packed debris spheres.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Particles {
@@ -117,6 +143,8 @@ pub struct State {
     pub bullets: Vec<u32>,
     /// The closing drawstring, if the scene has one.
     pub drawstring: Option<Rings>,
+    /// The main tether, if the scene has one.
+    pub tether: Option<Tie>,
     /// The corner units' thrusters and the position slots they push, by slot.
     pub thrusters: Vec<(u32, Thruster)>,
     /// Debris spheres, after every thread slot.
@@ -145,6 +173,7 @@ impl State {
             springs: Springs::default(),
             bullets: Vec::new(),
             drawstring: None,
+            tether: None,
             thrusters: Vec::new(),
             particles: Particles::default(),
             thread_nodes: Vec::new(),
@@ -259,6 +288,19 @@ impl State {
                 slots: d.rings.iter().map(|e| slot(&mut st, *e)).collect(),
                 string: d.string,
             });
+        let tether = (world.query::<(&TetherLine,)>().iter())
+            .next()
+            .map(|(t,)| *t);
+        st.tether = tether.map(|t| {
+            let slots = t.ends.map(|e| slot(&mut st, e));
+            let chaser = world.get::<&Chaser>(t.ends[0]).map(|c| c.mass);
+            st.lumped_mass[slots[0] as usize] += chaser.unwrap_or(0.0);
+            Tie {
+                slots,
+                tether: t.tether,
+                slip: 0.0,
+            }
+        });
         let thrusters: Vec<(Entity, Thruster)> = (world.query::<(Entity, &Thruster)>().iter())
             .map(|(e, t)| (e, *t))
             .collect();
@@ -303,6 +345,21 @@ impl State {
         }
     }
 
+    /// After an accepted step: the tether's brake takes up what its line slid
+    /// ([`Tether::slip`]), which leaves the forces as they are. Returns the energy the brake
+    /// dissipated (J; 0 without a tether or a slip).
+    pub fn take_up_slip(&mut self) -> Real {
+        let Some(tie) = &self.tether else {
+            return 0.0;
+        };
+        let s = tie.evaluate(self);
+        let (ds, released) = tie.tether.slip(s.length, s.rest);
+        if let Some(tie) = &mut self.tether {
+            tie.slip += ds;
+        }
+        released
+    }
+
     /// This state without its spheres. They take the last slots, so every other slot keeps its
     /// index (what the critical-step estimate iterates: a sphere has no stiffness of its own).
     pub fn without_particles(&self) -> State {
@@ -323,6 +380,7 @@ impl State {
             springs: self.springs.clone(),
             bullets: self.bullets.clone(),
             drawstring: self.drawstring.clone(),
+            tether: self.tether.clone(),
             thrusters: self.thrusters.clone(),
             particles: Particles::default(),
             thread_nodes: self.thread_nodes.clone(),

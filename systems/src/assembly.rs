@@ -73,12 +73,40 @@ pub struct Energies {
     /// The drawstring's length round its rings (m).
     #[serde(default)]
     pub drawstring_length: Real,
+    /// Potential of the tether's line and brake (J, `snare_engine::tether`).
+    #[serde(default)]
+    pub tether: Real,
+    /// The tether's tension (N).
+    #[serde(default)]
+    pub tether_tension: Real,
+    /// The tether's length from chaser to knot (m).
+    #[serde(default)]
+    pub tether_length: Real,
+    /// The length its reel has paid out, `ℓ` (m).
+    #[serde(default)]
+    pub tether_paid_out: Real,
+    /// `∂U_tether/∂ℓ` (N): the reel's motor does `∫ (∂U/∂ℓ) dℓ_m`.
+    #[serde(default)]
+    pub tether_per_length: Real,
+    /// The motor's part of the paid-out length, `ℓ_m(t)` (m).
+    #[serde(default)]
+    pub tether_motor_length: Real,
+    /// The energy the tether's brake dissipated when it took up the slip after the step that
+    /// ended here (J; `snare_engine::tether::Tether::slip`).
+    #[serde(default)]
+    pub brake_released: Real,
 }
 
 impl Energies {
     /// Strain plus gravity plus load plus contact potential.
     pub fn potential(&self) -> Real {
-        self.axial + self.bending + self.gravity + self.load + self.contact + self.closing
+        self.axial
+            + self.bending
+            + self.gravity
+            + self.load
+            + self.contact
+            + self.closing
+            + self.tether
     }
 }
 
@@ -365,6 +393,7 @@ impl Assembler {
                 }
                 Stage::SpringForces => self.spring_stage(st, r, &mut jac, &mut en),
                 Stage::Drawstring => self.drawstring_stage(st, lambda, r, &mut jac, &mut en),
+                Stage::Tether => self.tether_stage(st, r, &mut jac, &mut en),
                 Stage::Gravity => self.gravity_stage(st, lambda, r, &mut jac, &mut en),
                 Stage::ContactForces => self.contact_stage(st, r, &mut jac, &mut en),
                 Stage::Loads => {
@@ -608,6 +637,38 @@ impl Assembler {
         });
     }
 
+    /// The tether stage: its pull on chaser and knot, and a spring's tangent
+    /// (`snare_engine::tether`).
+    fn tether_stage(
+        &mut self,
+        st: &State,
+        r: &mut [Real],
+        jac: &mut Option<Jacobians<'_>>,
+        en: &mut Energies,
+    ) {
+        let Some(t) = &st.tether else {
+            return;
+        };
+        let pattern = &self.pattern;
+        self.timers.time(Stage::Tether, || {
+            let s = t.evaluate(st);
+            en.tether = s.law.energy;
+            en.tether_tension = s.law.tension;
+            en.tether_length = s.length;
+            en.tether_paid_out = s.rest;
+            en.tether_per_length = s.law.per_rest;
+            en.tether_motor_length = t.tether.motor_length(st.time);
+            let [a, b] = t.slots;
+            scatter(r, &[a, b], &[-s.force, s.force], 1.0);
+            if let Some(j) = jac.as_mut() {
+                let block =
+                    |i, k| (pattern.block(i, k)).expect("the pattern couples a tether's ends");
+                let blocks = [[block(a, a), block(a, b)], [block(b, a), block(b, b)]];
+                add_pair(pattern, j.stiffness, &blocks, &s.stiffness);
+            }
+        });
+    }
+
     /// The gravity stage at load factor `lambda`.
     fn gravity_stage(
         &mut self,
@@ -791,6 +852,14 @@ impl Assembler {
                 p.closing[0] += f.dot(State::slot(&st.v, s));
                 p.closing[1] += f.dot(State::slot(acc, s));
             }
+        }
+        if let (true, Some(t)) = (self.schedule.has(Stage::Tether), &st.tether) {
+            // The force on the knot is −T e, on the chaser +T e.
+            let f = t.evaluate(st).force;
+            let [a, b] = t.slots;
+            let dv = State::slot(&st.v, b) - State::slot(&st.v, a);
+            let da = State::slot(acc, b) - State::slot(acc, a);
+            p.tether = [-f.dot(dv), -f.dot(da)];
         }
         if let (true, Some(c)) = (
             self.schedule.has(Stage::ContactForces),

@@ -23,6 +23,8 @@ pub enum Stage {
     SpringForces,
     /// The closing drawstring's pull on its rings (and its Jacobian); scenes with one.
     Drawstring,
+    /// The main tether's pull on its chaser and knot (and its Jacobian); scenes with one.
+    Tether,
     /// Gravity on elements (Gauss points) and point masses; skipped for `gravity: none`.
     Gravity,
     /// Contact forces: the narrowphase's thread–sphere contacts and the sphere–sphere pairs
@@ -50,12 +52,13 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 13] = [
+    pub const ALL: [Stage; 14] = [
         Stage::Broadphase,
         Stage::Narrowphase,
         Stage::ElementResidual,
         Stage::SpringForces,
         Stage::Drawstring,
+        Stage::Tether,
         Stage::Gravity,
         Stage::ContactForces,
         Stage::Loads,
@@ -74,6 +77,7 @@ impl Stage {
             Stage::ElementResidual => "element_forces",
             Stage::SpringForces => "spring_forces",
             Stage::Drawstring => "drawstring",
+            Stage::Tether => "tether",
             Stage::Gravity => "gravity",
             Stage::ContactForces => "contact_forces",
             Stage::Loads => "loads",
@@ -106,6 +110,7 @@ impl Schedule {
                     scene.debris.is_some()
                 }
                 Stage::Drawstring => scene.drawstring.is_some(),
+                Stage::Tether => scene.tether.is_some(),
                 Stage::Gravity => scene.gravity.is_active(),
                 Stage::Loads => !scene.loads.is_empty(),
                 Stage::Thrust => (scene.net.as_ref())

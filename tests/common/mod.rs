@@ -89,7 +89,7 @@ pub fn succeeded(out: std::process::Output) -> std::process::Output {
 
 /// A 1 m net with an accordion fold over a random cloud with every option set (budget, lumped
 /// mass, full Newton, Kelvin–Voigt damping, no bending, the slack law, the engineering strain,
-/// the Lobatto axial rule, dashpots, friction, a drawstring, corner units, orbit-relative
+/// the Lobatto axial rule, dashpots, friction, a drawstring, corner units, a braked and motored tether, orbit-relative
 /// gravity) under generalized-α
 /// ρ∞ = 0.5 at 1e-4 s for 0.01 s.
 #[allow(dead_code)]
@@ -107,6 +107,9 @@ pub fn every_option_scene() -> String {
              margin: 0.05, thread: distributed(penalty: 1e6, points: 4), restitution: 0.5, \
              friction: 0.3, slip_velocity: 0.01), drawstring: Some(DrawstringSpec(ea: 1e3, \
              closed_length: 1.0, pull: 2.0, start: 0.002, ramp: 0.002)), \
+             tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.3), velocity: \
+             (0.0, 0.0, -1.0), mass: Some(1.0)), knot: centre, ea: 1e3, paid_out: 0.3, brake: \
+             Some(1.0), rate: 0.5, start: 0.001)), \
              gravity: orbit_relative(mu: 3.986e14, \
              radius: 7e6), budget: Budget(elements: 1000, spheres: 100, rows: 1000), solver: \
              dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.5), dt: 1e-4, \

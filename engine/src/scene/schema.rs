@@ -38,6 +38,10 @@ pub struct Scene {
     /// none (its stage does not run).
     #[serde(default)]
     pub drawstring: Option<DrawstringSpec>,
+    /// A main tether from a chaser to a knot, paid out by a braked reel (docs/tether.md).
+    /// Default: none (its stage does not run).
+    #[serde(default)]
+    pub tether: Option<TetherSpec>,
     /// A cloud of debris spheres (docs/theory.md §3). Default: none (no contact systems run).
     #[serde(default)]
     pub debris: Option<DebrisSpec>,
@@ -542,6 +546,59 @@ pub struct DrawstringSpec {
     /// the load steps raise it. Default: 0.
     #[serde(default)]
     pub ramp: Real,
+}
+
+/// The main tether (docs/tether.md): a massless line from a chaser to a knot, paid out by a
+/// reel whose motor runs at `rate` from `start` and whose brake gives line at `brake`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TetherSpec {
+    /// The chaser the tether is reeled from.
+    pub chaser: ChaserSpec,
+    /// The knot it is tied to. Default: `centre`.
+    #[serde(default)]
+    pub knot: TetherKnot,
+    /// Axial stiffness `EA` of the line (N), `(0, 1e12]`.
+    pub ea: Real,
+    /// The length paid out at the start (m), `(0, 1e6]`.
+    pub paid_out: Real,
+    /// The brake's tension (N), `(0, 1e9]`: above it the reel gives line and the brake
+    /// dissipates its work. Default: none (the reel never slips).
+    #[serde(default)]
+    pub brake: Option<Real>,
+    /// The motor's rate (m/s), `[-1e3, 1e3]`: > 0 pays out, < 0 reels in (the paid-out length
+    /// must stay above 0 for the whole run). Default: 0.
+    #[serde(default)]
+    pub rate: Real,
+    /// When the motor starts (s), `[0, 1e6]`. Default: 0.
+    #[serde(default)]
+    pub start: Real,
+}
+
+/// The chaser: a point mass, or a point held in place (a chaser much heavier than the net, in
+/// the frame of the scene's gravity).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChaserSpec {
+    /// Where it starts (m).
+    pub position: Vec3,
+    /// Its velocity at the start (m/s); zero for a held chaser. Default: 0.
+    #[serde(default)]
+    pub velocity: Vec3,
+    /// Its mass (kg), `(0, 1e9]`. Default: none (held in place).
+    #[serde(default)]
+    pub mass: Option<Real>,
+}
+
+/// The knot a tether is tied to.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum TetherKnot {
+    /// The net's centre knot (a net of an even number of cells each way has one).
+    #[default]
+    Centre,
+    /// This node.
+    Node(NodeRef),
 }
 
 /// Where a drawstring's rings are.

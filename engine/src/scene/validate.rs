@@ -352,7 +352,79 @@ fn check_net(c: &mut Checker, net: &NetSpec, axial: AxialLaw, solver: &Solver) -
     c.errors.len() == before
 }
 
-/// `"{n} {what}, over the budget of {limit}"` and how to raise it.
+/// A tether's chaser, knot, line and reel: dynamic scenes only (the brake's slip is a history),
+/// and a paid-out length that stays above 0 while the motor reels in.
+fn check_tether(
+    c: &mut Checker,
+    scene: &Scene,
+    t: &TetherSpec,
+    node_ref: &dyn Fn(&mut Checker, &str, &NodeRef),
+) {
+    let duration = match &scene.solver {
+        Solver::Dynamic(d) => d.duration,
+        Solver::Static(_) => {
+            c.fail(
+                "tether",
+                "a tether's reel pays out over time and a static scene has none: solve it \
+                 dynamically",
+            );
+            0.0
+        }
+    };
+    c.vec("tether.chaser.position", t.chaser.position, MAX_COORD);
+    c.vec("tether.chaser.velocity", t.chaser.velocity, MAX_SPEED);
+    match t.chaser.mass {
+        Some(m) => c.real("tether.chaser.mass", m, 0.0, 1e9, true),
+        None if t.chaser.velocity != Vec3::ZERO => c.fail(
+            "tether.chaser.velocity",
+            "a chaser without a mass is held in place: give it a mass, or no velocity",
+        ),
+        None => {}
+    }
+    match &t.knot {
+        TetherKnot::Centre => match &scene.net {
+            None => c.fail(
+                "tether.knot",
+                "centre is a net's middle knot and the scene has no net: add a net or name \
+                 the node (node((thread: …, node: …)))",
+            ),
+            Some(net) if crate::net::centre(net, 0).is_none() => c.fail(
+                "tether.knot",
+                format!(
+                    "the net has {} × {} cells, and only a net with an even number each way \
+                     has a knot at its centre: name the node (node((thread: …, node: …)))",
+                    cells(net.size.0, net.mesh),
+                    cells(net.size.1, net.mesh)
+                ),
+            ),
+            Some(_) => {}
+        },
+        TetherKnot::Node(at) => node_ref(c, "tether.knot", at),
+    }
+    c.real("tether.ea", t.ea, 0.0, 1e12, true);
+    c.real("tether.paid_out", t.paid_out, 0.0, 1e6, true);
+    if let Some(b) = t.brake {
+        c.real("tether.brake", b, 0.0, 1e9, true);
+    }
+    c.real("tether.rate", t.rate, -1e3, 1e3, false);
+    c.real("tether.start", t.start, 0.0, 1e6, false);
+    let last = t.paid_out + t.rate * (duration - t.start).max(0.0);
+    if t.rate < 0.0 && last <= 0.0 && last.is_finite() {
+        c.fail(
+            "tether.rate",
+            format!(
+                "{} m/s from {} s reels the {} m paid out in completely before the run ends \
+                 at {} s: allowed, a rate that leaves line paid out ({} m/s or slower)",
+                shown(t.rate),
+                shown(t.start),
+                shown(t.paid_out),
+                shown(duration),
+                shown(-t.paid_out / (duration - t.start))
+            ),
+        );
+    }
+}
+
 /// A drawstring's rings (a net's rim, or nodes that exist, at least 3, each knot once), its
 /// string and its winch (a dynamic scene's pull rises over a ramp; a static one's at once, with
 /// the load steps).
@@ -420,6 +492,7 @@ fn check_drawstring(
     }
 }
 
+/// `"the scene has {n} {what}, over its budget of {limit}"` and how to raise it.
 fn over_budget(what: &str, n: impl std::fmt::Display, limit: usize) -> String {
     format!(
         "the scene has {n} {what}, over its budget of {limit}: a larger model raises the limit \
@@ -644,6 +717,9 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Placed>) {
     }
     if let Some(d) = &scene.drawstring {
         check_drawstring(&mut c, scene, d, &node_ref);
+    }
+    if let Some(tether) = &scene.tether {
+        check_tether(&mut c, scene, tether, &node_ref);
     }
     if t.model == ThreadKind::MassSpring && t.axial_integration != AxialIntegration::Full {
         c.fail(

@@ -1,5 +1,5 @@
 //! The block-sparse pattern of the global matrices (stiffness, damping, mass): one 3×3 block for
-//! every pair of slots that share an element or a spring or are rings of one drawstring, plus
+//! every pair of slots that share an element or a spring or are rings of one drawstring or the ends of a tether, plus
 //! every diagonal block. Stored as scalar CSC
 //! (what faer factors); a block's entries in one column are contiguous, so an element's 16
 //! blocks are located once ([`BlockId`]) and refilled every step without any search.
@@ -65,6 +65,12 @@ impl BlockPattern {
                     block_rows[j as usize].push(i);
                 }
             }
+        }
+        // A tether couples its chaser and its knot.
+        if let Some(t) = &state.tether {
+            let [a, b] = t.slots;
+            block_rows[a as usize].push(b);
+            block_rows[b as usize].push(a);
         }
         for &(i, j) in extra {
             block_rows[j as usize].push(i);

@@ -111,6 +111,7 @@ impl EnergyMomentum {
         let varying = asm.schedule.has(Stage::ContactForces)
             || asm.schedule.has(Stage::SpringForces)
             || asm.schedule.has(Stage::Drawstring)
+            || asm.schedule.has(Stage::Tether)
             || asm.gravity().has_gradient();
         Ok(EnergyMomentum {
             rule: if varying { &POINTS } else { &[(0.5, 1.0)] },

@@ -2,7 +2,9 @@
 //! diagnosis (when, where, why) instead of writing garbage.
 //!
 //! Without contact the only energy sources are the potentials the assembler reports and the
-//! drawstring's winch, so the total `E = T + U` less the winch's work of an undamped run is
+//! work put in from outside (the drawstring's winch, the tether's reel, the corner units), so
+//! the total `E = T + U` less that work (and plus what the tether's brake took out) of an
+//! undamped run is
 //! conserved up to the integrator's error and a damped run only loses energy. An explicit step above `2/ω_max` amplifies round-off in the highest mode by
 //! `|λ| > 1` per step: within a few dozen steps that noise dominates `T + U_strain`. The guard
 //! therefore stops a run once `E − E₀` exceeds [`EnergyGuard::growth_limit`] (default 0.5) times the
@@ -28,8 +30,8 @@ pub enum BlowUp {
         now: Real,
         /// The mechanical energy scale it is compared with (J).
         scale: Real,
-        /// The work put in from outside so far (the drawstring's winch, the corner units),
-        /// taken off `now` (J).
+        /// The work put in from outside so far (the drawstring's winch, the tether's reel, the
+        /// corner units) less the tether's brake's dissipation, taken off `now` (J).
         supplied: Real,
     },
 }
@@ -45,7 +47,8 @@ impl std::fmt::Display for BlowUp {
                 supplied,
             } if *supplied != 0.0 => write!(
                 f,
-                "the total energy less the {supplied:.6e} J the winch and thrusters put in grew \
+                "the total energy less the {supplied:.6e} J the winch, reel and thrusters put in \
+                 (net of the brake) grew \
                  from {initial:.6e} J to {now:.6e} J, more than half the mechanical energy scale \
                  {scale:.3e} J"
             ),
@@ -104,7 +107,7 @@ impl EnergyGuard {
     }
 
     /// Check the state with kinetic energy `ke` and energies `en`, after the work `supplied`
-    /// from outside (the drawstring's winch, the thrusters:
+    /// from outside (the drawstring's winch, the tether's reel, the thrusters, less the brake:
     /// [`crate::metrics::audit::AuditState::supplied_work`]).
     pub fn check(&mut self, ke: Real, en: &Energies, supplied: Real) -> Result<(), BlowUp> {
         let now = ke + en.potential() - supplied;

@@ -75,7 +75,9 @@ impl Stepper {
         })
     }
 
-    /// Advance `st` by `h`.
+    /// Advance `st` by `h`; then the tether's brake takes up the slip of the accepted step
+    /// (`State::take_up_slip`: the forces stay, the potential drops by what the brake
+    /// dissipated, which the energies of the step's end then say).
     pub fn step(&mut self, st: &mut State, asm: &mut Assembler, h: Real) -> Result<(), StepError> {
         match self {
             Stepper::Explicit(v) => v.step(st, asm, h),
@@ -85,6 +87,21 @@ impl Stepper {
             Stepper::EnergyMomentum(a) => {
                 a.step(st, asm, h)?;
             }
+        }
+        let released = st.take_up_slip();
+        if released > 0.0
+            && let Some(tie) = &st.tether
+        {
+            let s = tie.evaluate(st);
+            let en = match self {
+                Stepper::Explicit(v) => &mut v.energies,
+                Stepper::Alpha(a) => &mut a.energies,
+                Stepper::EnergyMomentum(a) => &mut a.energies,
+            };
+            en.tether = s.law.energy;
+            en.tether_paid_out = s.rest;
+            en.tether_per_length = s.law.per_rest;
+            en.brake_released = released;
         }
         Ok(())
     }

@@ -7,13 +7,15 @@
 //! the damping. The audit integrates `D` by the trapezoidal rule and reports
 //!
 //! ```text
-//! integrator error = E_end − E_0 + ∫ D dt − W_winch − W_thrust      (0 for an exact integrator)
+//! integrator error = E_end − E_0 + ∫ D dt + D_brake − W_winch − W_reel − W_thrust
 //! ```
 //!
-//! with `W_winch = ∫ (∂U_closing/∂P) dP` the work of a drawstring's winch while its pull `P`
-//! rises (`snare_engine::drawstring`), by the trapezoidal rule in `P`, and `W_thrust = Σ F̄·Δq`
-//! the corner units' thrust's, as the step applied it; what they put in counts in the energy
-//! scale.
+//! (0 for an exact integrator) with `W_winch = ∫ (∂U_closing/∂P) dP` the work of a drawstring's
+//! winch while its pull `P` rises (`snare_engine::drawstring`), by the trapezoidal rule in `P`;
+//! `W_reel = ∫ (∂U_tether/∂ℓ) dℓ_m` the tether's reel motor's, by the trapezoidal rule in the
+//! motor's length `ℓ_m`; `D_brake` the energy the tether's brake dissipated, exact at each
+//! slip (`snare_engine::tether`); and `W_thrust = Σ F̄·Δq` the corner units' thrust's, as the
+//! step applied it. What they put in counts in the energy scale.
 //!
 //! relative to the mechanical energy scale (largest `T + U_strain` seen), and splits it by
 //! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact, friction, drawstring) is
@@ -61,13 +63,19 @@ pub struct Powers {
     /// The drawstring's pull on its rings.
     #[serde(default)]
     pub closing: [Real; 2],
+    /// The tether's pull on its chaser and knot.
+    #[serde(default)]
+    pub tether: [Real; 2],
     /// The corner units' thrust: work put in from outside.
     #[serde(default)]
     pub thrust: [Real; 2],
 }
 
+/// Where the thrust's work is in [`Powers::each`]'s order (and the audit's `work`).
+const THRUST: usize = 7;
+
 impl Powers {
-    fn each(&self) -> [[Real; 2]; 7] {
+    fn each(&self) -> [[Real; 2]; 8] {
         [
             self.axial,
             self.bending,
@@ -75,6 +83,7 @@ impl Powers {
             self.contact,
             self.friction,
             self.closing,
+            self.tether,
             self.thrust,
         ]
     }
@@ -112,8 +121,8 @@ impl Displacement {
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct AuditState {
     initial_energy: Real,
-    /// `[U_axial, U_bending, V_contact, U_closing]` at the start.
-    initial_parts: [Real; 4],
+    /// `[U_axial, U_bending, V_contact, U_closing, U_tether]` at the start.
+    initial_parts: [Real; 5],
     scale: Real,
     dissipated: Real,
     /// The friction's part of `dissipated`.
@@ -121,8 +130,12 @@ pub struct AuditState {
     /// The winch's work `∫ (∂U/∂P) dP`.
     #[serde(default)]
     winched: Real,
+    /// The reel motor's work `∫ (∂U/∂ℓ) dℓ_m`.
+    reeled: Real,
+    /// The energy the tether's brake dissipated.
+    braked: Real,
     /// `Σ W_i` per mechanism, in [`Powers`]' order.
-    work: [Real; 7],
+    work: [Real; 8],
     displacement: Displacement,
     /// `Σ F·a` at the start.
     initial_force_acceleration: Real,
@@ -131,6 +144,8 @@ pub struct AuditState {
     /// The winch's pull and `∂U/∂P` at the last state.
     #[serde(default)]
     last_winch: [Real; 2],
+    /// The motor's length `ℓ_m` and `∂U/∂ℓ` at the last state.
+    last_reel: [Real; 2],
     last: Powers,
     /// The last step's length.
     h: Real,
@@ -169,6 +184,16 @@ pub struct EnergyAudit {
     /// Energy injected by the time-discrete drawstring, `W_d + ΔU_closing − winch work` (J).
     #[serde(default)]
     pub closing_injected_j: Real,
+    /// Work of the tether's reel motor, `∫ (∂U_tether/∂ℓ) dℓ_m` (J): energy put in (paying
+    /// in against the tension) or taken out (paying out), which the balance credits.
+    #[serde(default)]
+    pub reel_work_j: Real,
+    /// Energy the tether's brake dissipated as it gave line (J).
+    #[serde(default)]
+    pub brake_dissipated_j: Real,
+    /// Energy injected by the time-discrete tether, `W_t + ΔU_tether + brake − reel work` (J).
+    #[serde(default)]
+    pub tether_injected_j: Real,
     /// Work of the corner units' thrust, `Σ F̄·Δq` (J): energy put in from outside, which the
     /// balance credits as the step applied it.
     #[serde(default)]
@@ -207,17 +232,20 @@ impl AuditState {
     ) -> Self {
         AuditState {
             initial_energy: ke + en.potential(),
-            initial_parts: [en.axial, en.bending, en.contact, en.closing],
+            initial_parts: [en.axial, en.bending, en.contact, en.closing, en.tether],
             scale: (ke + en.axial + en.bending).max(floor),
             dissipated: 0.0,
             rubbed: 0.0,
             winched: 0.0,
-            work: [0.0; 7],
+            reeled: 0.0,
+            braked: 0.0,
+            work: [0.0; 8],
             displacement,
             initial_force_acceleration: powers.force_acceleration(),
             last_dissipation: en.dissipation,
             last_friction: en.friction,
             last_winch: [en.winch_pull, en.winch_work_per_pull],
+            last_reel: [en.tether_motor_length, en.tether_per_length],
             last: powers,
             h: 0.0,
             momenta,
@@ -231,6 +259,9 @@ impl AuditState {
         self.rubbed += 0.5 * h * (self.last_friction + en.friction);
         let [pull, per_pull] = self.last_winch;
         self.winched += 0.5 * (per_pull + en.winch_work_per_pull) * (en.winch_pull - pull);
+        let [motor, per_length] = self.last_reel;
+        self.reeled += 0.5 * (per_length + en.tether_per_length) * (en.tether_motor_length - motor);
+        self.braked += en.brake_released;
         for ((w, p0), p1) in self
             .work
             .iter_mut()
@@ -242,17 +273,19 @@ impl AuditState {
         self.last_dissipation = en.dissipation;
         self.last_friction = en.friction;
         self.last_winch = [en.winch_pull, en.winch_work_per_pull];
+        self.last_reel = [en.tether_motor_length, en.tether_per_length];
         self.last = powers;
         self.h = h;
         self.scale = (self.scale.max(en.axial + en.bending))
             .max(self.winched.abs())
-            .max(self.work[6].abs());
+            .max(self.reeled.abs())
+            .max(self.work[THRUST].abs());
     }
 
-    /// The work put in from outside so far (J): the drawstring's winch's and the corner
-    /// units' thrust's.
+    /// The work put in from outside so far, less what the tether's brake took out (J): the
+    /// drawstring's winch's, the reel motor's and the corner units' thrust's.
     pub fn supplied_work(&self) -> Real {
-        self.winched + self.work[6]
+        self.winched + self.reeled + self.work[THRUST] - self.braked
     }
 
     /// The audit at the end, kinetic energy `ke`, energies `en`, `momenta` now (isolated
@@ -261,10 +294,22 @@ impl AuditState {
         let h = self.h;
         let scale = self.scale.max(ke + en.axial + en.bending);
         let final_energy = ke + en.potential();
-        let [axial, bending, viscous, contact, friction, closing, thrust] = self.work;
-        let error = final_energy - self.initial_energy + self.dissipated - self.winched - thrust;
+        let [
+            axial,
+            bending,
+            viscous,
+            contact,
+            friction,
+            closing,
+            tether,
+            thrust,
+        ] = self.work;
+        let error = final_energy - self.initial_energy + self.dissipated + self.braked
+            - self.winched
+            - self.reeled
+            - thrust;
         let drift = self.momenta.zip(momenta);
-        let [axial0, bending0, contact0, closing0] = self.initial_parts;
+        let [axial0, bending0, contact0, closing0, tether0] = self.initial_parts;
         let injected = [
             axial + en.axial - axial0,
             bending + en.bending - bending0,
@@ -272,6 +317,7 @@ impl AuditState {
             contact + en.contact - contact0,
             friction + self.rubbed,
             closing + en.closing - closing0 - self.winched,
+            tether + en.tether - tether0 + self.braked - self.reeled,
         ];
         let shadow =
             h * h / 8.0 * (self.last.force_acceleration() - self.initial_force_acceleration);
@@ -289,6 +335,9 @@ impl AuditState {
             winch_work_j: self.winched,
             thrust_work_j: thrust,
             closing_injected_j: injected[5],
+            reel_work_j: self.reeled,
+            brake_dissipated_j: self.braked,
+            tether_injected_j: injected[6],
             shadow_j: shadow,
             unattributed_j: error - injected.iter().sum::<Real>() - shadow,
             integrator_error_j: error,

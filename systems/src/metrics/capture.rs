@@ -531,6 +531,7 @@ mod tests {
             springs: Springs::default(),
             bullets: vec![],
             drawstring: None,
+            tether: None,
             thrusters: vec![],
             particles: Particles {
                 slots: (9..12).collect(),
