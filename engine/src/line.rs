@@ -102,6 +102,7 @@ mod tests {
         assert!((below.energy - above.energy).abs() < 1e-7);
         assert!((below.per_rest - above.per_rest).abs() < 1e-6);
         assert_eq!(law(ea, rest, cap, 1.9), LineLaw::default());
-        assert_eq!(law(ea, rest, Real::INFINITY, 2.3).tension, ea * 0.3 / rest);
+        let locked = law(ea, rest, Real::INFINITY, 2.3);
+        assert!((locked.tension - ea * 0.3 / rest).abs() < 1e-9 && locked.per_cap == 0.0);
     }
 }

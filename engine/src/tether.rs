@@ -116,10 +116,11 @@ mod tests {
     fn force_and_tangent_match_finite_differences() {
         let t = tether();
         let xa = Vec3::new(0.1, -0.2, 0.3);
-        for (xb, sliding) in [
-            (Vec3::new(1.2, 2.4, 0.9), false),
-            (Vec3::new(1.5, 2.9, 1.1), true),
-        ] {
+        // The rest length at 0.6 s is 3 − 0.5 × 0.4 + 0.1 = 2.9 m, taut from 2.9 m and sliding
+        // from L* = 2.9 × 1.02 = 2.958 m.
+        let along = Vec3::new(0.4, 0.8, 0.3).normalize();
+        for (length, sliding) in [(2.93, false), (3.2, true)] {
+            let xb = xa + along * length;
             let s = t.evaluate(xa, xb, 0.6, 0.1);
             assert!(s.law.tension > 0.0 && (s.law.tension == t.brake) == sliding);
             let h = 1e-7;
