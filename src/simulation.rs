@@ -30,6 +30,7 @@ use snare_systems::metrics::capture::{CaptureMetrics, CaptureObserver};
 use snare_systems::metrics::deployment::{DeploymentMetrics, DeploymentObserver};
 use snare_systems::schedule::{Schedule, Stage};
 use snare_systems::solve::statics::solve_static;
+use snare_systems::trigger::WinchWatch;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -176,6 +177,9 @@ pub(crate) struct RunState {
     audit: AuditState,
     /// Wall time of the run before this process took it over (s).
     wall_s: f64,
+    /// The drawstring's winch waiting for its event (`drawstring.trigger`).
+    #[serde(default)]
+    winch: Option<WinchWatch>,
 }
 
 /// Displacement of a loaded node, reported by static solves.
@@ -280,6 +284,11 @@ pub struct RunSummary {
     /// The version, commit, resolved scene's SHA-256, threads and CPU features of the run.
     #[serde(default)]
     pub provenance: crate::provenance::Provenance,
+    /// When the event that starts the drawstring's winch was seen (s): scenes whose
+    /// `drawstring.trigger` is an event, once it is seen (the winch pulls from
+    /// `drawstring.start` after it).
+    #[serde(default)]
+    pub winch_trigger_s: Option<f64>,
 }
 
 impl RunSummary {
@@ -339,6 +348,9 @@ impl RunSummary {
                 e.unresolved,
                 i.unresolved
             ));
+        }
+        if let Some(t) = self.winch_trigger_s {
+            lines.push(format!("winch: its trigger seen at {t:.4} s"));
         }
         if let Some(a) = &self.audit {
             let dissipated = if a.damping_dissipated_j > 0.0 {
@@ -415,6 +427,7 @@ struct DynamicReport {
     warnings: Vec<String>,
     audit: Option<EnergyAudit>,
     wall_before_s: f64,
+    winch_trigger_s: Option<f64>,
 }
 
 /// A simulation's scene and the outputs of its runs, set before it is built
@@ -860,6 +873,9 @@ impl Simulation {
         if let (Some(est), Some(x)) = (self.estimator.as_mut(), &c.estimator) {
             est.restore_iterate(x);
         }
+        if let Some(w) = &c.run.winch {
+            w.start(&mut self.state);
+        }
         self.deployment = c.deployment;
         self.capture = c.capture;
         self.snapshots = c.snapshots;
@@ -1011,6 +1027,7 @@ impl Simulation {
                     warnings: vec![],
                     audit: None,
                     wall_before_s: 0.0,
+                    winch_trigger_s: None,
                 }
             }
             Solver::Dynamic(d) => self.run_dynamic(&d, observer, start)?,
@@ -1100,6 +1117,7 @@ impl Simulation {
             initial_bending_energy_j: report.initial.bending,
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
             capture: self.capture.as_ref().map(|c| c.metrics()),
+            winch_trigger_s: report.winch_trigger_s,
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,
@@ -1173,6 +1191,10 @@ impl Simulation {
                 break;
             }
             run.step = step;
+            if let Some(w) = run.winch.as_mut() {
+                let contact = self.assembler.contact.as_ref();
+                w.observe(&mut self.state, contact, self.deployment.as_ref());
+            }
             if let Some(Pause::Steps(left)) = self.until.as_mut() {
                 *left -= 1;
             }
@@ -1295,6 +1317,8 @@ impl Simulation {
                 floor,
             ),
             wall_s: 0.0,
+            winch: (self.scene.drawstring.as_ref())
+                .and_then(|d| WinchWatch::new(d.trigger, d.start)),
         })
     }
 
@@ -1349,6 +1373,7 @@ impl Simulation {
             warnings,
             audit: Some(audit),
             wall_before_s: run.wall_s,
+            winch_trigger_s: run.winch.and_then(|w| w.seen_at),
         }
     }
 

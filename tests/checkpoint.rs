@@ -492,3 +492,30 @@ fn a_run_resumed_elsewhere_writes_all_its_frames_there() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A net shot at a sphere whose first contact starts its drawstring's winch (0.211 s),
+/// checkpointed after it: the resumed run's winch pulls from the same moment, so its series
+/// is the uninterrupted run's bit for bit.
+#[test]
+fn a_resumed_run_keeps_the_winch_its_trigger_started() {
+    let dir = temp("trigger");
+    let text = format!(
+        r#"Scene(
+        name: "purse",
+        thread: {},
+        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
+            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
+        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0,
+            trigger: first_contact, ramp: 0.01)),
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 0.5,
+            layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 100)),
+    )"#,
+        common::SOFT_SLACK_THREAD
+    );
+    let full = full_run(&text);
+    let resumed = resumed_run(&text, &dir, 0.25, 0.26);
+    assert!(full.contains("drawstring_tension"));
+    assert!(full == resumed, "the resumed series differs");
+    std::fs::remove_dir_all(&dir).ok();
+}

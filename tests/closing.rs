@@ -1,11 +1,13 @@
 //! The closing drawstring (docs/closing.md): its statics against the closed form of a wheel of
 //! spokes, its tangent inside the assembled Newton matrix against finite differences, and a
-//! net's mouth closed by the winch with every joule of the balance attributed.
+//! net's mouth closed by the winch with every joule of the balance attributed, and the events
+//! that start a winch.
 
 mod common;
 use snare::Simulation;
 use snare::engine::Vec3;
 use snare::engine::state::State;
+use snare::simulation::RunStatus;
 use snare::systems::assembly::Jacobians;
 
 /// `n` spokes in the plane z = 0, each from an anchor (pinned) at radius 2 m in to a ring at
@@ -224,4 +226,95 @@ fn a_winch_closes_a_nets_mouth_and_the_balance_credits_its_work() {
         .map(|k| (x[(k + 1) % x.len()] - x[k]).length())
         .sum();
     assert!((loop_length - length.last().unwrap()).abs() < 1e-9);
+}
+
+/// A small net shot open (5 m/s corner bullets at 30°), its winch started by the net's area
+/// peak: the event is the first step at which the area ratio has fallen 0.01 below its
+/// largest (every step is a sample here), and the string pulls from 0.01 s after it, not
+/// before.
+#[test]
+fn the_area_peak_starts_the_winch() {
+    let text = format!(
+        r#"Scene(
+        name: "purse",
+        thread: {},
+        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
+            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
+        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, trigger: area_peak,
+            start: 0.01, ramp: 0.01)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.45, output_every: 1)),
+    )"#,
+        common::SOFT_SLACK_THREAD
+    );
+    let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
+    let summary = sim.run().unwrap();
+    let seen = summary.winch_trigger_s.expect("the area peaks");
+    let series = sim.series();
+    let col = |name: &str| series.column(name).expect(name);
+    let (time, area, tension) = (col("time"), col("area_ratio"), col("drawstring_tension"));
+    let mut largest = 0.0f64;
+    let first = (0..time.len())
+        .find(|&k| {
+            largest = largest.max(area[k]);
+            area[k] < largest - 0.01
+        })
+        .expect("the area falls past its peak");
+    println!(
+        "area peak {largest:.4}, trigger seen at {seen} s (series: {} s)",
+        time[first]
+    );
+    assert_eq!(seen, time[first]);
+    let start = seen + 0.01;
+    for (&t, pull) in time.iter().zip(tension) {
+        if t <= start - 1e-9 {
+            assert_eq!(pull, 0.0, "pulling at {t} s, before {start} s");
+        } else if t > start + 1e-9 {
+            assert!(pull > 0.0, "not pulling at {t} s, after {start} s");
+        }
+    }
+    assert!(summary.brief().contains("winch: its trigger seen at"));
+}
+
+/// A small net shot at a sphere, its winch started by the first thread–sphere contact: the
+/// event is the first step that ends with a contact.
+#[test]
+fn the_first_contact_starts_the_winch() {
+    let text = format!(
+        r#"Scene(
+        name: "purse",
+        thread: {},
+        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
+            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
+        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, trigger: first_contact,
+            ramp: 0.01)),
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 0.5,
+            layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 10)),
+    )"#,
+        common::SOFT_SLACK_THREAD
+    );
+    let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
+    let mut first = None;
+    let summary = loop {
+        let s = sim.advance(1, &mut |_| {}).unwrap();
+        let touching = !sim
+            .assembler()
+            .contact
+            .as_ref()
+            .unwrap()
+            .thread_contacts
+            .is_empty();
+        if touching && first.is_none() {
+            first = Some(s.sim_time_s);
+        }
+        if s.status != RunStatus::Paused {
+            break s;
+        }
+    };
+    println!(
+        "first contact at {first:?} s, trigger {:?}",
+        summary.winch_trigger_s
+    );
+    assert!(first.is_some());
+    assert_eq!(summary.winch_trigger_s, first);
 }

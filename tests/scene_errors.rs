@@ -280,6 +280,31 @@ fn meaning_errors_name_path_value_and_range() {
             "drawstring.ramp: 0 is outside the allowed range (0e0, 1e6]",
             "",
         ),
+        // The winch's trigger: an event needs time, and what it watches.
+        (
+            GOOD.replace(
+                "solver:",
+                "drawstring: Some(DrawstringSpec(rings: nodes([NodeRef(thread: 0, node: 1), NodeRef(thread: 0, node: 3), NodeRef(thread: 0, node: 5)]), ea: 1e3, closed_length: 1.0, pull: 1.0, trigger: area_peak)), solver:",
+            ),
+            "drawstring.trigger: a static scene has no events to start the winch",
+            "use time",
+        ),
+        (
+            deploy.replace(
+                "solver:",
+                "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 1.0, pull: 1.0, ramp: 0.01, trigger: first_contact)), solver:",
+            ),
+            "drawstring.trigger: first_contact waits for a thread to touch a sphere and the scene has no debris",
+            "use time or area_peak",
+        ),
+        (
+            include_str!("../scenes/throw.ron").replace(
+                "solver:",
+                "drawstring: Some(DrawstringSpec(rings: nodes([NodeRef(thread: 0, node: 1), NodeRef(thread: 0, node: 3), NodeRef(thread: 0, node: 5)]), ea: 1e3, closed_length: 1.0, pull: 1.0, ramp: 0.01, trigger: area_peak)), solver:",
+            ),
+            "drawstring.trigger: area_peak watches a net's area and the scene has no net",
+            "use time",
+        ),
         // The tether: dynamic scenes only, its knot, its chaser, its reel.
         (
             GOOD.replace("solver:", "tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.5)), ea: 1e3, paid_out: 0.5)), solver:"),

@@ -6,7 +6,9 @@ use crate::components::*;
 use crate::drawstring::Drawstring;
 use crate::math::{Real, Vec3};
 use crate::net::{ThreadLayout, centre, corner_heading, corner_points, net_layout, rim};
-use crate::scene::{BulletSpec, Rings, Scene, SupportKind, TetherKnot, ThreadKind, ValidatedScene};
+use crate::scene::{
+    BulletSpec, Rings, Scene, SupportKind, TetherKnot, ThreadKind, ValidatedScene, WinchTrigger,
+};
 use crate::spring::Spring;
 use crate::tether::Tether;
 use hecs::{Entity, World};
@@ -170,7 +172,11 @@ pub fn build_world(validated: &ValidatedScene) -> World {
             ea: d.ea,
             closed_length: d.closed_length,
             pull: d.pull,
-            start: d.start,
+            // A winch an event starts waits until the run sees it (`snare_systems::trigger`).
+            start: match d.trigger {
+                WinchTrigger::Time => d.start,
+                _ => Real::INFINITY,
+            },
             ramp: d.ramp,
         };
         world.spawn((DrawstringLoop { rings, string },));

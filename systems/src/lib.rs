@@ -25,6 +25,7 @@
 //!   net) and [`metrics::deployment`] (area ratio, travel, effective period).
 //! * [`schedule`]: the stage order, the stages a scene needs, and per-stage timers.
 //! * [`par`]: deterministic data parallelism (fixed chunks, partial sums in order).
+//! * [`trigger`]: the events that start a drawstring's winch.
 
 #![warn(missing_docs)]
 // Element math is written over slot indices `k, m ∈ 0..4` as in the equations (K_km, S_k);
@@ -38,6 +39,7 @@ pub mod metrics;
 pub mod par;
 pub mod schedule;
 pub mod solve;
+pub mod trigger;
 
 pub use assembly::{Assembler, Energies};
 pub use schedule::{Stage, StageTimers};

@@ -538,7 +538,13 @@ pub struct DrawstringSpec {
     pub closed_length: Real,
     /// The winch's pull (N), `[0, 1e9]`.
     pub pull: Real,
-    /// When the winch starts (s), `[0, 1e6]`; 0 in a static scene. Default: 0.
+    /// What starts the winch: `time` (at `start`), `first_contact` (the first thread–sphere
+    /// contact) or `area_peak` (the net's area ratio fallen 0.01 below its largest), `start`
+    /// after the event. Default: `time`.
+    #[serde(default)]
+    pub trigger: WinchTrigger,
+    /// When the winch starts (s), `[0, 1e6]`: the time itself with the `time` trigger, the
+    /// delay after the event with the others; 0 in a static scene. Default: 0.
     #[serde(default)]
     pub start: Real,
     /// How long the pull takes to rise from 0 to `pull` (s): `(0, 1e6]` in a dynamic scene
@@ -600,6 +606,24 @@ pub enum TetherKnot {
     /// This node.
     Node(NodeRef),
 }
+
+/// What starts a drawstring's winch.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WinchTrigger {
+    /// A set time, `start`.
+    #[default]
+    Time,
+    /// The first thread–sphere contact, after the step in which it begins (scenes with debris).
+    FirstContact,
+    /// The net's area ratio fallen [`AREA_PEAK_FALL`] below the largest it has reached, after
+    /// the step in which it does (scenes with a net).
+    AreaPeak,
+}
+
+/// How far (in area ratio) the net's area must fall below its largest for the `area_peak`
+/// trigger: the peak is past, not a wobble at it.
+pub const AREA_PEAK_FALL: Real = 0.01;
 
 /// Where a drawstring's rings are.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -474,6 +474,24 @@ fn check_drawstring(
     c.real("drawstring.closed_length", d.closed_length, 0.0, 1e6, true);
     c.real("drawstring.pull", d.pull, 0.0, 1e9, false);
     c.real("drawstring.start", d.start, 0.0, 1e6, false);
+    match d.trigger {
+        WinchTrigger::Time => {}
+        _ if matches!(scene.solver, Solver::Static(_)) => c.fail(
+            "drawstring.trigger",
+            "a static scene has no events to start the winch: use time (the load steps raise \
+             the pull)",
+        ),
+        WinchTrigger::FirstContact if scene.debris.is_none() => c.fail(
+            "drawstring.trigger",
+            "first_contact waits for a thread to touch a sphere and the scene has no debris: \
+             use time or area_peak",
+        ),
+        WinchTrigger::AreaPeak if scene.net.is_none() => c.fail(
+            "drawstring.trigger",
+            "area_peak watches a net's area and the scene has no net: use time",
+        ),
+        _ => {}
+    }
     match scene.solver {
         Solver::Dynamic(_) => c.real("drawstring.ramp", d.ramp, 0.0, 1e6, true),
         Solver::Static(_) => {

@@ -1,0 +1,70 @@
+//! The events that start a drawstring's winch (`drawstring.trigger`, docs/closing.md): the
+//! first thread–sphere contact, or the net's area past its peak. Until its event the winch's
+//! start is infinite (`snare_engine::build`); the run loop shows the watch every accepted
+//! step, and when the event is seen the winch starts its delay after it.
+
+use crate::contact::ContactSystem;
+use crate::metrics::deployment::DeploymentObserver;
+use snare_engine::Real;
+use snare_engine::scene::{AREA_PEAK_FALL, WinchTrigger};
+use snare_engine::state::State;
+
+/// A winch waiting for its event (what a checkpoint saves).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WinchWatch {
+    /// The event.
+    pub trigger: WinchTrigger,
+    /// How long after it the winch starts (s).
+    pub delay: Real,
+    /// The largest area ratio seen so far (`area_peak`).
+    pub largest_area: Real,
+    /// When the event was seen (s), once it has been.
+    pub seen_at: Option<Real>,
+}
+
+impl WinchWatch {
+    /// A watch for `trigger` with `delay`; `None` for the `time` trigger (nothing to wait for).
+    pub fn new(trigger: WinchTrigger, delay: Real) -> Option<Self> {
+        (trigger != WinchTrigger::Time).then_some(WinchWatch {
+            trigger,
+            delay,
+            largest_area: 0.0,
+            seen_at: None,
+        })
+    }
+
+    /// Look at the state after an accepted step, with its last contacts and the net's
+    /// deployment observer. At the event, start the drawstring's winch `delay` after now.
+    /// Returns whether the event was seen in this step.
+    pub fn observe(
+        &mut self,
+        st: &mut State,
+        contact: Option<&ContactSystem>,
+        deployment: Option<&DeploymentObserver>,
+    ) -> bool {
+        if self.seen_at.is_some() {
+            return false;
+        }
+        let seen = match self.trigger {
+            WinchTrigger::Time => false,
+            WinchTrigger::FirstContact => contact.is_some_and(|c| !c.thread_contacts.is_empty()),
+            WinchTrigger::AreaPeak => deployment.is_some_and(|d| {
+                let area = d.area_ratio(st);
+                self.largest_area = self.largest_area.max(area);
+                area < self.largest_area - AREA_PEAK_FALL
+            }),
+        };
+        if seen {
+            self.seen_at = Some(st.time);
+            self.start(st);
+        }
+        seen
+    }
+
+    /// Put the winch's start into `st` as the event set it (also after a resume).
+    pub fn start(&self, st: &mut State) {
+        if let (Some(t), Some(d)) = (self.seen_at, st.drawstring.as_mut()) {
+            d.string.start = t + self.delay;
+        }
+    }
+}
