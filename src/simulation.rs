@@ -11,7 +11,7 @@ use serde::Serialize;
 use snare_engine::Vec3;
 use snare_engine::ancf::AxialLaw;
 use snare_engine::build::build_world;
-use snare_engine::net::{cells, net_layout};
+use snare_engine::net::{cells, knot_grid, net_layout};
 use snare_engine::scene::{
     DynamicSolver, MassMatrix, Scene, Solver, ThreadContactModel, ValidatedScene, parse_validated,
 };
@@ -633,11 +633,10 @@ impl Simulation {
             (Some(net), Some(_)) => {
                 let first = scene.threads.len();
                 let (na, nb) = (cells(net.size.0, net.mesh), cells(net.size.1, net.mesh));
-                let per = net.elements_per_cell;
-                let grid = (0..=nb)
-                    .map(|j| {
-                        (0..=na)
-                            .map(|i| state.thread_nodes[first + j][i * per])
+                let grid = (knot_grid(net, first).iter())
+                    .map(|row| {
+                        (row.iter())
+                            .map(|r| state.thread_nodes[r.thread][r.node])
                             .collect()
                     })
                     .collect();

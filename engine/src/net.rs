@@ -133,25 +133,41 @@ fn accordion(s: Real, phi0: Real, wavelength: Real) -> (Real, Real, Real) {
     (whole.abs() * pw + p, whole.abs() * zw + z, phi(s))
 }
 
-/// The net's edge knots in order round its rim, counter-clockwise about its travel from the
-/// first corner (`(−a/2, −b/2)`), each once: `2 (a + b)/mesh` of them, the e₁ edges' knots
-/// named on the e₁ threads and the e₂ edges' on the e₂ threads (a knot is one slot whichever
-/// thread names it). What a drawstring's `rim` runs through.
-pub fn rim(spec: &NetSpec, first_thread: usize) -> Vec<NodeRef> {
+/// The net's knots as a grid, `grid[j][i]` the knot at cell corner `(i, j)` (`i` along the
+/// first axis, `j` along the second), each named on the e₁ thread through it: what the
+/// capture watch closes into a surface, and what [`rim`] walks round.
+pub fn knot_grid(spec: &NetSpec, first_thread: usize) -> Vec<Vec<NodeRef>> {
     let (na, nb) = (cells(spec.size.0, spec.mesh), cells(spec.size.1, spec.mesh));
     let per = spec.elements_per_cell;
-    let at = |t: usize, knot: usize| NodeRef {
-        thread: first_thread + t,
-        node: knot * per,
-    };
-    let (low_w, high_w) = (0, nb);
-    let (low_u, high_u) = (nb + 1, nb + 1 + na);
-    (0..na)
-        .map(|k| at(low_w, k))
-        .chain((0..nb).map(|k| at(high_u, k)))
-        .chain((0..na).map(|k| at(high_w, na - k)))
-        .chain((0..nb).map(|k| at(low_u, nb - k)))
+    (0..=nb)
+        .map(|j| {
+            (0..=na)
+                .map(|i| NodeRef {
+                    thread: first_thread + j,
+                    node: i * per,
+                })
+                .collect()
+        })
         .collect()
+}
+
+/// The edge of a knot grid (as [`knot_grid`] lays it out) in order round the rim,
+/// counter-clockwise about the net's travel from the first corner `grid[0][0]`, each edge knot
+/// once.
+pub fn rim_of<T: Copy>(grid: &[Vec<T>]) -> Vec<T> {
+    let (rows, cols) = (grid.len(), grid[0].len());
+    let mut edge = Vec::with_capacity(2 * (rows + cols) - 4);
+    edge.extend((0..cols - 1).map(|i| grid[0][i]));
+    edge.extend((0..rows - 1).map(|j| grid[j][cols - 1]));
+    edge.extend((1..cols).rev().map(|i| grid[rows - 1][i]));
+    edge.extend((1..rows).rev().map(|j| grid[j][0]));
+    edge
+}
+
+/// The net's edge knots in order round its rim ([`rim_of`] its [`knot_grid`]): `2 (a + b)/mesh`
+/// of them. What a drawstring's `rim` runs through.
+pub fn rim(spec: &NetSpec, first_thread: usize) -> Vec<NodeRef> {
+    rim_of(&knot_grid(spec, first_thread))
 }
 
 /// The net's centre knot (design point `(0, 0)`), named on the e₁ thread through it: where a

@@ -193,14 +193,8 @@ impl CaptureObserver {
     /// Observe the net with knot grid `grid[j][i]`, corner bullets `corners` and cells of
     /// threads `cell_perimeter` long (m) in all.
     pub fn new(grid: Vec<Vec<u32>>, corners: [u32; 4], cell_perimeter: Real) -> Self {
-        let (rows, cols) = (grid.len(), grid[0].len());
-        let mut edge: Vec<u32> = vec![];
-        edge.extend((0..cols - 1).map(|i| grid[0][i]));
-        edge.extend((0..rows - 1).map(|j| grid[j][cols - 1]));
-        edge.extend((1..cols).rev().map(|i| grid[rows - 1][i]));
-        edge.extend((1..rows).rev().map(|j| grid[j][0]));
         CaptureObserver {
-            edge,
+            edge: snare_engine::net::rim_of(&grid),
             grid,
             corners,
             triangles: vec![],
