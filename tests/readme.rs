@@ -6,6 +6,11 @@
 /// `(claim in the README, test file, the assertion's text in that file)`.
 const CLAIMS: &[(&str, &str, &str)] = &[
     (
+        "a tethered pair in the Hill frame librates about the radial at √3 n to 1e-5",
+        "tests/tether.rs",
+        "assert!((period / exact - 1.0).abs() < 1e-5);",
+    ),
+    (
         "a tethered mass's pendulum period within 1e-6 of the closed form",
         "tests/tether.rs",
         "assert!((period / exact - 1.0).abs() < 1e-6);",

@@ -1,5 +1,6 @@
 //! The main tether (`tether`): a tethered mass's pendulum frequency, the brake's dissipation
-//! against the work of its tension, and a reel motor winding in a spinning mass.
+//! against the work of its tension, a reel motor winding in a spinning mass, and a tethered
+//! pair's libration in the Hill frame.
 
 use snare::Simulation;
 use snare::systems::metrics::audit::EnergyAudit;
@@ -143,4 +144,57 @@ fn a_reel_winding_in_a_spinning_mass_keeps_its_angular_momentum() {
         audit.relative_error
     );
     assert_eq!(audit.brake_dissipated_j, 0.0);
+}
+
+/// A 2 kg chaser and a 1 kg bullet on 1 m of tether in the Hill frame (n = 1 rad/s), their
+/// centre of mass at the frame's origin, the line tilted 0.05 rad from the radial in the
+/// orbit's plane. The gravity gradient holds the pair along the radial and it librates about
+/// it at `√3 n` whatever its masses and length, with `φ̈ = −(3/2) n² sin 2φ`: the period over
+/// three swings is `2π/(√3 n) (1 + φ₀²/4)` to 1e-5, which resolves the amplitude's 6.3e-4.
+/// (The line's compliance couples the libration with the axial mode `ω_a = √(EA/(ℓ μ))` and
+/// moves the period by about `(√3 n/ω_a)²`: 1.3e-4 measured at EA = 1e4 N, so the line here
+/// is 1e6 N, where it is 2e-6.)
+#[test]
+fn a_tethered_pair_librates_about_the_radial_at_root_three_n() {
+    let (m1, m2, len, phi) = (2.0f64, 1.0f64, 1.0f64, 0.05f64);
+    let (ea, n) = (1e6f64, 1.0f64);
+    let reduced = m1 * m2 / (m1 + m2);
+    let rest = len / (1.0 + 3.0 * n * n * reduced * len * phi.cos().powi(2) / ea);
+    let dir = [phi.cos(), phi.sin()];
+    let (b, c) = (m1 / (m1 + m2) * len, -m2 / (m1 + m2) * len);
+    let scene = format!(
+        r#"Scene(
+        name: "libration",
+        thread: ThreadModel(section: properties(ea: 1e3, ei: 1e-6, rho_a: 1e-6, radius: 1e-3)),
+        threads: [ThreadSpec(start: ({bx:e}, {by:e}, 0.0), end: ({ex:e}, {by:e}, 0.0), elements: 1)],
+        bullets: [BulletSpec(at: NodeRef(thread: 0, node: 0), mass: {m2})],
+        tether: Some(TetherSpec(chaser: ChaserSpec(position: ({cx:e}, {cy:e}, 0.0), mass: Some({m1})),
+            knot: node((thread: 0, node: 0)), ea: {ea:e}, paid_out: {rest:e})),
+        gravity: hill(mu: 1e6, radius: 100.0),
+        solver: dynamic(DynamicSolver(integrator: generalized_alpha(rho_inf: 0.5), dt: 1e-3, duration: 12.5, output_every: 1)),
+    )"#,
+        bx = b * dir[0],
+        by = b * dir[1],
+        ex = b * dir[0] + 0.01,
+        cx = c * dir[0],
+        cy = c * dir[1],
+    );
+    let mut sim = Simulation::from_ron_str(&scene, "libration").unwrap();
+    let mut crossings = vec![];
+    let mut last = (0.0, phi);
+    sim.run_with(&mut |s| {
+        let [a, k] = s.state.tether.as_ref().unwrap().slots.map(|x| x as usize);
+        let (q, t) = (&s.state.q, s.state.time);
+        let angle = (q[3 * k + 1] - q[3 * a + 1]).atan2(q[3 * k] - q[3 * a]);
+        if last.1 > 0.0 && angle <= 0.0 || last.1 < 0.0 && angle >= 0.0 {
+            crossings.push(last.0 + (t - last.0) * last.1 / (last.1 - angle));
+        }
+        last = (t, angle);
+    })
+    .unwrap();
+    assert!(crossings.len() >= 7, "{crossings:?}");
+    let period = (crossings[6] - crossings[0]) / 3.0;
+    let exact = 2.0 * std::f64::consts::PI / (3.0f64.sqrt() * n) * (1.0 + phi * phi / 4.0);
+    println!("libration period {period:.9} s, closed form {exact:.9} s");
+    assert!((period / exact - 1.0).abs() < 1e-5);
 }
