@@ -86,19 +86,14 @@ fn a_resumed_implicit_contact_run_is_bit_identical() {
 #[test]
 fn a_resumed_run_with_a_winch_corner_units_and_a_tether_is_bit_identical() {
     let dir = temp("winch");
-    let text = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, bullets: Some(NetBullets(mass: 0.05,
-            speed: 0.0, angle_deg: 0.0,
-            thrust: Some(Thrust(force: 0.5, angle_deg: 45.0, start: 0.01, duration: 0.05)))))),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.02, ramp: 0.05)),
-        tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.3), velocity: (0.0, 0.0, -3.0),
-            mass: Some(0.2)), ea: 1e3, paid_out: 0.3, brake: Some(0.5))),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.1, output_every: 100)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let text = common::purse(
+        ", bullets: Some(NetBullets(mass: 0.05, speed: 0.0, angle_deg: 0.0, \
+         thrust: Some(Thrust(force: 0.5, angle_deg: 45.0, start: 0.01, duration: 0.05))))",
+        "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.02, \
+         ramp: 0.05)), tether: Some(TetherSpec(chaser: ChaserSpec(position: (0.0, 0.0, -0.3), \
+         velocity: (0.0, 0.0, -3.0), mass: Some(0.2)), ea: 1e3, paid_out: 0.3, \
+         brake: Some(0.5))), solver: dynamic(DynamicSolver(integrator: velocity_verlet, \
+         dt: 1e-5, duration: 0.1, output_every: 100)),",
     );
     let text = text.as_str();
     let run = |sim: &mut Simulation| {
@@ -499,19 +494,14 @@ fn a_run_resumed_elsewhere_writes_all_its_frames_there() {
 #[test]
 fn a_resumed_run_keeps_the_winch_its_trigger_started() {
     let dir = temp("trigger");
-    let text = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
-            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0,
-            trigger: first_contact, ramp: 0.01)),
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 0.5,
-            layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 100)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let text = common::purse(
+        common::SHOT_OPEN,
+        &format!(
+            "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
+             trigger: first_contact, ramp: 0.01)), {}, solver: dynamic(DynamicSolver(\
+             integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 100)),",
+            common::ONE_SPHERE
+        ),
     );
     let full = full_run(&text);
     let resumed = resumed_run(&text, &dir, 0.25, 0.26);

@@ -192,15 +192,11 @@ fn the_assembled_tangent_holds_the_drawstrings() {
 /// springs open against the winch's pull and closes again (docs/closing.md).
 #[test]
 fn a_winch_closes_a_nets_mouth_and_the_balance_credits_its_work() {
-    let text = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5)),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.05, ramp: 0.05)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.5, output_every: 100)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let text = common::purse(
+        "",
+        "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.05, \
+         ramp: 0.05)), solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, \
+         duration: 0.5, output_every: 100)),",
     );
     let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
     let summary = sim.run().unwrap();
@@ -234,17 +230,11 @@ fn a_winch_closes_a_nets_mouth_and_the_balance_credits_its_work() {
 /// before.
 #[test]
 fn the_area_peak_starts_the_winch() {
-    let text = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
-            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, trigger: area_peak,
-            start: 0.01, ramp: 0.01)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.45, output_every: 1)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let text = common::purse(
+        common::SHOT_OPEN,
+        "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
+         trigger: area_peak, start: 0.01, ramp: 0.01)), solver: dynamic(DynamicSolver(\
+         integrator: velocity_verlet, dt: 1e-5, duration: 0.45, output_every: 1)),",
     );
     let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
     let summary = sim.run().unwrap();
@@ -279,19 +269,14 @@ fn the_area_peak_starts_the_winch() {
 /// event is the first step that ends with a contact.
 #[test]
 fn the_first_contact_starts_the_winch() {
-    let text = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, fold: compact(scale: 0.3),
-            bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0)))),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, trigger: first_contact,
-            ramp: 0.01)),
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 0.5,
-            layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 10)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let text = common::purse(
+        common::SHOT_OPEN,
+        &format!(
+            "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
+             trigger: first_contact, ramp: 0.01)), {}, solver: dynamic(DynamicSolver(\
+             integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 10)),",
+            common::ONE_SPHERE
+        ),
     );
     let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
     let mut first = None;

@@ -527,15 +527,11 @@ fn appended_floats(vtp: &[u8], name: &str) -> Vec<f64> {
 /// longer than the closed length (the pull is the tension).
 #[test]
 fn frames_draw_the_drawstring_through_its_rings() {
-    let scene = format!(
-        r#"Scene(
-        name: "purse",
-        thread: {},
-        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5)),
-        drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.0, ramp: 0.01)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
-    )"#,
-        common::SOFT_SLACK_THREAD
+    let scene = common::purse(
+        "",
+        "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, start: 0.0, \
+         ramp: 0.01)), solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, \
+         duration: 1e-5)),",
     );
     let dir = temp("purse_frame");
     let mut sim = Simulation::from_ron_str(&scene, "purse").unwrap();

@@ -123,3 +123,26 @@ pub fn every_option_scene() -> String {
 #[allow(dead_code)]
 pub const SOFT_SLACK_THREAD: &str = "ThreadModel(section: properties(ea: 1e3, ei: 1e-4, \
      rho_a: 0.01, radius: 0.001), axial: slack, bending: paper)";
+
+/// A 2 m purse net (0.5 m mesh, [`SOFT_SLACK_THREAD`]): `net` the rest of its `NetSpec`
+/// (after its size and mesh, each field led by a comma), `rest` the scene's other fields
+/// (its drawstring, debris, solver, …).
+#[allow(dead_code)]
+pub fn purse(net: &str, rest: &str) -> String {
+    format!(
+        r#"Scene(name: "purse", thread: {SOFT_SLACK_THREAD},
+        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5{net})), {rest})"#
+    )
+}
+
+/// A purse net shot open ([`purse`]'s `net`): 0.05 kg corner bullets at 5 m/s, 30° out of the
+/// travel, from a compact fold to 0.3 of its size.
+#[allow(dead_code)]
+pub const SHOT_OPEN: &str = ", fold: compact(scale: 0.3), \
+     bullets: Some(NetBullets(mass: 0.05, speed: 5.0, angle_deg: 30.0))";
+
+/// One 0.3 m, 0.5 kg sphere 0.4 m ahead of a net's centre, which a 0.5 m mesh cannot let
+/// through.
+#[allow(dead_code)]
+pub const ONE_SPHERE: &str = "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, \
+     columns: 1, spacing: 0.5, layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5))";
