@@ -494,15 +494,7 @@ fn a_run_resumed_elsewhere_writes_all_its_frames_there() {
 #[test]
 fn a_resumed_run_keeps_the_winch_its_trigger_started() {
     let dir = temp("trigger");
-    let text = common::purse(
-        common::SHOT_OPEN,
-        &format!(
-            "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
-             trigger: first_contact, ramp: 0.01)), {}, solver: dynamic(DynamicSolver(\
-             integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 100)),",
-            common::ONE_SPHERE
-        ),
-    );
+    let text = common::purse_at_a_sphere(100);
     let full = full_run(&text);
     let resumed = resumed_run(&text, &dir, 0.25, 0.26);
     assert!(full.contains("drawstring_tension"));

@@ -269,15 +269,7 @@ fn the_area_peak_starts_the_winch() {
 /// event is the first step that ends with a contact.
 #[test]
 fn the_first_contact_starts_the_winch() {
-    let text = common::purse(
-        common::SHOT_OPEN,
-        &format!(
-            "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
-             trigger: first_contact, ramp: 0.01)), {}, solver: dynamic(DynamicSolver(\
-             integrator: velocity_verlet, dt: 1e-5, duration: 0.3, output_every: 10)),",
-            common::ONE_SPHERE
-        ),
-    );
+    let text = common::purse_at_a_sphere(10);
     let mut sim = Simulation::from_ron_str(&text, "purse").unwrap();
     let mut first = None;
     let summary = loop {

@@ -146,3 +146,19 @@ pub const SHOT_OPEN: &str = ", fold: compact(scale: 0.3), \
 #[allow(dead_code)]
 pub const ONE_SPHERE: &str = "debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, \
      columns: 1, spacing: 0.5, layer_spacing: 0.5, distance: 0.4), radius: 0.3, mass: 0.5))";
+
+/// A purse net shot open at [`ONE_SPHERE`], its drawstring's winch (2 N over 0.01 s) started by
+/// the first thread–sphere contact (at 0.211 s), for 0.3 s of velocity Verlet at 1e-5 s,
+/// sampled every `output_every` steps.
+#[allow(dead_code)]
+pub fn purse_at_a_sphere(output_every: usize) -> String {
+    purse(
+        SHOT_OPEN,
+        &format!(
+            "drawstring: Some(DrawstringSpec(ea: 1e3, closed_length: 0.5, pull: 2.0, \
+             trigger: first_contact, ramp: 0.01)), {ONE_SPHERE}, solver: dynamic(\
+             DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.3, \
+             output_every: {output_every})),"
+        ),
+    )
+}
