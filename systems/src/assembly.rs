@@ -98,7 +98,8 @@ pub struct Energies {
 }
 
 impl Energies {
-    /// Strain plus gravity plus load plus contact potential.
+    /// Strain plus gravity plus load plus contact potential, with the drawstring's and the
+    /// tether's.
     pub fn potential(&self) -> Real {
         self.axial
             + self.bending

@@ -84,16 +84,14 @@ pub struct CaptureObserver {
     lanes: Vec<Triangles>,
     /// Samples `(time, captured count)`.
     pub samples: Vec<(Real, usize)>,
-    /// Knot and sphere positions at the last sample, for the crossing watch.
-    #[serde(default)]
-    last: Option<(Vec<Vec3>, Vec<Vec3>)>,
     /// Per sphere, whether it has crossed the net through a cell too small for it.
     #[serde(default)]
     tunnelled: Vec<bool>,
     /// The rest length of a cell's four sides (m).
     cell_perimeter: Real,
     /// Which spheres were captured at the last sample, and the closed surface then, for the
-    /// exit watch ([`CaptureMetrics::exits`]).
+    /// exit watch ([`CaptureMetrics::exits`]) and the crossing watch (whose cells are its
+    /// first triangles).
     #[serde(default)]
     was_inside: Vec<bool>,
     #[serde(default)]
@@ -200,7 +198,6 @@ impl CaptureObserver {
             triangles: vec![],
             lanes: vec![],
             samples: vec![],
-            last: None,
             tunnelled: vec![],
             cell_perimeter,
             was_inside: vec![],
@@ -271,14 +268,14 @@ impl CaptureObserver {
         let n = inside.iter().filter(|f| **f).count();
         self.samples.push((st.time, n));
         self.watch_exits(st, &inside);
-        self.inside_now = inside;
         self.watch_crossings(st, lo, hi);
+        self.remember(st, &inside);
+        self.inside_now = inside;
         n
     }
 
     /// Count where each sphere captured at the last sample and not now went out, and each
-    /// one captured now and not then came in ([`Exits`]), then keep this sample's flags and
-    /// surface for the next.
+    /// one captured now and not then came in ([`Exits`]).
     fn watch_exits(&mut self, st: &State, inside: &[bool]) {
         let cells = 2 * (self.grid.len() - 1) * (self.grid[0].len() - 1);
         let at = |k: usize| State::slot(&st.q, st.particles.slots[k]);
@@ -302,6 +299,11 @@ impl CaptureObserver {
                 }
             }
         }
+    }
+
+    /// Keep this sample's flags, sphere centres and surface for the next one's watches.
+    fn remember(&mut self, st: &State, inside: &[bool]) {
+        let at = |k: usize| State::slot(&st.q, st.particles.slots[k]);
         self.was_inside.clear();
         self.was_inside.extend_from_slice(inside);
         self.was_at.clear();
@@ -347,16 +349,18 @@ impl CaptureObserver {
         if !st.particles.radius.iter().any(|&r| too_small(r)) {
             return;
         }
-        let g = &self.grid;
-        let knots: Vec<Vec3> = g.iter().flatten().map(|&s| State::slot(&st.q, s)).collect();
-        let spheres: Vec<Vec3> = (st.particles.slots.iter())
-            .map(|&s| State::slot(&st.q, s))
-            .collect();
-        self.tunnelled.resize(spheres.len(), false);
-        if let Some((k0, p0)) = &self.last {
-            let cols = g[0].len();
-            let at = |x: &[Vec3], j: usize, i: usize| x[j * cols + i];
-            for (sphere, (&a, &b)) in p0.iter().zip(&spheres).enumerate() {
+        let slots = &st.particles.slots;
+        self.tunnelled.resize(slots.len(), false);
+        // The last sample's cells are the first triangles of its surface, two a cell in
+        // row-major order ([`CaptureObserver::close`]).
+        if self.was_at.len() == slots.len() && !self.last_triangles.is_empty() {
+            let (rows, cols) = (self.grid.len(), self.grid[0].len());
+            let cell = |t: &[[Vec3; 3]], j: usize, i: usize| {
+                let k = 2 * (j * (cols - 1) + i);
+                (t[k], t[k + 1])
+            };
+            for (sphere, (&a, &s)) in self.was_at.iter().zip(slots).enumerate() {
+                let b = State::slot(&st.q, s);
                 let r = st.particles.radius[sphere];
                 let (plo, phi) = (a.min(b) - Vec3::splat(r), a.max(b) + Vec3::splat(r));
                 if self.tunnelled[sphere]
@@ -366,25 +370,20 @@ impl CaptureObserver {
                 {
                     continue;
                 }
-                let crossed = (0..g.len() - 1).any(|j| {
+                let crossed = (0..rows - 1).any(|j| {
                     (0..cols - 1).any(|i| {
-                        let corner = |x: &[Vec3]| {
-                            [(j, i), (j, i + 1), (j + 1, i + 1), (j + 1, i)]
-                                .map(|(j, i)| at(x, j, i))
-                        };
-                        let (q0, q1) = (corner(k0), corner(&knots));
-                        let both = || q0.iter().chain(&q1);
-                        let box_lo = both().fold(Vec3::MAX, |m, x| m.min(*x));
-                        let box_hi = both().fold(Vec3::MIN, |m, x| m.max(*x));
+                        let (p0, p1) = cell(&self.last_triangles, j, i);
+                        let (q0, q1) = cell(&self.triangles, j, i);
+                        let all = || p0.iter().chain(&p1).chain(&q0).chain(&q1);
+                        let box_lo = all().fold(Vec3::MAX, |m, x| m.min(*x));
+                        let box_hi = all().fold(Vec3::MIN, |m, x| m.max(*x));
                         let apart = phi.cmplt(box_lo).any() || plo.cmpgt(box_hi).any();
-                        let tri = |q: &[Vec3; 4], k: usize| [q[0], q[k], q[k + 1]];
-                        !apart && (1..3).any(|k| crosses(&tri(&q0, k), &tri(&q1, k), a, b))
+                        !apart && (crosses(&p0, &q0, a, b) || crosses(&p1, &q1, a, b))
                     })
                 });
                 self.tunnelled[sphere] = crossed;
             }
         }
-        self.last = Some((knots, spheres));
     }
 
     /// The metrics of the samples so far.
