@@ -183,7 +183,8 @@ impl LinePlot {
 
 /// The plots of one run's time series, each with its file name: the energies (kinetic, axial,
 /// bending, potential, total) against time, and, where the series has them, the area ratio and
-/// the captured count. What `snare run` writes into `DIR/plots/`.
+/// the captured count, and a tether's tension and lengths. What `snare run` writes into
+/// `DIR/plots/`.
 pub fn series_plots(
     series: &crate::output::TimeSeries,
     scene: &str,
@@ -228,6 +229,24 @@ pub fn series_plots(
         plots.push((
             "captured.png",
             plot("spheres the net holds", "captured [1]", vec![c]),
+        ));
+    }
+    if let Some(c) = curve("tether_tension", "tension") {
+        plots.push((
+            "tether.png",
+            plot("the tether's tension", "tension [N]", vec![c]),
+        ));
+        let lengths = [
+            ("tether_length", "chaser to knot"),
+            ("tether_paid_out", "paid out (rest length)"),
+        ];
+        let curves = lengths
+            .into_iter()
+            .filter_map(|(n, l)| curve(n, l))
+            .collect();
+        plots.push((
+            "tether_length.png",
+            plot("the tether's length", "length [m]", curves),
         ));
     }
     plots

@@ -1216,6 +1216,7 @@ impl Simulation {
                     break;
                 }
                 run.kinetic = ke;
+                run.audit.observe(ke, &en);
                 if output {
                     let sample = SampleInfo {
                         step,

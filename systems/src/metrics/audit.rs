@@ -17,8 +17,8 @@
 //! slip (`snare_engine::tether`); and `W_thrust = Σ F̄·Δq` the corner units' thrust's, as the
 //! step applied it. What they put in counts in the energy scale.
 //!
-//! relative to the mechanical energy scale (largest `T + U_strain` seen), and splits it by
-//! mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact, friction, drawstring) is
+//! It reports that error relative to the mechanical energy scale (the largest `T + U_strain`
+//! at a checked sample), and splits it by mechanism. A step's work of a force `F_i` (axial, bending, viscous, contact, friction, drawstring) is
 //! `W_i = F̄_i·Δq`, the trapezoid of its forces at the step's ends over the step's displacement,
 //! and `W_i + ΔU_i` is the energy that mechanism *injected* (0 in exact time: `F_i = −∂U_i/∂q`;
 //! for the viscous forces `W_v + ∫ D_v dt`, for the friction `W_f + ∫ D_f dt`, where
@@ -280,6 +280,13 @@ impl AuditState {
             .max(self.winched.abs())
             .max(self.reeled.abs())
             .max(self.work[THRUST].abs());
+    }
+
+    /// Count a state whose kinetic energy `ke` is known (the run loop's checked samples) in
+    /// the energy scale: the largest `T + U_strain` is often reached mid-run (a net swinging,
+    /// a pair librating), not at the ends.
+    pub fn observe(&mut self, ke: Real, en: &Energies) {
+        self.scale = self.scale.max(ke + en.axial + en.bending);
     }
 
     /// The work put in from outside so far, less what the tether's brake took out (J): the
