@@ -394,6 +394,24 @@ pub struct SphereNow {
     pub velocity: Vec3,
 }
 
+/// The tether at a moment ([`Simulation::tether`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct TetherNow {
+    /// The chaser's position (m).
+    pub chaser: Vec3,
+    /// The chaser's velocity (m/s).
+    pub chaser_velocity: Vec3,
+    /// The knot's position (m).
+    pub knot: Vec3,
+    /// Tension (N).
+    pub tension: f64,
+    /// Length from chaser to knot (m).
+    pub length: f64,
+    /// The length the reel has paid out, the line's rest length (m).
+    pub paid_out: f64,
+}
+
 /// A run that stopped before its end (blow-up, Newton failure): why, and the summary of the
 /// part that ran, so the caller can still write the outputs (they stay valid up to the failure).
 #[derive(Debug, thiserror::Error)]
@@ -1668,6 +1686,21 @@ impl Simulation {
     pub fn bullets(&self) -> impl Iterator<Item = (Vec3, Vec3)> + '_ {
         (self.state.bullets.iter())
             .map(|&s| (State::slot(&self.state.q, s), State::slot(&self.state.v, s)))
+    }
+
+    /// The tether now: chaser, knot, tension and lengths (`None` without one).
+    pub fn tether(&self) -> Option<TetherNow> {
+        let tie = self.state.tether.as_ref()?;
+        let s = tie.evaluate(&self.state);
+        let [a, b] = tie.slots;
+        Some(TetherNow {
+            chaser: State::slot(&self.state.q, a),
+            chaser_velocity: State::slot(&self.state.v, a),
+            knot: State::slot(&self.state.q, b),
+            tension: s.law.tension,
+            length: s.length,
+            paid_out: s.rest,
+        })
     }
 
     /// The thread–sphere contacts of the last force evaluation (none without debris).

@@ -54,6 +54,13 @@ fn a_tethered_mass_swings_at_the_pendulum_frequency() {
         "gravity: uniform(g: (0.0, 0.0, -9.81)),
         solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-4, duration: 11.0, output_every: 10)),",
     );
+    // Read back before the run: the chaser where it was put, the line stretched by m g.
+    let t = Simulation::from_ron_str(&scene, "tether")
+        .unwrap()
+        .tether()
+        .unwrap();
+    assert_eq!((t.chaser.x, t.chaser.z, t.paid_out), (x, z, l));
+    assert!((t.length - len).abs() < 1e-12 && (t.tension - m * g).abs() < 1e-6 * m * g);
     let mut crossings = vec![];
     let mut last = (0.0, x);
     run(&scene, |t, q, _, _| {

@@ -138,6 +138,19 @@ class Bullets:
     velocity: np.ndarray
 
 
+@dataclass
+class Tether:
+    """The tether now: the chaser's `position` and `velocity`, the `knot` (3,), its `tension` (N),
+    `length` from chaser to knot and `paid_out` rest length (m)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    knot: np.ndarray
+    tension: float
+    length: float
+    paid_out: float
+
+
 def _xyz(flat):
     return np.asarray(flat, dtype=float).reshape(-1, 3)
 
@@ -187,6 +200,14 @@ class Simulation:
     def bullets(self):
         """The bullets now."""
         return Bullets(*(_xyz(x) for x in self._sim.bullets()))
+
+    def tether(self):
+        """The tether now, or None in a scene without one."""
+        t = self._sim.tether()
+        if t is None:
+            return None
+        position, velocity, knot, tension, length, paid_out = t
+        return Tether(*(np.asarray(x, dtype=float) for x in (position, velocity, knot)), tension, length, paid_out)
 
     def captured(self):
         """Whether the net holds each sphere now (a bool array; empty without net and debris)."""

@@ -177,6 +177,22 @@ impl Sim {
         (flat(b.iter().map(|b| b.0)), flat(b.iter().map(|b| b.1)))
     }
 
+    /// The tether now: chaser position and velocity, knot position (each flat), tension,
+    /// length and paid-out length; `None` without one.
+    #[allow(clippy::type_complexity)]
+    fn tether(&self) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>, f64, f64, f64)> {
+        self.sim.tether().map(|t| {
+            (
+                t.chaser.to_array().to_vec(),
+                t.chaser_velocity.to_array().to_vec(),
+                t.knot.to_array().to_vec(),
+                t.tension,
+                t.length,
+                t.paid_out,
+            )
+        })
+    }
+
     /// Which spheres the net holds now (empty without a net and debris).
     fn captured(&mut self) -> Vec<bool> {
         self.sim.captured_now().unwrap_or_default()

@@ -112,6 +112,19 @@ def test_spheres_and_the_net_are_read_back():
     assert len(sim.threads()) == 18 and sim.captured().shape == (196,) and not sim.captured().any()
 
 
+def test_the_tether_is_read_back():
+    sim = snare.Simulation(ROOT / "scenes" / "paper_capture_tether.ron", set={"solver.duration": 0.2})
+    assert sim.tether().paid_out == 0.5 and sim.tether().tension == 0.0
+    sim.run()
+    t = sim.tether()
+    # The chaser is held 0.5 m behind the fold; the net has pulled line off the 50 N brake.
+    assert np.array_equal(t.position, [0.0, 0.0, -0.5]) and np.all(t.velocity == 0.0)
+    assert t.paid_out > 1.0 and math.isclose(t.tension, 50.0, rel_tol=1e-9)
+    assert math.isclose(t.length, float(np.linalg.norm(t.knot - t.position)), rel_tol=1e-12)
+    assert math.isclose(t.tension, sim.series["tether_tension"][-1], rel_tol=1e-9)
+    assert snare.Simulation(PENDULUM).tether() is None
+
+
 def test_an_invalid_field_is_a_scene_error_naming_its_path():
     with pytest.raises(snare.SceneError) as e:
         snare.Simulation(PENDULUM, set={"solver.dt": -1.0})
