@@ -289,6 +289,12 @@ pub struct RunSummary {
     /// `drawstring.start` after it).
     #[serde(default)]
     pub winch_trigger_s: Option<f64>,
+    /// The tether's tension at the end (N; scenes with a tether).
+    #[serde(default)]
+    pub tether_tension_n: Option<f64>,
+    /// The length the tether's reel has paid out at the end (m; scenes with a tether).
+    #[serde(default)]
+    pub tether_paid_out_m: Option<f64>,
 }
 
 impl RunSummary {
@@ -351,6 +357,14 @@ impl RunSummary {
         }
         if let Some(t) = self.winch_trigger_s {
             lines.push(format!("winch: its trigger seen at {t:.4} s"));
+        }
+        if let (Some(t), Some(l)) = (self.tether_tension_n, self.tether_paid_out_m) {
+            let (brake, reel) =
+                (self.audit.as_ref()).map_or((0.0, 0.0), |a| (a.brake_dissipated_j, a.reel_work_j));
+            lines.push(format!(
+                "tether: {t:.4e} N at the end, {l:.4} m paid out; the brake took {brake:.4e} J, \
+                 the reel's motor gave {reel:.4e} J"
+            ));
         }
         if let Some(a) = &self.audit {
             let dissipated = if a.damping_dissipated_j > 0.0 {
@@ -1135,6 +1149,8 @@ impl Simulation {
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
             capture: self.capture.as_ref().map(|c| c.metrics()),
             winch_trigger_s: report.winch_trigger_s,
+            tether_tension_n: self.tether().map(|t| t.tension),
+            tether_paid_out_m: self.tether().map(|t| t.paid_out),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,

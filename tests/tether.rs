@@ -35,6 +35,15 @@ fn run(scene: &str, mut each: impl FnMut(f64, [f64; 3], [f64; 3], &[f64])) -> En
             each(s.state.time, at(&s.state.q), at(&s.state.v), s.row);
         })
         .unwrap();
+    // The summary and its brief say where the tether ended.
+    let t = sim.tether().unwrap();
+    assert_eq!(summary.tether_paid_out_m, Some(t.paid_out));
+    assert_eq!(summary.tether_tension_n, Some(t.tension));
+    assert!(
+        summary
+            .brief()
+            .contains(&format!("{:.4} m paid out", t.paid_out))
+    );
     summary.audit.unwrap()
 }
 
