@@ -1086,6 +1086,7 @@ impl Simulation {
 
     /// The summary of a run (or of the part of it that ran so far).
     fn summarize(&self, report: &DynamicReport, start: Instant) -> RunSummary {
+        let tether = self.tether();
         let integrator = match &self.scene.solver {
             Solver::Static(_) => "static_newton",
             Solver::Dynamic(d) => d.integrator.name(),
@@ -1149,8 +1150,8 @@ impl Simulation {
             deployment: self.deployment.as_ref().map(|d| d.metrics()),
             capture: self.capture.as_ref().map(|c| c.metrics()),
             winch_trigger_s: report.winch_trigger_s,
-            tether_tension_n: self.tether().map(|t| t.tension),
-            tether_paid_out_m: self.tether().map(|t| t.paid_out),
+            tether_tension_n: tether.map(|t| t.tension),
+            tether_paid_out_m: tether.map(|t| t.paid_out),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,

@@ -76,7 +76,7 @@ pub struct Rings {
 
 /// The packed main tether: the chaser's and the knot's position slots, line and reel, and the
 /// brake's slip so far (the history the run carries from step to step).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tie {
     /// `[chaser, knot]`.
     pub slots: [u32; 2],
@@ -346,18 +346,18 @@ impl State {
     }
 
     /// After an accepted step: the tether's brake takes up what its line slid
-    /// ([`Tether::slip`]), which leaves the forces as they are. Returns the energy the brake
-    /// dissipated (J; 0 without a tether or a slip).
-    pub fn take_up_slip(&mut self) -> Real {
-        let Some(tie) = &self.tether else {
-            return 0.0;
-        };
+    /// ([`Tether::slip`]), which leaves the forces as they are. Returns, if the line slid, the
+    /// energy the brake dissipated (J) and the tether's state after the slip.
+    pub fn take_up_slip(&mut self) -> Option<(Real, TetherState)> {
+        let mut tie = self.tether?;
         let s = tie.evaluate(self);
         let (ds, released) = tie.tether.slip(s.length, s.rest);
-        if let Some(tie) = &mut self.tether {
-            tie.slip += ds;
+        if released <= 0.0 {
+            return None;
         }
-        released
+        tie.slip += ds;
+        self.tether = Some(tie);
+        Some((released, tie.evaluate(self)))
     }
 
     /// This state without its spheres. They take the last slots, so every other slot keeps its
@@ -380,7 +380,7 @@ impl State {
             springs: self.springs.clone(),
             bullets: self.bullets.clone(),
             drawstring: self.drawstring.clone(),
-            tether: self.tether.clone(),
+            tether: self.tether,
             thrusters: self.thrusters.clone(),
             particles: Particles::default(),
             thread_nodes: self.thread_nodes.clone(),

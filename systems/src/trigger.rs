@@ -35,15 +35,14 @@ impl WinchWatch {
 
     /// Look at the state after an accepted step, with its last contacts and the net's
     /// deployment observer. At the event, start the drawstring's winch `delay` after now.
-    /// Returns whether the event was seen in this step.
     pub fn observe(
         &mut self,
         st: &mut State,
         contact: Option<&ContactSystem>,
         deployment: Option<&DeploymentObserver>,
-    ) -> bool {
+    ) {
         if self.seen_at.is_some() {
-            return false;
+            return;
         }
         let seen = match self.trigger {
             WinchTrigger::Time => false,
@@ -58,7 +57,6 @@ impl WinchWatch {
             self.seen_at = Some(st.time);
             self.start(st);
         }
-        seen
     }
 
     /// Put the winch's start into `st` as the event set it (also after a resume).

@@ -88,11 +88,7 @@ impl Stepper {
                 a.step(st, asm, h)?;
             }
         }
-        let released = st.take_up_slip();
-        if released > 0.0
-            && let Some(tie) = &st.tether
-        {
-            let s = tie.evaluate(st);
+        if let Some((released, s)) = st.take_up_slip() {
             let en = match self {
                 Stepper::Explicit(v) => &mut v.energies,
                 Stepper::Alpha(a) => &mut a.energies,
