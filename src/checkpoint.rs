@@ -92,6 +92,20 @@ pub struct Checkpoint {
     /// The self-contact's candidate pairs' last closest points (scenes with self-contact).
     #[serde(default)]
     pub(crate) self_contact_starts: Option<Vec<snare_systems::contact::threads::WarmStart>>,
+    /// The rigid bodies' rotations, angular momenta and last torques (scenes with bodies).
+    #[serde(default)]
+    pub(crate) bodies: Option<SavedBodies>,
+}
+
+/// The rigid bodies' part of a checkpoint: what their slots' `q` and `v` do not hold.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct SavedBodies {
+    pub(crate) rotation: Vec<snare_engine::body::Quat>,
+    pub(crate) momentum: Vec<snare_engine::Vec3>,
+    /// The torques of the last evaluation, which the next step's first kick applies.
+    pub(crate) torques: Vec<snare_engine::Vec3>,
+    /// The deepest press so far (the summary's warning).
+    pub(crate) deepest: f64,
 }
 
 #[derive(Deserialize)]

@@ -1,6 +1,6 @@
 //! A simulation: scene → world → packed state → systems, with the run loop and its observers.
 
-use crate::checkpoint::{Checkpoint, CheckpointPlan, FORMAT};
+use crate::checkpoint::{Checkpoint, CheckpointPlan, FORMAT, SavedBodies};
 use crate::error::Error;
 use crate::output::{TimeSeries, write_atomic};
 use crate::snapshot::SnapshotSchedule;
@@ -17,6 +17,7 @@ use snare_engine::scene::{
 };
 use snare_engine::state::{SlotKind, State};
 use snare_systems::assembly::{Assembler, Energies};
+use snare_systems::contact::bodies::BodyContact;
 use snare_systems::contact::friction::Friction;
 use snare_systems::contact::threads::{DepthWatch, SelfContact, ThreadPair};
 use snare_systems::contact::{ContactDamping, ContactSystem, ThreadContact, TunnelWatch};
@@ -602,6 +603,9 @@ impl Simulation {
                 .then(|| ContactDamping::new(&state, c.restitution, friction));
             assembler.contact = Some(contact);
         }
+        if let Some(r) = &scene.rigid {
+            assembler.bodies = Some(BodyContact::new(&state, r));
+        }
         if let Some(sc) = c.self_contact
             && assembler.schedule.has(Stage::SelfContact)
         {
@@ -952,6 +956,24 @@ impl Simulation {
             );
         }
         stepper.restore(&c.stepper, c.time)?;
+        if self.assembler.bodies.is_some() != c.bodies.is_some() {
+            bail!("the checkpoint's rigid bodies do not match its scene's: damaged checkpoint");
+        }
+        if let (Some(b), Some(saved)) = (self.assembler.bodies.as_mut(), &c.bodies) {
+            let n = self.state.bodies.len();
+            if [
+                &saved.rotation.len(),
+                &saved.momentum.len(),
+                &saved.torques.len(),
+            ] != [&n; 3]
+            {
+                bail!("the checkpoint's rigid bodies are not its scene's {n}: damaged checkpoint");
+            }
+            self.state.bodies.rotation.clone_from(&saved.rotation);
+            self.state.bodies.momentum.clone_from(&saved.momentum);
+            b.torques.clone_from(&saved.torques);
+            b.deepest = saved.deepest;
+        }
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
             let spheres = c.sphere_anchor.as_deref();
             contact
@@ -1022,6 +1044,12 @@ impl Simulation {
             cloud_crc: self.cloud_crc,
             tether_slip: self.state.tether.as_ref().map(|t| t.slip),
             self_contact_starts: (self.assembler.self_contact.as_ref()).map(|s| s.warm_starts()),
+            bodies: (self.assembler.bodies.as_ref()).map(|b| SavedBodies {
+                rotation: self.state.bodies.rotation.clone(),
+                momentum: self.state.bodies.momentum.clone(),
+                torques: b.torques.clone(),
+                deepest: b.deepest,
+            }),
         }
     }
 
@@ -1482,6 +1510,12 @@ impl Simulation {
         let mut warnings = self.start_warnings.clone();
         warnings.extend(run.tunnel.iter().filter_map(TunnelWatch::warning));
         warnings.extend(run.depth.iter().filter_map(DepthWatch::warning));
+        warnings.extend(
+            self.assembler
+                .bodies
+                .as_ref()
+                .and_then(BodyContact::warning),
+        );
         warnings.extend(audit.warning());
         let tunnelled = self.capture.as_ref().map_or(0, |c| c.metrics().tunnelled);
         if tunnelled > 0 {
@@ -1551,6 +1585,9 @@ impl Simulation {
         }
         if let Some(sc) = &self.assembler.self_contact {
             row.push(sc.contacts.len() as f64);
+        }
+        if let Some(b) = &self.assembler.bodies {
+            row.push(b.contacts as f64);
         }
         self.assembler.timers.stop(Stage::Observe, measured);
         if let Some(f) = self.frames.as_mut() {
@@ -1638,7 +1675,7 @@ impl Simulation {
     }
 
     /// Linear and angular momentum (about the origin) of everything: `p = Σ_pos (M v)_k` and
-    /// `L = Σ_k e_k × (M v)_k` over all slots. Both hold for the consistent cable mass because it
+    /// `L = Σ_k e_k × (M v)_k` over all slots, plus the rigid bodies' spins. Both hold for the consistent cable mass because it
     /// is a scalar matrix times I₃ (`∫ r × ṙ ρA dx = Σ_kj M_kj e_k × ė_j`).
     pub fn momenta(&self) -> (Vec3, Vec3) {
         self.momenta_with(&self.assembler.mass_slots(&self.state))
@@ -1658,7 +1695,7 @@ impl Simulation {
             }
             l += State::slot(&st.q, s as u32).cross(f);
         }
-        (p, l)
+        (p, l + st.bodies.spin())
     }
 
     /// The hecs world the state was packed from, written back at every sample and at the end
@@ -1883,6 +1920,9 @@ fn dynamic_series(deployment: bool, capture: bool, scene: &Scene) -> TimeSeries 
     }
     if Schedule::for_scene(scene).has(Stage::SelfContact) {
         columns.push(("self_contacts", "1"));
+    }
+    if scene.rigid.is_some() {
+        columns.push(("body_contacts", "1"));
     }
     TimeSeries::new(&columns)
 }

@@ -16,6 +16,7 @@ use anyhow::anyhow;
 use plotters::prelude::*;
 use snare_engine::Vec3;
 use snare_engine::ancf::Shape;
+use snare_engine::body::outline_points;
 use snare_engine::state::State;
 use snare_systems::metrics::capture::CaptureObserver;
 use std::path::Path;
@@ -46,7 +47,14 @@ pub struct Snapshot {
     /// The tether's chaser and knot (m; empty without one).
     #[serde(default)]
     pub tether: Vec<Vec3>,
+    /// Points of each rigid body's surface whose projected hull is its outline (m; empty
+    /// without bodies).
+    #[serde(default)]
+    pub bodies: Vec<Vec<Vec3>>,
 }
+
+/// Surface points per rigid body in a snapshot.
+const OUTLINE_POINTS: usize = 400;
 
 /// Points sampled per element on the cubic.
 const SAMPLES: usize = 8;
@@ -100,6 +108,14 @@ impl Snapshot {
                 .collect(),
             tether: (st.tether.iter())
                 .flat_map(|t| t.slots.map(|s| State::slot(&st.q, s)))
+                .collect(),
+            bodies: (0..st.bodies.len())
+                .map(|k| {
+                    let pose = st
+                        .bodies
+                        .shape_pose(k, State::slot(&st.q, st.bodies.slots[k]));
+                    outline_points(&st.bodies.shape[k], pose, OUTLINE_POINTS)
+                })
                 .collect(),
         }
     }
@@ -318,6 +334,7 @@ impl Scale {
                     .flatten()
                     .chain(&s.bullets)
                     .chain(s.debris.iter().map(|(x, _)| x))
+                    .chain(s.bodies.iter().flatten())
             })
             .map(|x| view.project(*x, axes));
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -367,6 +384,9 @@ fn draw(
     if shots.iter().any(|s| !s.tether.is_empty()) {
         rest += "; tether purple";
     }
+    if shots.iter().any(|s| !s.bodies.is_empty()) {
+        rest += "; rigid bodies steel blue";
+    }
     rest += ".";
     // On one line above a row of panels; on three above a single one.
     let lines = match cols {
@@ -415,6 +435,13 @@ fn draw(
             };
             Circle::new(project(*x), ((r * px) as i32).max(1), style)
         }))?;
+        let steel = RGBColor(70, 110, 170);
+        for body in &shot.bodies {
+            let outline = hull(body.iter().map(|x| project(*x)).collect());
+            chart.draw_series([Polygon::new(outline.clone(), steel.mix(0.35).filled())])?;
+            let closed = outline.iter().chain(outline.first()).copied();
+            chart.draw_series(LineSeries::new(closed, steel.stroke_width(1)))?;
+        }
         for (k, line) in shot.threads.iter().enumerate() {
             let tension = shot.tension.get(k).filter(|t| t.len() + 1 == line.len());
             for (j, pair) in line.windows(2).enumerate() {
@@ -447,6 +474,36 @@ fn draw(
         )?;
     }
     Ok(())
+}
+
+/// The convex hull of `points` in counter-clockwise order (Andrew's monotone chain): a rigid
+/// body's outline from its projected surface points.
+#[cfg(feature = "plot")]
+fn hull(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    points.sort_by(|a, b| a.partial_cmp(b).expect("finite points"));
+    points.dedup();
+    if points.len() < 3 {
+        return points;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(2 * points.len());
+    for pass in [
+        &points[..],
+        &points.iter().rev().copied().collect::<Vec<_>>()[..],
+    ] {
+        let start = out.len();
+        for &p in pass {
+            while out.len() >= start + 2 && cross(out[out.len() - 2], out[out.len() - 1], p) <= 0.0
+            {
+                out.pop();
+            }
+            out.push(p);
+        }
+        out.pop();
+    }
+    out
 }
 
 /// The picture size of a grid of `n` panels, 3 per row.

@@ -553,3 +553,26 @@ fn a_resumed_run_with_held_corner_units_is_bit_identical() {
     assert!(full == resumed, "the resumed run differs");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A spinning cube striking another off their centre line, checkpointed in the impact: the
+/// resumed run's series and audit (the rotation's energy and both momenta) are the
+/// uninterrupted run's, bit for bit; the bodies' rotations, angular momenta and last torques
+/// travel in the checkpoint.
+#[test]
+fn a_resumed_rigid_body_run_is_bit_identical() {
+    let dir = temp("rigid");
+    let cube = "shape: cuboid(half_extents: (0.1, 0.1, 0.1)), density: 1000.0";
+    let text = format!(
+        "Scene(name: \"cubes\", rigid: Some(RigidSpec(bodies: [BodySpec({cube}, position: \
+         (-0.3, 0.05, 0.0), velocity: (1.0, 0.0, 0.0), angular_velocity: (0.0, 0.0, 3.0)), \
+         BodySpec({cube}, position: (0.3, 0.0, 0.0))])), solver: \
+         dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 0.5, \
+         output_every: 100)))"
+    );
+    let (full, resumed) = resumed_with_audit(&text, &dir, 0.365, 0.367, |first| {
+        let b = first.assembler().bodies.as_ref().unwrap();
+        assert!(b.contacts > 0, "the cubes touch at the checkpoint");
+    });
+    assert!(full == resumed, "the resumed run differs");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -15,6 +15,7 @@ fn every_schema_field_is_documented() {
         "scenes/paper_capture_corner_units.ron",
         "scenes/paper_capture_tether.ron",
         "scenes/net_drape.ron",
+        "scenes/net_cylinder.ron",
     ] {
         let text = std::fs::read_to_string(file).unwrap();
         let scene = parse_scene(&text, file).unwrap();

@@ -186,6 +186,29 @@ fn meaning_errors_name_path_value_and_range() {
             "net.bullets.thrust.hold: 1.5 is",
             "(0e0, 1e0]",
         ),
+        // Rigid bodies: a hull with no volume, and an implicit step their rotation lacks.
+        (
+            std::fs::read_to_string("scenes/net_cylinder.ron").unwrap().replace(
+                "cylinder(half_height: 0.8, radius: 0.4)",
+                "convex_hull(points: [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])",
+            ),
+            "rigid.bodies[0].shape: the shape has no volume",
+            "one plane",
+        ),
+        (
+            std::fs::read_to_string("scenes/net_cylinder.ron")
+                .unwrap()
+                .replace("integrator: velocity_verlet", "integrator: newmark"),
+            "solver: rigid bodies step with",
+            "velocity_verlet or symplectic_euler only",
+        ),
+        (
+            std::fs::read_to_string("scenes/net_cylinder.ron")
+                .unwrap()
+                .replace("density: 49.7", "density: 0.0"),
+            "rigid.bodies[0].density: 0 is",
+            "(0e0, 1e5]",
+        ),
         // Mass–spring threads have no elements to touch each other.
         (
             GOOD.replace("bending: exact,", "bending: exact, model: mass_spring,")

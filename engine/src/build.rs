@@ -2,6 +2,7 @@
 //! gradient and element entities; supports and loads become components on the nodes they name,
 //! and so do bullets (lumped masses). A tether's chaser is a position entity of its own.
 
+use crate::body::BodyInit;
 use crate::components::*;
 use crate::drawstring::Drawstring;
 use crate::math::{Real, Vec3};
@@ -217,6 +218,23 @@ pub fn build_world(validated: &ValidatedScene) -> World {
     }
     for th in threads {
         world.spawn((th,));
+    }
+    let bodies = (scene.rigid.iter()).flat_map(|r| &r.bodies);
+    for (index, spec) in bodies.enumerate() {
+        let b = BodyInit::new(spec).expect("validation refused degenerate bodies");
+        world.spawn((
+            Position(b.center),
+            Velocity(b.velocity),
+            Body {
+                index,
+                shape: spec.shape.clone(),
+                mass: b.mass,
+                inertia: b.inertia,
+                frame: b.frame,
+                rotation: b.rotation,
+                momentum: b.momentum,
+            },
+        ));
     }
     for (index, p) in validated.cloud().iter().enumerate() {
         world.spawn((

@@ -7,7 +7,9 @@
 //! gradient entity per thread.
 
 use crate::ancf::{AxialIntegration, AxialLaw, AxialStrain, BendingLaw};
+use crate::body::{Frame, Quat};
 use crate::math::{Real, Vec3};
+use crate::scene::BodyShape;
 use crate::spring::Spring;
 use hecs::Entity;
 
@@ -59,6 +61,26 @@ pub struct Particle {
     pub radius: Real,
     /// Mass (kg).
     pub mass: Real,
+}
+
+/// A rigid debris body on the position entity of its centre of mass (docs/rigid.md: the
+/// slot carries `c` and `ċ`, this its shape, mass properties and rotation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Order in the scene's list (numbering is by this, not by hecs row).
+    pub index: usize,
+    /// The shape, in its own frame.
+    pub shape: BodyShape,
+    /// Mass (kg).
+    pub mass: Real,
+    /// Principal moments of inertia (kg m²).
+    pub inertia: Vec3,
+    /// The shape's frame in the principal frame.
+    pub frame: Frame,
+    /// Principal frame to world.
+    pub rotation: Quat,
+    /// Angular momentum about the centre of mass, world frame (kg m²/s).
+    pub momentum: Vec3,
 }
 
 /// Cross-section and constitutive choices of a cable element.

@@ -22,6 +22,7 @@
 //! * [`state`]: the packed buffers the hot loops run over, with the DOF numbering they own.
 //! * [`ancf`]: the gradient-deficient ANCF cable element (docs/theory.md §1).
 //! * [`debris`]: the debris cloud generators (lattice, seeded random).
+//! * [`body`]: rigid debris bodies: parry shapes, mass properties, the free rotation.
 //! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`drawstring`]: the closing drawstring through rings, pulled in by a winch.
 //! * [`mod@line`]: the capped-tension law of a line held by a winch or a reel.
@@ -34,6 +35,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ancf;
+pub mod body;
 pub mod build;
 pub mod components;
 pub mod debris;

@@ -5,9 +5,11 @@
 //! banded within a thread), a shared knot once; slot `s` owns DOFs `3s, 3s+1, 3s+2`.
 
 use crate::ancf::CableElement;
+use crate::body::{Frame, Quat, rotational_energy};
 use crate::components::*;
 use crate::drawstring::Drawstring;
 use crate::math::{Real, Vec3};
+use crate::scene::BodyShape;
 use crate::spring::Spring;
 use crate::tether::{Tether, TetherState};
 use hecs::{Entity, World};
@@ -112,6 +114,76 @@ pub struct Particles {
     pub id: Vec<u64>,
 }
 
+/// Packed rigid bodies (docs/rigid.md): the centre of mass is a position slot (its mass lumped
+/// there); the rotation and angular momentum are carried here.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Bodies {
+    /// The position slot of each body's centre of mass, after the threads' and before the
+    /// spheres'.
+    pub slots: Vec<u32>,
+    /// Each body's shape, in its own frame.
+    pub shape: Vec<BodyShape>,
+    /// Each shape's frame in its body's principal frame.
+    pub frame: Vec<Frame>,
+    /// Principal moments of inertia (kg m²).
+    pub inertia: Vec<Vec3>,
+    /// Principal frame to world.
+    pub rotation: Vec<Quat>,
+    /// Angular momentum about the centre of mass, world frame (kg m²/s).
+    pub momentum: Vec<Vec3>,
+}
+
+impl Bodies {
+    /// How many bodies.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// Body `k`'s shape pose in the world for its centre `c`: a shape point `y` is at
+    /// `rotation·y + translation`.
+    pub fn shape_pose(&self, k: usize, c: Vec3) -> (Quat, Vec3) {
+        let (r, f) = (self.rotation[k], self.frame[k]);
+        (r * f.rotation, c + r * f.translation)
+    }
+
+    /// Body `k`'s angular velocity (world frame, rad/s).
+    pub fn angular_velocity(&self, k: usize) -> Vec3 {
+        crate::body::angular_velocity(self.rotation[k], self.momentum[k], self.inertia[k])
+    }
+
+    /// The kinetic energy of the bodies' rotation (J).
+    pub fn rotational_energy(&self) -> Real {
+        (0..self.len())
+            .map(|k| rotational_energy(self.rotation[k], self.momentum[k], self.inertia[k]))
+            .sum()
+    }
+
+    /// `L += dt τ`: the torques' impulse over `dt`.
+    pub fn kick(&mut self, torques: &[Vec3], dt: Real) {
+        for (l, t) in self.momentum.iter_mut().zip(torques) {
+            *l += *t * dt;
+        }
+    }
+
+    /// Turn every body over `h` as a free body ([`crate::body::free_rotation`]).
+    pub fn turn(&mut self, h: Real) {
+        for k in 0..self.len() {
+            let (r, l, i) = (self.rotation[k], self.momentum[k], self.inertia[k]);
+            self.rotation[k] = crate::body::free_rotation(r, l, i, h);
+        }
+    }
+
+    /// The bodies' spin: the sum of their angular momenta about their centres (kg m²/s).
+    pub fn spin(&self) -> Vec3 {
+        self.momentum.iter().sum()
+    }
+}
+
 /// The packed state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
@@ -147,7 +219,9 @@ pub struct State {
     pub tether: Option<Tie>,
     /// The corner units' thrusters and the position slots they push, by slot.
     pub thrusters: Vec<(u32, Thruster)>,
-    /// Debris spheres, after every thread slot.
+    /// Rigid debris bodies, after every thread slot.
+    pub bodies: Bodies,
+    /// Debris spheres, after every other slot.
     pub particles: Particles,
     /// For each thread, its position slots in order along it.
     pub thread_nodes: Vec<Vec<u32>>,
@@ -175,6 +249,7 @@ impl State {
             drawstring: None,
             tether: None,
             thrusters: Vec::new(),
+            bodies: Bodies::default(),
             particles: Particles::default(),
             thread_nodes: Vec::new(),
         };
@@ -308,6 +383,21 @@ impl State {
             .map(|(e, t)| (slot(&mut st, *e), *t))
             .collect();
         st.thrusters.sort_by_key(|(s, _)| *s);
+        let mut bodies: Vec<(Entity, Body)> = (world.query::<(Entity, &Body)>().iter())
+            .map(|(e, b)| (e, b.clone()))
+            .collect();
+        bodies.sort_by_key(|(_, b)| b.index);
+        for (e, b) in bodies {
+            let s = slot(&mut st, e);
+            st.lumped_mass[s as usize] += b.mass;
+            let into = &mut st.bodies;
+            into.slots.push(s);
+            into.shape.push(b.shape);
+            into.frame.push(b.frame);
+            into.inertia.push(b.inertia);
+            into.rotation.push(b.rotation);
+            into.momentum.push(b.momentum);
+        }
         let mut cloud: Vec<(Entity, Particle)> = world
             .query::<(Entity, &Particle)>()
             .iter()
@@ -342,6 +432,13 @@ impl State {
                 SlotKind::Gradient => world.insert(e, (Gradient(x), GradientRate(v))),
             };
             debug_assert!(written.is_ok(), "a packed slot's entity is alive");
+        }
+        for (k, &s) in self.bodies.slots.iter().enumerate() {
+            let e = self.slot_entity[s as usize];
+            if let Ok(mut b) = world.get::<&mut Body>(e) {
+                b.rotation = self.bodies.rotation[k];
+                b.momentum = self.bodies.momentum[k];
+            }
         }
     }
 
@@ -382,6 +479,7 @@ impl State {
             drawstring: self.drawstring.clone(),
             tether: self.tether,
             thrusters: self.thrusters.clone(),
+            bodies: self.bodies.clone(),
             particles: Particles::default(),
             thread_nodes: self.thread_nodes.clone(),
         }

@@ -12,6 +12,7 @@ pub mod projection;
 
 use crate::assembly::pattern::BlockPattern;
 use crate::assembly::projection::Projector;
+use crate::contact::bodies::BodyContact;
 use crate::contact::threads::SelfContact;
 use crate::contact::{ContactOutput, ContactSystem, ContactTerms};
 use crate::metrics::audit::Powers;
@@ -150,6 +151,8 @@ pub struct Assembler {
     pub contact: Option<ContactSystem>,
     /// Thread–thread contact (scenes with `contact.self_contact`).
     pub self_contact: Option<SelfContact>,
+    /// Rigid bodies' contact with threads, spheres and each other (scenes with `rigid`).
+    pub bodies: Option<BodyContact>,
     /// Contact slot pairs added to the pattern so far.
     couplings: Vec<(u32, u32)>,
     /// The contact slot pairs the broadphase needs now (a buffer of
@@ -185,6 +188,7 @@ impl Assembler {
             timers: StageTimers::default(),
             contact: None,
             self_contact: None,
+            bodies: None,
             couplings: vec![],
             lumped_mass: false,
             outputs: vec![ElementResidual::default(); state.elements.slots.len()],
@@ -410,6 +414,11 @@ impl Assembler {
                 Stage::Gravity => self.gravity_stage(st, lambda, r, &mut jac, &mut en),
                 Stage::ContactForces => self.contact_stage(st, r, &mut jac, &mut en),
                 Stage::SelfContact => self.self_contact_stage(st, r, &mut jac, &mut en),
+                Stage::Bodies => {
+                    if let Some(b) = self.bodies.as_mut() {
+                        en.contact += self.timers.time(stage, || b.apply(st, r));
+                    }
+                }
                 Stage::Loads => {
                     self.timers.time(Stage::Loads, || {
                         for (i, &f) in st.load.iter().enumerate() {
@@ -805,6 +814,12 @@ impl Assembler {
             && !st.springs.spring.iter().any(|s| s.damping > 0.0)
     }
 
+    /// The torque on each rigid body at the last evaluation (N m, about its centre, world
+    /// frame; empty without bodies).
+    pub fn torques(&self) -> &[Vec3] {
+        self.bodies.as_ref().map_or(&[], |b| &b.torques)
+    }
+
     /// Each mechanism's `[F·v, F·a]` at the last evaluation, with the velocities of `st` and
     /// the accelerations `acc` (the energy audit's [`Powers`]; `F` the physical force, the
     /// residual's part negated). Elements in order on one thread: the same bits on any count.
@@ -877,6 +892,10 @@ impl Assembler {
             p.contact = springs;
             p.viscous = [p.viscous[0] + dashpots[0], p.viscous[1] + dashpots[1]];
             p.friction = friction;
+        }
+        if let (true, Some(b)) = (self.schedule.has(Stage::Bodies), &self.bodies) {
+            let springs = b.powers(st, acc);
+            p.contact = [p.contact[0] + springs[0], p.contact[1] + springs[1]];
         }
         if let (true, Some(c)) = (self.schedule.has(Stage::SelfContact), &self.self_contact) {
             let [springs, dashpots, friction] = c.powers(st, acc);

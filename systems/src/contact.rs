@@ -1,5 +1,6 @@
 //! Narrowphase and penalty forces, thread–sphere and sphere–sphere (docs/theory.md §4); the
-//! threads' contact with each other is [`threads`]'.
+//! threads' contact with each other is [`threads`]', the rigid bodies' with everything is
+//! [`bodies`]'.
 //!
 //! Thread–sphere: for a candidate element, the closest point `ξ_c` of the cubic to the centre `p`
 //! minimizes `φ(ξ) = ½|r(ξ) − p|²` (Newton from the best of five samples, clamped to [0, 1]).
@@ -49,6 +50,7 @@
 //! closest point adds the same motion term, with `∂R/∂ξ` from `∂u/∂ξ = r_x` and
 //! `∂Δv/∂ξ = v_x`.
 
+pub mod bodies;
 pub mod broadphase;
 pub mod friction;
 pub mod spheres;

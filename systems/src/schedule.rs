@@ -33,6 +33,9 @@ pub enum Stage {
     /// Thread–thread contact (`contact.self_contact`): the element pairs searched past the
     /// skin, their closest points, penalty springs, dashpots, friction and Jacobians.
     SelfContact,
+    /// Rigid bodies' contact with the threads, the spheres and each other (penalty forces and
+    /// the bodies' torques); scenes with `rigid`.
+    Bodies,
     /// Dead point loads; skipped when a scene has none.
     Loads,
     /// The corner units' thrust on the bullets; scenes with thrusters.
@@ -55,7 +58,7 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 15] = [
+    pub const ALL: [Stage; 16] = [
         Stage::Broadphase,
         Stage::Narrowphase,
         Stage::ElementResidual,
@@ -65,6 +68,7 @@ impl Stage {
         Stage::Gravity,
         Stage::ContactForces,
         Stage::SelfContact,
+        Stage::Bodies,
         Stage::Loads,
         Stage::Thrust,
         Stage::Solve,
@@ -85,6 +89,7 @@ impl Stage {
             Stage::Gravity => "gravity",
             Stage::ContactForces => "contact_forces",
             Stage::SelfContact => "self_contact",
+            Stage::Bodies => "bodies",
             Stage::Loads => "loads",
             Stage::Thrust => "thrust",
             Stage::Solve => "solve",
@@ -115,6 +120,7 @@ impl Schedule {
                     scene.debris.is_some()
                 }
                 Stage::SelfContact => threads && scene.contact.self_contact.is_some(),
+                Stage::Bodies => scene.rigid.is_some(),
                 Stage::Drawstring => scene.drawstring.is_some(),
                 Stage::Tether => scene.tether.is_some(),
                 Stage::Gravity => scene.gravity.is_active(),

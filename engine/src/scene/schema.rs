@@ -45,6 +45,10 @@ pub struct Scene {
     /// A cloud of debris spheres (docs/theory.md §3). Default: none (no contact systems run).
     #[serde(default)]
     pub debris: Option<DebrisSpec>,
+    /// Rigid debris of real shapes with six DOFs each (docs/rigid.md). Default: none (its
+    /// stage does not run).
+    #[serde(default)]
+    pub rigid: Option<RigidSpec>,
     /// Penalty contact parameters (docs/theory.md §4). Default: the paper's.
     #[serde(default)]
     pub contact: ContactSpec,
@@ -397,6 +401,89 @@ fn default_radius() -> Real {
 }
 fn default_particle_mass() -> Real {
     0.1
+}
+
+/// Rigid debris bodies and how they touch the threads, the spheres and each other
+/// (docs/rigid.md): elastic penalty contact, velocity Verlet or symplectic Euler only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigidSpec {
+    /// The bodies, `[1, 10000]` of them.
+    pub bodies: Vec<BodySpec>,
+    /// Penalty stiffness `p` (N/m) of body–sphere and body–body contact, `(0, 1e13]`.
+    /// Default: 1e6.
+    #[serde(default = "default_penalty")]
+    pub penalty: Real,
+    /// Penalty per length `k` (N/m², force per length of thread per penetration) of a thread
+    /// on a body, `(0, 1e15]`. Default: 1e7 (the distributed thread–sphere contact's
+    /// of the shipped scenes).
+    #[serde(default = "default_thread_penalty")]
+    pub thread_penalty: Real,
+    /// Points per element where a thread presses on a body (the midpoint rule of
+    /// `∫ (k/2) g² ds`), `[1, 64]`. Default: 16.
+    #[serde(default = "default_points")]
+    pub points: u32,
+}
+
+fn default_thread_penalty() -> Real {
+    1e7
+}
+
+/// One rigid body: a parry shape of uniform density, its pose and its motion at the start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// The shape, in its own frame.
+    pub shape: BodyShape,
+    /// Density (kg/m³), `(0, 1e5]`: mass and inertia follow from the shape.
+    pub density: Real,
+    /// Where the shape's own origin is (m).
+    pub position: Vec3,
+    /// The shape's orientation as a rotation vector (axis times angle, rad), each component
+    /// `[−100, 100]`. Default: none (the shape's axes are the world's).
+    #[serde(default)]
+    pub orientation: Vec3,
+    /// Velocity of the centre of mass (m/s). Default: at rest.
+    #[serde(default)]
+    pub velocity: Vec3,
+    /// Angular velocity in the world frame (rad/s), each component `[−1e4, 1e4]`. Default: none.
+    #[serde(default)]
+    pub angular_velocity: Vec3,
+}
+
+/// A rigid body's shape (parry's), in its own frame. Every size is `(0, 100]` m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BodyShape {
+    /// A ball about the origin.
+    Ball {
+        /// Radius (m).
+        radius: Real,
+    },
+    /// A box about the origin.
+    Cuboid {
+        /// Half sizes along the shape's x, y, z (m).
+        half_extents: Vec3,
+    },
+    /// A cylinder about the origin, its axis along the shape's y.
+    Cylinder {
+        /// Half its length (m).
+        half_height: Real,
+        /// Radius (m).
+        radius: Real,
+    },
+    /// A capsule about the origin, its axis along the shape's y.
+    Capsule {
+        /// Half the length of its axis segment (m).
+        half_height: Real,
+        /// Radius (m).
+        radius: Real,
+    },
+    /// The convex hull of `[4, 1000]` points (m), not all in one plane.
+    ConvexHull {
+        /// The points, in the shape's frame.
+        points: Vec<Vec3>,
+    },
 }
 
 /// Debris cloud generators.

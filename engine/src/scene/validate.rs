@@ -112,6 +112,83 @@ const MIN_ELEMENT_LENGTH: Real = 1e-6;
 const TRIES_NOTE: &str = "1000 random tries per sphere";
 
 /// Check the debris spec; true if it is valid enough to generate.
+/// Rigid bodies: sizes, densities and poses in range, hulls with a volume, and a scene they can
+/// run in (an explicit step, no rotating frame, ANCF threads).
+fn check_rigid(c: &mut Checker, scene: &Scene, r: &RigidSpec) {
+    c.count("rigid.bodies", r.bodies.len(), 1, 10_000);
+    c.real("rigid.penalty", r.penalty, 0.0, 1e13, true);
+    c.real("rigid.thread_penalty", r.thread_penalty, 0.0, 1e15, true);
+    c.count("rigid.points", r.points as usize, 1, 64);
+    for (i, b) in r.bodies.iter().enumerate() {
+        let p = format!("rigid.bodies[{i}]");
+        let before = c.errors.len();
+        let size = |c: &mut Checker, name: &str, x: Real| {
+            c.real(&format!("{p}.shape.{name}"), x, 0.0, 100.0, true)
+        };
+        match &b.shape {
+            BodyShape::Ball { radius } => size(c, "radius", *radius),
+            BodyShape::Cuboid { half_extents: h } => {
+                for (axis, x) in ["x", "y", "z"].iter().zip(h.to_array()) {
+                    size(c, &format!("half_extents.{axis}"), x);
+                }
+            }
+            BodyShape::Cylinder {
+                half_height,
+                radius,
+            }
+            | BodyShape::Capsule {
+                half_height,
+                radius,
+            } => {
+                size(c, "half_height", *half_height);
+                size(c, "radius", *radius);
+            }
+            BodyShape::ConvexHull { points } => {
+                c.count(&format!("{p}.shape.points"), points.len(), 4, 1000);
+                for (k, x) in points.iter().enumerate() {
+                    c.vec(&format!("{p}.shape.points[{k}]"), *x, 100.0);
+                }
+            }
+        }
+        c.real(&format!("{p}.density"), b.density, 0.0, 1e5, true);
+        c.vec(&format!("{p}.position"), b.position, MAX_COORD);
+        c.vec(&format!("{p}.orientation"), b.orientation, 100.0);
+        c.vec(&format!("{p}.velocity"), b.velocity, MAX_SPEED);
+        c.vec(&format!("{p}.angular_velocity"), b.angular_velocity, 1e4);
+        if c.errors.len() == before && crate::body::BodyInit::new(b).is_none() {
+            c.fail(
+                format!("{p}.shape"),
+                "the shape has no volume (a hull of points in one plane or on a line)",
+            );
+        }
+    }
+    let explicit = matches!(
+        &scene.solver,
+        Solver::Dynamic(d) if matches!(d.integrator, Integrator::VelocityVerlet | Integrator::SymplecticEuler)
+    );
+    if !explicit {
+        c.fail(
+            "solver",
+            "rigid bodies step with a dynamic solver's velocity_verlet or symplectic_euler only \
+             (their rotation has no implicit or static solve)",
+        );
+    }
+    if scene.gravity.rotation().is_some() {
+        c.fail(
+            "gravity",
+            "rigid bodies are not modelled in a rotating frame (hill): use orbit_relative, \
+             central, uniform or none",
+        );
+    }
+    if scene.thread.model == ThreadKind::MassSpring && scene.has_threads() {
+        c.fail(
+            "thread.model",
+            "mass_spring threads have no contact with rigid bodies (only ancf elements touch \
+             them): use ancf, or no rigid bodies",
+        );
+    }
+}
+
 fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
     let before = c.errors.len();
     c.vec("debris.velocity", d.velocity, MAX_SPEED);
@@ -667,11 +744,14 @@ fn check(scene: &Scene) -> (Vec<ValidationError>, Option<Placed>) {
         }
     }
     c.real("thread.damping", t.damping, 0.0, 1.0, false);
-    if !scene.has_threads() && scene.debris.is_none() {
+    if !scene.has_threads() && scene.debris.is_none() && scene.rigid.is_none() {
         c.fail(
             "threads",
-            "a scene needs at least one thread, a net or debris",
+            "a scene needs at least one thread, a net, debris or a rigid body",
         );
+    }
+    if let Some(r) = &scene.rigid {
+        check_rigid(&mut c, scene, r);
     }
     for (i, th) in scene.threads.iter().enumerate() {
         let p = format!("threads[{i}]");

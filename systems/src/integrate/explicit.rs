@@ -103,6 +103,10 @@ impl Explicit {
             ExplicitScheme::Verlet => 0.5 * h,
             ExplicitScheme::SymplecticEuler => h,
         };
+        // Rigid bodies (docs/rigid.md): the same kick and drift for their rotation, `L += kick τ`
+        // and the free body's turn over `h`.
+        st.bodies.kick(asm.torques(), kick);
+        st.bodies.turn(h);
         elementwise(&mut st.q, &mut st.v, &self.acc, |q, v, a| {
             *v += kick * a;
             *q += h * *v;
@@ -128,6 +132,7 @@ impl Explicit {
         }
         if self.scheme == ExplicitScheme::Verlet {
             elementwise(&mut st.q, &mut st.v, &self.acc, |_, v, a| *v += 0.5 * h * a);
+            st.bodies.kick(asm.torques(), 0.5 * h);
         }
     }
 
@@ -159,9 +164,9 @@ impl Explicit {
         self.energies = saved.energies;
     }
 
-    /// Kinetic energy of `st`.
+    /// Kinetic energy of `st`, the rigid bodies' rotation included.
     pub fn kinetic_energy(&mut self, st: &State, asm: &Assembler) -> Real {
-        match &self.factor {
+        let translation = match &self.factor {
             // A diagonal mass: ½ Σ m v², without the product over the whole pattern.
             MassSolver::Diagonal(inv) => {
                 let v = &st.v;
@@ -174,7 +179,8 @@ impl Explicit {
                 })
             }
             MassSolver::Cholesky(_) => asm.kinetic_energy(&self.mass_slots, &st.v, &mut self.tmp),
-        }
+        };
+        translation + st.bodies.rotational_energy()
     }
 
     /// The mass matrix's slot-level values (pattern order).

@@ -526,6 +526,7 @@ mod tests {
             drawstring: None,
             tether: None,
             thrusters: vec![],
+            bodies: Default::default(),
             particles: Particles {
                 slots: (9..12).collect(),
                 radius: vec![0.1; 3],
