@@ -20,7 +20,9 @@ use snare_systems::assembly::{Assembler, Energies};
 use snare_systems::contact::bodies::BodyContact;
 use snare_systems::contact::friction::Friction;
 use snare_systems::contact::threads::{DepthWatch, SelfContact, ThreadPair};
-use snare_systems::contact::{ContactDamping, ContactSystem, ThreadContact, TunnelWatch};
+use snare_systems::contact::{
+    ContactDamping, ContactSystem, ThreadContact, TunnelWatch, damping_ratio,
+};
 use snare_systems::integrate::critical::{
     ContactPair, ContactStep, CriticalStep, CriticalStepEstimator, design_state,
 };
@@ -604,7 +606,8 @@ impl Simulation {
             assembler.contact = Some(contact);
         }
         if let Some(r) = &scene.rigid {
-            assembler.bodies = Some(BodyContact::new(&state, r));
+            let zeta = (c.restitution < 1.0).then(|| damping_ratio(c.restitution));
+            assembler.bodies = Some(BodyContact::new(&state, r, zeta.unwrap_or(0.0), friction));
         }
         if let Some(sc) = c.self_contact
             && assembler.schedule.has(Stage::SelfContact)

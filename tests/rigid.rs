@@ -20,6 +20,19 @@ fn scene(bodies: &str, rest: &str, dt: f64, duration: f64) -> String {
     )
 }
 
+/// The scene fields of one debris sphere, the CSV row `x,y,z,vx,vy,vz,radius,mass`, and
+/// `contact` (`ContactSpec` fields), its cloud file in a folder of its own named `name`.
+fn one_sphere(name: &str, row: &str, contact: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("snare-rigid-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cloud = dir.join("cloud.csv");
+    std::fs::write(&cloud, format!("id,x,y,z,vx,vy,vz,radius,mass\n1,{row}\n")).unwrap();
+    format!(
+        "debris: Some(DebrisSpec(cloud: csv(path: {:?}))), contact: ContactSpec({contact}),",
+        cloud.to_str().unwrap()
+    )
+}
+
 /// Run `text` to its end and return the final state.
 fn run(text: &str) -> (Simulation, snare::RunSummary) {
     let mut sim = Simulation::from_ron_str(text, "rigid").unwrap();
@@ -172,21 +185,8 @@ fn a_thread_striking_a_cylinder_keeps_both_momenta() {
 fn a_sphere_striking_a_box_off_centre_keeps_both_momenta() {
     let body = "BodySpec(shape: cuboid(half_extents: (0.2, 0.1, 0.1)), density: 500.0, \
                 position: (0.0, 0.0, 0.0), orientation: (0.0, 0.0, 0.3))";
-    let rest = r#"debris: Some(DebrisSpec(cloud: csv(path: "CLOUD"))),"#;
-    let dir = std::env::temp_dir().join(format!("snare-rigid-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cloud = dir.join("cloud.csv");
-    std::fs::write(
-        &cloud,
-        "id,x,y,z,vx,vy,vz,radius,mass\n1,-0.6,0.12,0.03,2.0,0.0,0.0,0.05,0.5\n",
-    )
-    .unwrap();
-    let text = scene(
-        body,
-        &rest.replace("CLOUD", cloud.to_str().unwrap()),
-        1e-5,
-        0.4,
-    );
+    let rest = one_sphere("strike", "-0.6,0.12,0.03,2.0,0.0,0.0,0.05,0.5", "");
+    let text = scene(body, &rest, 1e-5, 0.4);
     let (sim, summary) = run(&text);
     let audit = summary.audit.unwrap();
     let st = sim.state();
@@ -199,4 +199,66 @@ fn a_sphere_striking_a_box_off_centre_keeps_both_momenta() {
     assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12);
     assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);
     assert!(audit.relative_error.abs() < 1e-5);
+}
+
+/// A sphere (0.5 kg) strikes the face of a heavy box (8,000 kg) head-on at 1 m/s with
+/// restitution 0.5: the dashpot's damping ratio is set from the closed form of the linear
+/// spring–dashpot with the pair's reduced mass, so the sphere leaves at `e` times its speed:
+/// to 1 % (the thread–sphere contact's bound; measured 0.32 % at 1e-5 s, 0.014 % at 5e-6 s
+/// and 0.14 % at 2.5e-6 s: the step's resolution of where the gap opens), and the audit books
+/// the dissipated energy (closing to 1.1e-4 at 1e-5 s, bound 1e-3).
+#[test]
+fn a_sphere_rebounds_from_a_box_at_the_restitution() {
+    let body = "BodySpec(shape: cuboid(half_extents: (1.0, 1.0, 1.0)), density: 1000.0, \
+                position: (0.0, 0.0, 0.0))";
+    let rest = one_sphere(
+        "rebound",
+        "0.0,0.0,1.2,0.0,0.0,-1.0,0.1,0.5",
+        "restitution: 0.5",
+    );
+    let (sim, summary) = run(&scene(body, &rest, 1e-5, 0.4));
+    let st = sim.state();
+    let relative =
+        State::slot(&st.v, st.particles.slots[0]) - State::slot(&st.v, st.bodies.slots[0]);
+    let audit = summary.audit.unwrap();
+    eprintln!(
+        "rebound: {relative:?}, audit {:e}, dissipated {}",
+        audit.relative_error, audit.damping_dissipated_j
+    );
+    assert!(
+        (relative.z / 0.5 - 1.0).abs() < 0.01,
+        "rebound {}",
+        relative.z
+    );
+    assert!(relative.x.abs() < 1e-12 && relative.y.abs() < 1e-12);
+    assert!(audit.relative_error.abs() < 1e-3);
+    assert!(audit.damping_dissipated_j > 0.0);
+}
+
+/// A sphere strikes a heavy box's face at 45° (1 m/s across, 1 m/s in) with friction
+/// μ = 0.2, sliding throughout: Coulomb's tangential impulse is μ times the normal one, so
+/// the sphere's tangential speed falls by `μ (1 + e) v_n` (elastic here: 0.4 m/s) to 0.6 m/s
+/// (the regularization `ε` = 1e-3 m/s against a slip of 0.6 m/s and more: a few 1e-6), to
+/// 1e-3. The audit books the friction's dissipation.
+#[test]
+fn friction_on_a_box_takes_mu_times_the_normal_impulse() {
+    let body = "BodySpec(shape: cuboid(half_extents: (1.0, 1.0, 1.0)), density: 1000.0, \
+                position: (0.0, 0.0, 0.0))";
+    let rest = one_sphere(
+        "friction",
+        "0.0,0.0,1.2,1.0,0.0,-1.0,0.1,0.5",
+        "friction: 0.2, slip_velocity: 1e-3",
+    );
+    let (sim, summary) = run(&scene(body, &rest, 1e-5, 0.4));
+    let st = sim.state();
+    let v = State::slot(&st.v, st.particles.slots[0]);
+    let audit = summary.audit.unwrap();
+    eprintln!(
+        "friction: {v:?}, audit {:e}, friction dissipated {}",
+        audit.relative_error, audit.friction_dissipated_j
+    );
+    assert!((v.x - 0.6).abs() < 1e-3, "tangential {}", v.x);
+    assert!((v.z - 1.0).abs() < 1e-3, "normal {}", v.z);
+    assert!(audit.relative_error.abs() < 1e-4);
+    assert!(audit.friction_dissipated_j > 0.0);
 }

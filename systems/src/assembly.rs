@@ -416,7 +416,10 @@ impl Assembler {
                 Stage::SelfContact => self.self_contact_stage(st, r, &mut jac, &mut en),
                 Stage::Bodies => {
                     if let Some(b) = self.bodies.as_mut() {
-                        en.contact += self.timers.time(stage, || b.apply(st, r));
+                        let out = self.timers.time(stage, || b.apply(st, r));
+                        en.contact += out.energy;
+                        en.dissipation += out.dissipation;
+                        en.friction += out.friction;
                     }
                 }
                 Stage::Loads => {
@@ -801,6 +804,7 @@ impl Assembler {
         self.gravity.rotation().is_some()
             || self.contact.as_ref().is_some_and(|c| c.damping.is_some())
             || (self.self_contact.as_ref()).is_some_and(|c| c.zeta > 0.0 || c.friction.is_some())
+            || self.bodies.as_ref().is_some_and(BodyContact::damped)
             || st.element_kinds.iter().any(|k| k.cable.damping > 0.0)
             || st.springs.spring.iter().any(|s| s.damping > 0.0)
     }
@@ -809,7 +813,8 @@ impl Assembler {
     /// friction, and there are some): no thread or spring damping.
     pub fn only_contact_velocity_forces(&self, st: &State) -> bool {
         self.gravity.rotation().is_none()
-            && self.contact.as_ref().is_some_and(|c| c.damping.is_some())
+            && (self.contact.as_ref().is_some_and(|c| c.damping.is_some())
+                || self.bodies.as_ref().is_some_and(BodyContact::damped))
             && !st.element_kinds.iter().any(|k| k.cable.damping > 0.0)
             && !st.springs.spring.iter().any(|s| s.damping > 0.0)
     }
@@ -894,8 +899,12 @@ impl Assembler {
             p.friction = friction;
         }
         if let (true, Some(b)) = (self.schedule.has(Stage::Bodies), &self.bodies) {
-            let springs = b.powers(st, acc);
-            p.contact = [p.contact[0] + springs[0], p.contact[1] + springs[1]];
+            let [springs, dashpots, friction] = b.powers(st, acc);
+            for i in 0..2 {
+                p.contact[i] += springs[i];
+                p.viscous[i] += dashpots[i];
+                p.friction[i] += friction[i];
+            }
         }
         if let (true, Some(c)) = (self.schedule.has(Stage::SelfContact), &self.self_contact) {
             let [springs, dashpots, friction] = c.powers(st, acc);

@@ -404,7 +404,8 @@ fn default_particle_mass() -> Real {
 }
 
 /// Rigid debris bodies and how they touch the threads, the spheres and each other
-/// (docs/rigid.md): elastic penalty contact, velocity Verlet or symplectic Euler only.
+/// (docs/rigid.md): penalty contact with the dashpots of `contact.restitution` and the
+/// friction of `contact.friction`; velocity Verlet or symplectic Euler only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigidSpec {

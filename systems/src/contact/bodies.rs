@@ -1,5 +1,5 @@
 //! Contact of rigid bodies with the threads, the spheres and each other (docs/rigid.md):
-//! elastic penalty forces on parry's shape queries.
+//! penalty springs on parry's shape queries, with the scene's contact dashpots and friction.
 //!
 //! A point `x` with a radius `ρ` (a thread point, `ρ = R_T`; a sphere's centre, `ρ = R_P`)
 //! against a body: parry projects `x` on the shape's surface at `p`, with the signed distance
@@ -22,6 +22,15 @@
 //! come and go as the faces tilt, so body–body contact conserves energy to that resolution
 //! only (measured in docs/rigid.md), and momenta exactly.
 //!
+//! Where `contact.restitution < 1` a dashpot `−c ġ n` acts beside each spring, with
+//! `c = 2ζ √(k m)`, `ζ` the damping ratio of the restitution (the linear spring–dashpot's
+//! closed form, as the thread–sphere contact) and `m` the reduced mass of the presser (a
+//! thread point's lumped element mass, a sphere's or a body's mass) and the body; where
+//! `contact.friction > 0` the regularized Coulomb friction of the thread–sphere contact acts
+//! against the tangential slip of the presser over the body's surface point (its velocity
+//! `v + ω × (p − c)`). Both act equal and opposite on the body at `p`, so momenta are kept and
+//! the audit books their work as dissipation.
+//!
 //! Candidates: an element whose control-point box comes within a body's reach (its bounding
 //! radius about `c`) plus `R_T`, a sphere within its reach plus `R_P`, two bodies within the
 //! sum of their reaches, all tested every evaluation (a body count in the tens: the cost is
@@ -29,6 +38,8 @@
 //! then elements, points, spheres), so results do not depend on the thread count.
 
 use crate::contact::broadphase::{bounds, control_points};
+use crate::contact::friction::Friction;
+use crate::contact::{ContactOutput, element_point_masses};
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d_f64::shape::SharedShape;
@@ -49,10 +60,19 @@ pub struct BodyContact {
     points: u32,
     /// `p` (N/m) of a sphere or a body on a body.
     penalty: Real,
+    /// The dashpots' damping ratio `ζ` (0: none).
+    zeta: Real,
+    /// The contacts' friction, if any.
+    friction: Option<Friction>,
+    /// Each element's lumped point mass (kg), the dashpot's reduced mass of a thread point.
+    element_mass: Vec<Real>,
     /// The torque on each body about its centre at the last evaluation (N m, world frame).
     pub torques: Vec<Vec3>,
-    /// The forces of the last evaluation on slots, in order of application (N).
-    forces: Vec<(u32, Vec3)>,
+    /// The last evaluation's forces on slots, each as its spring, dashpot and friction parts
+    /// (N), in order of application.
+    forces: Vec<(u32, [Vec3; 3])>,
+    /// The same parts of each body's torque (N m).
+    torque_parts: Vec<[Vec3; 3]>,
     /// How many contact points pressed at the last evaluation.
     pub contacts: usize,
     /// The deepest press so far of a thread point or a sphere into a body, as a fraction of
@@ -82,9 +102,26 @@ fn press(shape: &SharedShape, pose: &Pose, x: Vec3, radius: Real) -> Option<(Rea
     Some((g, n, proj.point))
 }
 
+/// What presses on a body: a point spread on slots by weights (a thread point on its
+/// element's four slots, a sphere's centre on its slot), or another body at a point.
+enum Presser<'a> {
+    Points(&'a [(u32, Real)]),
+    Body(usize, Vec3),
+}
+
+/// One contact's geometry: the gap `g < 0`, the normal `n` towards the presser, the pressed
+/// body's point `p` and the spring's stiffness `k`.
+struct Touch {
+    g: Real,
+    n: Vec3,
+    p: Vec3,
+    k: Real,
+}
+
 impl BodyContact {
-    /// Set up for the bodies of `st` with the contact parameters of `spec`.
-    pub fn new(st: &State, spec: &RigidSpec) -> Self {
+    /// Set up for the bodies of `st` with the contact parameters of `spec`, the dashpots of
+    /// the damping ratio `zeta` and `friction`.
+    pub fn new(st: &State, spec: &RigidSpec, zeta: Real, friction: Option<Friction>) -> Self {
         let b = &st.bodies;
         let shapes: Vec<SharedShape> = (b.shape.iter())
             .map(|s| parry_shape(s).expect("validation refused degenerate bodies"))
@@ -103,12 +140,21 @@ impl BodyContact {
             thread_penalty: spec.thread_penalty,
             points: spec.points,
             penalty: spec.penalty,
+            zeta,
+            friction,
+            element_mass: element_point_masses(st),
             torques: vec![Vec3::ZERO; b.len()],
             forces: vec![],
+            torque_parts: vec![[Vec3::ZERO; 3]; b.len()],
             contacts: 0,
             deepest: 0.0,
             manifolds: vec![],
         }
+    }
+
+    /// Whether the contacts have velocity-dependent forces (dashpots or friction).
+    pub fn damped(&self) -> bool {
+        self.zeta > 0.0 || self.friction.is_some()
     }
 
     /// Each body's shape pose at `st`.
@@ -122,20 +168,16 @@ impl BodyContact {
             .collect()
     }
 
-    /// Add the contact forces at `st` to the residual `r` (`r −= F`), keep the torques, and
-    /// return the penalty energy (J).
-    pub fn apply(&mut self, st: &State, r: &mut [Real]) -> Real {
-        self.torques.fill(Vec3::ZERO);
+    /// Add the contact forces at `st` to the residual `r` (`r −= F`) and keep the torques.
+    pub fn apply(&mut self, st: &State, r: &mut [Real]) -> ContactOutput {
         self.forces.clear();
+        self.torque_parts.fill([Vec3::ZERO; 3]);
         self.contacts = 0;
         let poses = self.poses(st);
-        let centres: Vec<Vec3> = (st.bodies.slots.iter())
-            .map(|&s| State::slot(&st.q, s))
-            .collect();
-        let mut energy = 0.0;
+        let mut out = ContactOutput::default();
         for k in 0..st.bodies.len() {
-            let (shape, pose, c, reach) = (&self.shapes[k], &poses[k], centres[k], self.reach[k]);
-            let shape = shape.clone();
+            let (shape, pose, reach) = (self.shapes[k].clone(), poses[k], self.reach[k]);
+            let c = State::slot(&st.q, st.bodies.slots[k]);
             for el in 0..st.elements.slots.len() {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
                 let (lo, hi) = bounds(&control_points(st, el));
@@ -146,7 +188,7 @@ impl BodyContact {
                 let e = st.gather(&st.q, el);
                 let l = kind.cable.length;
                 let n = self.points;
-                let w = self.thread_penalty * l / n as Real;
+                let k_point = self.thread_penalty * l / n as Real;
                 let slots = st.elements.slots[el];
                 for i in 0..n {
                     let sh = Shape::at((i as Real + 0.5) / n as Real, l);
@@ -154,68 +196,159 @@ impl BodyContact {
                     if (x - c).length() > reach + rt {
                         continue;
                     }
-                    if let Some(hit) = press(&shape, pose, x, rt) {
-                        self.deepest = self.deepest.max(-hit.0 / rt);
-                        let sw: [(u32, Real); 4] = std::array::from_fn(|m| (slots[m], sh.s[m]));
-                        energy += self.press_on(k, c, st.bodies.slots[k], &sw, w, hit);
+                    if let Some((g, n, p)) = press(&shape, &pose, x, rt) {
+                        self.deepest = self.deepest.max(-g / rt);
+                        let weights: [(u32, Real); 4] =
+                            std::array::from_fn(|m| (slots[m], sh.s[m]));
+                        let touch = Touch {
+                            g,
+                            n,
+                            p,
+                            k: k_point,
+                        };
+                        let mass = self.element_mass[el];
+                        self.touch(st, k, Presser::Points(&weights), mass, touch, &mut out);
                     }
                 }
             }
-            let p = &st.particles;
-            for (j, &s) in p.slots.iter().enumerate() {
-                let x = State::slot(&st.q, s);
-                if (x - c).length() > reach + p.radius[j] {
+            let spheres = &st.particles;
+            for (j, &s) in spheres.slots.iter().enumerate() {
+                let (x, rp) = (State::slot(&st.q, s), spheres.radius[j]);
+                if (x - c).length() > reach + rp {
                     continue;
                 }
-                if let Some(hit) = press(&shape, pose, x, p.radius[j]) {
-                    self.deepest = self.deepest.max(-hit.0 / p.radius[j]);
-                    let (slot, w) = (st.bodies.slots[k], self.penalty);
-                    energy += self.press_on(k, c, slot, &[(s, 1.0)], w, hit);
+                if let Some((g, n, p)) = press(&shape, &pose, x, rp) {
+                    self.deepest = self.deepest.max(-g / rp);
+                    let touch = Touch {
+                        g,
+                        n,
+                        p,
+                        k: self.penalty,
+                    };
+                    let mass = st.lumped_mass[s as usize];
+                    self.touch(st, k, Presser::Points(&[(s, 1.0)]), mass, touch, &mut out);
                 }
             }
             for j in k + 1..st.bodies.len() {
-                if (centres[j] - c).length() > reach + self.reach[j] {
+                let cj = State::slot(&st.q, st.bodies.slots[j]);
+                if (cj - c).length() > reach + self.reach[j] {
                     continue;
                 }
                 let pos12 = pose.inv_mul(&poses[j]);
-                self.manifolds.clear();
+                let mut manifolds = std::mem::take(&mut self.manifolds);
+                manifolds.clear();
                 let dispatch = DefaultQueryDispatcher.contact_manifolds(
                     &pos12,
                     &*shape,
                     &*self.shapes[j],
                     0.0,
-                    &mut self.manifolds,
+                    &mut manifolds,
                     &mut None,
                 );
                 dispatch.expect("parry answers contact manifolds for its convex shapes");
-                let manifolds = std::mem::take(&mut self.manifolds);
+                let mass = st.lumped_mass[st.bodies.slots[j] as usize];
                 for m in &manifolds {
+                    // Body j presses on body k along k's outward normal.
                     let n = pose.rotation * m.local_n1;
                     for point in m.points.iter().filter(|p| p.dist < 0.0) {
-                        let depth = -point.dist;
-                        energy += 0.5 * self.penalty * depth * depth;
-                        let f = n * (self.penalty * depth);
-                        let (p1, p2) = (
+                        let (pk, pj) = (
                             pose.transform_point(point.local_p1),
                             poses[j].transform_point(point.local_p2),
                         );
-                        self.forces.push((st.bodies.slots[k], -f));
-                        self.forces.push((st.bodies.slots[j], f));
-                        self.torques[k] += (p1 - c).cross(-f);
-                        self.torques[j] += (p2 - centres[j]).cross(f);
-                        self.contacts += 1;
+                        let touch = Touch {
+                            g: point.dist,
+                            n,
+                            p: pk,
+                            k: self.penalty,
+                        };
+                        self.touch(st, k, Presser::Body(j, pj), mass, touch, &mut out);
                     }
                 }
                 self.manifolds = manifolds;
             }
         }
-        for &(s, f) in &self.forces {
+        for &(s, parts) in &self.forces {
+            let f = parts[0] + parts[1] + parts[2];
             let i = 3 * s as usize;
             r[i] -= f.x;
             r[i + 1] -= f.y;
             r[i + 2] -= f.z;
         }
-        energy
+        self.torques.clear();
+        (self.torques).extend(self.torque_parts.iter().map(|t| t[0] + t[1] + t[2]));
+        out
+    }
+
+    /// The velocity of body `k` at its point `p` (m/s).
+    fn point_velocity(st: &State, k: usize, p: Vec3) -> Vec3 {
+        let s = st.bodies.slots[k];
+        let arm = p - State::slot(&st.q, s);
+        State::slot(&st.v, s) + st.bodies.angular_velocity(k).cross(arm)
+    }
+
+    /// Body `k` pressed by `presser` (of mass `mass`) at `touch`: the spring `−k g n`, the
+    /// dashpot `−c ġ n` and the friction on the presser, the opposite on `k` at `p`; their
+    /// energy and dissipation into `out`.
+    fn touch(
+        &mut self,
+        st: &State,
+        k: usize,
+        presser: Presser<'_>,
+        mass: Real,
+        Touch {
+            g,
+            n,
+            p,
+            k: stiffness,
+        }: Touch,
+        out: &mut ContactOutput,
+    ) {
+        self.contacts += 1;
+        out.energy += 0.5 * stiffness * g * g;
+        let spring = n * (-stiffness * g);
+        let mut parts = [spring, Vec3::ZERO, Vec3::ZERO];
+        if self.damped() {
+            let v = match presser {
+                Presser::Points(weights) => (weights.iter())
+                    .map(|&(s, w)| State::slot(&st.v, s) * w)
+                    .sum(),
+                Presser::Body(j, pj) => Self::point_velocity(st, j, pj),
+            };
+            let dv = v - Self::point_velocity(st, k, p);
+            if self.zeta > 0.0 {
+                let body = st.lumped_mass[st.bodies.slots[k] as usize];
+                let reduced = 1.0 / (1.0 / mass + 1.0 / body);
+                let c = 2.0 * self.zeta * (stiffness * reduced).sqrt();
+                let rate = n.dot(dv);
+                parts[1] = n * (-c * rate);
+                out.dissipation += c * rate * rate;
+            }
+            if let Some(f) = self.friction {
+                let slip = f.slip(stiffness, g, n, dv);
+                parts[2] = -slip.resistance;
+                out.dissipation += slip.dissipation;
+                out.friction += slip.dissipation;
+            }
+        }
+        let c = State::slot(&st.q, st.bodies.slots[k]);
+        match presser {
+            Presser::Points(weights) => {
+                for &(s, w) in weights {
+                    self.forces.push((s, parts.map(|f| f * w)));
+                }
+            }
+            Presser::Body(j, pj) => {
+                let cj = State::slot(&st.q, st.bodies.slots[j]);
+                self.forces.push((st.bodies.slots[j], parts));
+                for (t, f) in self.torque_parts[j].iter_mut().zip(parts) {
+                    *t += (pj - cj).cross(f);
+                }
+            }
+        }
+        self.forces.push((st.bodies.slots[k], parts.map(|f| -f)));
+        for (t, f) in self.torque_parts[k].iter_mut().zip(parts) {
+            *t += (p - c).cross(-f);
+        }
     }
 
     /// The warning for a run whose thread points or spheres went as deep as their own radius
@@ -232,39 +365,23 @@ impl BodyContact {
         })
     }
 
-    /// Body `k` (centre `c`, slot `slot`) pressed at `hit = (g, n, p)` by a point spread on
-    /// `weights` (slot, weight) with penalty `w`: its forces kept, its torque added. Returns its
-    /// energy (J).
-    fn press_on(
-        &mut self,
-        k: usize,
-        c: Vec3,
-        slot: u32,
-        weights: &[(u32, Real)],
-        w: Real,
-        (g, n, p): (Real, Vec3, Vec3),
-    ) -> Real {
-        let f = n * (-w * g);
-        for &(s, weight) in weights {
-            self.forces.push((s, f * weight));
+    /// `[F·v, F·a]` of the last evaluation's springs, dashpots and friction with the
+    /// velocities of `st` and the accelerations `acc`, each with its torques' `τ·ω` added to
+    /// the first (the audit's [`crate::metrics::audit::Powers`]).
+    pub fn powers(&self, st: &State, acc: &[Real]) -> [[Real; 2]; 3] {
+        let mut p = [[0.0; 2]; 3];
+        for &(s, parts) in &self.forces {
+            let (v, a) = (State::slot(&st.v, s), State::slot(acc, s));
+            for (p, f) in p.iter_mut().zip(parts) {
+                p[0] += f.dot(v);
+                p[1] += f.dot(a);
+            }
         }
-        self.forces.push((slot, -f));
-        self.torques[k] += (p - c).cross(-f);
-        self.contacts += 1;
-        0.5 * w * g * g
-    }
-
-    /// `[F·v, F·a]` of the last evaluation's contact forces with the velocities of `st` and
-    /// the accelerations `acc`, the torques' `τ·ω` added to the first (the audit's
-    /// [`crate::metrics::audit::Powers`]).
-    pub fn powers(&self, st: &State, acc: &[Real]) -> [Real; 2] {
-        let mut p = [0.0; 2];
-        for &(s, f) in &self.forces {
-            p[0] += f.dot(State::slot(&st.v, s));
-            p[1] += f.dot(State::slot(acc, s));
-        }
-        for (k, t) in self.torques.iter().enumerate() {
-            p[0] += t.dot(st.bodies.angular_velocity(k));
+        for (k, parts) in self.torque_parts.iter().enumerate() {
+            let omega = st.bodies.angular_velocity(k);
+            for (p, t) in p.iter_mut().zip(parts) {
+                p[0] += t.dot(omega);
+            }
         }
         p
     }
