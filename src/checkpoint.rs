@@ -106,6 +106,9 @@ pub(crate) struct SavedBodies {
     pub(crate) torques: Vec<snare_engine::Vec3>,
     /// The deepest press so far (the summary's warning).
     pub(crate) deepest: f64,
+    /// The largest friction deceleration so far (the summary's warning).
+    #[serde(default)]
+    pub(crate) grip: f64,
 }
 
 #[derive(Deserialize)]

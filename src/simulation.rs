@@ -976,6 +976,7 @@ impl Simulation {
             self.state.bodies.momentum.clone_from(&saved.momentum);
             b.torques.clone_from(&saved.torques);
             b.deepest = saved.deepest;
+            b.grip = saved.grip;
         }
         if let (Some(contact), Some(anchor)) = (self.assembler.contact.as_mut(), &c.anchor) {
             let spheres = c.sphere_anchor.as_deref();
@@ -1052,6 +1053,7 @@ impl Simulation {
                 momentum: self.state.bodies.momentum.clone(),
                 torques: b.torques.clone(),
                 deepest: b.deepest,
+                grip: b.grip,
             }),
         }
     }
@@ -1513,12 +1515,9 @@ impl Simulation {
         let mut warnings = self.start_warnings.clone();
         warnings.extend(run.tunnel.iter().filter_map(TunnelWatch::warning));
         warnings.extend(run.depth.iter().filter_map(DepthWatch::warning));
-        warnings.extend(
-            self.assembler
-                .bodies
-                .as_ref()
-                .and_then(BodyContact::warning),
-        );
+        if let (Some(b), Solver::Dynamic(d)) = (&self.assembler.bodies, &self.scene.solver) {
+            warnings.extend(b.warnings(d.dt));
+        }
         warnings.extend(audit.warning());
         let tunnelled = self.capture.as_ref().map_or(0, |c| c.metrics().tunnelled);
         if tunnelled > 0 {

@@ -261,4 +261,75 @@ fn friction_on_a_box_takes_mu_times_the_normal_impulse() {
     assert!((v.z - 1.0).abs() < 1e-3, "normal {}", v.z);
     assert!(audit.relative_error.abs() < 1e-4);
     assert!(audit.friction_dissipated_j > 0.0);
+    // The slip (0.6 m/s and more) is far beyond what a step's friction takes off it.
+    assert!(summary.warnings.is_empty(), "{:?}", summary.warnings);
+}
+
+/// A flat plate (0.6 m × 0.1 m × 0.02 m, 2.4 kg) slides at 0.5 m/s along a thread pinned at
+/// x = ±1.01 m, pre-stretched by 1 % (EA = 1.03e5 N: 1,030 N of tension) under
+/// g = 9.81 m/s², with friction μ = 0.3 regularized at `ε` = 0.05 m/s. The taut thread
+/// carries the plate's weight at a slope of `mg/2T` = 0.011, so the normal is vertical to
+/// `O(θ)` and the plate slides on the regularized law, `m dv = −μ N v/√(v² + ε²) dt`. In the
+/// normal impulse per mass `J = ∫ N dt/m = g t + Δv_z` (the plate bobs on the thread, so `N`
+/// varies) this is autonomous and integrates to `Φ(v₀) − Φ(v) = μ J`,
+/// `Φ(v) = √(v² + ε²) + ε ln(v/(ε + √(v² + ε²)))`. The plate's loss of speed meets it to 1 %
+/// (measured 0.09 % at 5e-7 s, 0.28 % at 2.5e-7 s: the slope's `θ²` and the plate's tilt under
+/// the friction's torque; Coulomb's law without the regularization would be 1.4 % off). The
+/// balance closes to 1e-5 (measured 3e-9).
+///
+/// At 2e-6 s a thread element's friction takes more than `ε` off the slip in one step (the
+/// step overshoots the viscous branch), and the run says so and names the slip velocity that
+/// would do.
+#[test]
+fn a_plate_sliding_along_a_taut_thread_takes_coulombs_friction() {
+    let body = "BodySpec(shape: cuboid(half_extents: (0.3, 0.05, 0.01)), density: 2000.0, \
+                position: (0.0, 0.0, 0.0105), velocity: (0.5, 0.0, 0.0))";
+    let rest = "threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
+        supports: [Support(at: NodeRef(thread: 0, node: 0), kind: pinned),
+                   Support(at: NodeRef(thread: 0, node: 16), kind: pinned)],
+        gravity: uniform(g: (0.0, 0.0, -9.81)),
+        contact: ContactSpec(friction: 0.3, slip_velocity: 0.05),";
+    let (t_end, g, mu, eps, v0) = (0.1, 9.81, 0.3, 0.05, 0.5);
+    let slide = |dt: f64| {
+        let mut sim = Simulation::from_ron_str(&scene(body, rest, dt, t_end), "rigid").unwrap();
+        let st = sim.parts_mut().0;
+        let mut slots: Vec<u32> = st.elements.slots.iter().flatten().copied().collect();
+        slots.sort_unstable();
+        slots.dedup();
+        for s in slots {
+            st.q[3 * s as usize] *= 1.01;
+        }
+        let summary = sim.run().unwrap();
+        let st = sim.state();
+        (State::slot(&st.v, st.bodies.slots[0]), summary)
+    };
+    let (v, summary) = slide(5e-7);
+    let audit = summary.audit.unwrap();
+    let phi = |v: f64| {
+        let s = (v * v + eps * eps).sqrt();
+        s + eps * (v / (eps + s)).ln()
+    };
+    let target = phi(v0) - mu * (g * t_end + v.z);
+    let (mut lo, mut hi) = (1e-9, v0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if phi(mid) > target {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let expected = 0.5 * (lo + hi);
+    eprintln!(
+        "plate on thread: v {v:?}, closed form v.x {expected}, audit {:e}, friction {} J",
+        audit.relative_error, audit.friction_dissipated_j
+    );
+    assert!(((v0 - v.x) / (v0 - expected) - 1.0).abs() < 0.01, "{v:?}");
+    assert!(audit.relative_error.abs() < 1e-5);
+    assert!(summary.warnings.is_empty(), "{:?}", summary.warnings);
+
+    let (_, coarse) = slide(2e-6);
+    let said = coarse.warnings.iter().find(|w| w.contains("slip_velocity"));
+    eprintln!("at 2e-6 s: {said:?}");
+    assert!(said.is_some(), "{:?}", coarse.warnings);
 }

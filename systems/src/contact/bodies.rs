@@ -24,8 +24,12 @@
 //!
 //! Where `contact.restitution < 1` a dashpot `−c ġ n` acts beside each spring, with
 //! `c = 2ζ √(k m)`, `ζ` the damping ratio of the restitution (the linear spring–dashpot's
-//! closed form, as the thread–sphere contact) and `m` the reduced mass of the presser (a
-//! thread point's lumped element mass, a sphere's or a body's mass) and the body; where
+//! closed form, as the thread–sphere contact) and `m` the reduced mass of the presser and the
+//! body. A thread point's share of the mass is `m_T/n`, its lumped element mass over the
+//! points: a body's face presses an element along its whole length, its `n` springs `k l/n`
+//! in parallel on the one mass `m_T`, so the element's dashpots sum to the restitution's
+//! `2ζ √(k l m_T)` (with `m_T` at every point they would sum to `√n` times it, overdamped
+//! and, at the explicit step, unstable). A sphere's or a body's mass is its own. Where
 //! `contact.friction > 0` the regularized Coulomb friction of the thread–sphere contact acts
 //! against the tangential slip of the presser over the body's surface point (its velocity
 //! `v + ω × (p − c)`). Both act equal and opposite on the body at `p`, so momenta are kept and
@@ -64,7 +68,7 @@ pub struct BodyContact {
     zeta: Real,
     /// The contacts' friction, if any.
     friction: Option<Friction>,
-    /// Each element's lumped point mass (kg), the dashpot's reduced mass of a thread point.
+    /// Each element's lumped point mass `m_T` (kg), `n` times a thread point's share.
     element_mass: Vec<Real>,
     /// The torque on each body about its centre at the last evaluation (N m, world frame).
     pub torques: Vec<Vec3>,
@@ -79,6 +83,11 @@ pub struct BodyContact {
     /// its radius: past 1 its centre is inside the body, whose nearest face may then be the far
     /// one (tunnelling).
     pub deepest: Real,
+    /// The largest rate so far at which a contact's friction eats its slip, `a/max(ε, |w|)`
+    /// (1/s), `a = μ N/m` its deceleration (`m` the pair's reduced mass), `|w|` its slip speed:
+    /// where an explicit step of `dt` has `a dt` above both `ε` and `|w|`, the step can reverse
+    /// the slip and overshoot the friction's viscous branch `μ N/ε` (module docs).
+    pub grip: Real,
     /// Scratch for parry's body–body contact manifolds.
     manifolds: Vec<ContactManifold<(), ()>>,
 }
@@ -148,6 +157,7 @@ impl BodyContact {
             torque_parts: vec![[Vec3::ZERO; 3]; b.len()],
             contacts: 0,
             deepest: 0.0,
+            grip: 0.0,
             manifolds: vec![],
         }
     }
@@ -190,6 +200,7 @@ impl BodyContact {
                 let n = self.points;
                 let k_point = self.thread_penalty * l / n as Real;
                 let slots = st.elements.slots[el];
+                let (mut pressed, mut slowest) = (0.0, Real::INFINITY);
                 for i in 0..n {
                     let sh = Shape::at((i as Real + 0.5) / n as Real, l);
                     let x = sh.position(&e);
@@ -206,9 +217,15 @@ impl BodyContact {
                             p,
                             k: k_point,
                         };
-                        let mass = self.element_mass[el];
-                        self.touch(st, k, Presser::Points(&weights), mass, touch, &mut out);
+                        let mass = self.element_mass[el] / self.points as Real;
+                        pressed -= k_point * g;
+                        let slip =
+                            self.touch(st, k, Presser::Points(&weights), mass, touch, &mut out);
+                        slowest = slowest.min(slip);
                     }
+                }
+                if pressed > 0.0 {
+                    self.grip(st, k, pressed, self.element_mass[el], slowest);
                 }
             }
             let spheres = &st.particles;
@@ -226,7 +243,9 @@ impl BodyContact {
                         k: self.penalty,
                     };
                     let mass = st.lumped_mass[s as usize];
-                    self.touch(st, k, Presser::Points(&[(s, 1.0)]), mass, touch, &mut out);
+                    let slip =
+                        self.touch(st, k, Presser::Points(&[(s, 1.0)]), mass, touch, &mut out);
+                    self.grip(st, k, -self.penalty * g, mass, slip);
                 }
             }
             for j in k + 1..st.bodies.len() {
@@ -261,7 +280,8 @@ impl BodyContact {
                             p: pk,
                             k: self.penalty,
                         };
-                        self.touch(st, k, Presser::Body(j, pj), mass, touch, &mut out);
+                        let slip = self.touch(st, k, Presser::Body(j, pj), mass, touch, &mut out);
+                        self.grip(st, k, -self.penalty * point.dist, mass, slip);
                     }
                 }
                 self.manifolds = manifolds;
@@ -279,6 +299,18 @@ impl BodyContact {
         out
     }
 
+    /// Keep the rate `a/max(ε, |w|)` of a presser of mass `mass` pressing body `k` with the
+    /// normal force `normal` at the slip speed `slip`, `a = μ N/m` its friction deceleration
+    /// (`m` the pair's reduced mass): a thread element's points summed on its lumped mass, as
+    /// they move it together, at their slowest slip.
+    fn grip(&mut self, st: &State, k: usize, normal: Real, mass: Real, slip: Real) {
+        if let Some(f) = self.friction {
+            let body = st.lumped_mass[st.bodies.slots[k] as usize];
+            let a = f.mu * normal * (1.0 / mass + 1.0 / body);
+            self.grip = self.grip.max(a / slip.max(f.slip));
+        }
+    }
+
     /// The velocity of body `k` at its point `p` (m/s).
     fn point_velocity(st: &State, k: usize, p: Vec3) -> Vec3 {
         let s = st.bodies.slots[k];
@@ -288,7 +320,8 @@ impl BodyContact {
 
     /// Body `k` pressed by `presser` (of mass `mass`) at `touch`: the spring `−k g n`, the
     /// dashpot `−c ġ n` and the friction on the presser, the opposite on `k` at `p`; their
-    /// energy and dissipation into `out`.
+    /// energy and dissipation into `out`. Returns the slip speed `|w|` (m/s; infinite without
+    /// friction).
     fn touch(
         &mut self,
         st: &State,
@@ -302,8 +335,9 @@ impl BodyContact {
             k: stiffness,
         }: Touch,
         out: &mut ContactOutput,
-    ) {
+    ) -> Real {
         self.contacts += 1;
+        let mut speed = Real::INFINITY;
         out.energy += 0.5 * stiffness * g * g;
         let spring = n * (-stiffness * g);
         let mut parts = [spring, Vec3::ZERO, Vec3::ZERO];
@@ -315,9 +349,9 @@ impl BodyContact {
                 Presser::Body(j, pj) => Self::point_velocity(st, j, pj),
             };
             let dv = v - Self::point_velocity(st, k, p);
+            let body = st.lumped_mass[st.bodies.slots[k] as usize];
+            let reduced = 1.0 / (1.0 / mass + 1.0 / body);
             if self.zeta > 0.0 {
-                let body = st.lumped_mass[st.bodies.slots[k] as usize];
-                let reduced = 1.0 / (1.0 / mass + 1.0 / body);
                 let c = 2.0 * self.zeta * (stiffness * reduced).sqrt();
                 let rate = n.dot(dv);
                 parts[1] = n * (-c * rate);
@@ -325,6 +359,7 @@ impl BodyContact {
             }
             if let Some(f) = self.friction {
                 let slip = f.slip(stiffness, g, n, dv);
+                speed = (dv - n * n.dot(dv)).length();
                 parts[2] = -slip.resistance;
                 out.dissipation += slip.dissipation;
                 out.friction += slip.dissipation;
@@ -349,12 +384,15 @@ impl BodyContact {
         for (t, f) in self.torque_parts[k].iter_mut().zip(parts) {
             *t += (p - c).cross(-f);
         }
+        speed
     }
 
-    /// The warning for a run whose thread points or spheres went as deep as their own radius
-    /// into a body (their centres inside it), if they did.
-    pub fn warning(&self) -> Option<String> {
-        (self.deepest >= 1.0).then(|| {
+    /// The warnings for a run stepped at `dt`: thread points or spheres that went as deep as
+    /// their own radius into a body (their centres inside it), and a friction that could
+    /// reverse a slip within one step (the explicit step then overshoots the viscous branch
+    /// and pumps energy in or out).
+    pub fn warnings(&self, dt: Real) -> impl Iterator<Item = String> {
+        let deep = (self.deepest >= 1.0).then(|| {
             format!(
                 "rigid: a thread point or sphere was pressed {:.1} times its radius into a body \
                  (its centre inside, where the nearest face may be the far one): the contact \
@@ -362,7 +400,20 @@ impl BodyContact {
                  reduce solver.dt",
                 self.deepest
             )
-        })
+        });
+        let stiff = (self.grip * dt > 1.0).then(|| {
+            format!(
+                "rigid: friction on a body could reverse a contact's slip within one step (its \
+                 deceleration μ N/m over max(contact.slip_velocity, slip) reached {:.3e} 1/s, \
+                 {:.2} per step of {dt:e} s): the explicit step overshoots the friction's \
+                 viscous branch and the energy balance does not hold; raise \
+                 contact.slip_velocity or reduce solver.dt below {:.2e} s",
+                self.grip,
+                self.grip * dt,
+                1.0 / self.grip
+            )
+        });
+        deep.into_iter().chain(stiff)
     }
 
     /// `[F·v, F·a]` of the last evaluation's springs, dashpots and friction with the
