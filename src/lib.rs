@@ -36,7 +36,7 @@ pub mod tradeoff;
 pub mod vtk;
 
 pub use error::Error;
-pub use simulation::{RunSummary, Simulation, SimulationBuilder, TetherNow};
+pub use simulation::{BodyNow, RunSummary, Simulation, SimulationBuilder, TetherNow};
 /// The data model (`snare-engine`), documented here: scenes, state, elements, gravity.
 #[doc(inline)]
 pub use snare_engine as engine;

@@ -449,6 +449,25 @@ pub struct SphereNow {
     pub velocity: Vec3,
 }
 
+/// One rigid body at a moment ([`Simulation::bodies`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct BodyNow {
+    /// Centre of mass (m).
+    pub center: Vec3,
+    /// Velocity of the centre of mass (m/s).
+    pub velocity: Vec3,
+    /// The shape's pose: a point `y` of the shape (in its own axes) is at
+    /// `orientation·y + origin` in the world.
+    pub orientation: snare_engine::body::Quat,
+    /// Where the shape's own origin is (m).
+    pub origin: Vec3,
+    /// Angular velocity, world frame (rad/s).
+    pub angular_velocity: Vec3,
+    /// Angular momentum about the centre of mass, world frame (kg m²/s).
+    pub angular_momentum: Vec3,
+}
+
 /// The tether at a moment ([`Simulation::tether`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -1834,6 +1853,23 @@ impl Simulation {
             radius,
             position: State::slot(&self.state.q, s),
             velocity: State::slot(&self.state.v, s),
+        })
+    }
+
+    /// Every rigid body now, in the scene's order (none without `rigid`).
+    pub fn bodies(&self) -> impl Iterator<Item = BodyNow> + '_ {
+        let b = &self.state.bodies;
+        (0..b.len()).map(move |k| {
+            let center = State::slot(&self.state.q, b.slots[k]);
+            let (orientation, origin) = b.shape_pose(k, center);
+            BodyNow {
+                center,
+                velocity: State::slot(&self.state.v, b.slots[k]),
+                orientation,
+                origin,
+                angular_velocity: b.angular_velocity(k),
+                angular_momentum: b.momentum[k],
+            }
         })
     }
 

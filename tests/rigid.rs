@@ -70,10 +70,12 @@ fn a_symmetric_top_precesses_at_eulers_rate() {
         .iter()
         .map(|&dt| {
             let (sim, _) = run(&scene(&body, "", dt, t));
-            let st = sim.state();
-            let drift = (st.bodies.momentum[0] - l).length() / l.length();
+            let top = sim.bodies().next().unwrap();
+            let drift = (top.angular_momentum - l).length() / l.length();
             assert!(drift < 1e-13, "L drifted by {drift:e} of |L|");
-            (axis(st, 0, Vec3::Y) - expected).length()
+            // The shape's origin is its centre of mass, at rest.
+            assert!(top.origin.length() < 1e-15 && top.center.length() < 1e-15);
+            (top.orientation * Vec3::Y - expected).length()
         })
         .collect();
     eprintln!("top axis error at 1e-3, 5e-4 s: {errors:?}");

@@ -58,6 +58,9 @@ pub struct BodyContact {
     shapes: Vec<SharedShape>,
     /// Each body's reach: the radius about its centre of mass of a sphere round its shape (m).
     reach: Vec<Real>,
+    /// Each shape's box in its own frame, `(mins, maxs)` (m): a point farther from it than
+    /// its radius cannot touch the shape, and is passed over before parry's projection.
+    boxes: Vec<(Vec3, Vec3)>,
     /// `k` (N/m²) of a thread on a body.
     thread_penalty: Real,
     /// Points per element.
@@ -92,8 +95,19 @@ pub struct BodyContact {
     manifolds: Vec<ContactManifold<(), ()>>,
 }
 
-/// Where a point with a radius presses into a shape: `(gap, normal, surface point)`, if it does.
-fn press(shape: &SharedShape, pose: &Pose, x: Vec3, radius: Real) -> Option<(Real, Vec3, Vec3)> {
+/// Where a point with a radius presses into a shape of the box `(mins, maxs)` (its own
+/// frame): `(gap, normal, surface point)`, if it does.
+fn press(
+    shape: &SharedShape,
+    (mins, maxs): (Vec3, Vec3),
+    pose: &Pose,
+    x: Vec3,
+    radius: Real,
+) -> Option<(Real, Vec3, Vec3)> {
+    let local = pose.inverse_transform_point(x);
+    if (local.clamp(mins, maxs) - local).length_squared() >= radius * radius {
+        return None;
+    }
     let proj = shape.project_point(pose, x, false);
     let d = x - proj.point;
     let dist = d.length();
@@ -143,9 +157,16 @@ impl BodyContact {
                 (f.rotation * sphere.center + f.translation).length() + sphere.radius
             })
             .collect();
+        let boxes = (shapes.iter())
+            .map(|s| {
+                let aabb = s.compute_local_aabb();
+                (aabb.mins, aabb.maxs)
+            })
+            .collect();
         BodyContact {
             shapes,
             reach,
+            boxes,
             thread_penalty: spec.thread_penalty,
             points: spec.points,
             penalty: spec.penalty,
@@ -187,6 +208,7 @@ impl BodyContact {
         let mut out = ContactOutput::default();
         for k in 0..st.bodies.len() {
             let (shape, pose, reach) = (self.shapes[k].clone(), poses[k], self.reach[k]);
+            let aabb = self.boxes[k];
             let c = State::slot(&st.q, st.bodies.slots[k]);
             for el in 0..st.elements.slots.len() {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
@@ -207,7 +229,7 @@ impl BodyContact {
                     if (x - c).length() > reach + rt {
                         continue;
                     }
-                    if let Some((g, n, p)) = press(&shape, &pose, x, rt) {
+                    if let Some((g, n, p)) = press(&shape, aabb, &pose, x, rt) {
                         self.deepest = self.deepest.max(-g / rt);
                         let weights: [(u32, Real); 4] =
                             std::array::from_fn(|m| (slots[m], sh.s[m]));
@@ -234,7 +256,7 @@ impl BodyContact {
                 if (x - c).length() > reach + rp {
                     continue;
                 }
-                if let Some((g, n, p)) = press(&shape, &pose, x, rp) {
+                if let Some((g, n, p)) = press(&shape, aabb, &pose, x, rp) {
                     self.deepest = self.deepest.max(-g / rp);
                     let touch = Touch {
                         g,
