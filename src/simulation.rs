@@ -686,14 +686,15 @@ impl Simulation {
                     bail!(
                         "solver.dt = {:e} s is above the explicit stability limit of this scene: the \
                      critical step is about {:.3e} s (highest eigenfrequency {:.4e} rad/s, damping \
-                     ratio {:.2e}). Use solver.dt <= {:.2e} s (0.9x the estimate), or an implicit \
-                     integrator (newmark, generalized_alpha), or set solver.force_step: true to run \
-                     anyway (the run is then stopped with a diagnosis when it blows up)",
+                     ratio {:.2e}). Use solver.dt <= {:.2e} s (0.9x the estimate){} or set \
+                     solver.force_step: true to run anyway (the run is then stopped with a \
+                     diagnosis when it blows up)",
                         d.dt,
                         c.dt,
                         c.omega_max,
                         c.damping_ratio,
-                        0.9 * c.dt
+                        0.9 * c.dt,
+                        implicit_hint(&scene),
                     );
                 }
                 // Refreshes during the run start from the last Ritz vector and are reported, not
@@ -715,19 +716,22 @@ impl Simulation {
         if let (Some(c), Some(zeta)) = (contact_step.as_mut(), zeta) {
             *c = c.damped(zeta);
         }
+        if let (Solver::Dynamic(_), Some(b)) = (&scene.solver, &assembler.bodies) {
+            contact_step = ContactStep::lower(contact_step, b.step_limit(&state));
+        }
         if let (Solver::Dynamic(d), Some(c)) = (&scene.solver, contact_step)
             && d.integrator.is_explicit()
             && d.dt > c.dt
             && !d.force_step
         {
             let (field, value) = penalty_field(&scene, c.pair);
+            let implicit = implicit_hint(&scene);
             bail!(
                 "solver.dt = {:e} s is above the explicit stability limit of penalty contact: a \
                  {} contact ({field} = {value}) oscillates at {:.4e} rad/s or faster, which \
                  explicit steps follow only below 2/ω = {:.3e} s. Use solver.dt <= {:.2e} s \
-                 (0.9x the limit), a smaller {field}, or an implicit integrator (newmark, \
-                 generalized_alpha), or set solver.force_step: true to run anyway (the run is \
-                 then stopped with a diagnosis when it blows up)",
+                 (0.9x the limit), a smaller {field}{implicit} or set solver.force_step: true \
+                 to run anyway (the run is then stopped with a diagnosis when it blows up)",
                 d.dt,
                 c.pair,
                 c.omega,
@@ -1966,11 +1970,31 @@ fn dynamic_series(deployment: bool, capture: bool, scene: &Scene) -> TimeSeries 
 }
 
 /// The scene field that sets the stiffness of a `pair` contact, and its value as written.
+/// The implicit integrators as a way round an explicit limit, where the scene can take them
+/// (rigid bodies step explicitly only).
+fn implicit_hint(scene: &Scene) -> &'static str {
+    match scene.rigid {
+        None => ", or an implicit integrator (newmark, generalized_alpha),",
+        Some(_) => ",",
+    }
+}
+
 fn penalty_field(scene: &Scene, pair: ContactPair) -> (&'static str, String) {
     match (pair, scene.contact.thread) {
         (ContactPair::ThreadSphere, ThreadContactModel::Distributed { penalty, .. }) => {
             ("contact.thread.penalty", format!("{penalty:e} N/m²"))
         }
+        (ContactPair::ThreadBody, _) => (
+            "rigid.thread_penalty",
+            format!(
+                "{:e} N/m²",
+                scene.rigid.as_ref().map_or(0.0, |r| r.thread_penalty)
+            ),
+        ),
+        (ContactPair::SphereBody | ContactPair::BodyBody, _) => (
+            "rigid.penalty",
+            format!("{:e} N/m", scene.rigid.as_ref().map_or(0.0, |r| r.penalty)),
+        ),
         (ContactPair::ThreadThread, _) => (
             "contact.self_contact.penalty",
             format!(

@@ -6,6 +6,36 @@
 /// `(claim in the README, test file, the assertion's text in that file)`.
 const CLAIMS: &[(&str, &str, &str)] = &[
     (
+        "a torque-free symmetric top's axis precesses at Euler's rate to 1e-5",
+        "tests/rigid.rs",
+        "assert!(errors[0] < 1e-5, \"axis off by {:e}\", errors[0]);",
+    ),
+    (
+        "a cube's elastic face-on impact swaps velocities to 2e-5 m/s",
+        "tests/rigid.rs",
+        "assert!(errors[0] < 2e-5, \"velocities off by {:e}\", errors[0]);",
+    ),
+    (
+        "a thread or a sphere striking a body keeps both momenta to 1e-12",
+        "tests/rigid.rs",
+        "assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);",
+    ),
+    (
+        "a sphere leaves a box at the set restitution to 1 %",
+        "tests/rigid.rs",
+        "assert!( (relative.z / 0.5 - 1.0).abs() < 0.01,",
+    ),
+    (
+        "a thread falling on a face at 1.5× the reported explicit limit is refused",
+        "tests/rigid.rs",
+        "refused.err().expect(\"1.5x must be refused\")",
+    ),
+    (
+        "a plate sliding along a taut thread loses the speed of the regularized Coulomb law to 1 %",
+        "tests/rigid.rs",
+        "assert!(((v0 - v.x) / (v0 - expected) - 1.0).abs() < 0.01, \"{v:?}\");",
+    ),
+    (
         "units with feedback are on after every step exactly when its area ratio is below the held one",
         "tests/corner_units.rs",
         "assert_eq!(on, decided);",

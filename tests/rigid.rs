@@ -335,3 +335,55 @@ fn a_plate_sliding_along_a_taut_thread_takes_coulombs_friction() {
     eprintln!("at 2e-6 s: {said:?}");
     assert!(said.is_some(), "{:?}", coarse.warnings);
 }
+
+/// A free thread (8 elements, 0.8 m, 0.2 m/s) falls flat onto a heavy box's face. The
+/// bodies' contact limit (`ContactStep`, from `rigid.thread_penalty` = 1e10 N/m²: an element
+/// pressed along its length, `ω² = k l (1/m_T + 1/M)`) is what `snare check` reports, below
+/// the threads' own. At 0.1× the thread bounces off with its energy kept to 5e-3 (measured
+/// 2.1e-3; 8.9e-3 at 0.2×: second order); at the limit itself it runs to the end; at 1.5× the
+/// run is refused by name, and forced, it blows up (measured: bounded at 1.2×, blown up at
+/// 1.3×, so the limit is conservative by about a fifth, the element's consistent mass being
+/// heavier than its lumped `m_T`).
+#[test]
+fn a_thread_on_a_face_has_the_explicit_limit_that_is_checked() {
+    let text = |dt: f64, force: bool| {
+        let rest = "threads: [ThreadSpec(start: (-0.4, 0.0, 0.0006), end: (0.4, 0.0, 0.0006), \
+                    elements: 8, velocity: (0.0, 0.0, -0.2))],";
+        let body = "BodySpec(shape: cuboid(half_extents: (1.0, 1.0, 0.1)), density: 1000.0, \
+                    position: (0.0, 0.0, -0.1))";
+        scene(body, rest, dt, 0.01)
+            .replace(
+                "duration: 1e-2)",
+                &format!("duration: 1e-2, force_step: {force})"),
+            )
+            .replace("bodies: [", "thread_penalty: 1e10, bodies: [")
+    };
+    let probe = Simulation::from_ron_str(&text(1e-7, false), "rigid").unwrap();
+    let c = probe.contact_step().expect("a contact limit");
+    eprintln!("thread on a face: {c:?}");
+    assert_eq!(c.pair.to_string(), "thread–body");
+    assert!(probe.critical().unwrap().dt > c.dt);
+    let fine = run(&text(0.1 * c.dt, false)).1;
+    let error = fine.audit.unwrap().relative_error;
+    eprintln!("energy at 0.1x: {error:e}");
+    assert!(error.abs() < 5e-3, "{error:e}");
+    assert!(fine.warnings.is_empty(), "{:?}", fine.warnings);
+    Simulation::from_ron_str(&text(c.dt, false), "rigid")
+        .unwrap()
+        .run()
+        .unwrap();
+    let refused = Simulation::from_ron_str(&text(1.5 * c.dt, false), "rigid");
+    let message = format!("{:#}", refused.err().expect("1.5x must be refused"));
+    for needle in ["penalty contact", "thread–body", "rigid.thread_penalty"] {
+        assert!(message.contains(needle), "{needle:?}: {message}");
+    }
+    assert!(
+        !message.contains("implicit"),
+        "bodies step explicitly: {message}"
+    );
+    let forced = Simulation::from_ron_str(&text(1.5 * c.dt, true), "rigid")
+        .unwrap()
+        .run();
+    let blown = format!("{:#}", forced.expect_err("1.5x forced must blow up"));
+    assert!(blown.contains("run stopped"), "{blown}");
+}

@@ -26,7 +26,7 @@ import numpy as np
 from . import _snare
 
 __version__ = _snare.__version__
-__all__ = ["run", "Simulation", "Run", "Thread", "Spheres", "Bullets", "SceneError", "RunError", "UsageError"]
+__all__ = ["run", "Simulation", "Run", "Thread", "Spheres", "Bullets", "Bodies", "SceneError", "RunError", "UsageError"]
 
 
 class SceneError(ValueError):
@@ -139,6 +139,21 @@ class Bullets:
 
 
 @dataclass
+class Bodies:
+    """The rigid bodies now, (n, 3) each: `center` of mass and its `velocity`, the shape's
+    `origin`, `angular_velocity` and `angular_momentum` (world frame); `orientation` (n, 4), the
+    unit quaternion `[x, y, z, w]` from the shape's axes to the world's (a shape point `y` is
+    at `orientation·y + origin`)."""
+
+    center: np.ndarray
+    velocity: np.ndarray
+    origin: np.ndarray
+    angular_velocity: np.ndarray
+    angular_momentum: np.ndarray
+    orientation: np.ndarray
+
+
+@dataclass
 class Tether:
     """The tether now: the chaser's `position` and `velocity`, the `knot` (3,), its `tension` (N),
     `length` from chaser to knot and `paid_out` rest length (m)."""
@@ -200,6 +215,11 @@ class Simulation:
     def bullets(self):
         """The bullets now."""
         return Bullets(*(_xyz(x) for x in self._sim.bullets()))
+
+    def bodies(self):
+        """The rigid bodies now (none without `rigid`)."""
+        *vectors, orientation = self._sim.bodies()
+        return Bodies(*(_xyz(x) for x in vectors), np.asarray(orientation, dtype=float).reshape(-1, 4))
 
     def tether(self):
         """The tether now, or None in a scene without one."""

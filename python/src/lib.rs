@@ -177,6 +177,21 @@ impl Sim {
         (flat(b.iter().map(|b| b.0)), flat(b.iter().map(|b| b.1)))
     }
 
+    /// The rigid bodies now: centres, velocities, shape origins, angular velocities and
+    /// angular momenta (each flat, 3 a body) and orientations (flat, `[x, y, z, w]` a body).
+    #[allow(clippy::type_complexity)]
+    fn bodies(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let b: Vec<_> = self.sim.bodies().collect();
+        (
+            flat(b.iter().map(|b| b.center)),
+            flat(b.iter().map(|b| b.velocity)),
+            flat(b.iter().map(|b| b.origin)),
+            flat(b.iter().map(|b| b.angular_velocity)),
+            flat(b.iter().map(|b| b.angular_momentum)),
+            b.iter().flat_map(|b| b.orientation.to_array()).collect(),
+        )
+    }
+
     /// The tether now: chaser position and velocity, knot position (each flat), tension,
     /// length and paid-out length; `None` without one.
     #[allow(clippy::type_complexity)]

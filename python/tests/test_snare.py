@@ -112,6 +112,20 @@ def test_spheres_and_the_net_are_read_back():
     assert len(sim.threads()) == 18 and sim.captured().shape == (196,) and not sim.captured().any()
 
 
+def test_the_bodies_are_read_back():
+    sim = snare.Simulation(ROOT / "scenes" / "net_cylinder.ron", set={"solver.duration": 0.001})
+    sim.run()
+    b = sim.bodies()
+    assert b.center.shape == (1, 3) and b.orientation.shape == (1, 4)
+    # The cylinder lies at rest where the scene puts it, its axis (the shape's y) along x.
+    assert np.allclose(b.center[0], [0.0, 0.0, 4.0]) and np.allclose(b.origin[0], b.center[0])
+    x, y, z, w = b.orientation[0]
+    axis = [2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)]  # R·ŷ
+    assert np.allclose(np.abs(axis), [1.0, 0.0, 0.0], atol=1e-12)
+    assert np.all(b.velocity == 0.0) and np.all(b.angular_velocity == 0.0)
+    assert snare.Simulation(PENDULUM).bodies().center.shape == (0, 3)
+
+
 def test_the_tether_is_read_back():
     sim = snare.Simulation(ROOT / "scenes" / "paper_capture_tether.ron", set={"solver.duration": 0.2})
     assert sim.tether().paid_out == 0.5 and sim.tether().tension == 0.0

@@ -44,6 +44,7 @@
 use crate::contact::broadphase::{bounds, control_points};
 use crate::contact::friction::Friction;
 use crate::contact::{ContactOutput, element_point_masses};
+use crate::integrate::critical::{ContactPair, ContactStep};
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d_f64::shape::SharedShape;
@@ -181,6 +182,54 @@ impl BodyContact {
             grip: 0.0,
             manifolds: vec![],
         }
+    }
+
+    /// The explicit limit the bodies' contacts set, `2/ω` with [`ContactStep`]'s `ω² = p (μ_a +
+    /// μ_b)`: a thread element pressed along its length on a face (its `n` springs `k l/n` in
+    /// parallel on its mass `m_T`, as its dashpots see it: `ω² = k l (1/m_T + 1/M)`, for the
+    /// element of the least mass per length on the lightest body), a sphere on a body
+    /// (`p (1/m + 1/M)`, the lightest of each) and two bodies (`p (1/M_a + 1/M_b)`, the two
+    /// lightest), lowered by the dashpots. The lumped `m_T` is lighter than the element's
+    /// consistent mass, so the thread's limit errs low: a thread falling flat on a face blows
+    /// up between 1.2 and 1.3 times it (tests/rigid.rs). `None` where nothing can touch a body.
+    pub fn step_limit(&self, st: &State) -> Option<ContactStep> {
+        let mut light = [Real::INFINITY; 2];
+        for &s in &st.bodies.slots {
+            let m = st.lumped_mass[s as usize];
+            light = if m < light[0] {
+                [m, light[0]]
+            } else {
+                [light[0], light[1].min(m)]
+            };
+        }
+        let thread = (st.elements.kind.iter().zip(&self.element_mass))
+            .map(|(&kind, &m)| {
+                let l = st.element_kinds[kind as usize].cable.length;
+                self.thread_penalty * l * (1.0 / m + 1.0 / light[0])
+            })
+            .max_by(Real::total_cmp)
+            .map(|omega2| (ContactPair::ThreadBody, omega2));
+        let sphere = (st.particles.slots.iter())
+            .map(|&s| st.lumped_mass[s as usize])
+            .min_by(Real::total_cmp)
+            .map(|m| {
+                (
+                    ContactPair::SphereBody,
+                    self.penalty * (1.0 / m + 1.0 / light[0]),
+                )
+            });
+        let bodies = (light[1].is_finite()).then(|| {
+            (
+                ContactPair::BodyBody,
+                self.penalty * (1.0 / light[0] + 1.0 / light[1]),
+            )
+        });
+        let step = ContactStep::stiffest([thread, sphere, bodies].into_iter().flatten())?;
+        Some(if self.zeta > 0.0 {
+            step.damped(self.zeta)
+        } else {
+            step
+        })
     }
 
     /// Whether the contacts have velocity-dependent forces (dashpots or friction).

@@ -61,6 +61,12 @@ pub enum ContactPair {
     ThreadSphere,
     /// Points of two thread elements (self-contact).
     ThreadThread,
+    /// A thread element and a rigid body.
+    ThreadBody,
+    /// A sphere and a rigid body.
+    SphereBody,
+    /// Two rigid bodies.
+    BodyBody,
 }
 
 impl std::fmt::Display for ContactPair {
@@ -69,6 +75,9 @@ impl std::fmt::Display for ContactPair {
             ContactPair::SphereSphere => "sphere–sphere",
             ContactPair::ThreadSphere => "thread–sphere",
             ContactPair::ThreadThread => "thread–thread",
+            ContactPair::ThreadBody => "thread–body",
+            ContactPair::SphereBody => "sphere–body",
+            ContactPair::BodyBody => "body–body",
         })
     }
 }
@@ -128,16 +137,7 @@ impl ContactStep {
             let mobility = thread_mobility + 1.0 / light.0;
             (ContactPair::ThreadSphere, thread_penalty * mobility)
         });
-        let (pair, omega2) = [spheres, thread]
-            .into_iter()
-            .flatten()
-            .max_by(|a, b| a.1.total_cmp(&b.1))?;
-        let omega = omega2.sqrt();
-        Some(ContactStep {
-            pair,
-            omega,
-            dt: 2.0 / omega,
-        })
+        Self::stiffest([spheres, thread].into_iter().flatten())
     }
 
     /// The limit of thread–thread contacts of stiffness `penalty` between two points of the
@@ -150,6 +150,17 @@ impl ContactStep {
                 omega,
                 dt: 2.0 / omega,
             }
+        })
+    }
+
+    /// The limit of the highest `ω²` among `pairs`, `None` if there are none.
+    pub fn stiffest(pairs: impl IntoIterator<Item = (ContactPair, Real)>) -> Option<Self> {
+        let (pair, omega2) = (pairs.into_iter()).max_by(|a, b| a.1.total_cmp(&b.1))?;
+        let omega = omega2.sqrt();
+        Some(ContactStep {
+            pair,
+            omega,
+            dt: 2.0 / omega,
         })
     }
 
