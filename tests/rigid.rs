@@ -387,3 +387,205 @@ fn a_thread_on_a_face_has_the_explicit_limit_that_is_checked() {
     let blown = format!("{:#}", forced.expect_err("1.5x forced must blow up"));
     assert!(blown.contains("run stopped"), "{blown}");
 }
+
+/// A body from a mesh file is the convex hull of its vertices: a unit cube written as a
+/// Wavefront OBJ and as an ASCII and a binary STL (with a vertex inside it, which the hull
+/// drops), scaled by 0.4 and taken relative to the scene file, has the mass and inertia of
+/// `cuboid(half_extents: (0.2, 0.2, 0.2))` to 1e-12 and the resolved scene lists the hull's 8
+/// corners. A mesh that cannot be a body is refused with the field, the file and why.
+#[test]
+fn a_mesh_file_body_is_the_hull_of_its_vertices() {
+    let dir = std::env::temp_dir().join(format!("snare-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let corners: Vec<[f64; 3]> = (0..8)
+        .map(|i| [0, 1, 2].map(|a| if i >> a & 1 == 1 { 0.5 } else { -0.5 }))
+        .collect();
+    // Two triangles a face, each face of the cube at `axis = ±0.5`.
+    let mut triangles: Vec<[usize; 3]> = vec![];
+    for axis in 0..3 {
+        for side in [0, 1] {
+            let face: Vec<usize> = (0..8).filter(|i| i >> axis & 1 == side).collect();
+            triangles.push([face[0], face[1], face[3]]);
+            triangles.push([face[0], face[3], face[2]]);
+        }
+    }
+    let mut obj: String = corners
+        .iter()
+        .map(|c| format!("v {} {} {}\n", c[0], c[1], c[2]))
+        .collect();
+    obj += "v 0.1 0.0 0.0\n";
+    for t in &triangles {
+        obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    obj += "f 9 1 2\n";
+    std::fs::write(dir.join("cube.obj"), obj).unwrap();
+    let mut stl = String::from("solid cube\n");
+    for t in &triangles {
+        stl += "facet normal 0 0 0\nouter loop\n";
+        for &v in t {
+            let c = corners[v];
+            stl += &format!("vertex {} {} {}\n", c[0], c[1], c[2]);
+        }
+        stl += "endloop\nendfacet\n";
+    }
+    stl += "endsolid cube\n";
+    std::fs::write(dir.join("cube.stl"), stl).unwrap();
+    let mut binary = vec![0u8; 80];
+    binary.extend((triangles.len() as u32).to_le_bytes());
+    for t in &triangles {
+        binary.extend([0u8; 12]);
+        for &v in t {
+            for x in corners[v] {
+                binary.extend((x as f32).to_le_bytes());
+            }
+        }
+        binary.extend([0u8; 2]);
+    }
+    std::fs::write(dir.join("cube_binary.stl"), binary).unwrap();
+
+    let body = |shape: &str| {
+        format!("BodySpec(shape: {shape}, density: 500.0, position: (0.0, 0.0, 0.0))")
+    };
+    let reference = Simulation::from_ron_str(
+        &scene(
+            &body("cuboid(half_extents: (0.2, 0.2, 0.2))"),
+            "",
+            1e-3,
+            0.01,
+        ),
+        "rigid",
+    )
+    .unwrap();
+    let mass = |sim: &Simulation| {
+        let st = sim.state();
+        (
+            st.lumped_mass[st.bodies.slots[0] as usize],
+            st.bodies.inertia[0],
+        )
+    };
+    let (m0, i0) = mass(&reference);
+    for file in ["cube.obj", "cube.stl", "cube_binary.stl"] {
+        let text = scene(
+            &body(&format!("mesh(path: {file:?}, scale: 0.4)")),
+            "",
+            1e-3,
+            0.01,
+        );
+        let path = dir.join("mesh_scene.ron");
+        std::fs::write(&path, text).unwrap();
+        let mut sim = Simulation::from_file(&path).unwrap();
+        let (m, i) = mass(&sim);
+        eprintln!("{file}: mass {m} ({m0}), inertia {i:?} ({i0:?})");
+        assert!(
+            (m / m0 - 1.0).abs() < 1e-12,
+            "{file}: mass {m} against {m0}"
+        );
+        assert!((i - i0).abs().max_element() < 1e-12 * i0.x, "{file}: {i:?}");
+        let shape = &sim.scene().rigid.as_ref().unwrap().bodies[0].shape;
+        match shape {
+            snare::engine::scene::BodyShape::ConvexHull { points } => {
+                assert_eq!(points.len(), 8, "{file}");
+                assert!(
+                    points
+                        .iter()
+                        .all(|p| (p.abs() - 0.2).abs().max_element() < 1e-7)
+                );
+            }
+            other => panic!("{file}: {other:?}"),
+        }
+        sim.run().unwrap();
+    }
+
+    let refused = |shape: &str| {
+        let path = dir.join("mesh_scene.ron");
+        std::fs::write(&path, scene(&body(shape), "", 1e-3, 0.01)).unwrap();
+        format!("{:#}", Simulation::from_file(&path).err().expect(shape))
+    };
+    std::fs::write(
+        dir.join("flat.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("cube.ply"), "ply\n").unwrap();
+    for (shape, needles) in [
+        (
+            r#"mesh(path: "missing.obj")"#,
+            &["rigid.bodies[0].shape.path", "missing.obj"][..],
+        ),
+        (r#"mesh(path: "flat.obj")"#, &["flat.obj", "one plane"][..]),
+        (
+            r#"mesh(path: "cube.ply")"#,
+            &["cube.ply", ".obj (Wavefront) or .stl"][..],
+        ),
+        (
+            r#"mesh(path: "cube.obj", scale: 0.0)"#,
+            &["rigid.bodies[0].shape.scale: 0 is"][..],
+        ),
+    ] {
+        let message = refused(shape);
+        for needle in needles {
+            assert!(message.contains(needle), "{needle:?}: {message}");
+        }
+    }
+}
+
+/// Bodies from a file (`rigid.file`, relative to the scene file; a mesh in it relative to the
+/// file) follow the scene's own, in the file's order; RON and JSON read alike, and the resolved
+/// scene lists them all. A file with a syntax error is refused with its line and column.
+#[test]
+fn bodies_are_read_from_a_file_after_the_scenes_own() {
+    let dir = std::env::temp_dir().join(format!("snare-bodies-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("debris")).unwrap();
+    std::fs::write(
+        dir.join("debris/tetra.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("debris/bodies.ron"),
+        "[\n  BodySpec(shape: ball(radius: 0.1), density: 100.0, position: (1.0, 0.0, 0.0)),\n  \
+         BodySpec(shape: mesh(path: \"tetra.obj\", scale: 0.5), density: 100.0, position: (2.0, 0.0, 0.0)),\n]\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("debris/bodies.json"),
+        r#"[{"shape": {"ball": {"radius": 0.1}}, "density": 100.0, "position": [1.0, 0.0, 0.0]},
+            {"shape": {"mesh": {"path": "tetra.obj", "scale": 0.5}}, "density": 100.0, "position": [2.0, 0.0, 0.0]}]"#,
+    )
+    .unwrap();
+    let own = "BodySpec(shape: cuboid(half_extents: (0.1, 0.1, 0.1)), density: 100.0, \
+               position: (0.0, 0.0, 0.0))";
+    let with = |file: &str| {
+        let path = dir.join("scene.ron");
+        let text = scene(own, "", 1e-3, 0.01)
+            .replace("bodies: [", &format!("file: Some({file:?}), bodies: ["));
+        std::fs::write(&path, text).unwrap();
+        Simulation::from_file(&path)
+    };
+    let mut centres = vec![];
+    for file in ["debris/bodies.ron", "debris/bodies.json"] {
+        let sim = with(file).unwrap();
+        let rigid = sim.scene().rigid.as_ref().unwrap();
+        assert!(rigid.file.is_none() && rigid.bodies.len() == 3, "{rigid:?}");
+        let here: Vec<_> = sim.bodies().map(|b| b.center).collect();
+        // The scene's cube, the file's ball, then its tetrahedron (0.5 m edges: centroid at
+        // an eighth of them along each axis from its corner).
+        assert_eq!(here[0], Vec3::ZERO);
+        assert_eq!(here[1], Vec3::new(1.0, 0.0, 0.0));
+        assert!(
+            (here[2] - Vec3::new(2.125, 0.125, 0.125)).length() < 1e-12,
+            "{here:?}"
+        );
+        centres.push(here);
+    }
+    assert_eq!(centres[0], centres[1]);
+    std::fs::write(
+        dir.join("debris/broken.ron"),
+        "[\n  BodySpec(shape: ball(radius: 0.1),\n  density: )\n]\n",
+    )
+    .unwrap();
+    let message = format!("{:#}", with("debris/broken.ron").err().unwrap());
+    for needle in ["rigid.file", "broken.ron:3:"] {
+        assert!(message.contains(needle), "{needle:?}: {message}");
+    }
+}

@@ -14,6 +14,7 @@
 
 use crate::math::{Real, Vec3};
 use crate::scene::{BodyShape, BodySpec};
+use parry3d_f64::mass_properties::MassProperties;
 use parry3d_f64::shape::SharedShape;
 
 /// A rotation of the physics scalar.
@@ -48,7 +49,8 @@ pub struct BodyInit {
     pub momentum: Vec3,
 }
 
-/// The parry shape of `shape`, or `None` for a convex hull of degenerate points.
+/// The parry shape of `shape`, or `None` for a convex hull of degenerate points and for a
+/// mesh file, which a checked scene holds as its hull ([`crate::mesh`]).
 pub fn parry_shape(shape: &BodyShape) -> Option<SharedShape> {
     Some(match shape {
         BodyShape::Ball { radius } => SharedShape::ball(*radius),
@@ -62,7 +64,15 @@ pub fn parry_shape(shape: &BodyShape) -> Option<SharedShape> {
             radius,
         } => SharedShape::capsule_y(*half_height, *radius),
         BodyShape::ConvexHull { points } => SharedShape::convex_hull(points)?,
+        BodyShape::Mesh { .. } => return None,
     })
+}
+
+/// Whether `mp` is a solid's: a finite, positive mass and principal inertia (a hull of
+/// points in one plane or on a line has neither).
+pub fn solid(mp: &MassProperties) -> bool {
+    let inverse = [mp.inv_mass, mp.inv_principal_inertia.min_element()];
+    inverse.iter().all(|&x| x > 0.0 && x.is_finite())
 }
 
 impl BodyInit {
@@ -71,8 +81,7 @@ impl BodyInit {
     pub fn new(spec: &BodySpec) -> Option<Self> {
         let shape = parry_shape(&spec.shape)?;
         let mp = shape.mass_properties(spec.density);
-        let inverse = [mp.inv_mass, mp.inv_principal_inertia.min_element()];
-        if inverse.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
+        if !solid(&mp) {
             return None;
         }
         // parry's principal frame `F` maps principal axes to shape axes: `y = com + F b`.

@@ -23,6 +23,7 @@
 //! * [`ancf`]: the gradient-deficient ANCF cable element (docs/theory.md §1).
 //! * [`debris`]: the debris cloud generators (lattice, seeded random).
 //! * [`body`]: rigid debris bodies: parry shapes, mass properties, the free rotation.
+//! * [`mesh`]: mesh files (OBJ, STL) read into a body's convex hull.
 //! * [`spring`]: the mass–spring thread model (to compare with).
 //! * [`drawstring`]: the closing drawstring through rings, pulled in by a winch.
 //! * [`mod@line`]: the capped-tension law of a line held by a winch or a reel.
@@ -43,6 +44,7 @@ pub mod drawstring;
 pub mod gravity;
 pub mod line;
 pub mod math;
+pub mod mesh;
 pub mod net;
 pub mod scene;
 pub mod spring;

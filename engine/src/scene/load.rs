@@ -1,7 +1,7 @@
 //! Loading a scene from RON text: syntax errors carry file, line, column and the offending line;
 //! meaning errors carry the field path, the value and the allowed range (from [`validate()`](super::validate())).
 
-use super::{Cloud, Scene, ValidatedScene, ValidationError};
+use super::{BodyShape, Cloud, Scene, ValidatedScene, ValidationError};
 use std::fmt;
 use std::path::Path;
 
@@ -193,6 +193,18 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
     Ok(text)
 }
 
+/// `file`, named in the scene file at `scene`, as an absolute path: a relative one is taken
+/// from the scene file's folder.
+fn relative_to(scene: &Path, file: &str) -> String {
+    if Path::new(file).is_absolute() {
+        return file.to_string();
+    }
+    let joined = scene.parent().unwrap_or(Path::new(".")).join(file);
+    (std::path::absolute(&joined).unwrap_or(joined))
+        .display()
+        .to_string()
+}
+
 /// Read, parse and validate a scene file.
 pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
     load_validated(path).map(ValidatedScene::into_scene)
@@ -222,15 +234,18 @@ pub fn load_with(path: &Path, sets: &[super::set::Set]) -> Result<ValidatedScene
     };
     // Files a scene names are relative to the scene file; kept absolute, so a checkpoint of
     // the scene resumed from another folder reads the same file.
-    if let Some(Cloud::Csv { path: csv }) = scene.debris.as_mut().map(|d| &mut d.cloud)
-        && Path::new(csv.as_str()).is_relative()
-    {
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let joined = dir.join(&*csv);
-        *csv = std::path::absolute(&joined)
-            .unwrap_or(joined)
-            .display()
-            .to_string();
+    if let Some(Cloud::Csv { path: csv }) = scene.debris.as_mut().map(|d| &mut d.cloud) {
+        *csv = relative_to(path, csv);
+    }
+    if let Some(r) = scene.rigid.as_mut() {
+        if let Some(file) = &mut r.file {
+            *file = relative_to(path, file);
+        }
+        for b in &mut r.bodies {
+            if let BodyShape::Mesh { path: mesh, .. } = &mut b.shape {
+                *mesh = relative_to(path, mesh);
+            }
+        }
     }
     for set in sets {
         scene = super::set::apply(&scene, set).map_err(|message| SceneError::Set {

@@ -409,8 +409,14 @@ fn default_particle_mass() -> Real {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigidSpec {
-    /// The bodies, `[1, 10000]` of them.
+    /// The bodies, `[1, 10000]` of them with those of `file`. Default: none.
+    #[serde(default)]
     pub bodies: Vec<BodySpec>,
+    /// More bodies, after `bodies`: a file holding a list of `BodySpec`s, RON (or, named
+    /// `*.json`, JSON), relative to the scene file (a mesh path in it, to the file). Read when
+    /// the scene is checked: the resolved scene lists them in `bodies`. Default: none.
+    #[serde(default)]
+    pub file: Option<String>,
     /// Penalty stiffness `p` (N/m) of body–sphere and body–body contact, `(0, 1e13]`.
     /// Default: 1e6.
     #[serde(default = "default_penalty")]
@@ -485,6 +491,21 @@ pub enum BodyShape {
         /// The points, in the shape's frame.
         points: Vec<Vec3>,
     },
+    /// The convex hull of a mesh file's vertices, in the file's frame: Wavefront OBJ (`.obj`)
+    /// or STL (`.stl`, ASCII or binary), relative to the scene file. It is read when the
+    /// scene is checked and held from then on as the `convex_hull` of its hull's vertices
+    /// (at most 1000): the resolved scene lists them, and runs without the file.
+    Mesh {
+        /// The file.
+        path: String,
+        /// Factor from the file's units to metres, `(0, 1e3]`. Default: 1.
+        #[serde(default = "default_scale")]
+        scale: Real,
+    },
+}
+
+fn default_scale() -> Real {
+    1.0
 }
 
 /// Debris cloud generators.

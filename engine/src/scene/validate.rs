@@ -111,7 +111,6 @@ const MIN_ELEMENT_LENGTH: Real = 1e-6;
 
 const TRIES_NOTE: &str = "1000 random tries per sphere";
 
-/// Check the debris spec; true if it is valid enough to generate.
 /// Rigid bodies: sizes, densities and poses in range, hulls with a volume, and a scene they can
 /// run in (an explicit step, no rotating frame, ANCF threads).
 fn check_rigid(c: &mut Checker, scene: &Scene, r: &RigidSpec) {
@@ -149,6 +148,8 @@ fn check_rigid(c: &mut Checker, scene: &Scene, r: &RigidSpec) {
                     c.vec(&format!("{p}.shape.points[{k}]"), *x, 100.0);
                 }
             }
+            // [`check`]'s callers read every mesh into its hull first.
+            BodyShape::Mesh { .. } => unreachable!("a mesh is read before its scene is checked"),
         }
         c.real(&format!("{p}.density"), b.density, 0.0, 1e5, true);
         c.vec(&format!("{p}.position"), b.position, MAX_COORD);
@@ -189,6 +190,7 @@ fn check_rigid(c: &mut Checker, scene: &Scene, r: &RigidSpec) {
     }
 }
 
+/// Check the debris spec; true if it is valid enough to generate.
 fn check_debris(c: &mut Checker, d: &DebrisSpec) -> bool {
     let before = c.errors.len();
     c.vec("debris.velocity", d.velocity, MAX_SPEED);
@@ -650,7 +652,12 @@ fn check_budget(c: &mut Checker, scene: &Scene, elements: &[usize]) {
 
 /// All meaning errors of `scene` (empty when valid).
 pub fn validate(scene: &Scene) -> Vec<ValidationError> {
-    check(scene).0
+    let mut read = scene.clone();
+    let unread = read_files(&mut read);
+    if !unread.is_empty() {
+        return unread;
+    }
+    check(&read).0
 }
 
 /// A scene that passed [`validate`], with its debris cloud generated (or read from its file)
@@ -665,7 +672,11 @@ pub struct ValidatedScene {
 
 impl ValidatedScene {
     /// Validate `scene`; its meaning errors if it has any.
-    pub fn new(scene: Scene) -> Result<Self, Vec<ValidationError>> {
+    pub fn new(mut scene: Scene) -> Result<Self, Vec<ValidationError>> {
+        let unread = read_files(&mut scene);
+        if !unread.is_empty() {
+            return Err(unread);
+        }
         let (errors, cloud) = check(&scene);
         if errors.is_empty() {
             let (cloud, cloud_crc) = cloud.unwrap_or_default();
@@ -698,6 +709,69 @@ impl ValidatedScene {
     pub fn into_scene(self) -> Scene {
         self.scene
     }
+}
+
+/// The files the scene's bodies name, read into it: the bodies of `rigid.file` appended to
+/// `rigid.bodies`, then every body's mesh file into the `convex_hull` of its hull's vertices
+/// ([`crate::mesh::hull_points`]); or the errors of those that cannot be (a file unreadable
+/// or not the schema's, a mesh's scale out of range or its vertices no solid).
+fn read_files(scene: &mut Scene) -> Vec<ValidationError> {
+    let mut c = Checker::default();
+    if let Some(r) = scene.rigid.as_mut()
+        && let Some(file) = r.file.take()
+    {
+        match read_bodies(&file) {
+            Ok(more) => r.bodies.extend(more),
+            Err(why) => c.fail("rigid.file", why),
+        }
+    }
+    let bodies = scene
+        .rigid
+        .as_mut()
+        .map_or(&mut [][..], |r| &mut r.bodies[..]);
+    for (i, b) in bodies.iter_mut().enumerate() {
+        let BodyShape::Mesh { path, scale } = &b.shape else {
+            continue;
+        };
+        let p = format!("rigid.bodies[{i}].shape");
+        let before = c.errors.len();
+        c.real(&format!("{p}.scale"), *scale, 0.0, 1e3, true);
+        if c.errors.len() > before {
+            continue;
+        }
+        match crate::mesh::hull_points(path, *scale) {
+            Ok(points) => b.shape = BodyShape::ConvexHull { points },
+            Err(why) => c.fail(format!("{p}.path"), format!("{path}: {why}")),
+        }
+    }
+    c.errors
+}
+
+/// The bodies listed in the file at `path` (RON, or JSON for `*.json`), their relative mesh
+/// paths taken from the file's folder; the error names the file (with the line and column of
+/// a syntax error).
+fn read_bodies(path: &str) -> Result<Vec<BodySpec>, String> {
+    use super::load::{MAX_TEXT_BYTES, parse_json, parse_ron, read_text};
+    let text = read_text(std::path::Path::new(path), MAX_TEXT_BYTES)
+        .map_err(|e| format!("{path}: {e}"))?;
+    let json = path.to_ascii_lowercase().ends_with(".json");
+    let mut bodies: Vec<BodySpec> = if json {
+        parse_json(&text, path)
+    } else {
+        parse_ron(&text, path)
+    }
+    .map_err(|e| e.to_string())?;
+    let dir = std::path::Path::new(path)
+        .parent()
+        .unwrap_or(std::path::Path::new("."));
+    for b in &mut bodies {
+        if let BodyShape::Mesh { path: mesh, .. } = &mut b.shape
+            && std::path::Path::new(mesh.as_str()).is_relative()
+        {
+            *mesh = dir.join(&*mesh).display().to_string();
+        }
+    }
+    Ok(bodies)
 }
 
 /// The spheres of a cloud and its CSV file's CRC-32 (a CSV cloud only).
