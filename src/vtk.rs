@@ -13,9 +13,11 @@
 //! its thread and sphere contacts, springs, dashpots and friction, in the step's last force
 //! evaluation; zero on other points); every bullet as a vertex on its node; and a drawstring
 //! as a closed polyline through its rings, its `tension` the string's one tension; a tether as a
-//! line from its chaser (a vertex too) to its knot, at the tether's tension.
+//! line from its chaser (a vertex too) to its knot, at the tether's tension; every rigid body
+//! as its surface's triangles (polygons), each point with the body's velocity there and the
+//! body's number (from 0, in the scene's order) as its `id`.
 //! `kind` tells them apart (0 thread point, 1 sphere, 2 bullet, 3 drawstring ring, 4 tether
-//! end: the chaser, then the knot). Mass–spring threads are
+//! end: the chaser, then the knot, 5 body). Mass–spring threads are
 //! polylines through their nodes with the spring tensions averaged onto the nodes. The
 //! simulated time is in the field data `TimeValue`. Files are VTK's XML with the arrays'
 //! values appended raw, little-endian (`encoding="raw"`: readers get the values exactly, with
@@ -64,6 +66,8 @@ const BULLET: i64 = 2;
 const RING: i64 = 3;
 /// A tether's end (chaser or knot).
 const TETHER_END: i64 = 4;
+/// A point of a rigid body's surface.
+const BODY: i64 = 5;
 
 /// The geometry and point data of one frame.
 #[derive(Debug, Default)]
@@ -77,7 +81,7 @@ struct Frame {
     velocity: Vec<Vec3>,
     /// A sphere's number ([`State`]'s `particles.id`); −1 on a thread.
     id: Vec<i64>,
-    /// [`THREAD_POINT`], [`SPHERE`], [`BULLET`], [`RING`] or [`TETHER_END`].
+    /// [`THREAD_POINT`], [`SPHERE`], [`BULLET`], [`RING`], [`TETHER_END`] or [`BODY`].
     kind: Vec<i64>,
     /// The thread a thread point or bullet is on (−1 for a sphere).
     thread: Vec<i64>,
@@ -89,6 +93,8 @@ struct Frame {
     contact_force: Vec<Vec3>,
     lines: Vec<Vec<usize>>,
     verts: Vec<usize>,
+    /// The bodies' surface triangles.
+    polys: Vec<Vec<usize>>,
 }
 
 impl FrameWriter {
@@ -254,6 +260,29 @@ impl FrameWriter {
             }
             f.lines.push(vec![first, first + 1]);
         }
+        // The bodies: their surfaces at their poses, each point moving as the body does there.
+        let b = &st.bodies;
+        for k in 0..b.len() {
+            let c = State::slot(&st.q, b.slots[k]);
+            let (v, omega) = (State::slot(&st.v, b.slots[k]), b.angular_velocity(k));
+            let (rotation, translation) = b.shape_pose(k, c);
+            let (vertices, triangles) = snare_engine::body::surface(&b.shape[k]);
+            let first = f.points.len();
+            for y in vertices {
+                let p = rotation * y + translation;
+                f.push(Point {
+                    slot: (p, v + omega.cross(p - c)),
+                    id: k as i64,
+                    kind: BODY,
+                    ..Point::default()
+                });
+            }
+            (f.polys).extend(
+                triangles
+                    .iter()
+                    .map(|t| t.map(|i| first + i as usize).to_vec()),
+            );
+        }
         f
     }
 
@@ -330,12 +359,13 @@ fn between_gauss_points(xi: Real, gauss: &[Real; 5]) -> Real {
 
 /// `frames.py`, written beside `frames.pvd`: run by `pvpython frames.py` (ParaView 5.10 or
 /// later) or pasted into ParaView's Python shell from the frames' folder, it opens the series
-/// with the threads coloured by tension and the spheres as spheres of their radius, captured
-/// ones coloured apart.
+/// with the threads coloured by tension, the spheres as spheres of their radius, captured
+/// ones coloured apart, and the bodies' surfaces half transparent.
 const PARAVIEW_SCRIPT: &str = r#"# Open snare's frames in ParaView: `pvpython frames.py`, or paste into ParaView's Python shell
 # with this folder as the working folder. Point arrays: tension (N), strain, radius (m),
-# velocity (m/s), id (a sphere's), kind (0 thread point, 1 sphere, 2 bullet), thread, element,
-# captured (1 for a sphere the net holds), contact_force (N, a sphere's).
+# velocity (m/s), id (a sphere's, or a body's number), kind (0 thread point, 1 sphere, 2 bullet,
+# 3 drawstring ring, 4 tether end, 5 body), thread, element, captured (1 for a sphere the net
+# holds), contact_force (N, a sphere's).
 import os
 from paraview.simple import *
 
@@ -357,6 +387,9 @@ ColorBy(Show(balls, view), ("POINTS", "captured"))
 
 bullets = Threshold(Input=frames, Scalars=["POINTS", "kind"], LowerThreshold=2, UpperThreshold=2)
 Show(bullets, view).PointSize = 8
+
+bodies = Threshold(Input=frames, Scalars=["POINTS", "kind"], LowerThreshold=5, UpperThreshold=5)
+Show(bodies, view).Opacity = 0.6
 
 view.ResetCamera()
 Render()
@@ -488,10 +521,11 @@ impl Frame {
         let _ = writeln!(
             a.xml,
             "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"{}\" NumberOfLines=\"{}\" \
-             NumberOfStrips=\"0\" NumberOfPolys=\"0\">",
+             NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
             self.points.len(),
             verts.len(),
-            self.lines.len()
+            self.lines.len(),
+            self.polys.len()
         );
         a.xml
             .push_str("<PointData Scalars=\"tension\" Vectors=\"velocity\">\n");
@@ -510,6 +544,7 @@ impl Frame {
         a.xml.push_str("</Points>\n");
         a.cells("Verts", &verts);
         a.cells("Lines", &self.lines);
+        a.cells("Polys", &self.polys);
         a.finish()
     }
 }

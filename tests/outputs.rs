@@ -6,6 +6,7 @@ mod common;
 use common::{succeeded, temp};
 use snare::simulation::Simulation;
 use snare::vtk::FrameWriter;
+use snare_engine::Vec3;
 use snare_engine::state::State;
 use std::process::Command;
 
@@ -520,6 +521,76 @@ fn appended_floats(vtp: &[u8], name: &str) -> Vec<f64> {
     (vtp[start + 8..start + 8 + count].chunks(8))
         .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
         .collect()
+}
+
+/// A frame carries each rigid body as its surface's triangles, read back by VTK's reader: a
+/// box turning about z at 2 rad/s and moving at 1 m/s along x is 12 triangles on its 8 corners,
+/// each corner at the box's pose and moving at `v + ω × (p − c)`, its `id` the body's number;
+/// a ball beside it is its triangulation's points, each on its sphere.
+#[test]
+fn frames_draw_each_body_as_its_surface() {
+    let scene = r#"Scene(
+        name: "bodies",
+        rigid: Some(RigidSpec(bodies: [
+            BodySpec(shape: cuboid(half_extents: (0.3, 0.2, 0.1)), density: 100.0,
+                     position: (1.0, 2.0, 3.0), orientation: (0.0, 0.0, 0.5),
+                     velocity: (1.0, 0.0, 0.0), angular_velocity: (0.0, 0.0, 2.0)),
+            BodySpec(shape: ball(radius: 0.25), density: 100.0, position: (-2.0, 0.0, 0.0)),
+        ])),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-3, duration: 1e-3)),
+    )"#;
+    let dir = temp("bodies_frame");
+    let sim = Simulation::from_ron_str(scene, "bodies").unwrap();
+    let mut frames = FrameWriter::new(dir.clone(), 1.0, 4);
+    frames.observe(sim.state(), 1e-3, None, None).unwrap();
+    let out = Command::new("python3")
+        .arg("tests/scripts/read_vtk.py")
+        .arg(&dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let frame = &read["frames"][0];
+    let points = frame["poly_points"].as_array().unwrap();
+    let ball =
+        snare::engine::body::surface(&snare::engine::scene::BodyShape::Ball { radius: 0.25 });
+    assert_eq!(frame["polys"].as_u64().unwrap() as usize, 12 + ball.1.len());
+    let turn = snare::engine::body::Quat::from_rotation_z(0.5);
+    let (c, v, omega) = (
+        Vec3::new(1.0, 2.0, 3.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 2.0),
+    );
+    let vec = |x: &serde_json::Value| {
+        let a: Vec<f64> = serde_json::from_value(x.clone()).unwrap();
+        Vec3::new(a[0], a[1], a[2])
+    };
+    let (boxes, balls): (Vec<_>, Vec<_>) = points.iter().partition(|p| p["id"] == 0);
+    assert_eq!(boxes.len(), 8);
+    for p in &boxes {
+        assert_eq!(p["kind"], 5);
+        let x = vec(&p["x"]);
+        let local = turn.inverse() * (x - c);
+        assert!(
+            (local.abs() - Vec3::new(0.3, 0.2, 0.1)).abs().max_element() < 1e-12,
+            "{local:?}"
+        );
+        assert!((vec(&p["velocity"]) - (v + omega.cross(x - c))).length() < 1e-12);
+    }
+    assert_eq!(balls.len(), ball.0.len());
+    for p in &balls {
+        let x = vec(&p["x"]);
+        assert!(
+            ((x - Vec3::new(-2.0, 0.0, 0.0)).length() - 0.25).abs() < 1e-12,
+            "{x:?}"
+        );
+        assert_eq!(vec(&p["velocity"]), Vec3::ZERO);
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A frame carries a drawstring as one more line, closed through its rings, whose points read

@@ -117,6 +117,26 @@ pub fn free_rotation(rotation: Quat, momentum: Vec3, inertia: Vec3, h: Real) -> 
     r.normalize()
 }
 
+/// The surface of `shape` as triangles, in the shape's own frame: `(vertices, triangles)`,
+/// each triangle's vertex indices counter-clockwise seen from outside (parry's
+/// triangulations; a ball and a capsule in 16 × 8 facets, a cylinder in 24: pictures).
+pub fn surface(shape: &BodyShape) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let shape = parry_shape(shape).expect("validation refused degenerate bodies");
+    if let Some(b) = shape.as_ball() {
+        b.to_trimesh(16, 8)
+    } else if let Some(c) = shape.as_cuboid() {
+        c.to_trimesh()
+    } else if let Some(c) = shape.as_cylinder() {
+        c.to_trimesh(24)
+    } else if let Some(c) = shape.as_capsule() {
+        c.to_trimesh(16, 8)
+    } else if let Some(h) = shape.as_convex_polyhedron() {
+        h.to_trimesh()
+    } else {
+        unreachable!("parry_shape makes only these shapes")
+    }
+}
+
 /// Kinetic energy of rotation `½ Πᵀ I⁻¹ Π`, `Π = Rᵀ L` (J).
 pub fn rotational_energy(rotation: Quat, momentum: Vec3, inertia: Vec3) -> Real {
     let pi = rotation.inverse() * momentum;

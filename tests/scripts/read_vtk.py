@@ -8,7 +8,9 @@ and every frame it lists with vtkXMLPolyDataReader; for each frame prints its ti
 collection and from the TimeValue field data), the number of points, vertices and lines, the
 point-data arrays with their component counts, and for the vertices (the debris spheres) their
 coordinates, radii, velocities, ids, kinds, captured flags and contact forces; for the lines, the largest
-tension and strain and the ids, kinds, threads and elements their points carry.
+tension and strain and the ids, kinds, threads and elements their points carry; for the
+polygons (the rigid bodies' surfaces), their count and their points' coordinates, velocities,
+ids and kinds.
 """
 
 import json
@@ -46,6 +48,8 @@ def frame(path):
     strain = vtk_to_numpy(pd.GetArray("strain"))
     lines = poly.GetLines()
     line_ids = vtk_to_numpy(lines.GetConnectivityArray()) if poly.GetNumberOfLines() else []
+    polys = poly.GetPolys()
+    poly_ids = sorted({int(i) for i in vtk_to_numpy(polys.GetConnectivityArray())}) if poly.GetNumberOfPolys() else []
     field = poly.GetFieldData().GetArray("TimeValue")
     return {
         "time_value": field.GetValue(0) if field is not None else None,
@@ -72,6 +76,11 @@ def frame(path):
         "line_threads": sorted({int(thread[i]) for i in line_ids}),
         "line_elements": sorted({int(element[i]) for i in line_ids}),
         "max_line_strain": float(max(strain[i] for i in line_ids)) if len(line_ids) else 0.0,
+        "polys": poly.GetNumberOfPolys(),
+        "poly_points": [
+            {"x": points[i].tolist(), "velocity": velocity[i].tolist(), "id": int(ids[i]), "kind": int(kind[i])}
+            for i in poly_ids
+        ],
     }
 
 
