@@ -36,8 +36,10 @@
 //! the audit books their work as dissipation.
 //!
 //! Candidates: an element whose control-point box comes within a body's reach (its bounding
-//! radius about `c`) plus `R_T`, a sphere within its reach plus `R_P`, two bodies within the
-//! sum of their reaches, all tested every evaluation (a body count in the tens: the cost is
+//! radius about `c`) plus `R_T`, and whose control points' box in the shape's frame comes
+//! within `R_T` of the shape's own box (the cubic lies in its control polygon's hull), then each
+//! of its points within its radius of that box; a sphere within the reach plus `R_P`, two
+//! bodies within the sum of their reaches; all tested every evaluation (a body count in the tens: the cost is
 //! bodies × (elements + spheres + bodies)). The contacts are summed in a fixed order (bodies,
 //! then elements, points, spheres), so results do not depend on the thread count.
 
@@ -261,9 +263,17 @@ impl BodyContact {
             let c = State::slot(&st.q, st.bodies.slots[k]);
             for el in 0..st.elements.slots.len() {
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                let (lo, hi) = bounds(&control_points(st, el));
+                let polygon = control_points(st, el);
+                let (lo, hi) = bounds(&polygon);
                 let rt = kind.radius;
                 if (c.clamp(lo, hi) - c).length() > reach + rt {
+                    continue;
+                }
+                // The cubic lies in its control polygon's hull: a polygon whose box in the
+                // shape's frame is farther than `R_T` from the shape's box has no point on it.
+                let (lo, hi) = bounds(&polygon.map(|x| pose.inverse_transform_point(x)));
+                let pad = Vec3::splat(rt);
+                if (lo - pad).cmpgt(aabb.1).any() || (hi + pad).cmplt(aabb.0).any() {
                     continue;
                 }
                 let e = st.gather(&st.q, el);
