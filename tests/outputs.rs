@@ -46,18 +46,7 @@ fn paraview_frames_read_back_with_vtk() {
         .map(|&s| std::array::from_fn(|c| -r[3 * s as usize + c]))
         .collect();
     let summary = sim.run().unwrap();
-    let out = Command::new("python3")
-        .arg("tests/scripts/read_vtk.py")
-        .arg(&dir)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "the VTK reader failed (needs Python's vtk: `python3 -m pip install vtk`, done by \
-         .ci/run): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read = read_frames(&dir);
     let frames = read["frames"].as_array().unwrap();
     let times: Vec<f64> = frames
         .iter()
@@ -523,6 +512,22 @@ fn appended_floats(vtp: &[u8], name: &str) -> Vec<f64> {
         .collect()
 }
 
+/// The frames in `dir` as VTK's own reader sees them (`tests/scripts/read_vtk.py`).
+fn read_frames(dir: &std::path::Path) -> serde_json::Value {
+    let out = Command::new("python3")
+        .arg("tests/scripts/read_vtk.py")
+        .arg(dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "the VTK reader failed (needs Python's vtk: `python3 -m pip install vtk`, done by \
+         .ci/run): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// A frame carries each rigid body as its surface's triangles, read back by VTK's reader: a
 /// box turning about z at 2 rad/s and moving at 1 m/s along x is 12 triangles on its 8 corners,
 /// each corner at the box's pose and moving at `v + ω × (p − c)`, its `id` the body's number;
@@ -543,17 +548,7 @@ fn frames_draw_each_body_as_its_surface() {
     let sim = Simulation::from_ron_str(scene, "bodies").unwrap();
     let mut frames = FrameWriter::new(dir.clone(), 1.0, 4);
     frames.observe(sim.state(), 1e-3, None, None).unwrap();
-    let out = Command::new("python3")
-        .arg("tests/scripts/read_vtk.py")
-        .arg(&dir)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read = read_frames(&dir);
     let frame = &read["frames"][0];
     let points = frame["poly_points"].as_array().unwrap();
     let ball =

@@ -899,20 +899,10 @@ impl Assembler {
             p.friction = friction;
         }
         if let (true, Some(b)) = (self.schedule.has(Stage::Bodies), &self.bodies) {
-            let [springs, dashpots, friction] = b.powers(st, acc);
-            for i in 0..2 {
-                p.contact[i] += springs[i];
-                p.viscous[i] += dashpots[i];
-                p.friction[i] += friction[i];
-            }
+            p.add_contact(b.powers(st, acc));
         }
         if let (true, Some(c)) = (self.schedule.has(Stage::SelfContact), &self.self_contact) {
-            let [springs, dashpots, friction] = c.powers(st, acc);
-            for i in 0..2 {
-                p.contact[i] += springs[i];
-                p.viscous[i] += dashpots[i];
-                p.friction[i] += friction[i];
-            }
+            p.add_contact(c.powers(st, acc));
         }
         p
     }

@@ -75,6 +75,16 @@ pub struct Powers {
 const THRUST: usize = 7;
 
 impl Powers {
+    /// Add a contact stage's `[springs, dashpots, friction]` powers to the contact, viscous
+    /// and friction terms.
+    pub fn add_contact(&mut self, [springs, dashpots, friction]: [[Real; 2]; 3]) {
+        for i in 0..2 {
+            self.contact[i] += springs[i];
+            self.viscous[i] += dashpots[i];
+            self.friction[i] += friction[i];
+        }
+    }
+
     fn each(&self) -> [[Real; 2]; 8] {
         [
             self.axial,
