@@ -589,3 +589,52 @@ fn bodies_are_read_from_a_file_after_the_scenes_own() {
         assert!(message.contains(needle), "{needle:?}: {message}");
     }
 }
+
+/// A 2 m net (four 0.3 kg bullets at 10 m/s, 30° out from the travel; soft 1 GPa threads, so
+/// the step is 1e-5 s) shot broadside at a free 10 kg cylinder 2 m ahead wraps it and hands it
+/// the momentum of an impact: with nothing outside acting, both momenta of the whole (the
+/// cylinder's spin included) are kept to round-off (measured 6e-14 N s and 1.4e-12 N m s)
+/// and the energy to the step's error (4.5e-3; bound 1e-2); at 1 s the cylinder moves along
+/// the travel between the perfectly inelastic impact's `P/(M + m)` (0.92 m/s) and the elastic
+/// one's `2P/(M + m)` (1.84 m/s): measured 1.18 m/s.
+#[test]
+fn a_net_shot_at_a_cylinder_hands_it_an_impacts_momentum() {
+    let text = r#"Scene(
+        name: "wrap",
+        thread: ThreadModel(section: circular(young: 1e9, diameter: 0.001, density: 1440.0),
+                            axial: slack, bending: paper),
+        net: Some(NetSpec(size: (2.0, 2.0), mesh: 0.5, elements_per_cell: 1, travel: (0.0, 0.0, 1.0),
+                          fold: compact(scale: 0.1),
+                          bullets: Some(NetBullets(mass: 0.3, speed: 10.0, angle_deg: 30.0)))),
+        rigid: Some(RigidSpec(bodies: [BodySpec(shape: cylinder(half_height: 0.4, radius: 0.2),
+                    density: 100.0, position: (0.0, 0.0, 2.0), orientation: (0.0, 0.0, 1.5707963267948966))],
+                    thread_penalty: 1e7, points: 8)),
+        gravity: none,
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1.0, output_every: 100)),
+    )"#;
+    let mut sim = Simulation::from_ron_str(text, "wrap").unwrap();
+    let p = sim.momenta().0;
+    let summary = sim.run().unwrap();
+    let audit = summary.audit.unwrap();
+    let cylinder = sim.bodies().next().unwrap();
+    let big = sim.state().lumped_mass[sim.state().bodies.slots[0] as usize];
+    // Four bullets and 2 × 5 threads of 2 m.
+    let small = 4.0 * 0.3 + 20.0 * 1440.0 * std::f64::consts::PI * 0.0005_f64.powi(2);
+    let inelastic = p.z / (big + small);
+    eprintln!(
+        "net on cylinder: v {:?} ({inelastic} to {}), drifts {:?} {:?}, audit {:e}",
+        cylinder.velocity,
+        2.0 * inelastic,
+        audit.linear_momentum_drift_n_s,
+        audit.angular_momentum_drift_n_m_s,
+        audit.relative_error
+    );
+    assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-11);
+    assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-11);
+    assert!(audit.relative_error.abs() < 1e-2);
+    let v = cylinder.velocity.z;
+    assert!(
+        v > inelastic && v < 2.0 * inelastic,
+        "{v} against {inelastic}"
+    );
+}
