@@ -592,7 +592,7 @@ fn bodies_are_read_from_a_file_after_the_scenes_own() {
 
 /// A 2 m net (four 0.3 kg bullets at 10 m/s, 30° out from the travel; soft 1 GPa threads, so
 /// the step is 1e-5 s) shot broadside at a free 10 kg cylinder 2 m ahead wraps it and hands it
-/// the momentum of an impact: with nothing outside acting, both momenta of the whole (the
+/// the momentum of an impact, to the same bits on one thread as on the pool: with nothing outside acting, both momenta of the whole (the
 /// cylinder's spin included) are kept to round-off (measured 6e-14 N s and 1.4e-12 N m s)
 /// and the energy to the step's error (4.5e-3; bound 1e-2); at 1 s the cylinder moves along
 /// the travel between the perfectly inelastic impact's `P/(M + m)` (0.92 m/s) and the elastic
@@ -615,6 +615,14 @@ fn a_net_shot_at_a_cylinder_hands_it_an_impacts_momentum() {
     let mut sim = Simulation::from_ron_str(text, "wrap").unwrap();
     let p = sim.momenta().0;
     let summary = sim.run().unwrap();
+    // The bodies' contact search runs in parallel, its results applied in a fixed order: one
+    // thread gives the same bits.
+    let alone = snare::systems::par::with_threads(1, || {
+        let mut one = Simulation::from_ron_str(text, "wrap").unwrap();
+        one.run().unwrap();
+        one.state().q.clone()
+    });
+    assert!(alone == sim.state().q, "one thread and the pool differ");
     let audit = summary.audit.unwrap();
     let cylinder = sim.bodies().next().unwrap();
     let big = sim.state().lumped_mass[sim.state().bodies.slots[0] as usize];

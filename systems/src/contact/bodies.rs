@@ -40,13 +40,15 @@
 //! within `R_T` of the shape's own box (the cubic lies in its control polygon's hull), then each
 //! of its points within its radius of that box; a sphere within the reach plus `R_P`, two
 //! bodies within the sum of their reaches; all tested every evaluation (a body count in the tens: the cost is
-//! bodies × (elements + spheres + bodies)). The contacts are summed in a fixed order (bodies,
+//! bodies × (elements + spheres + bodies)). The elements' points are searched in parallel,
+//! chunk by chunk, and every contact is then applied on one thread in a fixed order (bodies,
 //! then elements, points, spheres), so results do not depend on the thread count.
 
 use crate::contact::broadphase::{bounds, control_points};
 use crate::contact::friction::Friction;
 use crate::contact::{ContactOutput, element_point_masses};
 use crate::integrate::critical::{ContactPair, ContactStep};
+use crate::par;
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d_f64::shape::SharedShape;
@@ -96,6 +98,8 @@ pub struct BodyContact {
     pub grip: Real,
     /// Scratch for parry's body–body contact manifolds.
     manifolds: Vec<ContactManifold<(), ()>>,
+    /// Scratch: each element's points pressing the body at hand.
+    hits: Vec<Vec<Hit>>,
 }
 
 /// Where a point with a radius presses into a shape of the box `(mins, maxs)` (its own
@@ -126,6 +130,50 @@ fn press(
         (x - pose.translation).normalize_or(Vec3::Z)
     };
     Some((g, n, proj.point))
+}
+
+/// Elements per task of the parallel search for the points that press a body.
+const ELEMENTS_PER_CHUNK: usize = 16;
+
+/// A thread point pressing a body: its index `i` on the element (at `ξ = (i + ½)/n`), the
+/// gap, the normal and the body's surface point ([`press`]).
+type Hit = (u32, Real, Vec3, Vec3);
+
+/// The points of element `el` (of `n` along it) that press the shape of box `aabb` at `pose`,
+/// whose body has its centre `c` and reach `reach`, into `found`, in point order.
+fn element_hits(
+    st: &State,
+    el: usize,
+    n: u32,
+    (shape, aabb, pose): (&SharedShape, (Vec3, Vec3), &Pose),
+    (c, reach): (Vec3, Real),
+    found: &mut Vec<Hit>,
+) {
+    let kind = &st.element_kinds[st.elements.kind[el] as usize];
+    let polygon = control_points(st, el);
+    let (lo, hi) = bounds(&polygon);
+    let rt = kind.radius;
+    if (c.clamp(lo, hi) - c).length() > reach + rt {
+        return;
+    }
+    // The cubic lies in its control polygon's hull: a polygon whose box in the shape's frame
+    // is farther than `R_T` from the shape's box has no point on it.
+    let (lo, hi) = bounds(&polygon.map(|x| pose.inverse_transform_point(x)));
+    let pad = Vec3::splat(rt);
+    if (lo - pad).cmpgt(aabb.1).any() || (hi + pad).cmplt(aabb.0).any() {
+        return;
+    }
+    let e = st.gather(&st.q, el);
+    let l = kind.cable.length;
+    for i in 0..n {
+        let x = Shape::at((i as Real + 0.5) / n as Real, l).position(&e);
+        if (x - c).length() > reach + rt {
+            continue;
+        }
+        if let Some((g, normal, p)) = press(shape, aabb, pose, x, rt) {
+            found.push((i, g, normal, p));
+        }
+    }
 }
 
 /// What presses on a body: a point spread on slots by weights (a thread point on its
@@ -183,6 +231,7 @@ impl BodyContact {
             deepest: 0.0,
             grip: 0.0,
             manifolds: vec![],
+            hits: vec![vec![]; st.elements.slots.len()],
         }
     }
 
@@ -261,54 +310,46 @@ impl BodyContact {
             let (shape, pose, reach) = (self.shapes[k].clone(), poses[k], self.reach[k]);
             let aabb = self.boxes[k];
             let c = State::slot(&st.q, st.bodies.slots[k]);
-            for el in 0..st.elements.slots.len() {
+            // The points pressing the body, found element by element in parallel (the
+            // shape queries), then applied in element and point order on this thread.
+            let mut hits = std::mem::take(&mut self.hits);
+            let n = self.points;
+            par::for_chunks(&mut hits, ELEMENTS_PER_CHUNK, |chunk, part| {
+                for (j, found) in part.iter_mut().enumerate() {
+                    let el = chunk * ELEMENTS_PER_CHUNK + j;
+                    found.clear();
+                    element_hits(st, el, n, (&shape, aabb, &pose), (c, reach), found);
+                }
+            });
+            for (el, found) in hits.iter().enumerate() {
+                if found.is_empty() {
+                    continue;
+                }
                 let kind = &st.element_kinds[st.elements.kind[el] as usize];
-                let polygon = control_points(st, el);
-                let (lo, hi) = bounds(&polygon);
-                let rt = kind.radius;
-                if (c.clamp(lo, hi) - c).length() > reach + rt {
-                    continue;
-                }
-                // The cubic lies in its control polygon's hull: a polygon whose box in the
-                // shape's frame is farther than `R_T` from the shape's box has no point on it.
-                let (lo, hi) = bounds(&polygon.map(|x| pose.inverse_transform_point(x)));
-                let pad = Vec3::splat(rt);
-                if (lo - pad).cmpgt(aabb.1).any() || (hi + pad).cmplt(aabb.0).any() {
-                    continue;
-                }
-                let e = st.gather(&st.q, el);
-                let l = kind.cable.length;
-                let n = self.points;
+                let (l, rt) = (kind.cable.length, kind.radius);
                 let k_point = self.thread_penalty * l / n as Real;
                 let slots = st.elements.slots[el];
                 let (mut pressed, mut slowest) = (0.0, Real::INFINITY);
-                for i in 0..n {
+                for &(i, g, normal, p) in found {
                     let sh = Shape::at((i as Real + 0.5) / n as Real, l);
-                    let x = sh.position(&e);
-                    if (x - c).length() > reach + rt {
-                        continue;
-                    }
-                    if let Some((g, n, p)) = press(&shape, aabb, &pose, x, rt) {
-                        self.deepest = self.deepest.max(-g / rt);
-                        let weights: [(u32, Real); 4] =
-                            std::array::from_fn(|m| (slots[m], sh.s[m]));
-                        let touch = Touch {
-                            g,
-                            n,
-                            p,
-                            k: k_point,
-                        };
-                        let mass = self.element_mass[el] / self.points as Real;
-                        pressed -= k_point * g;
-                        let slip =
-                            self.touch(st, k, Presser::Points(&weights), mass, touch, &mut out);
-                        slowest = slowest.min(slip);
-                    }
+                    self.deepest = self.deepest.max(-g / rt);
+                    let weights: [(u32, Real); 4] = std::array::from_fn(|m| (slots[m], sh.s[m]));
+                    let touch = Touch {
+                        g,
+                        n: normal,
+                        p,
+                        k: k_point,
+                    };
+                    let mass = self.element_mass[el] / n as Real;
+                    pressed -= k_point * g;
+                    let slip = self.touch(st, k, Presser::Points(&weights), mass, touch, &mut out);
+                    slowest = slowest.min(slip);
                 }
                 if pressed > 0.0 {
                     self.grip(st, k, pressed, self.element_mass[el], slowest);
                 }
             }
+            self.hits = hits;
             let spheres = &st.particles;
             for (j, &s) in spheres.slots.iter().enumerate() {
                 let (x, rp) = (State::slot(&st.q, s), spheres.radius[j]);
