@@ -151,6 +151,36 @@ fn two_cubes_swap_velocities_face_to_face() {
     assert!(errors[1] < 0.5 * errors[0], "no convergence: {errors:?}");
 }
 
+/// A cube tilted by 0.05 and 0.03 rad strikes a resting one off its centre line, an edge
+/// first, then the faces: parry's manifold points come and go as the faces tilt, so the
+/// energy is kept to that resolution only (measured 2.7e-6 at 1e-5 s, 7.3e-7 for a cube
+/// turned 45° striking corner first; bound 1e-4), while both momenta (the spins included)
+/// are kept to round-off and the struck cube turns.
+#[test]
+fn an_oblique_cube_impact_keeps_both_momenta() {
+    let bodies = "BodySpec(shape: cuboid(half_extents: (0.1, 0.1, 0.1)), density: 1000.0, \
+                  position: (-0.35, 0.05, 0.02), orientation: (0.0, 0.05, 0.03), \
+                  velocity: (1.0, 0.0, 0.0)), \
+                  BodySpec(shape: cuboid(half_extents: (0.1, 0.1, 0.1)), density: 1000.0, \
+                  position: (0.0, 0.0, 0.0))";
+    let (sim, summary) = run(&scene(bodies, "", 1e-5, 0.6));
+    let audit = summary.audit.unwrap();
+    let st = sim.state();
+    let struck = State::slot(&st.v, st.bodies.slots[1]);
+    eprintln!(
+        "oblique cubes: audit {:e}, drifts {:?} {:?}, struck {struck:?}, spins {:?}",
+        audit.relative_error,
+        audit.linear_momentum_drift_n_s,
+        audit.angular_momentum_drift_n_m_s,
+        st.bodies.momentum
+    );
+    assert!(struck.x > 0.1, "the struck cube stayed: {struck:?}");
+    assert!(st.bodies.momentum[1].length() > 1e-4, "it did not turn");
+    assert!(audit.linear_momentum_drift_n_s.unwrap() < 1e-12);
+    assert!(audit.angular_momentum_drift_n_m_s.unwrap() < 1e-12);
+    assert!(audit.relative_error.abs() < 1e-4);
+}
+
 /// A free thread thrown broadside at a free cylinder off its centre: the cylinder takes
 /// momentum and spin, and with nothing outside acting, the linear and angular momenta of the
 /// whole (the cylinder's spin included) are kept to round-off, the energy to the step's
