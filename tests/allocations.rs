@@ -80,6 +80,34 @@ fn stepping_allocates_nothing_per_step() {
     assert!(per_step < 0.1, "{per_step} allocations per step");
 }
 
+/// The same while the net wraps a rigid cylinder (`scenes/net_cylinder.ron`, 0.40–0.45 s:
+/// the bodies' parallel contact search and its buffers, up to tens of contact points a step):
+/// fewer than 0.1 allocations per step.
+#[test]
+fn stepping_round_a_rigid_body_allocates_nothing_per_step() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let text = std::fs::read_to_string("scenes/net_cylinder.ron")
+        .unwrap()
+        .replace("duration: 1.0", "duration: 0.45");
+    let mut sim = Simulation::from_ron_str(&text, "cylinder").unwrap();
+    let (mut first, mut last) = (None, (0, 0));
+    sim.run_with(&mut |s| {
+        if (0.40..=0.45).contains(&s.row[0]) {
+            let now = (ALLOCATIONS.load(Ordering::Relaxed), s.step);
+            first.get_or_insert(now);
+            last = now;
+        }
+    })
+    .unwrap();
+    let first = first.unwrap();
+    let (allocations, steps) = (last.0 - first.0, last.1 - first.1);
+    let per_step = allocations as f64 / steps as f64;
+    println!(
+        "allocations round the cylinder: {allocations} in {steps} steps: {per_step:.4} per step"
+    );
+    assert!(per_step < 0.1, "{per_step} allocations per step");
+}
+
 /// Peak memory per particle and per element, from the difference of two scene sizes (so the
 /// fixed costs cancel): built, estimated and run for 20 steps.
 #[test]

@@ -100,6 +100,8 @@ pub struct BodyContact {
     manifolds: Vec<ContactManifold<(), ()>>,
     /// Scratch: each element's points pressing the body at hand.
     hits: Vec<Vec<Hit>>,
+    /// Scratch: each body's shape pose.
+    poses: Vec<Pose>,
 }
 
 /// Where a point with a radius presses into a shape of the box `(mins, maxs)` (its own
@@ -232,6 +234,7 @@ impl BodyContact {
             grip: 0.0,
             manifolds: vec![],
             hits: vec![vec![]; st.elements.slots.len()],
+            poses: vec![],
         }
     }
 
@@ -288,15 +291,14 @@ impl BodyContact {
         self.zeta > 0.0 || self.friction.is_some()
     }
 
-    /// Each body's shape pose at `st`.
-    fn poses(&self, st: &State) -> Vec<Pose> {
+    /// Each body's shape pose at `st`, into `poses`.
+    fn poses(st: &State, poses: &mut Vec<Pose>) {
         let b = &st.bodies;
-        (0..b.len())
-            .map(|k| {
-                let (rotation, translation) = b.shape_pose(k, State::slot(&st.q, b.slots[k]));
-                Pose::from_parts(translation, rotation)
-            })
-            .collect()
+        poses.clear();
+        poses.extend((0..b.len()).map(|k| {
+            let (rotation, translation) = b.shape_pose(k, State::slot(&st.q, b.slots[k]));
+            Pose::from_parts(translation, rotation)
+        }));
     }
 
     /// Add the contact forces at `st` to the residual `r` (`r −= F`) and keep the torques.
@@ -304,7 +306,8 @@ impl BodyContact {
         self.forces.clear();
         self.torque_parts.fill([Vec3::ZERO; 3]);
         self.contacts = 0;
-        let poses = self.poses(st);
+        let mut poses = std::mem::take(&mut self.poses);
+        Self::poses(st, &mut poses);
         let mut out = ContactOutput::default();
         for k in 0..st.bodies.len() {
             let (shape, pose, reach) = (self.shapes[k].clone(), poses[k], self.reach[k]);
@@ -418,6 +421,7 @@ impl BodyContact {
         }
         self.torques.clear();
         (self.torques).extend(self.torque_parts.iter().map(|t| t[0] + t[1] + t[2]));
+        self.poses = poses;
         out
     }
 
