@@ -551,6 +551,10 @@ fn a_mesh_file_body_is_the_hull_of_its_vertices() {
             r#"mesh(path: "cube.obj", scale: 0.0)"#,
             &["rigid.bodies[0].shape.scale: 0 is"][..],
         ),
+        (
+            r#"mesh(path: "cube.obj", scale: 1000.0)"#,
+            &["cube.obj", "beyond ±100 m", "`scale`"][..],
+        ),
     ] {
         let message = refused(shape);
         for needle in needles {

@@ -11,6 +11,10 @@ pub const MAX_MESH_BYTES: u64 = 256 << 20;
 /// The most vertices a body's hull may have (as for a `convex_hull` shape's points).
 pub const MAX_HULL_POINTS: usize = 1000;
 
+/// How far a vertex may be from the file's origin (m, each coordinate, after `scale`: as for a
+/// `convex_hull` shape's points).
+pub const MAX_EXTENT: Real = 100.0;
+
 /// The vertices of the convex hull of the mesh file at `path`, its coordinates times `scale`:
 /// Wavefront OBJ (`.obj`: every object's vertex positions) or STL (`.stl`, ASCII or binary),
 /// by the file's extension. The error says why, in words that follow the file's name.
@@ -43,6 +47,12 @@ pub fn hull_points(path: &str, scale: Real) -> Result<Vec<Vec3>, String> {
     let vertices: Vec<Vec3> = vertices.into_iter().map(|v| v * scale).collect();
     if let Some(bad) = vertices.iter().find(|v| !v.is_finite()) {
         return Err(format!("a vertex is not finite: {bad}"));
+    }
+    if let Some(far) = vertices.iter().find(|v| v.abs().max_element() > MAX_EXTENT) {
+        return Err(format!(
+            "a vertex at {far} m is beyond ±{MAX_EXTENT} m of the file's origin (`scale` turns \
+             the file's units into metres)"
+        ));
     }
     if vertices.len() < 4 {
         return Err(format!(
