@@ -226,6 +226,18 @@ pub struct NodeDisplacement {
     pub displacement: [f64; 3],
 }
 
+/// A rigid body at the end of a run (scenes with bodies).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[non_exhaustive]
+pub struct BodyEnd {
+    /// Centre of mass (m).
+    pub center: [f64; 3],
+    /// Velocity of the centre of mass (m/s).
+    pub velocity: [f64; 3],
+    /// Angular velocity, world frame (rad/s).
+    pub angular_velocity: [f64; 3],
+}
+
 /// How often the broadphase searched its two candidate lists (scenes with contact), over the
 /// whole run (a resumed one's count goes on from its checkpoint's). An element search every few steps means the
 /// threads' gradients sweep the skin (`contact.margin`) that fast; the contacts found do not
@@ -331,7 +343,13 @@ pub struct RunSummary {
     /// The length the tether's reel has paid out at the end (m; scenes with a tether).
     #[serde(default)]
     pub tether_paid_out_m: Option<f64>,
+    /// Each rigid body at the end, in the scene's order (none without bodies).
+    #[serde(default)]
+    pub bodies: Vec<BodyEnd>,
 }
+
+/// The bodies [`RunSummary::brief`] names one by one.
+const BRIEF_BODIES: usize = 3;
 
 impl RunSummary {
     /// Pretty JSON.
@@ -405,6 +423,21 @@ impl RunSummary {
             lines.push(format!(
                 "tether: {t:.4e} N at the end, {l:.4} m paid out; the brake took {brake:.4e} J, \
                  the reel's motor gave {reel:.4e} J"
+            ));
+        }
+        for (k, b) in self.bodies.iter().enumerate().take(BRIEF_BODIES) {
+            let [x, y, z] = b.center;
+            let [vx, vy, vz] = b.velocity;
+            let spin = Vec3::from(b.angular_velocity).length();
+            lines.push(format!(
+                "body {k}: at ({x:.3}, {y:.3}, {z:.3}) m, moving ({vx:.3}, {vy:.3}, {vz:.3}) m/s, \
+                 turning at {spin:.3} rad/s"
+            ));
+        }
+        if self.bodies.len() > BRIEF_BODIES {
+            lines.push(format!(
+                "bodies: {} more in summary.json",
+                self.bodies.len() - BRIEF_BODIES
             ));
         }
         if let Some(a) = &self.audit {
@@ -1277,6 +1310,13 @@ impl Simulation {
             units_fired_s: report.units_fired_s,
             tether_tension_n: tether.map(|t| t.tension),
             tether_paid_out_m: tether.map(|t| t.paid_out),
+            bodies: (self.bodies())
+                .map(|b| BodyEnd {
+                    center: b.center.to_array(),
+                    velocity: b.velocity.to_array(),
+                    angular_velocity: b.angular_velocity.to_array(),
+                })
+                .collect(),
             axial_energy_j: energies.axial,
             bending_energy_j: energies.bending,
             kinetic_energy_j: report.kinetic,

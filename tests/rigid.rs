@@ -659,6 +659,13 @@ fn a_net_shot_at_a_cylinder_hands_it_an_impacts_momentum() {
     assert!(alone == sim.state().q, "one thread and the pool differ");
     let audit = summary.audit.unwrap();
     let cylinder = sim.bodies().next().unwrap();
+    // The summary and its brief report the body at the end.
+    assert_eq!(summary.bodies[0].velocity, cylinder.velocity.to_array());
+    assert!(
+        summary.brief().contains("body 0: at ("),
+        "{}",
+        summary.brief()
+    );
     let big = sim.state().lumped_mass[sim.state().bodies.slots[0] as usize];
     // Four bullets and 2 × 5 threads of 2 m.
     let small = 4.0 * 0.3 + 20.0 * 1440.0 * std::f64::consts::PI * 0.0005_f64.powi(2);
