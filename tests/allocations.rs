@@ -50,19 +50,13 @@ fn capture() -> String {
         .replace("duration: 1.2", "duration: 0.33")
 }
 
-/// While the net wraps the cloud (broadphase searches, contact buffers, parallel stages all
-/// active), stepping allocates nothing: between the output samples of 0.26–0.32 s (6,000
-/// steps) the only allocations are the samples' own (a time-series row each, amortized
-/// growth of the sample lists, the critical-step refreshes and the trees' re-optimization:
-/// measured 3.6 per sample, 0.036 per step), where anything allocating in every step would give
-/// at least 1 per step. Counted from inside the observer, which allocates nothing itself.
-#[test]
-fn stepping_allocates_nothing_per_step() {
-    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut sim = Simulation::from_ron_str(&capture(), "capture").unwrap();
+/// The allocations and the steps between the output samples of `window` (s) of a run of
+/// `text`, counted from inside the observer, which allocates nothing itself.
+fn allocations_in(text: &str, window: std::ops::RangeInclusive<f64>) -> (usize, usize) {
+    let mut sim = Simulation::from_ron_str(text, "allocations").unwrap();
     let (mut first, mut last) = (None, (0, 0));
     sim.run_with(&mut |s| {
-        if (0.26..=0.32).contains(&s.row[0]) {
+        if window.contains(&s.row[0]) {
             let now = (ALLOCATIONS.load(Ordering::Relaxed), s.step);
             first.get_or_insert(now);
             last = now;
@@ -70,7 +64,19 @@ fn stepping_allocates_nothing_per_step() {
     })
     .unwrap();
     let first = first.unwrap();
-    let (allocations, steps) = (last.0 - first.0, last.1 - first.1);
+    (last.0 - first.0, last.1 - first.1)
+}
+
+/// While the net wraps the cloud (broadphase searches, contact buffers, parallel stages all
+/// active), stepping allocates nothing: between the output samples of 0.26–0.32 s (6,000
+/// steps) the only allocations are the samples' own (a time-series row each, amortized
+/// growth of the sample lists, the critical-step refreshes and the trees' re-optimization:
+/// measured 3.6 per sample, 0.036 per step), where anything allocating in every step would give
+/// at least 1 per step.
+#[test]
+fn stepping_allocates_nothing_per_step() {
+    let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (allocations, steps) = allocations_in(&capture(), 0.26..=0.32);
     let samples = steps / 100;
     let per_step = allocations as f64 / steps as f64;
     println!(
@@ -82,25 +88,14 @@ fn stepping_allocates_nothing_per_step() {
 
 /// The same while the net wraps a rigid cylinder (`scenes/net_cylinder.ron`, 0.40–0.45 s:
 /// the bodies' parallel contact search and its buffers, up to tens of contact points a step):
-/// fewer than 0.1 allocations per step.
+/// measured 0.028 per step, the samples' own.
 #[test]
 fn stepping_round_a_rigid_body_allocates_nothing_per_step() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let text = std::fs::read_to_string("scenes/net_cylinder.ron")
         .unwrap()
         .replace("duration: 1.0", "duration: 0.45");
-    let mut sim = Simulation::from_ron_str(&text, "cylinder").unwrap();
-    let (mut first, mut last) = (None, (0, 0));
-    sim.run_with(&mut |s| {
-        if (0.40..=0.45).contains(&s.row[0]) {
-            let now = (ALLOCATIONS.load(Ordering::Relaxed), s.step);
-            first.get_or_insert(now);
-            last = now;
-        }
-    })
-    .unwrap();
-    let first = first.unwrap();
-    let (allocations, steps) = (last.0 - first.0, last.1 - first.1);
+    let (allocations, steps) = allocations_in(&text, 0.40..=0.45);
     let per_step = allocations as f64 / steps as f64;
     println!(
         "allocations round the cylinder: {allocations} in {steps} steps: {per_step:.4} per step"
