@@ -658,8 +658,8 @@ impl Simulation {
             assembler.contact = Some(contact);
         }
         if let Some(r) = &scene.rigid {
-            let zeta = (c.restitution < 1.0).then(|| damping_ratio(c.restitution));
-            assembler.bodies = Some(BodyContact::new(&state, r, zeta.unwrap_or(0.0), friction));
+            let zeta = damping_ratio(c.restitution);
+            assembler.bodies = Some(BodyContact::new(&state, r, zeta, friction));
         }
         if let Some(sc) = c.self_contact
             && assembler.schedule.has(Stage::SelfContact)
@@ -1020,12 +1020,12 @@ impl Simulation {
         }
         if let (Some(b), Some(saved)) = (self.assembler.bodies.as_mut(), &c.bodies) {
             let n = self.state.bodies.len();
-            if [
-                &saved.rotation.len(),
-                &saved.momentum.len(),
-                &saved.torques.len(),
-            ] != [&n; 3]
-            {
+            let lengths = [
+                saved.rotation.len(),
+                saved.momentum.len(),
+                saved.torques.len(),
+            ];
+            if lengths != [n; 3] {
                 bail!("the checkpoint's rigid bodies are not its scene's {n}: damaged checkpoint");
             }
             self.state.bodies.rotation.clone_from(&saved.rotation);
@@ -2009,7 +2009,6 @@ fn dynamic_series(deployment: bool, capture: bool, scene: &Scene) -> TimeSeries 
     TimeSeries::new(&columns)
 }
 
-/// The scene field that sets the stiffness of a `pair` contact, and its value as written.
 /// The implicit integrators as a way round an explicit limit, where the scene can take them
 /// (rigid bodies step explicitly only).
 fn implicit_hint(scene: &Scene) -> &'static str {
@@ -2019,6 +2018,7 @@ fn implicit_hint(scene: &Scene) -> &'static str {
     }
 }
 
+/// The scene field that sets the stiffness of a `pair` contact, and its value as written.
 fn penalty_field(scene: &Scene, pair: ContactPair) -> (&'static str, String) {
     match (pair, scene.contact.thread) {
         (ContactPair::ThreadSphere, ThreadContactModel::Distributed { penalty, .. }) => {

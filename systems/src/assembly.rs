@@ -100,6 +100,13 @@ pub struct Energies {
 }
 
 impl Energies {
+    /// Add a contact stage's penalty energy, dissipation and friction.
+    fn add_contact(&mut self, out: ContactOutput) {
+        self.contact += out.energy;
+        self.dissipation += out.dissipation;
+        self.friction += out.friction;
+    }
+
     /// Strain plus gravity plus load plus contact potential, with the drawstring's and the
     /// tether's.
     pub fn potential(&self) -> Real {
@@ -416,10 +423,7 @@ impl Assembler {
                 Stage::SelfContact => self.self_contact_stage(st, r, &mut jac, &mut en),
                 Stage::Bodies => {
                     if let Some(b) = self.bodies.as_mut() {
-                        let out = self.timers.time(stage, || b.apply(st, r));
-                        en.contact += out.energy;
-                        en.dissipation += out.dissipation;
-                        en.friction += out.friction;
+                        en.add_contact(self.timers.time(stage, || b.apply(st, r)));
                     }
                 }
                 Stage::Loads => {
@@ -749,10 +753,9 @@ impl Assembler {
             return;
         };
         self.timers.time(Stage::ContactForces, || {
-            let out = apply_contact(pattern, r, jac, |terms| contact.apply(st, terms));
-            en.contact = out.energy;
-            en.dissipation += out.dissipation;
-            en.friction = out.friction;
+            en.add_contact(apply_contact(pattern, r, jac, |terms| {
+                contact.apply(st, terms)
+            }));
         });
     }
 
@@ -772,10 +775,7 @@ impl Assembler {
         self.timers.time(Stage::SelfContact, || {
             sc.update(st);
             sc.detect(st);
-            let out = apply_contact(pattern, r, jac, |terms| sc.apply(st, terms));
-            en.contact += out.energy;
-            en.dissipation += out.dissipation;
-            en.friction += out.friction;
+            en.add_contact(apply_contact(pattern, r, jac, |terms| sc.apply(st, terms)));
         });
     }
 

@@ -47,7 +47,7 @@
 use crate::contact::broadphase::{bounds, control_points};
 use crate::contact::friction::Friction;
 use crate::contact::{ContactOutput, element_point_masses};
-use crate::integrate::critical::{ContactPair, ContactStep};
+use crate::integrate::critical::{ContactPair, ContactStep, two_lightest};
 use crate::par;
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
@@ -117,7 +117,8 @@ fn press(
     if (local.clamp(mins, maxs) - local).length_squared() >= radius * radius {
         return None;
     }
-    let proj = shape.project_point(pose, x, false);
+    // parry's `project_point`, from the local point already at hand.
+    let proj = shape.project_local_point(local, false).transform_by(pose);
     let d = x - proj.point;
     let dist = d.length();
     let s = if proj.is_inside { -dist } else { dist };
@@ -247,15 +248,7 @@ impl BodyContact {
     /// consistent mass, so the thread's limit errs low: a thread falling flat on a face blows
     /// up between 1.2 and 1.3 times it (tests/rigid.rs). `None` where nothing can touch a body.
     pub fn step_limit(&self, st: &State) -> Option<ContactStep> {
-        let mut light = [Real::INFINITY; 2];
-        for &s in &st.bodies.slots {
-            let m = st.lumped_mass[s as usize];
-            light = if m < light[0] {
-                [m, light[0]]
-            } else {
-                [light[0], light[1].min(m)]
-            };
-        }
+        let light = two_lightest(st.bodies.slots.iter().map(|&s| st.lumped_mass[s as usize]));
         let thread = (st.elements.kind.iter().zip(&self.element_mass))
             .map(|(&kind, &m)| {
                 let l = st.element_kinds[kind as usize].cable.length;
@@ -279,11 +272,7 @@ impl BodyContact {
             )
         });
         let step = ContactStep::stiffest([thread, sphere, bodies].into_iter().flatten())?;
-        Some(if self.zeta > 0.0 {
-            step.damped(self.zeta)
-        } else {
-            step
-        })
+        Some(step.damped(self.zeta))
     }
 
     /// Whether the contacts have velocity-dependent forces (dashpots or friction).

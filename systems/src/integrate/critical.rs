@@ -117,24 +117,21 @@ impl ContactStep {
         thread_penalty: Real,
         thread_mobility: Real,
     ) -> Option<Self> {
-        let mut light = (Real::INFINITY, Real::INFINITY);
-        for &s in &st.particles.slots {
-            let m = st.lumped_mass[s as usize];
-            if m < light.0 {
-                light = (m, light.0);
-            } else if m < light.1 {
-                light.1 = m;
-            }
-        }
+        let light = two_lightest(
+            st.particles
+                .slots
+                .iter()
+                .map(|&s| st.lumped_mass[s as usize]),
+        );
         // ω² = stiffness × mobility of each pair; the largest sets the limit.
-        let spheres = (light.1.is_finite()).then(|| {
+        let spheres = (light[1].is_finite()).then(|| {
             (
                 ContactPair::SphereSphere,
-                penalty * (1.0 / light.0 + 1.0 / light.1),
+                penalty * (1.0 / light[0] + 1.0 / light[1]),
             )
         });
-        let thread = (light.0.is_finite() && thread_mobility > 0.0).then(|| {
-            let mobility = thread_mobility + 1.0 / light.0;
+        let thread = (light[0].is_finite() && thread_mobility > 0.0).then(|| {
+            let mobility = thread_mobility + 1.0 / light[0];
             (ContactPair::ThreadSphere, thread_penalty * mobility)
         });
         Self::stiffest([spheres, thread].into_iter().flatten())
@@ -180,6 +177,19 @@ impl ContactStep {
             ..self
         }
     }
+}
+
+/// The two least of `masses`, the lighter first (infinite where there are fewer than two).
+pub fn two_lightest(masses: impl IntoIterator<Item = Real>) -> [Real; 2] {
+    let mut light = [Real::INFINITY; 2];
+    for m in masses {
+        if m < light[0] {
+            light = [m, light[0]];
+        } else if m < light[1] {
+            light[1] = m;
+        }
+    }
+    light
 }
 
 /// Lanczos on `M⁻¹ K` with its buffers; the last Ritz vector warm-starts the next call.
