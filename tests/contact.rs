@@ -411,6 +411,61 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
     assert!(along < 1e-3, "along the thread {along:e}");
 }
 
+/// The distributed contact's dashpots (`contact.restitution`) on a straight thread: a sphere
+/// pressing it at `h = R − δ` from the axis with velocity `v` towards it feels, beside the
+/// spring, the midpoint rule of the dashpot density `2ζ √(k ρ)` (`ρ` the thread's mass per
+/// length, each point carrying `m_T/n` of its element: every piece of thread rebounds from a
+/// heavy sphere with `e`) over the penetrating arc: `F = 2ζ √(k ρ) v ∫ (h/d)² ds = 2ζ √(k ρ) v
+/// 2h atan(s_m/h)` (the sphere's mass, 1 kg against a point's 2e-5 kg, moves it by 1e-5).
+/// The density jumps from `(h/R)²` to 0 where the arc ends, so the rule is off by at most
+/// `Δ (h/R)²/∫` at a position (`Δ` the points' spacing: 1.9e-2 here; measured 1.7e-2) and
+/// within 2e-3 on average over 201 positions across the element ends; with all of `m_T` at
+/// every point it would be `√64 = 8` times that.
+#[test]
+fn distributed_dashpots_sum_to_the_restitutions_density() {
+    let (k, rp, rt, delta, rho, e, v): (f64, f64, f64, f64, f64, f64, f64) =
+        (1e7, 0.1, 0.001, 0.01, 0.01, 0.5, 0.3);
+    let text = format!(
+        r#"Scene(
+        name: "dashpots",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: {rho}, radius: {rt})),
+        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
+        contact: ContactSpec(penalty: 1e5, restitution: {e},
+                             thread: distributed(penalty: {k:e}, points: 64)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 1e-6)),
+    )"#
+    );
+    let mut sim = Simulation::from_ron_str(&text, "dashpots").unwrap();
+    let sphere = sim.state().particles.slots[0] as usize;
+    let n = sim.state().n_dofs();
+    let (mut still, mut moving) = (vec![0.0; n], vec![0.0; n]);
+    let reach = rp + rt;
+    let h = reach - delta;
+    let sm = (reach * reach - h * h).sqrt();
+    let log = e.ln();
+    let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
+    let expected = 2.0 * zeta * (k * rho).sqrt() * v * 2.0 * h * (sm / h).atan();
+    let bound = 0.125 / 64.0 * (h / reach).powi(2) / (2.0 * h * (sm / h).atan());
+    let (mut worst, mut mean): (f64, f64) = (0.0, 0.0);
+    for i in 0..=200 {
+        let x = -0.6 + 1.2 * i as f64 / 200.0;
+        let mut st = sim.state().clone();
+        set(&mut st, sphere as u32, Vec3::new(x, 0.0, h));
+        sim.parts_mut().1.residual(&st, 1.0, &mut still, None);
+        st.v[3 * sphere + 2] = -v;
+        sim.parts_mut().1.residual(&st, 1.0, &mut moving, None);
+        // The dashpot resists the approach: it pushes the sphere up (`r` is minus the force).
+        let f = still[3 * sphere + 2] - moving[3 * sphere + 2];
+        worst = worst.max((f - expected).abs() / expected);
+        mean += (f / expected - 1.0) / 201.0;
+    }
+    println!("F = {expected:.6e} N: worst {worst:.2e} (bound {bound:.2e}), mean {mean:.2e}");
+    assert!(worst < bound, "worst relative deviation {worst:e} against {bound:e}");
+    assert!(mean.abs() < 2e-3, "mean relative deviation {mean:e}");
+}
+
 /// The paper's 4 m capture to 0.5 s at the paper's step, 1e-5 s (`scenes/paper_capture_4m.ron`,
 /// docs/paper_capture.md).
 /// With the paper's point contact, a 0.5 m element bent around a 0.3 m sphere penetrates it at

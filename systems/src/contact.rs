@@ -36,9 +36,15 @@
 //! `c ġ S̃ᵀ n` (`v_T = S(ξ) ė`) with `c = 2ζ √(k m_eff)`, the damping ratio of the linear
 //! spring–dashpot whose head-on impact rebounds with `e`:
 //! `ζ = −ln e / √(π² + ln² e)`, `e = exp(−πζ/√(1 − ζ²))` (the contact ends where the gap closes).
-//! `m_eff` is the pair's reduced mass, a thread point's mass taken as its element's lumped
-//! mass `1/m_T = (1/m_i + 1/m_j)/2` over the element's two nodes (half of each element at a
-//! node, plus a bullet): exact for sphere–sphere, a lumped-mass reading for a thread. It
+//! `m_eff` is the pair's reduced mass, a thread point's mass taken as its share of its
+//! element's lumped mass `1/m_T = (1/m_i + 1/m_j)/2` over the element's two nodes (half of
+//! each element at a node, plus a bullet): all of `m_T` for the paper's point contact, `m_T/n`
+//! at each of a distributed contact's `n` points. Exact for sphere–sphere, a lumped-mass
+//! reading for a thread. The distributed points are then the midpoint rule of a dashpot
+//! density `2ζ √(k ρ)` along the thread (`ρ = m_T/l`, each piece of thread rebounds from a
+//! heavy sphere with `e`, however many points press it); with all of `m_T` at every point the
+//! density would be `√n` times that, and a thread would not rebound at all at `e = 0.2` with
+//! `n = 16`. It
 //! dissipates `c ġ²`; it pulls where the gap opens faster than `k g / c` (the model's known
 //! tail, kept so that `e` is the closed form's). Its Jacobians: `C = c S̃ᵀ n nᵀ S̃` and
 //! `K = (c/d) S̃ᵀ (n (P Δv)ᵀ + ġ P) S̃`, `P = I − n nᵀ`, plus, at an interior closest point,
@@ -409,12 +415,20 @@ pub struct ContactDamping {
     element_mass: Vec<Real>,
     /// Each particle's mass (kg).
     sphere_mass: Vec<Real>,
+    /// The share of its element's `m_T` that one thread contact point carries: 1 for the
+    /// paper's point contact, `1/n` for each of a distributed contact's `n` points.
+    thread_share: Real,
 }
 
 impl ContactDamping {
     /// The dashpots of restitution `e ∈ (0, 1]` (none at 1) and the `friction` for the
-    /// contacts of `st`.
-    pub fn new(st: &State, restitution: Real, friction: Option<Friction>) -> Self {
+    /// contacts of `st`, whose threads press spheres by `thread`.
+    pub fn new(
+        st: &State,
+        restitution: Real,
+        friction: Option<Friction>,
+        thread: ThreadContactModel,
+    ) -> Self {
         let sphere_mass = (st.particles.slots.iter())
             .map(|&s| st.lumped_mass[s as usize])
             .collect();
@@ -423,13 +437,18 @@ impl ContactDamping {
             friction,
             element_mass: element_point_masses(st),
             sphere_mass,
+            thread_share: match thread {
+                ThreadContactModel::Point => 1.0,
+                ThreadContactModel::Distributed { points, .. } => 1.0 / points as Real,
+            },
         }
     }
 
-    /// `c = 2ζ √(k m_eff)` of a contact of stiffness `k` between `element` and `particle`.
+    /// `c = 2ζ √(k m_eff)` of a contact of stiffness `k` between `element` and `particle`,
+    /// the thread point's mass its share of `m_T`.
     fn thread_coefficient(&self, k: Real, element: u32, particle: u32) -> Real {
         let (mt, ms) = (
-            self.element_mass[element as usize],
+            self.element_mass[element as usize] * self.thread_share,
             self.sphere_mass[particle as usize],
         );
         2.0 * self.zeta * (k * mt * ms / (mt + ms)).sqrt()
