@@ -462,7 +462,10 @@ fn distributed_dashpots_sum_to_the_restitutions_density() {
         mean += (f / expected - 1.0) / 201.0;
     }
     println!("F = {expected:.6e} N: worst {worst:.2e} (bound {bound:.2e}), mean {mean:.2e}");
-    assert!(worst < bound, "worst relative deviation {worst:e} against {bound:e}");
+    assert!(
+        worst < bound,
+        "worst relative deviation {worst:e} against {bound:e}"
+    );
     assert!(mean.abs() < 2e-3, "mean relative deviation {mean:e}");
 }
 
