@@ -6,6 +6,11 @@
 /// `(claim in the README, test file, the assertion's text in that file)`.
 const CLAIMS: &[(&str, &str, &str)] = &[
     (
+        "a distributed contact's dashpots sum to the restitution's damping density along the thread to 2e-3",
+        "tests/contact.rs",
+        "assert!(mean.abs() < 2e-3, \"mean relative deviation {mean:e}\");",
+    ),
+    (
         "a torque-free symmetric top's axis precesses at Euler's rate to 1e-5",
         "tests/rigid.rs",
         "assert!(errors[0] < 1e-5, \"axis off by {:e}\", errors[0]);",
