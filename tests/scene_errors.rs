@@ -890,7 +890,8 @@ fn an_overlapping_csv_cloud_is_run_with_a_warning() {
 /// `--set PATH=VALUE` sets any field as the file would, before validation: through enum
 /// variants (`solver.dt`), options (`net.bullets.mass`), list items, to a bare variant or a
 /// JSON value; a path that names no field, a value of the wrong type and a value out of range
-/// are each refused naming the path (exit 2 from the command line).
+/// are each refused naming the path (exit 2 from the command line), and a RON value with
+/// fields is told how to write it as JSON.
 #[test]
 fn any_field_is_set_by_its_path() {
     use snare::engine::scene::set::Set;
@@ -939,6 +940,14 @@ fn any_field_is_set_by_its_path() {
             &["`threads` has no field `3`", "items 0 to 0"],
         ),
         ("solver.dt=fast", &["--set solver.dt=fast", "expected f64"]),
+        (
+            "solver.integrator=generalized_alpha(rho_inf: 0.5)",
+            &[
+                "unknown variant",
+                "a value with fields is JSON here",
+                "`{\"generalized_alpha\": {\"rho_inf\": 0.5}}`",
+            ],
+        ),
         (
             "solver.dt=-1",
             &["solver.dt: -1 is outside the allowed range"],

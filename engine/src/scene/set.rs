@@ -61,7 +61,17 @@ pub fn apply(scene: &Scene, set: &Set) -> Result<Scene, String> {
         };
     }
     *at = serde_json::from_str(&set.value).unwrap_or_else(|_| Value::String(set.value.clone()));
-    serde_json::from_value(tree).map_err(|e| format!("--set {set}: {e}"))
+    serde_json::from_value(tree).map_err(|e| {
+        // A RON value with fields (`generalized_alpha(rho_inf: 0.5)`) read as a bare word.
+        let ron = set.value.contains('(') && serde_json::from_str::<Value>(&set.value).is_err();
+        let hint = if ron {
+            " (a value with fields is JSON here, the variant's name as its key: \
+             `{\"generalized_alpha\": {\"rho_inf\": 0.5}}`)"
+        } else {
+            ""
+        };
+        format!("--set {set}: {e}{hint}")
+    })
 }
 
 /// The value under `key` in `v`: an object's field, a list's item, or the field of the one
