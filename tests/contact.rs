@@ -366,6 +366,34 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
     assert!(worst < 1e-9, "worst relative deviation {worst:e}");
 }
 
+/// A 2 m straight thread of 16 elements (radius `rt`, `rho_a` `rho`) and a 1 kg sphere of
+/// radius `rp`, touching by the distributed law (`k`, 64 points an element) with restitution
+/// `e`: the simulation and the sphere's slot.
+fn sphere_on_a_straight_thread(rt: f64, rp: f64, rho: f64, k: f64, e: f64) -> (Simulation, usize) {
+    let text = format!(
+        r#"Scene(
+        name: "straight",
+        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: {rho}, radius: {rt})),
+        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
+        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
+                                            layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
+        contact: ContactSpec(penalty: 1e5, restitution: {e},
+                             thread: distributed(penalty: {k:e}, points: 64)),
+        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 1e-6)),
+    )"#
+    );
+    let sim = Simulation::from_ron_str(&text, "straight").unwrap();
+    let sphere = sim.state().particles.slots[0] as usize;
+    (sim, sphere)
+}
+
+/// `(R, h, s_m)`: a sphere centre `h = R − δ` from a thread's axis (`R = R_P + R_T`) overlaps it
+/// along `|s| < s_m = √(R² − h²)`.
+fn penetrating_arc(reach: f64, delta: f64) -> (f64, f64, f64) {
+    let h = reach - delta;
+    (reach, h, (reach * reach - h * h).sqrt())
+}
+
 /// The distributed law (`contact.thread: distributed`) on a straight thread: a sphere whose
 /// centre is `h = R − δ` from the axis (`R = R_P + R_T`) is pushed by `∫ k (R − d) h/d ds`
 /// over the penetrating arc `|s| < s_m = √(R² − h²)`, `d = √(h² + s²)`: `F = 2 k h (R
@@ -377,23 +405,9 @@ fn sliding_sphere_feels_a_continuous_force_across_element_ends() {
 #[test]
 fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
     let (k, rp, rt, delta): (f64, f64, f64, f64) = (1e7, 0.1, 0.001, 0.01);
-    let text = format!(
-        r#"Scene(
-        name: "slide",
-        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: 0.01, radius: {rt})),
-        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
-                                            layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
-        contact: ContactSpec(penalty: 1e5, thread: distributed(penalty: {k:e}, points: 64)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-5, duration: 1e-5)),
-    )"#
-    );
-    let mut sim = Simulation::from_ron_str(&text, "slide").unwrap();
-    let sphere = sim.state().particles.slots[0] as usize;
+    let (mut sim, sphere) = sphere_on_a_straight_thread(rt, rp, 0.01, k, 1.0);
     let mut r = vec![0.0; sim.state().n_dofs()];
-    let reach = rp + rt;
-    let h = reach - delta;
-    let sm = (reach * reach - h * h).sqrt();
+    let (reach, h, sm) = penetrating_arc(rp + rt, delta);
     let expected = 2.0 * k * h * (reach * (sm / h).asinh() - sm);
     let (mut worst, mut along): (f64, f64) = (0.0, 0.0);
     for i in 0..=1800 {
@@ -425,25 +439,10 @@ fn distributed_contact_meets_the_line_law_along_a_straight_thread() {
 fn distributed_dashpots_sum_to_the_restitutions_density() {
     let (k, rp, rt, delta, rho, e, v): (f64, f64, f64, f64, f64, f64, f64) =
         (1e7, 0.1, 0.001, 0.01, 0.01, 0.5, 0.3);
-    let text = format!(
-        r#"Scene(
-        name: "dashpots",
-        thread: ThreadModel(section: properties(ea: 1e4, ei: 1.0, rho_a: {rho}, radius: {rt})),
-        threads: [ThreadSpec(start: (-1.0, 0.0, 0.0), end: (1.0, 0.0, 0.0), elements: 16)],
-        debris: Some(DebrisSpec(cloud: lattice(layers: 1, rows: 1, columns: 1, spacing: 1.0,
-                                            layer_spacing: 1.0, distance: 1.0), radius: {rp}, mass: 1.0)),
-        contact: ContactSpec(penalty: 1e5, restitution: {e},
-                             thread: distributed(penalty: {k:e}, points: 64)),
-        solver: dynamic(DynamicSolver(integrator: velocity_verlet, dt: 1e-6, duration: 1e-6)),
-    )"#
-    );
-    let mut sim = Simulation::from_ron_str(&text, "dashpots").unwrap();
-    let sphere = sim.state().particles.slots[0] as usize;
+    let (mut sim, sphere) = sphere_on_a_straight_thread(rt, rp, rho, k, e);
     let n = sim.state().n_dofs();
     let (mut still, mut moving) = (vec![0.0; n], vec![0.0; n]);
-    let reach = rp + rt;
-    let h = reach - delta;
-    let sm = (reach * reach - h * h).sqrt();
+    let (reach, h, sm) = penetrating_arc(rp + rt, delta);
     let log = e.ln();
     let zeta = -log / (std::f64::consts::PI.powi(2) + log * log).sqrt();
     let expected = 2.0 * zeta * (k * rho).sqrt() * v * 2.0 * h * (sm / h).atan();
