@@ -654,7 +654,7 @@ impl Simulation {
             let mut contact = ContactSystem::new(&state, c.penalty, c.margin);
             contact.thread_model = c.thread;
             contact.damping = (c.restitution < 1.0 || friction.is_some())
-                .then(|| ContactDamping::new(&state, c.restitution, friction, c.thread));
+                .then(|| ContactDamping::new(&state, c.restitution, friction));
             assembler.contact = Some(contact);
         }
         if let Some(r) = &scene.rigid {

@@ -415,20 +415,12 @@ pub struct ContactDamping {
     element_mass: Vec<Real>,
     /// Each particle's mass (kg).
     sphere_mass: Vec<Real>,
-    /// The share of its element's `m_T` that one thread contact point carries: 1 for the
-    /// paper's point contact, `1/n` for each of a distributed contact's `n` points.
-    thread_share: Real,
 }
 
 impl ContactDamping {
     /// The dashpots of restitution `e ∈ (0, 1]` (none at 1) and the `friction` for the
-    /// contacts of `st`, whose threads press spheres by `thread`.
-    pub fn new(
-        st: &State,
-        restitution: Real,
-        friction: Option<Friction>,
-        thread: ThreadContactModel,
-    ) -> Self {
+    /// contacts of `st`.
+    pub fn new(st: &State, restitution: Real, friction: Option<Friction>) -> Self {
         let sphere_mass = (st.particles.slots.iter())
             .map(|&s| st.lumped_mass[s as usize])
             .collect();
@@ -437,18 +429,15 @@ impl ContactDamping {
             friction,
             element_mass: element_point_masses(st),
             sphere_mass,
-            thread_share: match thread {
-                ThreadContactModel::Point => 1.0,
-                ThreadContactModel::Distributed { points, .. } => 1.0 / points as Real,
-            },
         }
     }
 
     /// `c = 2ζ √(k m_eff)` of a contact of stiffness `k` between `element` and `particle`,
-    /// the thread point's mass its share of `m_T`.
-    fn thread_coefficient(&self, k: Real, element: u32, particle: u32) -> Real {
+    /// the thread point carrying `share` of its element's `m_T`
+    /// ([`ContactSystem::thread_point_share`]).
+    fn thread_coefficient(&self, k: Real, share: Real, element: u32, particle: u32) -> Real {
         let (mt, ms) = (
-            self.element_mass[element as usize] * self.thread_share,
+            self.element_mass[element as usize] * share,
             self.sphere_mass[particle as usize],
         );
         2.0 * self.zeta * (k * mt * ms / (mt + ms)).sqrt()
@@ -752,6 +741,16 @@ impl ContactSystem {
         }
     }
 
+    /// The share of its element's lumped mass `m_T` that one thread–sphere contact point
+    /// carries in its dashpot: all of it at the paper's closest point, `1/n` at each of a
+    /// distributed contact's `n` points (as its stiffness is `k l/n`).
+    fn thread_point_share(&self) -> Real {
+        match self.thread_model {
+            ThreadContactModel::Point => 1.0,
+            ThreadContactModel::Distributed { points, .. } => 1.0 / points as Real,
+        }
+    }
+
     /// The stiffness (N/m) of one thread–sphere contact point: `contact.penalty`, or a
     /// distributed contact's `k l/n` on the longest element (for the explicit limit).
     pub fn thread_point_stiffness(&self, st: &State) -> Real {
@@ -836,6 +835,7 @@ impl ContactSystem {
         self.forces.clear();
         self.damping_forces.clear();
         self.friction_forces.clear();
+        let share = self.thread_point_share();
         let (kept, kept_damping, kept_friction) = (
             &mut self.forces,
             &mut self.damping_forces,
@@ -873,7 +873,11 @@ impl ContactSystem {
                 Some(d) => {
                     let ev = st.gather(&st.v, c.element as usize);
                     let dv = sh.position(&ev) - State::slot(&st.v, slots[4]);
-                    (ev, dv, d.thread_coefficient(k, c.element, c.particle))
+                    (
+                        ev,
+                        dv,
+                        d.thread_coefficient(k, share, c.element, c.particle),
+                    )
                 }
                 None => ([Vec3::ZERO; 4], Vec3::ZERO, 0.0),
             };
