@@ -60,10 +60,11 @@ pub fn apply(scene: &Scene, set: &Set) -> Result<Scene, String> {
             format!("{walked}.{key}")
         };
     }
-    *at = serde_json::from_str(&set.value).unwrap_or_else(|_| Value::String(set.value.clone()));
+    let json = serde_json::from_str(&set.value).ok();
+    // A RON value with fields (`generalized_alpha(rho_inf: 0.5)`), read as a bare word.
+    let ron = json.is_none() && set.value.contains('(');
+    *at = json.unwrap_or_else(|| Value::String(set.value.clone()));
     serde_json::from_value(tree).map_err(|e| {
-        // A RON value with fields (`generalized_alpha(rho_inf: 0.5)`) read as a bare word.
-        let ron = set.value.contains('(') && serde_json::from_str::<Value>(&set.value).is_err();
         let hint = if ron {
             " (a value with fields is JSON here, the variant's name as its key: \
              `{\"generalized_alpha\": {\"rho_inf\": 0.5}}`)"
